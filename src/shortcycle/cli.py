@@ -1,0 +1,96 @@
+"""Command line: ``shortcycle gains | plan``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from shortcycle.exceptions import GainTableRangeError, InputError, ShortcycleError
+
+
+def _cmd_gains(args: argparse.Namespace) -> int:
+    from shortcycle.parameters import PreviewParameters
+    from shortcycle.preview.table import load_gain_table
+
+    params = PreviewParameters()
+    n = params.n_main if args.preview is None else round(args.preview / params.dt)
+    if not 0 < n <= params.n_main:
+        raise InputError("--preview", f"must be in (0, {params.preview_main}] s")
+    table = load_gain_table(params, progress=not args.json)
+    gains = table.lookup(args.zh, n)
+    if args.json:
+        print(json.dumps({"zh": gains.zh, "dt": gains.dt, "r1": gains.r1, "r2": gains.r2,
+                          "Gx": gains.Gx.tolist(), "Gp": gains.Gp.tolist()}))
+        return 0
+    print(f"Preview gains for zh = {gains.zh:.3f} m (T = {gains.dt} s, R1 = {gains.r1:g}, R2 = {gains.r2:g}, "
+          f"g = {gains.gravity} m/s², N = {gains.n_preview})")
+    print("  Gx (ZMP error, Δq, Δq̇, Δq̈):")
+    print("    " + "  ".join(f"{v:.6g}" for v in gains.Gx))
+    print("  Gp(j), j = 1..N:")
+    with np.printoptions(precision=5, linewidth=100):
+        for start in range(0, gains.n_preview, 8):
+            chunk = "  ".join(f"{v:11.5g}" for v in gains.Gp[start : start + 8])
+            print(f"    {start + 1:4d}: {chunk}")
+    return 0
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from shortcycle.planning import run_plan, write_plan
+    from shortcycle.scenarios import builtin_scenarios, load_scenario
+
+    if args.list:
+        for name, scenario in builtin_scenarios().items():
+            print(f"{name:15s} {scenario.description}")
+        return 0
+    scenario = load_scenario(args.scenario)
+    run = run_plan(scenario, progress=True)
+    summary = write_plan(run, Path(args.out))
+    err = summary["zmp_cart_error_m"]
+    print(f"{scenario.name}: {summary['cycles']} cycles, {summary['steps']} steps, "
+          f"{summary['distance_m']:.2f} m; cart-table ZMP error max {1e3 * err['max_norm']:.1f} mm; "
+          f"generation median {summary['generation_ms']['median']:.3f} ms")
+    print(f"wrote {args.out}/pattern.csv, summary.json, pattern.png")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``shortcycle`` command."""
+    parser = argparse.ArgumentParser(prog="shortcycle", description="Short-cycle walking pattern generation.")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    gains = sub.add_parser("gains", help="print the preview gains for one CoM height")
+    gains.add_argument("--zh", type=float, required=True, help="CoM height above the ZMP plane [m]")
+    gains.add_argument("--preview", type=float, default=None, help="preview length [s] (default 1.6)")
+    gains.add_argument("--json", action="store_true", help="print JSON")
+    gains.set_defaults(func=_cmd_gains)
+
+    plan = sub.add_parser("plan", help="run the generator alone (no physics) through a scenario")
+    plan.add_argument("scenario", nargs="?", default="forward", help="built-in name or TOML file (default: forward)")
+    plan.add_argument("--out", default="out/plan", help="output directory (default: out/plan)")
+    plan.add_argument("--list", action="store_true", help="list the built-in scenarios")
+    plan.set_defaults(func=_cmd_plan)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``shortcycle`` command."""
+    logging.basicConfig(level=logging.WARNING, format="shortcycle: %(message)s")
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except (InputError, GainTableRangeError) as exc:
+        print(f"shortcycle: error: {exc}", file=sys.stderr)
+        return 2
+    except ShortcycleError as exc:
+        print(f"shortcycle: error: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

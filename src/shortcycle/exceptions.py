@@ -1,0 +1,41 @@
+"""Errors raised by shortcycle.
+
+Every error of the package derives from :class:`ShortcycleError`, so a caller
+can catch them all at once. Input errors name the offending field.
+"""
+
+from __future__ import annotations
+
+
+class ShortcycleError(Exception):
+    """Base class of every error raised by shortcycle."""
+
+
+class InputError(ShortcycleError, ValueError):
+    """A command, scenario or parameter is malformed.
+
+    Attributes:
+        field: Dotted name of the offending field, e.g. ``"command[3].steps[0].x"``.
+        problem: What is wrong with it, in words.
+    """
+
+    def __init__(self, field: str, problem: str) -> None:
+        self.field = field
+        self.problem = problem
+        super().__init__(f"{field}: {problem}")
+
+
+class CommandError(InputError):
+    """An upper-layer command was refused; the generator keeps the last good one."""
+
+
+class ScenarioError(InputError):
+    """A scenario (built-in name or TOML file) is malformed."""
+
+
+class GainTableRangeError(ShortcycleError, ValueError):
+    """A CoM height outside the precomputed gain table was looked up."""
+
+
+class UnreachableError(ShortcycleError):
+    """A pose cannot be reached by the robot (inverse kinematics failed)."""

@@ -1,0 +1,80 @@
+"""Output of one generation cycle: an immutable 20 ms piece of the pattern."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class CoMState:
+    """Horizontal CoM state at the start of a cycle, for x and y.
+
+    Attributes:
+        q: [position m, velocity m/s, acceleration m/s²] per axis, shape (3, 2).
+        u_prev: Jerk of the sample before [m/s³], shape (2,); fixes Δq(0) of eq. (6).
+    """
+
+    q: Array
+    u_prev: Array
+
+    @staticmethod
+    def at_rest(x: float, y: float) -> CoMState:
+        """CoM at (x, y) [m] with zero velocity, acceleration and jerk."""
+        q = np.zeros((3, 2))
+        q[0] = (x, y)
+        return CoMState(q=q, u_prev=np.zeros(2))
+
+
+@dataclass(frozen=True, eq=False)
+class Segment:
+    """The pattern of one cycle, sampled every T from ``t[0]`` (world frame, SI units).
+
+    Attributes:
+        t: Sample times [s], shape (n,).
+        com: CoM position [m], shape (n, 3).
+        com_velocity: CoM velocity [m/s], shape (n, 3).
+        com_acceleration: CoM acceleration [m/s²], shape (n, 3).
+        zmp_ref: Target ZMP on the floor [m], shape (n, 2).
+        zmp_cart: ZMP of the cart-table model ``C q`` [m], shape (n, 2).
+        feet: Sole poses (x, y, z, yaw) [m, rad], shape (n, 2, 4), left then right.
+        feet_velocity: Their time derivatives, shape (n, 2, 4).
+        phase: Support phase per sample: "LS", "RS", "DS" or "STAND".
+        torso_rpy: Pelvis roll, pitch, yaw [rad], shape (n, 3).
+        upper_joints: Upper-body joint references [rad], shape (n, n_upper).
+        jerk: CoM jerk of the preview model [m/s³], shape (n, 2).
+    """
+
+    t: Array
+    com: Array
+    com_velocity: Array
+    com_acceleration: Array
+    zmp_ref: Array
+    zmp_cart: Array
+    feet: Array
+    feet_velocity: Array
+    phase: tuple[str, ...]
+    torso_rpy: Array
+    upper_joints: Array
+    jerk: Array
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    def is_finite(self) -> bool:
+        """True if every number of the segment is finite."""
+        return all(
+            bool(np.isfinite(getattr(self, f.name)).all())
+            for f in fields(self)
+            if isinstance(getattr(self, f.name), np.ndarray)
+        )

@@ -1,0 +1,135 @@
+"""Parameters of the pattern generator, in SI units.
+
+Defaults are the paper's values where it gives them (Sec. 3.2, Table 2) and
+values chosen for JVRC-1 where it does not (documented per field).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+from shortcycle.exceptions import InputError
+
+
+@dataclass(frozen=True)
+class PreviewParameters:
+    """ZMP preview control (paper Sec. 3, eqs. 1-8).
+
+    Attributes:
+        dt: Sampling period T of the pattern [s] (paper: 0.01).
+        gravity: Gravitational acceleration g [m/s²].
+        r1: Weight R1 on the squared ZMP tracking error (eq. 7).
+        r2: Weight R2 on the squared jerk increment (eq. 7).
+        preview_main: Preview length tp1 of the main pass [s] (paper: 1.6).
+        preview_correction: Preview length tp2 of the correction pass [s] (paper: 0.7).
+        zh_min: Smallest CoM height of the gain table [m].
+        zh_max: Largest CoM height of the gain table [m].
+        zh_step: Grid step of the gain table [m].
+    """
+
+    dt: float = 0.01
+    gravity: float = 9.81
+    r1: float = 1e7
+    r2: float = 10.0
+    preview_main: float = 1.6
+    preview_correction: float = 0.7
+    zh_min: float = 0.001
+    zh_max: float = 1.000
+    zh_step: float = 0.001
+
+    def __post_init__(self) -> None:
+        _check_positive(self)
+        if self.zh_max <= self.zh_min:
+            raise InputError("preview.zh_max", "must be larger than zh_min")
+
+    @property
+    def n_main(self) -> int:
+        """Number of preview samples N of the main pass."""
+        return round(self.preview_main / self.dt)
+
+    @property
+    def n_correction(self) -> int:
+        """Number of preview samples of the correction pass."""
+        return round(self.preview_correction / self.dt)
+
+
+@dataclass(frozen=True)
+class GaitParameters:
+    """Timing and geometry of the walk.
+
+    Attributes:
+        cycle: Regeneration period s [s] (paper: 0.02).
+        com_height: Height of the CoM above the floor while walking [m]; this
+            is zh of the cart-table model. JVRC-1 with bent knees: 0.80.
+        step_duration: Default step duration, mid double support to mid double
+            support [s].
+        double_support_duration: Default double-support duration [s].
+        step_height: Peak height of the free foot [m].
+        swing_xy_start: Fraction of the single-support time after lift-off at
+            which horizontal free-foot motion begins (``ts`` of spec Sec. 5).
+        swing_xy_end: Fraction of the single-support time at which horizontal
+            free-foot motion ends (``te``); lift-off and touch-down are vertical.
+        start_duration: Double support at the start of a walk [s]. The ZMP
+            reference rests between the feet for its first half, so that
+            preview control sees the shift coming, then moves to the first
+            support foot. From rest the CoM must first push away from where
+            it goes (non-minimum phase); 1.6 s keeps that ZMP error below
+            10 mm on JVRC-1, 0.8 s gave 23 mm.
+        stop_duration: Stop period after the last step, which a new step cannot
+            interrupt (spec Sec. 3 (b)) [s].
+        foot_spacing: Lateral distance between the sole centres when the feet
+            are side by side [m]. JVRC-1 hips are 0.192 m apart.
+        posture_transition: Time in which the upper body reaches a new posture
+            command [s].
+        max_stride_forward: Largest forward landing offset from the support
+            foot the velocity planner commands [m].
+        max_stride_backward: Largest backward landing offset [m].
+        max_stride_lateral: Largest extra lateral opening of a step [m].
+        max_turn: Largest yaw change of a step [rad].
+    """
+
+    cycle: float = 0.02
+    com_height: float = 0.80
+    step_duration: float = 0.8
+    double_support_duration: float = 0.1
+    step_height: float = 0.05
+    swing_xy_start: float = 0.1
+    swing_xy_end: float = 0.9
+    start_duration: float = 1.6
+    stop_duration: float = 1.0
+    foot_spacing: float = 0.19
+    posture_transition: float = 1.0
+    max_stride_forward: float = 0.25
+    max_stride_backward: float = 0.15
+    max_stride_lateral: float = 0.10
+    max_turn: float = 0.35
+
+    def __post_init__(self) -> None:
+        _check_positive(self)
+        if not 0.0 <= self.swing_xy_start < self.swing_xy_end <= 1.0:
+            raise InputError("gait.swing_xy_start", "need 0 <= swing_xy_start < swing_xy_end <= 1")
+        if self.double_support_duration >= self.step_duration:
+            raise InputError("gait.double_support_duration", "must be shorter than step_duration")
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """All parameters of the generator."""
+
+    preview: PreviewParameters = field(default_factory=PreviewParameters)
+    gait: GaitParameters = field(default_factory=GaitParameters)
+
+    @property
+    def horizon(self) -> float:
+        """Time the references must cover beyond the start of a cycle [s]: s + tp2 + tp1."""
+        return self.gait.cycle + self.preview.preview_main + self.preview.preview_correction
+
+
+def _check_positive(obj: object) -> None:
+    for f in fields(obj):  # type: ignore[arg-type]
+        if f.name == "swing_xy_start":
+            continue
+        value = getattr(obj, f.name)
+        if isinstance(value, float | int) and not (math.isfinite(value) and value > 0):
+            raise InputError(f"{type(obj).__name__}.{f.name}", f"must be finite and positive, got {value}")

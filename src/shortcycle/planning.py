@@ -1,0 +1,104 @@
+"""Run the generator alone (no physics) through a scenario: ``shortcycle plan``."""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from tqdm import tqdm
+
+from shortcycle.exceptions import CommandError
+from shortcycle.generation.generator import GeneratorEvent, PatternGenerator
+from shortcycle.generation.pattern import Pattern, write_csv
+from shortcycle.parameters import Parameters
+from shortcycle.robot.description import JVRC1, RobotDescription
+from shortcycle.scenarios import Scenario
+
+Array = NDArray[np.float64]
+
+
+@dataclass
+class PlanRun:
+    """Result of running a scenario through the generator.
+
+    Attributes:
+        scenario: The scenario.
+        params: Generator parameters.
+        pattern: The executed pattern.
+        cycle_ms: Wall time of each generation cycle [ms].
+        events: What the generator reported (refused commands, clamps).
+    """
+
+    scenario: Scenario
+    params: Parameters
+    pattern: Pattern
+    cycle_ms: Array
+    events: list[GeneratorEvent]
+
+
+def run_plan(
+    scenario: Scenario, params: Parameters | None = None, robot: RobotDescription = JVRC1,
+    progress: bool = False, generator: PatternGenerator | None = None,
+) -> PlanRun:
+    """Run ``scenario``: send each command at its time and generate until its end."""
+    gen = generator or PatternGenerator(params, robot)
+    params = gen.params
+    pattern = Pattern(robot.upper_body_joints)
+    n_cycles = round(scenario.duration / params.gait.cycle)
+    pending = list(scenario.commands)
+    cycle_ms = np.empty(n_cycles)
+    for k in tqdm(range(n_cycles), desc=scenario.name, unit="cycle", disable=not progress):
+        while pending and pending[0].t <= gen.t + 1e-9:
+            try:
+                gen.submit(pending.pop(0).command)
+            except CommandError:
+                pass  # refused and reported; the last good command stays in force
+        start = time.perf_counter()
+        segment = gen.cycle()
+        cycle_ms[k] = 1e3 * (time.perf_counter() - start)
+        pattern.append(segment)
+    return PlanRun(scenario, params, pattern, cycle_ms, list(gen.events))
+
+
+def plan_summary(run: PlanRun) -> dict[str, Any]:
+    """Figures that describe a run, for ``summary.json``."""
+    pattern = run.pattern
+    com = pattern.stack("com")
+    error = pattern.stack("zmp_cart") - pattern.stack("zmp_ref")
+    phases = [p for s in pattern.segments for p in s.phase]
+    n_single = sum(1 for a, b in zip(phases, phases[1:], strict=False) if a != b and b in ("LS", "RS"))
+    return {
+        "scenario": {"name": run.scenario.name, "description": run.scenario.description,
+                     "duration_s": run.scenario.duration, "commands": len(run.scenario.commands)},
+        "parameters": asdict(run.params),
+        "samples": len(pattern),
+        "cycles": len(pattern.segments),
+        "steps": n_single,
+        "distance_m": float(np.linalg.norm(com[-1, :2] - com[0, :2])),
+        "com_final_m": com[-1].tolist(),
+        "zmp_cart_error_m": {
+            "max_x": float(np.abs(error[:, 0]).max()), "max_y": float(np.abs(error[:, 1]).max()),
+            "rms_x": float(np.sqrt(np.mean(error[:, 0] ** 2))), "rms_y": float(np.sqrt(np.mean(error[:, 1] ** 2))),
+            "max_norm": float(np.linalg.norm(error, axis=1).max()),
+        },
+        "generation_ms": {"median": float(np.median(run.cycle_ms)), "p99": float(np.percentile(run.cycle_ms, 99)),
+                          "max": float(run.cycle_ms.max())},
+        "events": [asdict(e) for e in run.events],
+    }
+
+
+def write_plan(run: PlanRun, out: Path) -> dict[str, Any]:
+    """Write ``pattern.csv``, ``summary.json`` and ``pattern.png`` into ``out``."""
+    from shortcycle.plotting import plot_pattern
+
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(out / "pattern.csv", run.pattern.columns())
+    summary = plan_summary(run)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    plot_pattern(run.pattern.columns(), out / "pattern.png", title=f"{run.scenario.name}: {run.scenario.description}")
+    return summary

@@ -1,0 +1,135 @@
+"""Gain table precomputed over CoM heights, cached on disk (paper Sec. 3.2)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from tqdm import tqdm
+
+from shortcycle.exceptions import GainTableRangeError
+from shortcycle.parameters import PreviewParameters
+from shortcycle.preview.gains import PreviewGains, gains_from_riccati, riccati_solution
+
+Array = NDArray[np.float64]
+
+#: Environment variable that overrides the cache directory.
+CACHE_ENV = "SHORTCYCLE_CACHE_DIR"
+_FORMAT_VERSION = 1
+
+
+def cache_dir() -> Path:
+    """Directory of shortcycle's cache: ``$SHORTCYCLE_CACHE_DIR`` or the user cache dir."""
+    override = os.environ.get(CACHE_ENV)
+    if override:
+        return Path(override)
+    import platformdirs
+
+    return Path(platformdirs.user_cache_dir("shortcycle"))
+
+
+@dataclass(frozen=True)
+class GainTable:
+    """Preview gains Gx, Gp(1..N) for every CoM height of a regular grid.
+
+    The table holds ``N = max(n_main, n_correction)`` preview gains; a shorter
+    preview uses the first gains, since Gp(j) does not depend on N.
+
+    Attributes:
+        params: Parameters the table was built with.
+        zh: Grid of CoM heights [m], shape (M,).
+        Gx: Feedback gains, shape (M, 4).
+        Gp: Preview gains, shape (M, N).
+    """
+
+    params: PreviewParameters
+    zh: Array
+    Gx: Array
+    Gp: Array
+
+    def index(self, zh: float) -> int:
+        """Index of the grid entry nearest to ``zh`` [m].
+
+        Raises:
+            GainTableRangeError: ``zh`` is outside the table (or not finite).
+        """
+        p = self.params
+        half = 0.5 * p.zh_step
+        if not (np.isfinite(zh) and p.zh_min - half <= zh <= p.zh_max + half):
+            raise GainTableRangeError(
+                f"CoM height zh = {zh} m is outside the gain table [{p.zh_min}, {p.zh_max}] m"
+            )
+        i = round((zh - p.zh_min) / p.zh_step)
+        return min(max(i, 0), self.zh.shape[0] - 1)
+
+    def lookup(self, zh: float, n_preview: int | None = None) -> PreviewGains:
+        """Gains of the grid entry nearest to ``zh`` [m], with ``n_preview`` preview samples."""
+        i = self.index(zh)
+        n = self.Gp.shape[1] if n_preview is None else n_preview
+        if not 0 < n <= self.Gp.shape[1]:
+            raise ValueError(f"n_preview must be in 1..{self.Gp.shape[1]}, got {n}")
+        p = self.params
+        return PreviewGains(
+            zh=float(self.zh[i]), dt=p.dt, r1=p.r1, r2=p.r2, gravity=p.gravity,
+            Gx=self.Gx[i], Gp=self.Gp[i, :n],
+        )
+
+
+def table_key(params: PreviewParameters) -> str:
+    """Hash of everything the table depends on; names the cache file."""
+    fields = {
+        "version": _FORMAT_VERSION, "dt": params.dt, "g": params.gravity, "r1": params.r1,
+        "r2": params.r2, "n": max(params.n_main, params.n_correction),
+        "zh": [params.zh_min, params.zh_max, params.zh_step],
+    }
+    return hashlib.sha256(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def build_gain_table(params: PreviewParameters, progress: bool = True) -> GainTable:
+    """Solve the DARE for every CoM height of the grid (about one second)."""
+    m = round((params.zh_max - params.zh_min) / params.zh_step) + 1
+    zh = params.zh_min + params.zh_step * np.arange(m)
+    n = max(params.n_main, params.n_correction)
+    Gx = np.empty((m, 4))
+    Gp = np.empty((m, n))
+    bar = tqdm(range(m), desc="preview gain table", unit="zh", disable=not progress, file=sys.stderr)
+    for i in bar:
+        P = riccati_solution(float(zh[i]), params.dt, params.r1, params.r2, params.gravity)
+        Gx[i], Gp[i] = gains_from_riccati(P, float(zh[i]), params.dt, params.r2, params.gravity, n)
+    return GainTable(params=params, zh=zh, Gx=Gx, Gp=Gp)
+
+
+def load_gain_table(
+    params: PreviewParameters | None = None, directory: Path | None = None, progress: bool = True
+) -> GainTable:
+    """Load the gain table from the cache, building and caching it if missing.
+
+    Args:
+        params: Preview parameters (defaults: the paper's).
+        directory: Cache directory (default: :func:`cache_dir`).
+        progress: Show a progress bar on stderr while building.
+    """
+    params = params or PreviewParameters()
+    directory = directory or cache_dir()
+    path = directory / f"preview-gains-{table_key(params)}.npz"
+    if path.exists():
+        try:
+            with np.load(path) as data:
+                return GainTable(params=params, zh=data["zh"], Gx=data["Gx"], Gp=data["Gp"])
+        except (OSError, KeyError, ValueError):
+            pass  # a damaged cache file is rebuilt below
+    table = build_gain_table(params, progress=progress)
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
+        np.savez(tmp, zh=table.zh, Gx=table.Gx, Gp=table.Gp)
+        os.replace(tmp, path)
+    except OSError as exc:  # read-only cache: work without it
+        print(f"shortcycle: could not cache the gain table in {directory}: {exc}", file=sys.stderr)
+    return table

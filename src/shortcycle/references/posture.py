@@ -1,0 +1,61 @@
+"""Torso orientation and upper-body joint references with smooth transitions.
+
+A posture command starts a cubic from the current reference value and rate to
+the target, reached with zero rate after the gait's posture transition time,
+so references stay continuous in value and rate when commands follow each
+other quickly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from shortcycle.swing.cubic import Cubic, evaluate_cubic, hermite_cubic
+
+Array = NDArray[np.float64]
+
+#: Channel of the torso roll and pitch; upper-body joints follow from index 2.
+TORSO_ROLL, TORSO_PITCH, FIRST_JOINT = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class PostureReference:
+    """Upper-body posture in time.
+
+    Channels 0 and 1 are torso roll and pitch [rad] relative to the walking
+    frame; the others the upper-body joints [rad] in the robot's order.
+    """
+
+    cubic: Cubic
+
+    @property
+    def target(self) -> Array:
+        """Values at the end of the current transition."""
+        return np.asarray(evaluate_cubic(self.cubic, np.array([self.cubic.t1]), 0)[0])
+
+    @staticmethod
+    def hold(values: Array) -> PostureReference:
+        """Hold ``values`` for ever."""
+        return PostureReference(hermite_cubic(0.0, 0.0, values, np.zeros_like(values), values))
+
+    def retarget(self, t_now: float, targets: dict[int, float], duration: float) -> PostureReference:
+        """Move the channels in ``targets`` from their current reference at ``t_now`` [s]
+        to new values within ``duration`` [s]; other channels keep their targets."""
+        t = np.array([t_now])
+        current = evaluate_cubic(self.cubic, t, 0)[0]
+        rate = evaluate_cubic(self.cubic, t, 1)[0]
+        end = self.target.copy()
+        for index, value in targets.items():
+            end[index] = value
+        return PostureReference(hermite_cubic(t_now, t_now + duration, current, rate, end))
+
+    def value(self, t: Array) -> Array:
+        """All channels at times ``t`` -> shape (len(t), n)."""
+        return evaluate_cubic(self.cubic, t, 0)
+
+    def rate(self, t: Array) -> Array:
+        """Time derivatives at times ``t`` -> shape (len(t), n)."""
+        return evaluate_cubic(self.cubic, t, 1)

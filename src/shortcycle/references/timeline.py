@@ -1,0 +1,146 @@
+"""The walk as a sequence of steps, stop periods and standing (spec Sec. 3 (b), Fig. 4).
+
+Every cycle the timeline is designed to cover the generated interval plus
+tp1 + tp2 = 2.3 s:
+
+(a) with enough commanded steps, the step being generated and as many
+    following steps as fill the time;
+(b), (c) with too few, all commanded steps, then a stop period, then standing
+    still for the rest;
+(d) when the step being generated brings the robot to a stop, the stop
+    period and then standing still.
+
+A stop period waits for the CoM to settle; once it has begun it cannot be
+interrupted by a new step. Standing still can: a new step may start at the
+first instant not yet generated.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
+from shortcycle.footsteps.step import Step
+
+
+@dataclass(frozen=True)
+class Rest:
+    """Both feet on the floor, ZMP reference between the sole centres.
+
+    Attributes:
+        t_begin: Start time [s].
+        t_end: End time [s]; ``math.inf`` for standing still until told otherwise.
+        feet: Sole poses, world frame.
+        is_stop: True for a stop period (cannot be interrupted), False for standing.
+    """
+
+    t_begin: float
+    t_end: float
+    feet: tuple[Pose2D, Pose2D]  # (left, right)
+    is_stop: bool
+
+    @property
+    def kind(self) -> str:
+        """"stop" or "stand"."""
+        return "stop" if self.is_stop else "stand"
+
+
+Item = Step | Rest
+
+#: Supplies the footstep after the ones given so far: called with the number of
+#: footsteps already taken from it, the current sole poses, and the foot that
+#: swung last (None when standing). Returns None when it has no more.
+FootstepSource = Callable[[int, dict[Side, Pose2D], Side | None], Footstep | None]
+
+
+def item_kind(item: Item) -> str:
+    """"step", "stop" or "stand"."""
+    return "step" if isinstance(item, Step) else item.kind  # type: ignore[union-attr]
+
+
+def step_from_footstep(
+    footstep: Footstep, t_begin: float, feet: dict[Side, Pose2D], walking: bool,
+    start_duration: float, xy_start: float, xy_end: float,
+) -> Step:
+    """The step that takes ``footstep``, starting at ``t_begin`` [s].
+
+    Its first double support is half of ``footstep.double_support`` when
+    walking, or ``start_duration`` when it starts a walk; then the ZMP rests
+    between the feet for the first half of it.
+    """
+    half = 0.5 * footstep.double_support
+    return Step.design(
+        swing_side=footstep.side,
+        t_begin=t_begin,
+        first_double_support=half if walking else start_duration,
+        single_support=footstep.duration - footstep.double_support,
+        last_double_support=half,
+        support=feet[footstep.side.other],
+        swing_start=feet[footstep.side],
+        target=footstep.pose,
+        xy_start=xy_start,
+        xy_end=xy_end,
+        zmp_hold=0.0 if walking else 0.5 * start_duration,
+    )
+
+
+def design_timeline(
+    t_now: float,
+    t_until: float,
+    committed: tuple[Item, ...],
+    feet: dict[Side, Pose2D],
+    source: FootstepSource,
+    start_duration: float,
+    stop_duration: float,
+    xy_start: float,
+    xy_end: float,
+    max_items: int = 64,
+) -> tuple[Item, ...]:
+    """Design the walk from ``t_now`` to at least ``t_until`` [s].
+
+    Args:
+        t_now: First instant not yet generated [s].
+        t_until: The timeline must reach this time [s].
+        committed: Items that have begun (their timing is fixed), in order.
+        feet: Sole poses before the first committed item, world frame.
+        source: Where the next footsteps come from.
+        start_duration: First double support of a walk started from rest [s].
+        stop_duration: Length of the stop period [s].
+        xy_start, xy_end: Fractions of the single support bounding the
+            horizontal swing motion.
+    """
+    items: list[Item] = []
+    feet = dict(feet)
+    last_swing: Side | None = None
+    walking = False
+    t = t_now
+    for item in committed:
+        items.append(item)
+        if isinstance(item, Step):
+            feet[item.swing_side] = item.target
+            last_swing, walking = item.swing_side, True
+        else:
+            walking = False
+        t = item.t_end
+    if items and isinstance(items[-1], Rest) and not items[-1].is_stop:
+        items.pop()  # standing still can be interrupted: design anew from now
+        t = t_now
+    taken = 0
+    while t < t_until and len(items) < max_items:
+        footstep = source(taken, feet, last_swing)
+        if footstep is None:
+            pair = (feet[Side.LEFT], feet[Side.RIGHT])
+            if walking:
+                items.append(Rest(t, t + stop_duration, pair, is_stop=True))
+                t += stop_duration
+            items.append(Rest(t, math.inf, pair, is_stop=False))
+            break
+        taken += 1
+        step = step_from_footstep(footstep, t, feet, walking, start_duration, xy_start, xy_end)
+        items.append(step)
+        feet[step.swing_side] = step.target
+        last_swing, walking = step.swing_side, True
+        t = step.t_end
+    return tuple(items)

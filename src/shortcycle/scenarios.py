@@ -1,0 +1,297 @@
+"""Scenarios: timed upper-layer commands, built in or read from a TOML file.
+
+TOML format (all values SI: m, s, rad)::
+
+    name = "my-walk"
+    description = "two steps and a bow"
+    duration = 8.0                 # optional; default: until 2 s after the last command settles
+
+    [[command]]
+    t = 0.0                        # time the command is sent [s]
+    type = "footsteps"             # footsteps | velocity | posture | stop
+    steps = [                      # world frame, sole centre on the floor
+      { side = "left",  x = 0.2, y = 0.095, yaw = 0.0, duration = 0.8, double_support = 0.1 },
+      { side = "right", x = 0.2, y = -0.095 },   # duration, double_support, yaw default
+    ]
+
+    [[command]]
+    t = 3.0
+    type = "velocity"
+    vx = 0.2                       # [m/s] forward, in the walking frame
+    vy = 0.0                       # [m/s] leftward
+    yaw_rate = 0.0                 # [rad/s]
+
+    [[command]]
+    t = 4.0
+    type = "posture"
+    torso_pitch = 0.2              # [rad], relative to the walking frame
+    joints = { L_SHOULDER_P = -0.5 }
+
+    [[command]]
+    t = 6.0
+    type = "stop"
+
+Every field is checked; an error names it (``command[1].steps[0].x: ...``).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from shortcycle.exceptions import CommandError, ScenarioError
+from shortcycle.footsteps.commands import (
+    Command,
+    FootstepCommand,
+    PostureCommand,
+    StopCommand,
+    VelocityCommand,
+    validate_command,
+)
+from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
+from shortcycle.parameters import GaitParameters
+from shortcycle.robot.description import JVRC1, RobotDescription
+
+
+@dataclass(frozen=True)
+class TimedCommand:
+    """A command and the time it is sent [s]."""
+
+    t: float
+    command: Command
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A named sequence of timed commands.
+
+    Attributes:
+        name: Short name.
+        description: One line on what it does.
+        commands: Commands in time order.
+        duration: Time to run [s].
+    """
+
+    name: str
+    description: str
+    commands: tuple[TimedCommand, ...]
+    duration: float
+
+
+def straight_footsteps(
+    n_steps: int, length: float, gait: GaitParameters, first: Side = Side.LEFT, x0: float = 0.0,
+) -> tuple[Footstep, ...]:
+    """``n_steps`` steps along x, each landing ``length`` [m] ahead of the other foot
+    (negative: backwards), then a closing step that puts the feet side by side."""
+    half = 0.5 * gait.foot_spacing
+    steps = []
+    side = first
+    x = x0
+    for i in range(n_steps + 1):
+        x = x0 + length * min(i + 1, n_steps)
+        steps.append(Footstep(side, Pose2D(x, side.sign * half), gait.step_duration, gait.double_support_duration))
+        side = side.other
+    return tuple(steps)
+
+
+def _walk_time(steps: tuple[Footstep, ...], gait: GaitParameters) -> float:
+    return gait.start_duration + sum(s.duration for s in steps) + gait.stop_duration
+
+
+def builtin_scenarios(gait: GaitParameters | None = None) -> dict[str, Scenario]:
+    """The built-in scenarios by name."""
+    gait = gait or GaitParameters()
+    half = 0.5 * gait.foot_spacing
+    T, ds = gait.step_duration, gait.double_support_duration
+    scenarios: list[Scenario] = []
+
+    forward = straight_footsteps(10, 0.2, gait)
+    scenarios.append(Scenario(
+        "forward", "10 steps of 0.2 m forward (0.8 s per step, 0.1 s double support), then feet together",
+        (TimedCommand(0.0, FootstepCommand(forward)),), _walk_time(forward, gait) + 1.0,
+    ))
+
+    turn: list[Footstep] = []
+    side = Side.LEFT
+    for i in range(9):  # a quarter circle of 1 m radius in 8 steps, then feet together
+        angle = min(i + 1, 8) * math.pi / 16
+        lateral = 1.0 - side.sign * half  # distance of this foot from the circle's centre
+        pose = Pose2D(math.sin(angle) * lateral, 1.0 - math.cos(angle) * lateral, angle)
+        turn.append(Footstep(side, pose, T, ds))
+        side = side.other
+    scenarios.append(Scenario(
+        "turn", "a quarter circle of 1 m radius to the left in 8 steps, then feet together",
+        (TimedCommand(0.0, FootstepCommand(tuple(turn))),), _walk_time(tuple(turn), gait) + 1.0,
+    ))
+
+    side_steps: list[Footstep] = []
+    y = 0.0
+    for _ in range(4):  # four times: left foot opens 0.1 m, right foot follows
+        y += 0.1
+        side_steps.append(Footstep(Side.LEFT, Pose2D(0.0, y + half), T, ds))
+        side_steps.append(Footstep(Side.RIGHT, Pose2D(0.0, y - half), T, ds))
+    scenarios.append(Scenario(
+        "side", "0.4 m to the left in four side steps of 0.1 m",
+        (TimedCommand(0.0, FootstepCommand(tuple(side_steps))),), _walk_time(tuple(side_steps), gait) + 1.0,
+    ))
+
+    in_place = tuple(
+        Footstep(s, Pose2D(0.0, s.sign * half), T, ds) for s in [Side.LEFT, Side.RIGHT] * 5
+    )
+    scenarios.append(Scenario(
+        "in-place", "10 steps in place",
+        (TimedCommand(0.0, FootstepCommand(in_place)),), _walk_time(in_place, gait) + 1.0,
+    ))
+
+    tour = (
+        TimedCommand(0.0, VelocityCommand(0.2, 0.0, 0.0)),
+        TimedCommand(5.0, VelocityCommand(0.15, 0.0, 0.2)),
+        TimedCommand(10.0, VelocityCommand(0.0, 0.05, 0.0)),
+        TimedCommand(13.0, VelocityCommand(0.0, 0.0, -0.2)),
+        TimedCommand(16.0, StopCommand()),
+    )
+    scenarios.append(Scenario(
+        "velocity-tour", "joystick walk: forward, curve left, side step, turn on the spot, stop",
+        tour, 21.0,
+    ))
+
+    posture = (
+        TimedCommand(0.0, VelocityCommand(0.15, 0.0, 0.0)),
+        TimedCommand(2.5, PostureCommand(torso_pitch=0.25, joints={"L_SHOULDER_P": -0.6, "R_SHOULDER_P": 0.4})),
+        TimedCommand(4.5, PostureCommand(joints={"L_SHOULDER_P": 0.4, "R_SHOULDER_P": -0.6, "WAIST_Y": 0.3})),
+        TimedCommand(6.5, PostureCommand(torso_pitch=0.0, joints={"L_SHOULDER_P": 0.0, "R_SHOULDER_P": 0.0, "WAIST_Y": 0.0})),
+        TimedCommand(8.5, StopCommand()),
+    )
+    scenarios.append(Scenario(
+        "posture-walk", "walking forward while bending the torso and swinging the arms and waist",
+        posture, 13.0,
+    ))
+    return {s.name: s for s in scenarios}
+
+
+# -- TOML ---------------------------------------------------------------------------------
+
+_KINDS = ("footsteps", "velocity", "posture", "stop")
+
+
+def _number(table: dict[str, Any], key: str, where: str, default: float | None = None) -> float:
+    if key not in table:
+        if default is None:
+            raise ScenarioError(f"{where}.{key}", "is missing")
+        return default
+    value = table[key]
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ScenarioError(f"{where}.{key}", f"must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ScenarioError(f"{where}.{key}", f"must be finite, got {value}")
+    return float(value)
+
+
+def _only(table: dict[str, Any], allowed: set[str], where: str) -> None:
+    for key in table:
+        if key not in allowed:
+            raise ScenarioError(f"{where}.{key}", f"unknown field (allowed: {', '.join(sorted(allowed))})")
+
+
+def _parse_command(table: Any, where: str, gait: GaitParameters) -> TimedCommand:
+    if not isinstance(table, dict):
+        raise ScenarioError(where, "must be a table")
+    kind = table.get("type")
+    if kind not in _KINDS:
+        raise ScenarioError(f"{where}.type", f"must be one of {', '.join(_KINDS)}, got {kind!r}")
+    t = _number(table, "t", where)
+    if t < 0.0:
+        raise ScenarioError(f"{where}.t", f"must not be negative, got {t}")
+    command: Command
+    if kind == "footsteps":
+        _only(table, {"t", "type", "steps"}, where)
+        steps = table.get("steps")
+        if not isinstance(steps, list):
+            raise ScenarioError(f"{where}.steps", "must be a list of tables")
+        footsteps = []
+        for i, step in enumerate(steps):
+            w = f"{where}.steps[{i}]"
+            if not isinstance(step, dict):
+                raise ScenarioError(w, "must be a table")
+            _only(step, {"side", "x", "y", "yaw", "duration", "double_support"}, w)
+            side = step.get("side")
+            if side not in ("left", "right"):
+                raise ScenarioError(f"{w}.side", f'must be "left" or "right", got {side!r}')
+            footsteps.append(Footstep(
+                Side(side),
+                Pose2D(_number(step, "x", w), _number(step, "y", w), _number(step, "yaw", w, 0.0)),
+                _number(step, "duration", w, gait.step_duration),
+                _number(step, "double_support", w, gait.double_support_duration),
+            ))
+        command = FootstepCommand(tuple(footsteps))
+    elif kind == "velocity":
+        _only(table, {"t", "type", "vx", "vy", "yaw_rate", "step_duration", "double_support"}, where)
+        command = VelocityCommand(
+            _number(table, "vx", where, 0.0), _number(table, "vy", where, 0.0),
+            _number(table, "yaw_rate", where, 0.0),
+            _number(table, "step_duration", where) if "step_duration" in table else None,
+            _number(table, "double_support", where) if "double_support" in table else None,
+        )
+    elif kind == "posture":
+        _only(table, {"t", "type", "torso_roll", "torso_pitch", "joints"}, where)
+        joints = table.get("joints", {})
+        if not isinstance(joints, dict):
+            raise ScenarioError(f"{where}.joints", "must be a table of joint = angle")
+        command = PostureCommand(
+            _number(table, "torso_roll", where) if "torso_roll" in table else None,
+            _number(table, "torso_pitch", where) if "torso_pitch" in table else None,
+            {str(k): _number(joints, k, f"{where}.joints") for k in joints},
+        )
+    else:
+        _only(table, {"t", "type"}, where)
+        command = StopCommand()
+    return TimedCommand(t, command)
+
+
+def parse_scenario(data: dict[str, Any], name: str, gait: GaitParameters | None = None,
+                   robot: RobotDescription = JVRC1) -> Scenario:
+    """A scenario from parsed TOML data; every field is validated.
+
+    Raises:
+        ScenarioError: naming the field and the problem.
+    """
+    gait = gait or GaitParameters()
+    _only(data, {"name", "description", "duration", "command"}, "scenario")
+    commands_raw = data.get("command")
+    if not isinstance(commands_raw, list) or not commands_raw:
+        raise ScenarioError("command", "a scenario needs at least one [[command]] table")
+    commands = []
+    for i, raw in enumerate(commands_raw):
+        timed = _parse_command(raw, f"command[{i}]", gait)
+        try:
+            validate_command(timed.command, robot.upper_body_limits)
+        except CommandError as exc:
+            raise ScenarioError(f"command[{i}].{exc.field}", exc.problem) from None
+        commands.append(timed)
+    times = [c.t for c in commands]
+    if times != sorted(times):
+        raise ScenarioError("command", "commands must be in time order")
+    duration = _number(data, "duration", "scenario", times[-1] + 12.0)
+    if duration <= 0.0 or duration > 3600.0:
+        raise ScenarioError("scenario.duration", f"must be in (0, 3600] s, got {duration}")
+    return Scenario(str(data.get("name", name)), str(data.get("description", "")), tuple(commands), duration)
+
+
+def load_scenario(spec: str, gait: GaitParameters | None = None, robot: RobotDescription = JVRC1) -> Scenario:
+    """A built-in scenario by name, or a TOML file by path."""
+    builtins = builtin_scenarios(gait)
+    if spec in builtins:
+        return builtins[spec]
+    path = Path(spec)
+    if not path.exists():
+        raise ScenarioError("scenario", f"{spec!r} is neither a built-in scenario ({', '.join(builtins)}) nor a file")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(str(path), f"is not valid TOML: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(str(path), f"cannot be read: {exc}") from None
+    return parse_scenario(data, path.stem, gait, robot)

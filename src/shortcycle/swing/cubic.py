@@ -1,0 +1,90 @@
+"""Cubic polynomials in time with given end positions and velocities."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Cubic:
+    """``x(t) = c0 + c1 τ + c2 τ² + c3 τ³`` with ``τ = clip(t - t0, 0, t1 - t0)``.
+
+    Coefficients may be vectors (one cubic per component). Outside [t0, t1]
+    the position holds its end value and the velocity is that of the end.
+    """
+
+    t0: float
+    t1: float
+    c: Array  # shape (4, n)
+
+    def position(self, t: Array) -> Array:
+        """Position at times ``t`` (shape (m,)) -> shape (m, n)."""
+        return evaluate_cubic(self, t, 0)
+
+    def velocity(self, t: Array) -> Array:
+        """First derivative at times ``t`` -> shape (m, n)."""
+        return evaluate_cubic(self, t, 1)
+
+    def acceleration(self, t: Array) -> Array:
+        """Second derivative at times ``t`` -> shape (m, n)."""
+        return evaluate_cubic(self, t, 2)
+
+
+def hermite_cubic(t0: float, t1: float, p0: Array, v0: Array, p1: Array, v1: Array | None = None) -> Cubic:
+    """The cubic with position ``p0``, velocity ``v0`` at ``t0`` and ``p1``, ``v1`` at ``t1``.
+
+    ``v1`` defaults to zero (touch-down without horizontal velocity).
+    """
+    p0 = np.atleast_1d(np.asarray(p0, dtype=float))
+    v0 = np.atleast_1d(np.asarray(v0, dtype=float))
+    p1 = np.atleast_1d(np.asarray(p1, dtype=float))
+    v1 = np.zeros_like(p1) if v1 is None else np.atleast_1d(np.asarray(v1, dtype=float))
+    D = t1 - t0
+    if D <= 0.0:
+        return Cubic(t0, t0, np.stack([p1, np.zeros_like(p1), np.zeros_like(p1), np.zeros_like(p1)]))
+    delta = p1 - p0
+    c2 = (3.0 * delta - (2.0 * v0 + v1) * D) / D**2
+    c3 = (-2.0 * delta + (v0 + v1) * D) / D**3
+    return Cubic(t0, t1, np.stack([p0, v0, c2, c3]))
+
+
+def evaluate_cubic(cubic: Cubic, t: Array, order: int) -> Array:
+    """Derivative of order 0, 1 or 2 of ``cubic`` at times ``t`` -> shape (m, n).
+
+    Before t0 the cubic holds its start; after t1 its end (position held,
+    velocity and acceleration zero).
+    """
+    D = cubic.t1 - cubic.t0
+    tau = np.clip(np.asarray(t, dtype=float) - cubic.t0, 0.0, max(D, 0.0))[:, None]
+    c0, c1, c2, c3 = cubic.c
+    inside = ((np.asarray(t) >= cubic.t0) & (np.asarray(t) <= cubic.t1))[:, None]
+    if order == 0:
+        return c0 + tau * (c1 + tau * (c2 + tau * c3))
+    if order == 1:
+        return np.where(inside, c1 + tau * (2.0 * c2 + 3.0 * tau * c3), 0.0)
+    if order == 2:
+        return np.where(inside, 2.0 * c2 + 6.0 * tau * c3, 0.0)
+    raise ValueError(f"order must be 0, 1 or 2, got {order}")
+
+
+def cubic_peaks(cubic: Cubic) -> tuple[Array, Array]:
+    """Largest |velocity| and |acceleration| of each component over [t0, t1].
+
+    The velocity of a cubic is a parabola (extremum at its vertex or the ends);
+    the acceleration is linear (extremum at an end).
+    """
+    D = max(cubic.t1 - cubic.t0, 0.0)
+    _, c1, c2, c3 = cubic.c
+    candidates = [np.zeros_like(c1), np.full_like(c1, D)]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vertex = np.where(c3 != 0.0, -c2 / (3.0 * c3), 0.0)
+    candidates.append(np.clip(vertex, 0.0, D))
+    tau = np.stack(candidates)
+    v = np.abs(c1 + tau * (2.0 * c2 + 3.0 * tau * c3)).max(axis=0)
+    a = np.maximum(np.abs(2.0 * c2), np.abs(2.0 * c2 + 6.0 * D * c3))
+    return v, a

@@ -1,0 +1,71 @@
+"""The free foot during one step: height profile and horizontal plan (spec Sec. 5)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from shortcycle.swing.cubic import Cubic, evaluate_cubic, hermite_cubic
+
+Array = NDArray[np.float64]
+
+
+def swing_height(t: Array, t_lift: float, t_land: float, height: float) -> tuple[Array, Array, Array]:
+    """Sole height during the swing: two cubics, up then down, zero velocity at the ends.
+
+    Args:
+        t: Times [s], shape (m,).
+        t_lift: Lift-off time [s].
+        t_land: Touch-down time [s].
+        height: Peak height at mid-swing [m].
+
+    Returns:
+        Height [m], vertical velocity [m/s] and acceleration [m/s²], each shape (m,).
+    """
+    t_mid = 0.5 * (t_lift + t_land)
+    up = hermite_cubic(t_lift, t_mid, np.zeros(1), np.zeros(1), np.array([height]))
+    down = hermite_cubic(t_mid, t_land, np.array([height]), np.zeros(1), np.zeros(1))
+    rising = t < t_mid
+    out = []
+    for order in range(3):
+        value = np.where(rising, evaluate_cubic(up, t, order)[:, 0], evaluate_cubic(down, t, order)[:, 0])
+        out.append(np.where((t <= t_lift) | (t >= t_land), 0.0, value))
+    return out[0], out[1], out[2]
+
+
+@dataclass(frozen=True)
+class SwingPlan:
+    """Horizontal motion (x, y, yaw) of the free foot in the world frame.
+
+    A cubic from the state at ``cubic.t0`` to the landing at ``cubic.t1 = te``
+    with zero end velocity. Before the swing it starts at rest at ``ts``; a
+    replan during the swing starts from the current position and velocity.
+    """
+
+    cubic: Cubic
+
+    @staticmethod
+    def pre_swing(ts: float, te: float, start: Array, target: Array) -> SwingPlan:
+        """Design before the swing: rest at ``ts`` to rest at ``te`` (x [m], y [m], yaw [rad])."""
+        return SwingPlan(hermite_cubic(ts, te, start, np.zeros(3), target))
+
+    @staticmethod
+    def replan(t: float, te: float, position: Array, velocity: Array, target: Array) -> SwingPlan:
+        """Replan at time ``t`` from the current state to ``target`` at ``te`` (spec Sec. 5)."""
+        return SwingPlan(hermite_cubic(t, te, position, velocity, target))
+
+    @property
+    def target(self) -> Array:
+        """Landing (x, y, yaw) of this plan."""
+        c = self.cubic
+        return np.asarray(evaluate_cubic(c, np.array([c.t1]), 0)[0])
+
+    def position(self, t: Array) -> Array:
+        """(x, y, yaw) at times ``t`` -> shape (m, 3)."""
+        return evaluate_cubic(self.cubic, t, 0)
+
+    def velocity(self, t: Array) -> Array:
+        """Velocity of (x, y, yaw) at times ``t`` -> shape (m, 3)."""
+        return evaluate_cubic(self.cubic, t, 1)
