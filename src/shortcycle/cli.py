@@ -25,11 +25,23 @@ def _cmd_gains(args: argparse.Namespace) -> int:
     table = load_gain_table(params, progress=not args.json)
     gains = table.lookup(args.zh, n)
     if args.json:
-        print(json.dumps({"zh": gains.zh, "dt": gains.dt, "r1": gains.r1, "r2": gains.r2,
-                          "Gx": gains.Gx.tolist(), "Gp": gains.Gp.tolist()}))
+        print(
+            json.dumps(
+                {
+                    "zh": gains.zh,
+                    "dt": gains.dt,
+                    "r1": gains.r1,
+                    "r2": gains.r2,
+                    "Gx": gains.Gx.tolist(),
+                    "Gp": gains.Gp.tolist(),
+                }
+            )
+        )
         return 0
-    print(f"Preview gains for zh = {gains.zh:.3f} m (T = {gains.dt} s, R1 = {gains.r1:g}, R2 = {gains.r2:g}, "
-          f"g = {gains.gravity} m/s², N = {gains.n_preview})")
+    print(
+        f"Preview gains for zh = {gains.zh:.3f} m (T = {gains.dt} s, R1 = {gains.r1:g}, R2 = {gains.r2:g}, "
+        f"g = {gains.gravity} m/s², N = {gains.n_preview})"
+    )
     print("  Gx (ZMP error, Δq, Δq̇, Δq̈):")
     print("    " + "  ".join(f"{v:.6g}" for v in gains.Gx))
     print("  Gp(j), j = 1..N:")
@@ -52,9 +64,11 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     run = run_plan(scenario, progress=True)
     summary = write_plan(run, Path(args.out))
     err = summary["zmp_cart_error_m"]
-    print(f"{scenario.name}: {summary['cycles']} cycles, {summary['steps']} steps, "
-          f"{summary['distance_m']:.2f} m; cart-table ZMP error max {1e3 * err['max_norm']:.1f} mm; "
-          f"generation median {summary['generation_ms']['median']:.3f} ms")
+    print(
+        f"{scenario.name}: {summary['cycles']} cycles, {summary['steps']} steps, "
+        f"{summary['distance_m']:.2f} m; cart-table ZMP error max {1e3 * err['max_norm']:.1f} mm; "
+        f"generation median {summary['generation_ms']['median']:.3f} ms"
+    )
     print(f"wrote {args.out}/pattern.csv, summary.json, pattern.png")
     return 0
 
@@ -71,7 +85,9 @@ def build_parser() -> argparse.ArgumentParser:
     gains.set_defaults(func=_cmd_gains)
 
     plan = sub.add_parser("plan", help="run the generator alone (no physics) through a scenario")
-    plan.add_argument("scenario", nargs="?", default="forward", help="built-in name or TOML file (default: forward)")
+    plan.add_argument(
+        "scenario", nargs="?", default="forward", help="built-in name or TOML file (default: forward)"
+    )
     plan.add_argument("--out", default="out/plan", help="output directory (default: out/plan)")
     plan.add_argument("--list", action="store_true", help="list the built-in scenarios")
     plan.set_defaults(func=_cmd_plan)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import time
 from dataclasses import asdict, dataclass
@@ -42,8 +43,11 @@ class PlanRun:
 
 
 def run_plan(
-    scenario: Scenario, params: Parameters | None = None, robot: RobotDescription = JVRC1,
-    progress: bool = False, generator: PatternGenerator | None = None,
+    scenario: Scenario,
+    params: Parameters | None = None,
+    robot: RobotDescription = JVRC1,
+    progress: bool = False,
+    generator: PatternGenerator | None = None,
 ) -> PlanRun:
     """Run ``scenario``: send each command at its time and generate until its end."""
     gen = generator or PatternGenerator(params, robot)
@@ -71,10 +75,14 @@ def plan_summary(run: PlanRun) -> dict[str, Any]:
     com = pattern.stack("com")
     error = pattern.stack("zmp_cart") - pattern.stack("zmp_ref")
     phases = [p for s in pattern.segments for p in s.phase]
-    n_single = sum(1 for a, b in zip(phases, phases[1:], strict=False) if a != b and b in ("LS", "RS"))
+    n_single = sum(1 for a, b in itertools.pairwise(phases) if a != b and b in ("LS", "RS"))
     return {
-        "scenario": {"name": run.scenario.name, "description": run.scenario.description,
-                     "duration_s": run.scenario.duration, "commands": len(run.scenario.commands)},
+        "scenario": {
+            "name": run.scenario.name,
+            "description": run.scenario.description,
+            "duration_s": run.scenario.duration,
+            "commands": len(run.scenario.commands),
+        },
         "parameters": asdict(run.params),
         "samples": len(pattern),
         "cycles": len(pattern.segments),
@@ -82,12 +90,17 @@ def plan_summary(run: PlanRun) -> dict[str, Any]:
         "distance_m": float(np.linalg.norm(com[-1, :2] - com[0, :2])),
         "com_final_m": com[-1].tolist(),
         "zmp_cart_error_m": {
-            "max_x": float(np.abs(error[:, 0]).max()), "max_y": float(np.abs(error[:, 1]).max()),
-            "rms_x": float(np.sqrt(np.mean(error[:, 0] ** 2))), "rms_y": float(np.sqrt(np.mean(error[:, 1] ** 2))),
+            "max_x": float(np.abs(error[:, 0]).max()),
+            "max_y": float(np.abs(error[:, 1]).max()),
+            "rms_x": float(np.sqrt(np.mean(error[:, 0] ** 2))),
+            "rms_y": float(np.sqrt(np.mean(error[:, 1] ** 2))),
             "max_norm": float(np.linalg.norm(error, axis=1).max()),
         },
-        "generation_ms": {"median": float(np.median(run.cycle_ms)), "p99": float(np.percentile(run.cycle_ms, 99)),
-                          "max": float(run.cycle_ms.max())},
+        "generation_ms": {
+            "median": float(np.median(run.cycle_ms)),
+            "p99": float(np.percentile(run.cycle_ms, 99)),
+            "max": float(run.cycle_ms.max()),
+        },
         "events": [asdict(e) for e in run.events],
     }
 
@@ -100,5 +113,7 @@ def write_plan(run: PlanRun, out: Path) -> dict[str, Any]:
     write_csv(out / "pattern.csv", run.pattern.columns())
     summary = plan_summary(run)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    plot_pattern(run.pattern.columns(), out / "pattern.png", title=f"{run.scenario.name}: {run.scenario.description}")
+    plot_pattern(
+        run.pattern.columns(), out / "pattern.png", title=f"{run.scenario.name}: {run.scenario.description}"
+    )
     return summary

@@ -82,7 +82,11 @@ class Scenario:
 
 
 def straight_footsteps(
-    n_steps: int, length: float, gait: GaitParameters, first: Side = Side.LEFT, x0: float = 0.0,
+    n_steps: int,
+    length: float,
+    gait: GaitParameters,
+    first: Side = Side.LEFT,
+    x0: float = 0.0,
 ) -> tuple[Footstep, ...]:
     """``n_steps`` steps along x, each landing ``length`` [m] ahead of the other foot
     (negative: backwards), then a closing step that puts the feet side by side."""
@@ -92,7 +96,9 @@ def straight_footsteps(
     x = x0
     for i in range(n_steps + 1):
         x = x0 + length * min(i + 1, n_steps)
-        steps.append(Footstep(side, Pose2D(x, side.sign * half), gait.step_duration, gait.double_support_duration))
+        steps.append(
+            Footstep(side, Pose2D(x, side.sign * half), gait.step_duration, gait.double_support_duration)
+        )
         side = side.other
     return tuple(steps)
 
@@ -109,10 +115,14 @@ def builtin_scenarios(gait: GaitParameters | None = None) -> dict[str, Scenario]
     scenarios: list[Scenario] = []
 
     forward = straight_footsteps(10, 0.2, gait)
-    scenarios.append(Scenario(
-        "forward", "10 steps of 0.2 m forward (0.8 s per step, 0.1 s double support), then feet together",
-        (TimedCommand(0.0, FootstepCommand(forward)),), _walk_time(forward, gait) + 1.0,
-    ))
+    scenarios.append(
+        Scenario(
+            "forward",
+            "10 steps of 0.2 m forward (0.8 s per step, 0.1 s double support), then feet together",
+            (TimedCommand(0.0, FootstepCommand(forward)),),
+            _walk_time(forward, gait) + 1.0,
+        )
+    )
 
     turn: list[Footstep] = []
     side = Side.LEFT
@@ -122,10 +132,14 @@ def builtin_scenarios(gait: GaitParameters | None = None) -> dict[str, Scenario]
         pose = Pose2D(math.sin(angle) * lateral, 1.0 - math.cos(angle) * lateral, angle)
         turn.append(Footstep(side, pose, T, ds))
         side = side.other
-    scenarios.append(Scenario(
-        "turn", "a quarter circle of 1 m radius to the left in 8 steps, then feet together",
-        (TimedCommand(0.0, FootstepCommand(tuple(turn))),), _walk_time(tuple(turn), gait) + 1.0,
-    ))
+    scenarios.append(
+        Scenario(
+            "turn",
+            "a quarter circle of 1 m radius to the left in 8 steps, then feet together",
+            (TimedCommand(0.0, FootstepCommand(tuple(turn))),),
+            _walk_time(tuple(turn), gait) + 1.0,
+        )
+    )
 
     side_steps: list[Footstep] = []
     y = 0.0
@@ -133,18 +147,24 @@ def builtin_scenarios(gait: GaitParameters | None = None) -> dict[str, Scenario]
         y += 0.1
         side_steps.append(Footstep(Side.LEFT, Pose2D(0.0, y + half), T, ds))
         side_steps.append(Footstep(Side.RIGHT, Pose2D(0.0, y - half), T, ds))
-    scenarios.append(Scenario(
-        "side", "0.4 m to the left in four side steps of 0.1 m",
-        (TimedCommand(0.0, FootstepCommand(tuple(side_steps))),), _walk_time(tuple(side_steps), gait) + 1.0,
-    ))
-
-    in_place = tuple(
-        Footstep(s, Pose2D(0.0, s.sign * half), T, ds) for s in [Side.LEFT, Side.RIGHT] * 5
+    scenarios.append(
+        Scenario(
+            "side",
+            "0.4 m to the left in four side steps of 0.1 m",
+            (TimedCommand(0.0, FootstepCommand(tuple(side_steps))),),
+            _walk_time(tuple(side_steps), gait) + 1.0,
+        )
     )
-    scenarios.append(Scenario(
-        "in-place", "10 steps in place",
-        (TimedCommand(0.0, FootstepCommand(in_place)),), _walk_time(in_place, gait) + 1.0,
-    ))
+
+    in_place = tuple(Footstep(s, Pose2D(0.0, s.sign * half), T, ds) for s in [Side.LEFT, Side.RIGHT] * 5)
+    scenarios.append(
+        Scenario(
+            "in-place",
+            "10 steps in place",
+            (TimedCommand(0.0, FootstepCommand(in_place)),),
+            _walk_time(in_place, gait) + 1.0,
+        )
+    )
 
     tour = (
         TimedCommand(0.0, VelocityCommand(0.2, 0.0, 0.0)),
@@ -153,22 +173,37 @@ def builtin_scenarios(gait: GaitParameters | None = None) -> dict[str, Scenario]
         TimedCommand(13.0, VelocityCommand(0.0, 0.0, -0.2)),
         TimedCommand(16.0, StopCommand()),
     )
-    scenarios.append(Scenario(
-        "velocity-tour", "joystick walk: forward, curve left, side step, turn on the spot, stop",
-        tour, 21.0,
-    ))
+    scenarios.append(
+        Scenario(
+            "velocity-tour",
+            "joystick walk: forward, curve left, side step, turn on the spot, stop",
+            tour,
+            21.0,
+        )
+    )
 
     posture = (
         TimedCommand(0.0, VelocityCommand(0.15, 0.0, 0.0)),
-        TimedCommand(2.5, PostureCommand(torso_pitch=0.25, joints={"L_SHOULDER_P": -0.6, "R_SHOULDER_P": 0.4})),
+        TimedCommand(
+            2.5, PostureCommand(torso_pitch=0.25, joints={"L_SHOULDER_P": -0.6, "R_SHOULDER_P": 0.4})
+        ),
         TimedCommand(4.5, PostureCommand(joints={"L_SHOULDER_P": 0.4, "R_SHOULDER_P": -0.6, "WAIST_Y": 0.3})),
-        TimedCommand(6.5, PostureCommand(torso_pitch=0.0, joints={"L_SHOULDER_P": 0.0, "R_SHOULDER_P": 0.0, "WAIST_Y": 0.0})),
+        TimedCommand(
+            6.5,
+            PostureCommand(
+                torso_pitch=0.0, joints={"L_SHOULDER_P": 0.0, "R_SHOULDER_P": 0.0, "WAIST_Y": 0.0}
+            ),
+        ),
         TimedCommand(8.5, StopCommand()),
     )
-    scenarios.append(Scenario(
-        "posture-walk", "walking forward while bending the torso and swinging the arms and waist",
-        posture, 13.0,
-    ))
+    scenarios.append(
+        Scenario(
+            "posture-walk",
+            "walking forward while bending the torso and swinging the arms and waist",
+            posture,
+            13.0,
+        )
+    )
     return {s.name: s for s in scenarios}
 
 
@@ -220,17 +255,20 @@ def _parse_command(table: Any, where: str, gait: GaitParameters) -> TimedCommand
             side = step.get("side")
             if side not in ("left", "right"):
                 raise ScenarioError(f"{w}.side", f'must be "left" or "right", got {side!r}')
-            footsteps.append(Footstep(
-                Side(side),
-                Pose2D(_number(step, "x", w), _number(step, "y", w), _number(step, "yaw", w, 0.0)),
-                _number(step, "duration", w, gait.step_duration),
-                _number(step, "double_support", w, gait.double_support_duration),
-            ))
+            footsteps.append(
+                Footstep(
+                    Side(side),
+                    Pose2D(_number(step, "x", w), _number(step, "y", w), _number(step, "yaw", w, 0.0)),
+                    _number(step, "duration", w, gait.step_duration),
+                    _number(step, "double_support", w, gait.double_support_duration),
+                )
+            )
         command = FootstepCommand(tuple(footsteps))
     elif kind == "velocity":
         _only(table, {"t", "type", "vx", "vy", "yaw_rate", "step_duration", "double_support"}, where)
         command = VelocityCommand(
-            _number(table, "vx", where, 0.0), _number(table, "vy", where, 0.0),
+            _number(table, "vx", where, 0.0),
+            _number(table, "vy", where, 0.0),
             _number(table, "yaw_rate", where, 0.0),
             _number(table, "step_duration", where) if "step_duration" in table else None,
             _number(table, "double_support", where) if "double_support" in table else None,
@@ -251,8 +289,9 @@ def _parse_command(table: Any, where: str, gait: GaitParameters) -> TimedCommand
     return TimedCommand(t, command)
 
 
-def parse_scenario(data: dict[str, Any], name: str, gait: GaitParameters | None = None,
-                   robot: RobotDescription = JVRC1) -> Scenario:
+def parse_scenario(
+    data: dict[str, Any], name: str, gait: GaitParameters | None = None, robot: RobotDescription = JVRC1
+) -> Scenario:
     """A scenario from parsed TOML data; every field is validated.
 
     Raises:
@@ -269,7 +308,8 @@ def parse_scenario(data: dict[str, Any], name: str, gait: GaitParameters | None 
         try:
             validate_command(timed.command, robot.upper_body_limits)
         except CommandError as exc:
-            raise ScenarioError(f"command[{i}].{exc.field}", exc.problem) from None
+            field = exc.field.replace("footsteps[", "steps[", 1)  # the TOML name of the list
+            raise ScenarioError(f"command[{i}].{field}", exc.problem) from None
         commands.append(timed)
     times = [c.t for c in commands]
     if times != sorted(times):
@@ -287,7 +327,9 @@ def load_scenario(spec: str, gait: GaitParameters | None = None, robot: RobotDes
         return builtins[spec]
     path = Path(spec)
     if not path.exists():
-        raise ScenarioError("scenario", f"{spec!r} is neither a built-in scenario ({', '.join(builtins)}) nor a file")
+        raise ScenarioError(
+            "scenario", f"{spec!r} is neither a built-in scenario ({', '.join(builtins)}) nor a file"
+        )
     try:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:

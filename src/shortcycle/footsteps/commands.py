@@ -109,7 +109,9 @@ def check_double_support(name: str, value: float, duration: float) -> float:
     value = check_finite(name, value)
     if not 0.0 < value <= duration - MIN_SINGLE_SUPPORT:
         raise CommandError(
-            name, f"must be in (0, duration - {MIN_SINGLE_SUPPORT}] = (0, {duration - MIN_SINGLE_SUPPORT:.3f}] s, got {value} s"
+            name,
+            f"must be in (0, {duration - MIN_SINGLE_SUPPORT:.3f}] s "
+            f"(at least {MIN_SINGLE_SUPPORT} s of single support), got {value} s",
         )
     return value
 
@@ -162,6 +164,8 @@ def validate_command(command: object, upper_joints: Mapping[str, tuple[float, fl
             target = check_finite(f"joints.{joint}", value)
             lower, upper = upper_joints[joint]
             if not lower <= target <= upper:
-                raise CommandError(f"joints.{joint}", f"{target} rad is outside the limits [{lower}, {upper}]")
+                raise CommandError(
+                    f"joints.{joint}", f"{target} rad is outside the limits [{lower}, {upper}]"
+                )
     elif not isinstance(command, StopCommand):
         raise CommandError("command", f"unknown command type {type(command).__name__}")

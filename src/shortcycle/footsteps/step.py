@@ -103,8 +103,18 @@ class Step:
         target = unwrap_target(swing_start, target)
         plan = SwingPlan.pre_swing(ts, te, pose_vector(swing_start), pose_vector(target))
         return Step(
-            swing_side, t_begin, first_double_support, single_support, last_double_support,
-            support, swing_start, target, plan, ts, te, zmp_hold,
+            swing_side,
+            t_begin,
+            first_double_support,
+            single_support,
+            last_double_support,
+            support,
+            swing_start,
+            target,
+            plan,
+            ts,
+            te,
+            zmp_hold,
         )
 
     def with_target(self, target: Pose2D, t_now: float) -> Step:

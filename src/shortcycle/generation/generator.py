@@ -16,6 +16,7 @@ and returns the next 20 ms as an immutable :class:`Segment`.
 
 from __future__ import annotations
 
+import copy
 import logging
 import math
 from dataclasses import dataclass
@@ -111,7 +112,9 @@ class PatternGenerator:
         self.main = PreviewController(self.table, self.n_generate, p.n_main)
         self.upper = UpperLayer(g)
         half = 0.5 * g.foot_spacing
-        self.feet: dict[Side, Pose2D] = dict(feet or {Side.LEFT: Pose2D(0.0, half), Side.RIGHT: Pose2D(0.0, -half)})
+        self.feet: dict[Side, Pose2D] = dict(
+            feet or {Side.LEFT: Pose2D(0.0, half), Side.RIGHT: Pose2D(0.0, -half)}
+        )
         self.committed: tuple[Item, ...] = ()
         self.t = 0.0
         self.cycles = 0
@@ -125,7 +128,13 @@ class PatternGenerator:
         self.events: list[GeneratorEvent] = []
         self.last_references: CycleReferences | None = None
         self.last_main: PreviewResult | None = None
-        self._t_samples = p.dt * np.arange(self.main.n_reference)
+        self._t_samples: Array = np.asarray(p.dt * np.arange(self.main.n_reference), dtype=np.float64)
+
+    def fork(self) -> PatternGenerator:
+        """An independent copy for what-if planning; shares the immutable parts
+        (gain table, robot description, preview response matrices)."""
+        shared = (self.table, self.robot, self._upper_limits, self.main, self.params)
+        return copy.deepcopy(self, memo={id(x): x for x in shared})
 
     # -- commands ---------------------------------------------------------------------------
 
@@ -218,7 +227,9 @@ class PatternGenerator:
             xy_start=g.swing_xy_start,
             xy_end=g.swing_xy_end,
         )
-        return CycleReferences(t=t_ref[: self.n_generate + 1], items=items, zmp_ref=zmp_reference(items, t_ref))
+        return CycleReferences(
+            t=t_ref[: self.n_generate + 1], items=items, zmp_ref=zmp_reference(items, t_ref)
+        )
 
     def _commit(self, items: tuple[Item, ...], t_limit: float) -> None:
         """Items that begin inside the emitted segment are fixed from now on."""

@@ -52,7 +52,9 @@ def riccati_solution(zh: float, dt: float, r1: float, r2: float, g: float) -> Ar
     return np.asarray(scipy.linalg.solve_discrete_are(A_t, B_t, Q, R), dtype=float)
 
 
-def gains_from_riccati(P: Array, zh: float, dt: float, r2: float, g: float, n_preview: int) -> tuple[Array, Array]:
+def gains_from_riccati(
+    P: Array, zh: float, dt: float, r2: float, g: float, n_preview: int
+) -> tuple[Array, Array]:
     """Gx and Gp(1..N) from the Riccati solution P (eq. 8).
 
     ``Gx = (R2 + B̃ᵀPB̃)⁻¹ B̃ᵀ P Ã`` and

@@ -76,16 +76,25 @@ class GainTable:
             raise ValueError(f"n_preview must be in 1..{self.Gp.shape[1]}, got {n}")
         p = self.params
         return PreviewGains(
-            zh=float(self.zh[i]), dt=p.dt, r1=p.r1, r2=p.r2, gravity=p.gravity,
-            Gx=self.Gx[i], Gp=self.Gp[i, :n],
+            zh=float(self.zh[i]),
+            dt=p.dt,
+            r1=p.r1,
+            r2=p.r2,
+            gravity=p.gravity,
+            Gx=self.Gx[i],
+            Gp=self.Gp[i, :n],
         )
 
 
 def table_key(params: PreviewParameters) -> str:
     """Hash of everything the table depends on; names the cache file."""
     fields = {
-        "version": _FORMAT_VERSION, "dt": params.dt, "g": params.gravity, "r1": params.r1,
-        "r2": params.r2, "n": max(params.n_main, params.n_correction),
+        "version": _FORMAT_VERSION,
+        "dt": params.dt,
+        "g": params.gravity,
+        "r1": params.r1,
+        "r2": params.r2,
+        "n": max(params.n_main, params.n_correction),
         "zh": [params.zh_min, params.zh_max, params.zh_step],
     }
     return hashlib.sha256(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:16]
@@ -94,7 +103,7 @@ def table_key(params: PreviewParameters) -> str:
 def build_gain_table(params: PreviewParameters, progress: bool = True) -> GainTable:
     """Solve the DARE for every CoM height of the grid (about one second)."""
     m = round((params.zh_max - params.zh_min) / params.zh_step) + 1
-    zh = params.zh_min + params.zh_step * np.arange(m)
+    zh = np.asarray(params.zh_min + params.zh_step * np.arange(m), dtype=np.float64)
     n = max(params.n_main, params.n_correction)
     Gx = np.empty((m, 4))
     Gp = np.empty((m, n))

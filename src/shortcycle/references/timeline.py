@@ -43,7 +43,7 @@ class Rest:
 
     @property
     def kind(self) -> str:
-        """"stop" or "stand"."""
+        """ "stop" or "stand"."""
         return "stop" if self.is_stop else "stand"
 
 
@@ -56,13 +56,18 @@ FootstepSource = Callable[[int, dict[Side, Pose2D], Side | None], Footstep | Non
 
 
 def item_kind(item: Item) -> str:
-    """"step", "stop" or "stand"."""
-    return "step" if isinstance(item, Step) else item.kind  # type: ignore[union-attr]
+    """The kind of a timeline item: "step", "stop" or "stand"."""
+    return "step" if isinstance(item, Step) else item.kind
 
 
 def step_from_footstep(
-    footstep: Footstep, t_begin: float, feet: dict[Side, Pose2D], walking: bool,
-    start_duration: float, xy_start: float, xy_end: float,
+    footstep: Footstep,
+    t_begin: float,
+    feet: dict[Side, Pose2D],
+    walking: bool,
+    start_duration: float,
+    xy_start: float,
+    xy_end: float,
 ) -> Step:
     """The step that takes ``footstep``, starting at ``t_begin`` [s].
 

@@ -68,7 +68,10 @@ class RobotDescription:
         limits = {}
         for jid in range(1, model.njoints):
             i = model.idx_qs[jid]
-            limits[model.names[jid]] = (float(model.lowerPositionLimit[i]), float(model.upperPositionLimit[i]))
+            limits[model.names[jid]] = (
+                float(model.lowerPositionLimit[i]),
+                float(model.upperPositionLimit[i]),
+            )
         return MappingProxyType(limits)
 
     @property
@@ -100,17 +103,23 @@ JVRC1 = RobotDescription(
     name="JVRC-1",
     urdf=_jvrc1_urdf,
     base_frame="PELVIS_S",
-    leg_joints=MappingProxyType({
-        Side.LEFT: ("L_HIP_P", "L_HIP_R", "L_HIP_Y", "L_KNEE", "L_ANKLE_R", "L_ANKLE_P"),
-        Side.RIGHT: ("R_HIP_P", "R_HIP_R", "R_HIP_Y", "R_KNEE", "R_ANKLE_R", "R_ANKLE_P"),
-    }),
+    leg_joints=MappingProxyType(
+        {
+            Side.LEFT: ("L_HIP_P", "L_HIP_R", "L_HIP_Y", "L_KNEE", "L_ANKLE_R", "L_ANKLE_P"),
+            Side.RIGHT: ("R_HIP_P", "R_HIP_R", "R_HIP_Y", "R_KNEE", "R_ANKLE_R", "R_ANKLE_P"),
+        }
+    ),
     ankle_frames=MappingProxyType({Side.LEFT: "l_ankle", Side.RIGHT: "r_ankle"}),
     sole_offset=(0.038, 0.0, -0.1077),
     sole_half_size=(0.099, 0.042),
     hip_width=0.192,
     pelvis_height=0.78,
-    nominal_joints=MappingProxyType({
-        "L_SHOULDER_R": 0.15, "R_SHOULDER_R": -0.15,
-        "L_ELBOW_P": -0.5, "R_ELBOW_P": -0.5,
-    }),
+    nominal_joints=MappingProxyType(
+        {
+            "L_SHOULDER_R": 0.15,
+            "R_SHOULDER_R": -0.15,
+            "L_ELBOW_P": -0.5,
+            "R_ELBOW_P": -0.5,
+        }
+    ),
 )
