@@ -9,9 +9,13 @@ cheaply every cycle. Each cycle:
 (c)(d) takes the CoM start state at the connection time t0 (the previous
     pattern's state, or the robot's posture at rest when motion starts);
 (e) runs preview control for s + tp2 = 0.72 s;
-(f)-(i) hands the result to the whole-body correction stage when a robot
-    model is attached (see :class:`Correction`);
+(f)-(i) checks the generated motion with the multibody model and corrects
+    the torso (:mod:`shortcycle.generation.whole_body_stage`);
 and returns the next 20 ms as an immutable :class:`Segment`.
+
+Without a whole-body model (``whole_body=False``) steps (c)(d) take the
+previous cart-table state and (f)-(i) are skipped: the pattern of the
+cart-table model alone.
 """
 
 from __future__ import annotations
@@ -19,8 +23,8 @@ from __future__ import annotations
 import copy
 import logging
 import math
+import time
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,6 +41,12 @@ from shortcycle.footsteps.footstep import Pose2D, Side
 from shortcycle.footsteps.step import Step
 from shortcycle.generation.segment import CoMState, Segment
 from shortcycle.generation.upper_layer import UpperLayer
+from shortcycle.generation.whole_body_stage import (
+    COM_DIFFERENCE_STEP,
+    BodyReferences,
+    WholeBodyResult,
+    WholeBodyStage,
+)
 from shortcycle.parameters import Parameters
 from shortcycle.preview.controller import PreviewController, PreviewResult
 from shortcycle.preview.table import GainTable, load_gain_table
@@ -45,6 +55,8 @@ from shortcycle.references.posture import FIRST_JOINT, TORSO_PITCH, TORSO_ROLL, 
 from shortcycle.references.timeline import Item, design_timeline
 from shortcycle.references.zmp import zmp_reference
 from shortcycle.robot.description import JVRC1, RobotDescription
+from shortcycle.robot.model import RobotModel
+from shortcycle.robot.whole_body import WholeBody
 
 Array = NDArray[np.float64]
 log = logging.getLogger("shortcycle")
@@ -80,10 +92,20 @@ class CycleReferences:
     zmp_ref: Array
 
 
-class Correction(Protocol):
-    """Steps (f)-(i) of Fig. 3: whole-body check and correction of the main pass."""
+SECTIONS = ("a", "b", "cd", "e", "f", "g", "h", "i")
 
-    def correct(self, references: CycleReferences, main: PreviewResult) -> None: ...
+
+class Stopwatch:
+    """Wall time of the sections of one cycle [ms]."""
+
+    def __init__(self) -> None:
+        self.laps: dict[str, float] = {}
+        self._last = time.perf_counter()
+
+    def __call__(self, name: str) -> None:
+        now = time.perf_counter()
+        self.laps[name] = 1e3 * (now - self._last)
+        self._last = now
 
 
 class PatternGenerator:
@@ -94,6 +116,9 @@ class PatternGenerator:
         robot: Robot description (names, geometry).
         table: Preview gain table; loaded from the cache (built if missing) by default.
         feet: Initial sole poses, world frame; default side by side around the origin.
+        whole_body: Check and correct the pattern with the multibody model (Fig. 3 c-i).
+        correction: Apply the correction (g)-(h); when False the multibody ZMP of
+            the uncorrected pattern is still computed and reported.
     """
 
     def __init__(
@@ -102,6 +127,8 @@ class PatternGenerator:
         robot: RobotDescription = JVRC1,
         table: GainTable | None = None,
         feet: dict[Side, Pose2D] | None = None,
+        whole_body: bool = True,
+        correction: bool = True,
     ) -> None:
         self.params = params or Parameters()
         self.robot = robot
@@ -124,6 +151,15 @@ class PatternGenerator:
         self._upper_limits = robot.upper_body_limits
         self._upper_index = {name: i for i, name in enumerate(robot.upper_body_joints)}
         self.posture = PostureReference.hold(np.concatenate([[0.0, 0.0], robot.nominal_upper_body()]))
+        self.timings: dict[str, float] = {}
+        self.stage: WholeBodyStage | None = None
+        if whole_body:
+            self.robot_model = RobotModel(robot)
+            body = WholeBody(self.robot_model)
+            self.stage = WholeBodyStage(body, self.table, p.dt, self.n_segment, p.n_correction, correction)
+            com = self.stage.initialise(self._body_references(0.0, np.zeros(1)), np.array([mid.x, mid.y]))
+            self.com_state = CoMState.at_rest(float(com[0]), float(com[1]))
+            self.com_height = float(com[2])
         self._incoming: list[FootstepCommand | VelocityCommand | StopCommand | PostureCommand] = []
         self.events: list[GeneratorEvent] = []
         self.last_references: CycleReferences | None = None
@@ -133,7 +169,9 @@ class PatternGenerator:
     def fork(self) -> PatternGenerator:
         """An independent copy for what-if planning; shares the immutable parts
         (gain table, robot description, preview response matrices)."""
-        shared = (self.table, self.robot, self._upper_limits, self.main, self.params)
+        shared: tuple[object, ...] = (self.table, self.robot, self._upper_limits, self.main, self.params)
+        if self.stage is not None:
+            shared += (self.robot_model, self.stage.body, self.stage.correction)
         return copy.deepcopy(self, memo={id(x): x for x in shared})
 
     # -- commands ---------------------------------------------------------------------------
@@ -163,20 +201,39 @@ class PatternGenerator:
         """Generate the next cycle's segment and advance by one cycle."""
         p, g = self.params.preview, self.params.gait
         t0 = self.t
+        lap = Stopwatch()
         # (a) commands
         self._retire(t0)
         self._take_commands(t0)
+        lap("a")
         # (b) references
         references = self._design(t0)
-        # (c)(d) start state, (e) preview control
+        body_refs = None
+        if self.stage is not None:
+            body_refs = self._body_references(t0, references.t, references.items)
+        lap("b")
+        # (c)(d) start state from the whole body at the connection time
+        if self.stage is not None and body_refs is not None:
+            start, self.com_height = self.stage.start_state(body_refs)
+            self.com_state = CoMState(q=start.q, u_prev=self.com_state.u_prev)
+        lap("cd")
+        # (e) preview control for s + tp2
         main = self.main.run(self.com_height, self.com_state.q, self.com_state.u_prev, references.zmp_ref)
+        lap("e")
+        # (f)-(i) whole-body check and correction
+        whole = None
+        if self.stage is not None and body_refs is not None:
+            whole = self.stage.run(body_refs, references.zmp_ref, main, self.com_height, lap)
+            if whole.clamped:
+                self._report("unreachable", "a leg pose was out of reach or at a joint limit; clamped")
         self.last_references, self.last_main = references, main
-        segment = self._segment(t0, references, main)
+        segment = self._segment(t0, references, main, whole)
         n = self.n_segment
         self.com_state = CoMState(q=main.q[n].copy(), u_prev=main.u[n - 1].copy())
         self._commit(references.items, t0 + g.cycle - 0.5 * p.dt)
         self.t = round((t0 + g.cycle) / p.dt) * p.dt
         self.cycles += 1
+        self.timings = lap.laps
         return segment
 
     def _retire(self, t0: float) -> None:
@@ -231,6 +288,15 @@ class PatternGenerator:
             t=t_ref[: self.n_generate + 1], items=items, zmp_ref=zmp_reference(items, t_ref)
         )
 
+    def _body_references(self, t0: float, t: Array, items: tuple[Item, ...] = ()) -> BodyReferences:
+        """Feet, pelvis orientation and upper body at the sample times ``t``, at t0 + Δt and t0 - Δt."""
+        times = np.concatenate([t, [t0 + COM_DIFFERENCE_STEP, t0 - COM_DIFFERENCE_STEP]])
+        feet = feet_reference(items, self.feet, times, self.params.gait.step_height).pose
+        posture = self.posture.value(times)
+        yaw = _mean_angle(feet[:, 0, 3], feet[:, 1, 3])
+        rpy = np.column_stack([posture[:, TORSO_ROLL], posture[:, TORSO_PITCH], yaw])
+        return BodyReferences(feet, rpy, posture[:, FIRST_JOINT:], self.robot.pelvis_height)
+
     def _commit(self, items: tuple[Item, ...], t_limit: float) -> None:
         """Items that begin inside the emitted segment are fixed from now on."""
         kept = tuple(item for item in self.committed if not _is_interruptible(item))
@@ -247,13 +313,26 @@ class PatternGenerator:
                 source_index += 1
         self.committed = (*kept, *new)
 
-    def _segment(self, t0: float, references: CycleReferences, main: PreviewResult) -> Segment:
+    def _segment(
+        self, t0: float, references: CycleReferences, main: PreviewResult, whole: WholeBodyResult | None
+    ) -> Segment:
         n = self.n_segment
         t = references.t[:n]
         feet = feet_reference(references.items, self.feet, t, self.params.gait.step_height)
         posture = self.posture.value(t)
         yaw = _mean_angle(feet.pose[:, 0, 3], feet.pose[:, 1, 3])
         com = np.column_stack([main.q[:n, 0, :], np.full(n, self.com_height)])
+        extra: dict[str, Array] = {}
+        if whole is not None:
+            com = whole.com
+            q = whole.q
+            extra = {
+                "base_pose": np.column_stack([q[:, :3], q[:, 6], q[:, 3:6]]),  # quaternion w first
+                "joints": q[:, 7:].copy(),
+                "zmp_gen": whole.zmp_gen,
+                "zmp_main": whole.zmp_main,
+                "correction": whole.correction,
+            }
         com_velocity = np.column_stack([main.q[:n, 1, :], np.zeros(n)])
         com_acceleration = np.column_stack([main.q[:n, 2, :], np.zeros(n)])
         return Segment(
@@ -269,6 +348,7 @@ class PatternGenerator:
             torso_rpy=np.column_stack([posture[:, TORSO_ROLL], posture[:, TORSO_PITCH], yaw]),
             upper_joints=posture[:, FIRST_JOINT:].copy(),
             jerk=main.u[:n].copy(),
+            **extra,
         )
 
 

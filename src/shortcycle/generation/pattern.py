@@ -19,12 +19,16 @@ class Pattern:
 
     Column names of :meth:`columns` are fixed (other tools read them):
     ``t``, ``com_x/y/z``, ``zmp_ref_x/y``, ``zmp_cart_x/y``,
-    ``lfoot_x/y/z/yaw``, ``rfoot_x/y/z/yaw`` (sole frames, world), ``phase``.
+    ``lfoot_x/y/z/yaw``, ``rfoot_x/y/z/yaw`` (sole frames, world), ``phase``;
+    with a whole-body model also ``base_x/y/z``, ``base_qw/qx/qy/qz`` (pelvis
+    pose, world, quaternion w first), ``q_<JOINT>`` for every joint of the
+    URDF, ``zmp_gen_x/y`` (Fig. 3 (i)), ``zmp_main_x/y`` (Fig. 3 (f), before
+    the correction) and ``gen_corr_x/y`` (ΔQh of Fig. 3 (g)).
     """
 
-    def __init__(self, upper_joint_names: Sequence[str] = ()) -> None:
+    def __init__(self, joint_names: Sequence[str] = ()) -> None:
         self.segments: list[Segment] = []
-        self.upper_joint_names = tuple(upper_joint_names)
+        self.joint_names = tuple(joint_names)
 
     def append(self, segment: Segment) -> None:
         """Add the next segment."""
@@ -54,6 +58,18 @@ class Pattern:
             for i, axis in enumerate(("x", "y", "z", "yaw")):
                 cols[f"{foot}_{axis}"] = feet[:, j, i]
         cols["phase"] = [p for s in self.segments for p in s.phase]
+        if self.segments and self.segments[0].base_pose is not None:
+            base = self.stack("base_pose")
+            for i, name in enumerate(("x", "y", "z", "qw", "qx", "qy", "qz")):
+                cols[f"base_{name}"] = base[:, i]
+            joints = self.stack("joints")
+            if len(self.joint_names) != joints.shape[1]:
+                raise ValueError(f"{joints.shape[1]} joints in the pattern, {len(self.joint_names)} names given")
+            for i, name in enumerate(self.joint_names):
+                cols[f"q_{name}"] = joints[:, i]
+            for field, prefix in (("zmp_gen", "zmp_gen"), ("zmp_main", "zmp_main"), ("correction", "gen_corr")):
+                values = self.stack(field)
+                cols[f"{prefix}_x"], cols[f"{prefix}_y"] = values[:, 0], values[:, 1]
         return cols
 
 

@@ -47,6 +47,12 @@ class Segment:
         torso_rpy: Pelvis roll, pitch, yaw [rad], shape (n, 3).
         upper_joints: Upper-body joint references [rad], shape (n, n_upper).
         jerk: CoM jerk of the preview model [m/s³], shape (n, 2).
+        base_pose: Commanded pelvis pose (x, y, z [m], quaternion w, x, y, z),
+            world frame, shape (n, 7); None without a whole-body model.
+        joints: Commanded joint angles in the robot model's order [rad], shape (n, n_joints).
+        zmp_gen: Multibody ZMP of the corrected motion, Fig. 3 (i) [m], shape (n, 2).
+        zmp_main: Multibody ZMP of the uncorrected main pass, Fig. 3 (f) [m], shape (n, 2).
+        correction: Torso correction ΔQh of Fig. 3 (g) [m], shape (n, 2).
     """
 
     t: Array
@@ -61,6 +67,11 @@ class Segment:
     torso_rpy: Array
     upper_joints: Array
     jerk: Array
+    base_pose: Array | None = None
+    joints: Array | None = None
+    zmp_gen: Array | None = None
+    zmp_main: Array | None = None
+    correction: Array | None = None
 
     def __post_init__(self) -> None:
         for f in fields(self):

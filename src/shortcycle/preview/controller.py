@@ -113,7 +113,7 @@ class PreviewController:
             q, u = simulate_preview(gains, eye[:3], eye[3], eye[4:], K)
             M_q = q.reshape((K + 1) * 3, n_in)
             cached = (np.ascontiguousarray(M_q), np.ascontiguousarray(u), gains)
-            if len(self._response) > 16:
+            if len(self._response) >= 64:
                 self._response.clear()
             self._response[i] = cached
         return cached

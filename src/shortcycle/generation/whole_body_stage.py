@@ -1,0 +1,249 @@
+"""Steps (c)(d) and (f)-(i) of Fig. 3: the whole body in the 20 ms cycle.
+
+(c)(d) the CoM state at the start time from the whole body, eqs. (9)-(11);
+(e') the torso from the preview CoM, eq. (12), divided by the CoM-to-torso ratio;
+(f) the multibody ZMP of the generated motion over s + tp2;
+(g) preview control on the ZMP error (0.7 s preview, zero initial state);
+(h) the corrected torso;
+(i) the multibody ZMP of the corrected 20 ms, the reference for feedback.
+
+On eq. (12). It moves the torso by the displacement of the preview CoM, as
+if the whole mass moved with the torso. On JVRC-1 two things break that:
+with the feet on the floor the legs stay partly behind (the multibody CoM
+moves only about 0.83 times as far as the pelvis), and a swinging leg
+(10.5 kg of 62.4) moves the CoM by itself. Since every cycle starts from the
+true CoM (eqs. 9-11), the literal (12) counts the leg's CoM motion twice
+and the torso velocity jumps at every connection; measured on the forward
+walk, ZMP errors of 6 cm and then divergence. The generator therefore moves
+the torso so that the whole-body CoM follows the preview CoM to first order:
+
+    Xh(t) = Xh(t0) + (Qh(t) - Q0(t)) / ρ,
+
+where ``Q0(t)`` is the CoM with the torso held at ``Xh(t0)`` and the feet
+and upper body moving as designed, and ``ρ = ∂Q/∂X`` (x and y) is measured
+every cycle by moving the pelvis 1 mm with the feet fixed. With ``ρ = 1``
+and still limbs this is exactly (12); step (h) adds ``ΔQh / ρ`` likewise.
+
+On eqs. (10), (11). The CoM velocity by the forward difference (10) is off
+by Q̈ Δt / 2, and (11) assumes the CoM velocity proportional to the torso's,
+which a swinging leg breaks: on the forward walk (11) gave CoM accelerations
+wrong by 0.4 m/s², a 35 mm ZMP error at every connection. By default the
+start state therefore takes central differences of the whole-body CoM over
+t0 - Δt, t0, t0 + Δt (Δt = 1 ms, the torso moved along its velocity and
+acceleration, the limbs along their references), which needs no
+proportionality. ``start_method="paper"`` uses (10) and (11) as written
+(ratio bounded to [0.5, 1.5] ρ, ρ where the torso is nearly still).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from shortcycle.generation.segment import CoMState
+from shortcycle.preview.controller import PreviewController, PreviewResult
+from shortcycle.preview.table import GainTable
+from shortcycle.robot.whole_body import WholeBody
+
+Array = NDArray[np.float64]
+
+#: Δt of eq. (10) [s].
+COM_DIFFERENCE_STEP = 0.001
+#: Below this torso speed [m/s] eq. (11) uses the ratio ρ instead of Q̇ / Ẋ.
+TORSO_SPEED_FLOOR = 1e-3
+#: Bounds of Q̇ / Ẋ in eq. (11), relative to ρ; outside them the
+#: proportionality assumption fails (e.g. arms moving while the torso is
+#: nearly still) and the ratio is clipped.
+RATIO_BOUNDS = (0.5, 1.5)
+#: Pelvis displacement used to measure ρ = ∂Q/∂X [m].
+RATIO_STEP = 0.001
+
+
+@dataclass(frozen=True)
+class TorsoState:
+    """Horizontal pelvis state, world frame: position [m], velocity [m/s], acceleration [m/s²], each (2,)."""
+
+    position: Array
+    velocity: Array
+    acceleration: Array
+
+
+@dataclass(frozen=True)
+class BodyReferences:
+    """Whole-body references of one cycle, at samples k = 0..K and at t0 + Δt (last row).
+
+    Attributes:
+        feet: Sole (x, y, z, yaw), shape (K + 3, 2, 4); the last two rows
+            are at t0 + Δt and t0 - Δt.
+        rpy: Pelvis roll, pitch, yaw [rad], shape (K + 3, 3).
+        upper: Upper-body joints [rad], shape (K + 3, n_upper).
+        pelvis_height: Pelvis height [m].
+    """
+
+    feet: Array
+    rpy: Array
+    upper: Array
+    pelvis_height: float
+
+
+@dataclass(frozen=True)
+class WholeBodyResult:
+    """What the whole-body stage hands back for the emitted samples.
+
+    Attributes:
+        q: Corrected configurations at the emitted samples, shape (n, nq).
+        zmp_gen: Multibody ZMP of the corrected motion, step (i) [m], shape (n, 2).
+        zmp_main: Multibody ZMP of the uncorrected main pass, step (f) [m], shape (n, 2).
+        com: Multibody CoM of ``q`` [m], shape (n, 3).
+        correction: Torso correction ΔQh of step (g) [m], shape (n, 2).
+        clamped: Whether a leg was out of reach at any sample of the cycle.
+    """
+
+    q: Array
+    zmp_gen: Array
+    zmp_main: Array
+    com: Array
+    correction: Array
+    clamped: bool
+
+
+class WholeBodyStage:
+    """The whole body inside the generation cycle; keeps the executed torso state.
+
+    Args:
+        body: Kinematics and dynamics of the robot.
+        table: Gain table (the correction pass uses its first ``n_correction`` gains).
+        dt: Sampling period T [s].
+        n_segment: Samples emitted per cycle (s / T).
+        n_correction: Preview samples of the correction pass (tp2 / T).
+        enabled: Apply the correction (g)-(h); when off, (f) and (i) still report the ZMP.
+        start_method: "central" (default) or "paper" (eqs. 10, 11 as written); see the module doc.
+    """
+
+    def __init__(
+        self, body: WholeBody, table: GainTable, dt: float, n_segment: int, n_correction: int,
+        enabled: bool = True, start_method: str = "central",
+    ) -> None:
+        if start_method not in ("central", "paper"):
+            raise ValueError(f"start_method must be 'central' or 'paper', got {start_method!r}")
+        self.start_method = start_method
+        self.body = body
+        self.dt = dt
+        self.n_segment = n_segment
+        self.enabled = enabled
+        self.correction = PreviewController(table, n_segment, n_correction)
+        self.torso = TorsoState(np.zeros(2), np.zeros(2), np.zeros(2))
+        self.q_previous: Array = body.robot.neutral()
+        self.ratio = np.ones(2)
+        self._clamped = False
+
+    def initialise(self, refs: BodyReferences, zmp_xy: Array, iterations: int = 8) -> Array:
+        """Put the robot at rest with its CoM above ``zmp_xy`` [m]; returns the CoM [m].
+
+        The pelvis is moved horizontally until the multibody CoM is above the
+        point (fixed-point iteration; the CoM moves almost rigidly with the pelvis).
+        """
+        position = zmp_xy.astype(float).copy()
+        for _ in range(iterations):
+            q = self._configurations(position[None, :], refs, slice(0, 1))
+            com = self.body.com(q[0])
+            position -= com[:2] - zmp_xy
+        self.torso = TorsoState(position, np.zeros(2), np.zeros(2))
+        self.q_previous = self._configurations(position[None, :], refs, slice(0, 1))[0]
+        return self.body.com(self.q_previous)
+
+    def _configurations(self, torso_xy: Array, refs: BodyReferences, rows: slice) -> Array:
+        m = torso_xy.shape[0]
+        base = np.column_stack([torso_xy, np.full(m, refs.pelvis_height)])
+        result = self.body.configurations(base, refs.rpy[rows], refs.feet[rows], refs.upper[rows])
+        self._clamped |= bool(result.clamped.any())
+        return result.q
+
+    def start_state(self, refs: BodyReferences) -> tuple[CoMState, float]:
+        """(c)(d): CoM position, velocity, acceleration at t0 from the whole body, eqs. (9)-(11).
+
+        Returns:
+            The CoM state for preview control (its jerk memory is set by the
+            caller) and the CoM height zh [m].
+        """
+        X, V, A = self.torso.position, self.torso.velocity, self.torso.acceleration
+        h, e = COM_DIFFERENCE_STEP, RATIO_STEP
+        # t0, t0 + Δt, t0 - Δt, and t0 with the pelvis moved by e in x and in y (for ρ)
+        torso = np.stack([X, X + V * h + 0.5 * A * h * h, X - V * h + 0.5 * A * h * h, X + (e, 0.0), X + (0.0, e)])
+        n_rows = refs.feet.shape[0]
+        rows = np.array([0, n_rows - 2, n_rows - 1, 0, 0])
+        base = np.column_stack([torso, np.full(5, refs.pelvis_height)])
+        q = self.body.configurations(base, refs.rpy[rows], refs.feet[rows], refs.upper[rows]).q
+        Q0 = self.body.com(q[0])  # eq. (9)
+        Q_after = self.body.com(q[1])[:2]
+        Q_before = self.body.com(q[2])[:2]
+        self.ratio = np.array([self.body.com(q[3])[0] - Q0[0], self.body.com(q[4])[1] - Q0[1]]) / e
+        if self.start_method == "paper":
+            Qd = (Q_after - Q0[:2]) / h  # eq. (10)
+            ratio = np.divide(Qd, V, out=self.ratio.copy(), where=np.abs(V) > TORSO_SPEED_FLOOR)
+            ratio = np.clip(ratio, RATIO_BOUNDS[0] * self.ratio, RATIO_BOUNDS[1] * self.ratio)
+            Qdd = ratio * A  # eq. (11)
+        else:
+            Qd = (Q_after - Q_before) / (2.0 * h)
+            Qdd = (Q_after - 2.0 * Q0[:2] + Q_before) / (h * h)
+        state = np.stack([Q0[:2], Qd, Qdd])
+        return CoMState(q=state, u_prev=np.zeros(2)), float(Q0[2])
+
+    def run(
+        self, refs: BodyReferences, zmp_ref: Array, main: PreviewResult, zh: float, timer: Callable[[str], None]
+    ) -> WholeBodyResult:
+        """(e') torso from the CoM, (f) multibody ZMP, (g) correction, (h) corrected torso, (i) final ZMP.
+
+        Args:
+            refs: Whole-body references at samples 0..K (and t0 + Δt).
+            zmp_ref: ZMP reference at samples 0..K-1 [m], shape (K, 2).
+            main: Main preview pass over K samples.
+            zh: CoM height of the cycle [m].
+            timer: Called with the name of each section as it ends.
+        """
+        n, T = self.n_segment, self.dt
+        K = main.u.shape[0]
+        self._clamped = False
+        rho = self.ratio
+        # eq. (12), generalised (module doc): CoM with the torso held still, then the torso
+        held = np.tile(self.torso.position, (K + 1, 1))
+        q_held = self._configurations(held, refs, slice(0, K + 1))
+        com_held = np.array([self.body.com(q)[:2] for q in q_held])
+        torso = (main.q[:, 0, :] - com_held) / rho + self.torso.position
+        # (f) multibody ZMP of the generated motion at samples 0..K-1
+        q_main = self._configurations(torso, refs, slice(0, K + 1))
+        zmp_main = self.body.zmp(np.vstack([self.q_previous[None, :], q_main]), T)
+        timer("f")
+        # (g) correction with zero initial state, previewing the error over s + tp2
+        if self.enabled:
+            error_ref = zmp_ref[:K] - zmp_main
+            corr = self.correction.run(zh, np.zeros((3, 2)), np.zeros(2), error_ref)
+            delta = corr.q  # (n + 1, 3, 2)
+        else:
+            delta = np.zeros((n + 1, 3, 2))
+        timer("g")
+        # (h) corrected torso for the emitted samples and the next start
+        torso_corrected = torso[: n + 1] + delta[:, 0, :] / rho
+        q_corr = self._configurations(torso_corrected, refs, slice(0, n + 1))
+        timer("h")
+        # (i) multibody ZMP of the corrected 20 ms
+        zmp_gen = self.body.zmp(np.vstack([self.q_previous[None, :], q_corr]), T)
+        com = np.array([self.body.com(q) for q in q_corr[:n]])
+        # torso state at the next connection: (Qh - Q0) / ρ + ΔQh / ρ and its derivatives,
+        # the limbs' CoM motion Q0 by central differences
+        held_velocity = (com_held[n + 1] - com_held[n - 1]) / (2.0 * T)
+        held_acceleration = (com_held[n + 1] - 2.0 * com_held[n] + com_held[n - 1]) / (T * T)
+        self.torso = TorsoState(
+            position=torso_corrected[n].copy(),
+            velocity=(main.q[n, 1, :] - held_velocity + delta[n, 1, :]) / rho,
+            acceleration=(main.q[n, 2, :] - held_acceleration + delta[n, 2, :]) / rho,
+        )
+        self.q_previous = q_corr[n - 1].copy()
+        timer("i")
+        return WholeBodyResult(
+            q=q_corr[:n].copy(), zmp_gen=zmp_gen, zmp_main=zmp_main[:n].copy(), com=com,
+            correction=delta[:n, 0, :].copy(), clamped=self._clamped,
+        )

@@ -1,0 +1,146 @@
+"""Analytic inverse kinematics of a 6-DoF leg: hip pitch-roll-yaw, knee pitch,
+ankle roll-pitch (JVRC-1), with offsets at the knee and the ankle.
+
+Derivation, with ``R_a`` the ankle (sole) orientation and ``R_t`` the thigh's,
+``d1`` the knee offset in the thigh frame and ``d2`` the ankle offset in the
+shank frame (both in the sagittal plane):
+
+* ``p_ankle - p_hip = R_t (d1 + Ry(knee) d2)`` and
+  ``R_a = R_t Ry(knee) Rx(roll) Ry(pitch)``, so the hip seen from the ankle,
+  ``r = R_aᵀ (p_hip - p_ankle)``, satisfies ``-r = Ry(-pitch) Rx(-roll) v``
+  with ``v = Ry(-knee) d1 + d2``.
+* ``|v|² = |d1|² + |d2|² + 2 ρ cos(knee - φ)`` gives the knee; the branch
+  ``knee >= φ`` (knee bent forwards) is taken. ``φ`` is the knee angle of the
+  longest leg (0.163 rad on JVRC-1, because of the offsets).
+* The y component of ``-r`` gives the ankle roll, the x-z plane the ankle pitch.
+* ``R_t = R_a Ry(-pitch) Rx(-roll) Ry(-knee) = Ry(hp) Rx(hr) Rz(hy)`` gives
+  the hip angles.
+
+All functions work on arrays of samples at once.
+
+Unreachable poses are never returned silently: a sole too far from the hip
+gets the leg stretched as far as it goes along the hip-ankle line (too close:
+bent to the knee limit), angles beyond the joint limits are clipped to them,
+and either case sets the sample's flag in :class:`LegSolution.clamped`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class LegSolution:
+    """Joint angles of one leg for a batch of samples.
+
+    Attributes:
+        q: Hip pitch, hip roll, hip yaw, knee, ankle roll, ankle pitch [rad], shape (m, 6).
+        clamped: True where the pose was out of reach or beyond a joint limit, shape (m,).
+    """
+
+    q: Array
+    clamped: NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class LegIK:
+    """Analytic IK of one leg.
+
+    Attributes:
+        hip: Hip centre in the pelvis frame [m].
+        d1: Knee joint in the thigh (hip) frame [m].
+        d2: Ankle joint in the shank (knee) frame [m].
+        lower: Lower joint limits [rad], shape (6,).
+        upper: Upper joint limits [rad], shape (6,).
+    """
+
+    hip: Array
+    d1: Array
+    d2: Array
+    lower: Array
+    upper: Array
+
+    @property
+    def _knee_constants(self) -> tuple[float, float, float]:
+        a1, c1 = float(self.d1[0]), float(self.d1[2])
+        a2, c2 = float(self.d2[0]), float(self.d2[2])
+        A = a1 * a2 + c1 * c2
+        S = a1 * c2 - a2 * c1
+        return float(np.hypot(A, S)), float(np.arctan2(S, A)), float(self.d1 @ self.d1 + self.d2 @ self.d2)
+
+    def solve(self, p_pelvis: Array, R_pelvis: Array, p_ankle: Array, R_ankle: Array) -> LegSolution:
+        """Leg angles that put the ankle at ``(p_ankle, R_ankle)`` for the pelvis at ``(p_pelvis, R_pelvis)``.
+
+        Args:
+            p_pelvis: Pelvis positions, world [m], shape (m, 3).
+            R_pelvis: Pelvis orientations, world, shape (m, 3, 3).
+            p_ankle: Ankle joint positions, world [m], shape (m, 3).
+            R_ankle: Ankle (sole) orientations, world, shape (m, 3, 3).
+        """
+        rho, phi, d_sq = self._knee_constants
+        p_hip = p_pelvis + np.einsum("mij,j->mi", R_pelvis, self.hip)
+        r = np.einsum("mji,mj->mi", R_ankle, p_hip - p_ankle)  # hip in the ankle frame
+        w = -r
+        cos_arg = (np.einsum("mi,mi->m", r, r) - d_sq) / (2.0 * rho)
+        out_of_reach = np.abs(cos_arg) > 1.0
+        knee = phi + np.arccos(np.clip(cos_arg, -1.0, 1.0))
+        c, s = np.cos(knee), np.sin(knee)
+        a1, c1 = self.d1[0], self.d1[2]
+        vx = a1 * c - c1 * s + self.d2[0]
+        vz = a1 * s + c1 * c + self.d2[2]
+        if out_of_reach.any():  # stretch along the hip-ankle line: scale w to the reachable length
+            length = np.sqrt(vx * vx + vz * vz)
+            w = np.where(out_of_reach[:, None], w * (length / np.linalg.norm(w, axis=1))[:, None], w)
+        sin_roll = w[:, 1] / vz
+        out_of_reach |= np.abs(sin_roll) > 1.0
+        roll = np.arcsin(np.clip(sin_roll, -1.0, 1.0))
+        ux, uz = vx, np.cos(roll) * vz
+        pitch = np.arctan2(ux * w[:, 2] - uz * w[:, 0], ux * w[:, 0] + uz * w[:, 2])
+        R_foot = np.einsum("mji,mjk->mik", R_pelvis, R_ankle)  # ankle in the pelvis frame
+        R_thigh = R_foot @ _ry(-pitch) @ _rx(-roll) @ _ry(-knee)
+        hip_roll = np.arcsin(np.clip(-R_thigh[:, 1, 2], -1.0, 1.0))
+        hip_pitch = np.arctan2(R_thigh[:, 0, 2], R_thigh[:, 2, 2])
+        hip_yaw = np.arctan2(R_thigh[:, 1, 0], R_thigh[:, 1, 1])
+        q = np.column_stack([hip_pitch, hip_roll, hip_yaw, knee, roll, pitch])
+        clipped = np.clip(q, self.lower, self.upper)
+        clamped = out_of_reach | np.any(clipped != q, axis=1)
+        return LegSolution(q=clipped, clamped=clamped)
+
+
+def _rx(angle: Array) -> Array:
+    c, s = np.cos(angle), np.sin(angle)
+    R = np.zeros((angle.shape[0], 3, 3))
+    R[:, 0, 0] = 1.0
+    R[:, 1, 1], R[:, 1, 2], R[:, 2, 1], R[:, 2, 2] = c, -s, s, c
+    return R
+
+
+def _ry(angle: Array) -> Array:
+    c, s = np.cos(angle), np.sin(angle)
+    R = np.zeros((angle.shape[0], 3, 3))
+    R[:, 1, 1] = 1.0
+    R[:, 0, 0], R[:, 0, 2], R[:, 2, 0], R[:, 2, 2] = c, s, -s, c
+    return R
+
+
+def rotation_rpy(roll: Array, pitch: Array, yaw: Array) -> Array:
+    """Rotation matrices ``Rz(yaw) Ry(pitch) Rx(roll)`` (world from body), shape (m, 3, 3)."""
+    cr, sr = np.cos(roll), np.sin(roll)
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    R = np.empty((roll.shape[0], 3, 3))
+    R[:, 0, 0] = cy * cp
+    R[:, 0, 1] = cy * sp * sr - sy * cr
+    R[:, 0, 2] = cy * sp * cr + sy * sr
+    R[:, 1, 0] = sy * cp
+    R[:, 1, 1] = sy * sp * sr + cy * cr
+    R[:, 1, 2] = sy * sp * cr - cy * sr
+    R[:, 2, 0] = -sp
+    R[:, 2, 1] = cp * sr
+    R[:, 2, 2] = cp * cr
+    return R

@@ -1,0 +1,101 @@
+"""The robot in pinocchio: a free-flyer at the pelvis, sole frames, index maps.
+
+Configuration vectors follow pinocchio: ``q = [base position (3, world), base
+quaternion (x, y, z, w), joint angles in model order]``; velocities
+``v = [base linear velocity (3, base frame), base angular velocity (3, base
+frame), joint rates]``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from shortcycle.footsteps.footstep import Side
+from shortcycle.robot.description import JVRC1, RobotDescription
+
+Array = NDArray[np.float64]
+
+#: Name of the sole frame added for each side.
+SOLE_FRAMES = {Side.LEFT: "l_sole", Side.RIGHT: "r_sole"}
+
+
+class RobotModel:
+    """Pinocchio model and data of a robot description, with sole frames.
+
+    Attributes:
+        description: The robot description.
+        model: Pinocchio model with a free-flyer root joint.
+        data: Pinocchio data for it.
+        mass: Total mass [kg].
+        leg_q: Per side, indices in q of the six leg joints (hip to ankle).
+        upper_q: Indices in q of :attr:`RobotDescription.upper_body_joints`.
+        sole_frame: Per side, pinocchio frame id of the sole frame.
+    """
+
+    def __init__(self, description: RobotDescription = JVRC1) -> None:
+        self.description = description
+        model = pin.buildModelFromUrdf(description.urdf_path, pin.JointModelFreeFlyer())
+        self.sole_frame: dict[Side, int] = {}
+        for side, ankle in description.ankle_frames.items():
+            ankle_id = model.getFrameId(ankle)
+            parent = model.frames[ankle_id]
+            placement = parent.placement * pin.SE3(np.eye(3), np.array(description.sole_offset))
+            frame = pin.Frame(SOLE_FRAMES[side], parent.parentJoint, ankle_id, placement, pin.FrameType.OP_FRAME)
+            self.sole_frame[side] = model.addFrame(frame)
+        self.model = model
+        self.data = model.createData()
+        self.mass = float(sum(inertia.mass for inertia in model.inertias))
+        self.leg_q = {side: self.q_indices(names) for side, names in description.leg_joints.items()}
+        self.upper_q = self.q_indices(description.upper_body_joints)
+        self.base_joint = 1
+
+    @property
+    def nq(self) -> int:
+        """Size of the configuration vector."""
+        return int(self.model.nq)
+
+    @property
+    def nv(self) -> int:
+        """Size of the velocity vector."""
+        return int(self.model.nv)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Names of the revolute joints in model order (q[7:] follows it)."""
+        return tuple(self.model.names[2:])
+
+    def q_indices(self, names: tuple[str, ...]) -> Array:
+        """Indices in q of the named joints."""
+        return np.array([self.model.idx_qs[self.model.getJointId(n)] for n in names], dtype=int)
+
+    def leg_geometry(self, side: Side) -> tuple[Array, Array, Array]:
+        """Hip centre in the pelvis frame, knee in the thigh frame, ankle in the shank frame [m].
+
+        Raises:
+            ValueError: the leg is not a hip (3 intersecting axes) - knee - ankle
+                (2 intersecting axes) chain as the analytic IK expects.
+        """
+        names = self.description.leg_joints[side]
+        ids = [self.model.getJointId(n) for n in names]
+        placements = [self.model.jointPlacements[i] for i in ids]
+        kinds = [self.model.joints[i].shortname() for i in ids]
+        if kinds != ["JointModelRY", "JointModelRX", "JointModelRZ", "JointModelRY", "JointModelRX", "JointModelRY"]:
+            raise ValueError(f"{side.value} leg joints {kinds}: the analytic IK needs hip P-R-Y, knee P, ankle R-P")
+        for index in (1, 2, 5):
+            if np.abs(placements[index].translation).max() > 1e-9:
+                raise ValueError(f"{names[index]} is offset from the previous joint: axes do not intersect")
+        for p in placements:
+            if np.abs(p.rotation - np.eye(3)).max() > 1e-9:
+                raise ValueError("leg joint frames must be aligned with the pelvis at zero configuration")
+        hip = placements[0].translation.copy()
+        knee = placements[3].translation.copy()
+        ankle = placements[4].translation.copy()
+        if abs(knee[1]) > 1e-9 or abs(ankle[1]) > 1e-9:
+            raise ValueError("knee and ankle offsets must lie in the sagittal plane of the leg")
+        return hip, knee, ankle
+
+    def neutral(self) -> Array:
+        """Neutral configuration (pinocchio's)."""
+        return np.asarray(pin.neutral(self.model))

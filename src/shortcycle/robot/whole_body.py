@@ -1,0 +1,195 @@
+"""Whole-body motion of the pattern: configurations from torso, feet and upper
+body through the leg IK, the CoM (eq. 9), and the multibody ZMP by inverse
+dynamics (Fig. 3 (f), (i))."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from shortcycle.footsteps.footstep import Side
+from shortcycle.robot.leg_ik import LegIK, rotation_rpy
+from shortcycle.robot.model import RobotModel
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Configurations:
+    """Whole-body configurations for a batch of samples.
+
+    Attributes:
+        q: Pinocchio configurations (base position, base quaternion x-y-z-w,
+            joints), shape (m, nq).
+        clamped: True where a leg was out of reach or at a joint limit, shape (m,).
+    """
+
+    q: Array
+    clamped: NDArray[np.bool_]
+
+
+def quaternion_xyzw(R: Array) -> Array:
+    """Unit quaternions (x, y, z, w) of rotation matrices, shape (m, 3, 3) -> (m, 4).
+
+    Shepperd's method, branch per sample on the largest of trace and diagonal.
+    """
+    m = R.shape[0]
+    out = np.empty((m, 4))
+    tr = R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2]
+    diag = np.stack([tr, R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]], axis=1)
+    case = np.argmax(diag, axis=1)
+    for c in range(4):
+        sel = case == c
+        if not sel.any():
+            continue
+        r = R[sel]
+        if c == 0:
+            s = 2.0 * np.sqrt(1.0 + tr[sel])
+            out[sel] = np.column_stack([(r[:, 2, 1] - r[:, 1, 2]) / s, (r[:, 0, 2] - r[:, 2, 0]) / s,
+                                        (r[:, 1, 0] - r[:, 0, 1]) / s, 0.25 * s])
+        else:
+            i = c - 1
+            j, k = (i + 1) % 3, (i + 2) % 3
+            s = 2.0 * np.sqrt(1.0 + r[:, i, i] - r[:, j, j] - r[:, k, k])
+            q = np.empty((r.shape[0], 4))
+            q[:, i] = 0.25 * s
+            q[:, j] = (r[:, j, i] + r[:, i, j]) / s
+            q[:, k] = (r[:, k, i] + r[:, i, k]) / s
+            q[:, 3] = (r[:, k, j] - r[:, j, k]) / s
+            out[sel] = q
+    out *= np.where(out[:, 3:4] < 0.0, -1.0, 1.0)
+    return out
+
+
+class WholeBody:
+    """Kinematics and dynamics of the pattern on the robot model.
+
+    Args:
+        robot: The pinocchio robot model.
+        threads: Threads for the batched inverse dynamics (pinocchio's rneaInParallel).
+    """
+
+    def __init__(self, robot: RobotModel, threads: int = 1) -> None:
+        self.robot = robot
+        model = robot.model
+        self.ik: dict[Side, LegIK] = {}
+        for side in Side:
+            hip, d1, d2 = robot.leg_geometry(side)
+            index = robot.leg_q[side]
+            self.ik[side] = LegIK(hip, d1, d2, model.lowerPositionLimit[index].copy(),
+                                  model.upperPositionLimit[index].copy())
+        self.sole_offset = np.array(robot.description.sole_offset)
+        self.threads = max(1, threads)
+        self._pool = pin.ModelPool(model, self.threads)
+        self._neutral = robot.neutral()
+
+    def configurations(self, base_position: Array, base_rpy: Array, feet: Array, upper: Array) -> Configurations:
+        """Configurations realising a torso pose, sole poses and upper-body angles.
+
+        Args:
+            base_position: Pelvis position, world [m], shape (m, 3).
+            base_rpy: Pelvis roll, pitch, yaw [rad], shape (m, 3) (``Rz Ry Rx``).
+            feet: Sole (x, y, z, yaw) per side (left, right), world [m, rad], shape (m, 2, 4).
+            upper: Upper-body joint angles in the description's order [rad], shape (m, n_upper).
+        """
+        m = base_position.shape[0]
+        R_pelvis = rotation_rpy(base_rpy[:, 0], base_rpy[:, 1], base_rpy[:, 2])
+        q = np.tile(self._neutral, (m, 1))
+        q[:, :3] = base_position
+        q[:, 3:7] = quaternion_xyzw(R_pelvis)
+        q[:, self.robot.upper_q] = upper
+        clamped = np.zeros(m, dtype=bool)
+        zeros = np.zeros(m)
+        for j, side in enumerate(Side):
+            R_sole = rotation_rpy(zeros, zeros, feet[:, j, 3])
+            p_ankle = feet[:, j, :3] - R_sole @ self.sole_offset
+            solution = self.ik[side].solve(base_position, R_pelvis, p_ankle, R_sole)
+            q[:, self.robot.leg_q[side]] = solution.q
+            clamped |= solution.clamped
+        return Configurations(q=q, clamped=clamped)
+
+    def com(self, q: Array) -> Array:
+        """Centre of mass, world [m], of configuration ``q`` (eq. 9)."""
+        return np.asarray(pin.centerOfMass(self.robot.model, self.robot.data, q, False)).copy()
+
+    def finite_differences(self, q: Array, T: float) -> tuple[Array, Array]:
+        """Velocities and accelerations at the inner samples of a trajectory.
+
+        ``v(k) = (d(k-1) + d(k)) / 2T`` and ``a(k) = (d(k) - d(k-1)) / T²`` with
+        ``d(k) = q(k+1) ⊖ q(k)`` (pinocchio ``difference``: base twist in the base frame).
+
+        Args:
+            q: Configurations at samples 0..m+1, every T, shape (m + 2, nq).
+            T: Sampling period [s].
+
+        Returns:
+            ``v`` and ``a`` at samples 1..m, each shape (m, nv).
+        """
+        model = self.robot.model
+        d = np.empty((q.shape[0] - 1, model.nv))
+        for k in range(q.shape[0] - 1):
+            d[k] = pin.difference(model, q[k], q[k + 1])
+        v = (d[:-1] + d[1:]) / (2.0 * T)
+        a = (d[1:] - d[:-1]) / (T * T)
+        return v, a
+
+    def base_wrench(self, q: Array, v: Array, a: Array) -> Array:
+        """Wrench the floor must apply for the motion, at the world origin, world frame.
+
+        From inverse dynamics (RNEA): the free-flyer torque is the external
+        wrench on the base, in the base frame at the base origin.
+
+        Returns:
+            (fx, fy, fz, nx, ny, nz) [N, N m] per sample, shape (m, 6).
+        """
+        m = q.shape[0]
+        tau = np.zeros((self.robot.nv, m), order="F")
+        pin.rneaInParallel(self.threads, self._pool, np.asfortranarray(q.T), np.asfortranarray(v.T),
+                           np.asfortranarray(a.T), tau)
+        local = tau[:6].T
+        R = pin_rotations(q)
+        f = np.einsum("mij,mj->mi", R, local[:, :3])
+        n = np.einsum("mij,mj->mi", R, local[:, 3:]) + np.cross(q[:, :3], f)
+        return np.column_stack([f, n])
+
+    def zmp(self, q: Array, T: float) -> Array:
+        """Multibody ZMP on the floor z = 0, world [m], at the inner samples of ``q``.
+
+        Args:
+            q: Configurations at samples 0..m+1, every T [s], shape (m + 2, nq).
+            T: Sampling period [s].
+
+        Returns:
+            ZMP (x, y) at samples 1..m, shape (m, 2).
+        """
+        v, a = self.finite_differences(q, T)
+        return zmp_from_wrench(self.base_wrench(q[1:-1], v, a))
+
+
+def zmp_from_wrench(wrench: Array) -> Array:
+    """ZMP on the plane z = 0 of a floor wrench given at the world origin [m], shape (m, 2).
+
+    The moment about p = (px, py, 0) is ``n - p x f``; its x and y parts vanish
+    at ``px = -ny / fz``, ``py = nx / fz``.
+    """
+    fz = wrench[:, 2]
+    return np.column_stack([-wrench[:, 4] / fz, wrench[:, 3] / fz])
+
+
+def pin_rotations(q: Array) -> Array:
+    """Base rotation matrices from pinocchio configurations (quaternion x, y, z, w)."""
+    x, y, z, w = q[:, 3], q[:, 4], q[:, 5], q[:, 6]
+    R = np.empty((q.shape[0], 3, 3))
+    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    R[:, 0, 1] = 2 * (x * y - z * w)
+    R[:, 0, 2] = 2 * (x * z + y * w)
+    R[:, 1, 0] = 2 * (x * y + z * w)
+    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    R[:, 1, 2] = 2 * (y * z - x * w)
+    R[:, 2, 0] = 2 * (x * z - y * w)
+    R[:, 2, 1] = 2 * (y * z + x * w)
+    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return R

@@ -1,0 +1,171 @@
+"""Robot model, leg IK and multibody ZMP against independent computations."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from shortcycle.footsteps.footstep import Side
+from shortcycle.robot.leg_ik import rotation_rpy
+from shortcycle.robot.model import RobotModel
+from shortcycle.robot.whole_body import WholeBody, quaternion_xyzw
+from shortcycle.simulation.mjcf import robot_spec
+
+
+@pytest.fixture(scope="module")
+def robot() -> RobotModel:
+    return RobotModel()
+
+
+@pytest.fixture(scope="module")
+def body(robot) -> WholeBody:
+    return WholeBody(robot)
+
+
+def random_leg_configurations(robot: RobotModel, side: Side, rng, m: int):
+    """Random configurations with the leg inside its limits and the knee bent past
+    its longest-leg angle (the branch the IK takes)."""
+    index = robot.leg_q[side]
+    lower = robot.model.lowerPositionLimit[index]
+    upper = robot.model.upperPositionLimit[index]
+    lower = np.maximum(lower, [-1.5, -0.3, -0.4, 0.2, -0.5, -1.0])
+    upper = np.minimum(upper, [0.6, 0.3, 0.4, 2.2, 0.5, 0.8])
+    qs = []
+    for _ in range(m):
+        q = robot.neutral()
+        q[:3] = rng.normal(size=3)
+        q[3:7] = pin.Quaternion(pin.exp3(rng.normal(size=3) * 0.4)).coeffs()
+        q[index] = rng.uniform(lower, upper)
+        qs.append(q)
+    return np.array(qs)
+
+
+@pytest.mark.parametrize("side", list(Side))
+def test_leg_ik_round_trip_through_pinocchio_forward_kinematics(robot, body, side) -> None:
+    rng = np.random.default_rng(7 if side is Side.LEFT else 8)
+    qs = random_leg_configurations(robot, side, rng, 300)
+    frame = robot.model.getFrameId(robot.description.ankle_frames[side])
+    p_pelvis, R_pelvis, p_ankle, R_ankle = [], [], [], []
+    for q in qs:
+        pin.framesForwardKinematics(robot.model, robot.data, q)
+        p_pelvis.append(robot.data.oMi[1].translation.copy())
+        R_pelvis.append(robot.data.oMi[1].rotation.copy())
+        p_ankle.append(robot.data.oMf[frame].translation.copy())
+        R_ankle.append(robot.data.oMf[frame].rotation.copy())
+    solution = body.ik[side].solve(*map(np.array, (p_pelvis, R_pelvis, p_ankle, R_ankle)))
+    assert not solution.clamped.any()
+    # forward kinematics of the solution lands the ankle where asked
+    for k, q in enumerate(qs):
+        q2 = q.copy()
+        q2[robot.leg_q[side]] = solution.q[k]
+        pin.framesForwardKinematics(robot.model, robot.data, q2)
+        placement = robot.data.oMf[frame]
+        assert np.abs(placement.translation - p_ankle[k]).max() < 1e-9
+        assert np.abs(pin.log3(placement.rotation.T @ R_ankle[k])).max() < 1e-9
+    np.testing.assert_allclose(solution.q, qs[:, robot.leg_q[side]], atol=1e-9)
+
+
+def test_leg_ik_reports_unreachable_and_limits(robot, body) -> None:
+    eye = np.tile(np.eye(3), (3, 1, 1))
+    pelvis = np.array([[0.0, 0.0, 0.8]] * 3)
+    ankle = np.array([[0.0, 0.096, 0.0], [0.0, 0.096, 0.40], [0.0, 0.7, 0.5]])  # too far, fine, out to the side
+    solution = body.ik[Side.LEFT].solve(pelvis, eye, ankle, eye)
+    assert solution.clamped.tolist() == [True, False, True]
+    index = robot.leg_q[Side.LEFT]
+    lower, upper = robot.model.lowerPositionLimit[index], robot.model.upperPositionLimit[index]
+    assert np.all(solution.q >= lower) and np.all(solution.q <= upper)
+    assert np.isfinite(solution.q).all()
+
+
+def test_quaternions_match_pinocchio(robot) -> None:
+    rng = np.random.default_rng(3)
+    R = np.array([pin.exp3(rng.normal(size=3) * 2.0) for _ in range(200)])
+    R = np.concatenate([R, rotation_rpy(np.array([np.pi, 0.0]), np.array([0.0, np.pi / 2]), np.array([0.0, np.pi]))])
+    quats = quaternion_xyzw(R)
+    for Rk, qk in zip(R, quats, strict=True):
+        np.testing.assert_allclose(pin.Quaternion(qk).toRotationMatrix(), Rk, atol=1e-12)
+        assert qk[3] >= 0.0
+
+
+def test_sole_frames_sit_below_the_ankles(robot) -> None:
+    q = robot.neutral()
+    pin.framesForwardKinematics(robot.model, robot.data, q)
+    for side in Side:
+        ankle = robot.data.oMf[robot.model.getFrameId(robot.description.ankle_frames[side])].translation
+        sole = robot.data.oMf[robot.sole_frame[side]].translation
+        np.testing.assert_allclose(sole - ankle, robot.description.sole_offset, atol=1e-12)
+
+
+def test_masses_and_com_agree_with_mujoco(robot) -> None:
+    model = robot_spec(robot.description).compile()
+    data = mujoco.MjData(model)
+    assert robot.mass == pytest.approx(float(model.body_mass.sum()), rel=1e-12)
+    assert robot.mass == pytest.approx(62.4, abs=0.05)
+    rng = np.random.default_rng(5)
+    q = robot.neutral()
+    q[7:] = rng.uniform(-0.3, 0.3, size=robot.nq - 7)
+    data.qpos[:] = to_mujoco_qpos(robot, model, q)
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_comPos(model, data)
+    com_mj = data.subtree_com[model.body(robot.description.base_frame).id]
+    np.testing.assert_allclose(pin.centerOfMass(robot.model, robot.data, q), com_mj, atol=1e-12)
+
+
+def _mujoco_joint_map(robot: RobotModel, model) -> tuple[np.ndarray, np.ndarray]:
+    q_index, v_index = [], []
+    for name in robot.joint_names:
+        joint = model.joint(name)
+        q_index.append(int(joint.qposadr[0]))
+        v_index.append(int(joint.dofadr[0]))
+    return np.array(q_index), np.array(v_index)
+
+
+def to_mujoco_qpos(robot: RobotModel, model, q: np.ndarray) -> np.ndarray:
+    """Pinocchio q (quaternion x, y, z, w) -> MuJoCo qpos (quaternion w, x, y, z), by joint name."""
+    q_index, _ = _mujoco_joint_map(robot, model)
+    qpos = np.zeros(model.nq)
+    qpos[:3] = q[:3]
+    qpos[3:7] = (q[6], q[3], q[4], q[5])
+    qpos[q_index] = q[7:]
+    return qpos
+
+
+def test_multibody_zmp_agrees_with_mujoco_inverse_dynamics(robot, body) -> None:
+    """The same whole-body motion, feet on the floor: ZMP from pinocchio's RNEA
+    (through finite differences of a sampled trajectory) and from MuJoCo's mj_inverse."""
+    T = 0.01
+    t = T * np.arange(12)
+    m = t.shape[0]
+    base = np.column_stack([0.05 * np.sin(3 * t), 0.04 * np.sin(5 * t), 0.78 + 0.01 * np.sin(4 * t)])
+    rpy = np.column_stack([0.05 * np.sin(2 * t), 0.1 * np.sin(3 * t), 0.2 * t])
+    feet = np.zeros((m, 2, 4))
+    feet[:, 0] = (0.0, 0.095, 0.0, 0.0)
+    feet[:, 1] = (0.1, -0.095, 0.0, 0.1)
+    feet[:, 1, 2] = 0.03 + 0.02 * np.sin(6 * t)  # the right foot in the air
+    upper = np.tile(robot.description.nominal_upper_body(), (m, 1)) + 0.2 * np.sin(4 * t)[:, None]
+    q = body.configurations(base, rpy, feet, upper).q
+    v, a = body.finite_differences(q, T)
+    zmp_pin = np.asarray(body.zmp(q, T))
+
+    model = robot_spec(robot.description).compile()
+    data = mujoco.MjData(model)
+    q_index, v_index = _mujoco_joint_map(robot, model)
+    for k in range(m - 2):
+        qk, vk, ak = q[k + 1], v[k], a[k]
+        data.qpos[:] = to_mujoco_qpos(robot, model, qk)
+        R = pin.Quaternion(qk[3:7]).toRotationMatrix()
+        w_local, v_local = vk[3:6], vk[:3]
+        data.qvel[:3] = R @ v_local  # MuJoCo: linear velocity in the world frame
+        data.qvel[3:6] = w_local  # angular velocity in the body frame
+        data.qvel[v_index] = vk[6:]
+        data.qacc[:3] = R @ (ak[:3] + np.cross(w_local, v_local))
+        data.qacc[3:6] = ak[3:6]
+        data.qacc[v_index] = ak[6:]
+        mujoco.mj_inverse(model, data)
+        force_world = data.qfrc_inverse[:3]
+        torque_world = R @ data.qfrc_inverse[3:6] + np.cross(qk[:3], force_world)
+        zmp_mj = np.array([-torque_world[1] / force_world[2], torque_world[0] / force_world[2]])
+        np.testing.assert_allclose(zmp_pin[k], zmp_mj, atol=1e-6)
+    assert np.ptp(zmp_pin[:, 0]) > 0.01  # the motion is dynamic enough to move the ZMP
