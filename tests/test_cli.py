@@ -38,13 +38,24 @@ def test_plan_forward_writes_pattern_summary_and_plot(tmp_path, capsys) -> None:
     assert set(columns["phase"]) == {"LS", "RS", "DS", "STAND"}
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scenario"]["name"] == "forward"
-    assert summary["zmp_cart_error_m"]["max_x"] <= 0.010
     assert (out / "pattern.png").stat().st_size > 10_000
     # the figures in the summary are those of the CSV
-    error = np.hypot(
-        columns["zmp_cart_x"] - columns["zmp_ref_x"], columns["zmp_cart_y"] - columns["zmp_ref_y"]
-    )
-    assert abs(error.max() - summary["zmp_cart_error_m"]["max_norm"]) < 1e-6
+    error = np.hypot(columns["zmp_gen_x"] - columns["zmp_ref_x"], columns["zmp_gen_y"] - columns["zmp_ref_y"])
+    assert abs(error.max() - summary["multibody_zmp_error_m"]["max_norm"]) < 1e-6
+    corrected = summary["multibody_zmp_error_m"]["rms_x"]
+    assert corrected <= 0.5 * summary["uncorrected_multibody_zmp_error_m"]["rms_x"]
+    joints = [name for name in columns if name.startswith("q_")]
+    assert len(joints) == 44 and "q_R_UTHUMB" in joints
+    for name in ("base_x", "base_y", "base_z", "base_qw", "base_qx", "base_qy", "base_qz", "zmp_gen_x"):
+        assert name in columns
+
+
+def test_plan_cart_table_only(tmp_path) -> None:
+    out = tmp_path / "plan"
+    assert main(["plan", "forward", "--cart-table", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["zmp_cart_error_m"]["max_x"] <= 0.010
+    assert "multibody_zmp_error_m" not in summary
 
 
 def test_plan_list(capsys) -> None:

@@ -22,10 +22,11 @@ from shortcycle.scenarios import builtin_scenarios
 @pytest.fixture(scope="module")
 def forward_run(table):
     scenario = builtin_scenarios()["forward"]
-    return run_plan(scenario, generator=PatternGenerator(table=table))
+    return run_plan(scenario, generator=PatternGenerator(table=table, whole_body=False))
 
 
 def test_forward_cart_table_zmp_follows_reference_within_10_mm(forward_run) -> None:
+    """The cart-table pattern alone (no whole-body model)."""
     pattern = forward_run.pattern
     error = pattern.stack("zmp_cart") - pattern.stack("zmp_ref")
     assert np.abs(error).max(axis=0).max() <= 0.010  # per axis, every sample

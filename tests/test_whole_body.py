@@ -70,7 +70,9 @@ def test_leg_ik_round_trip_through_pinocchio_forward_kinematics(robot, body, sid
 def test_leg_ik_reports_unreachable_and_limits(robot, body) -> None:
     eye = np.tile(np.eye(3), (3, 1, 1))
     pelvis = np.array([[0.0, 0.0, 0.8]] * 3)
-    ankle = np.array([[0.0, 0.096, 0.0], [0.0, 0.096, 0.40], [0.0, 0.7, 0.5]])  # too far, fine, out to the side
+    ankle = np.array(
+        [[0.0, 0.096, 0.0], [0.0, 0.096, 0.40], [0.0, 0.7, 0.5]]
+    )  # too far, fine, out to the side
     solution = body.ik[Side.LEFT].solve(pelvis, eye, ankle, eye)
     assert solution.clamped.tolist() == [True, False, True]
     index = robot.leg_q[Side.LEFT]
@@ -82,7 +84,9 @@ def test_leg_ik_reports_unreachable_and_limits(robot, body) -> None:
 def test_quaternions_match_pinocchio(robot) -> None:
     rng = np.random.default_rng(3)
     R = np.array([pin.exp3(rng.normal(size=3) * 2.0) for _ in range(200)])
-    R = np.concatenate([R, rotation_rpy(np.array([np.pi, 0.0]), np.array([0.0, np.pi / 2]), np.array([0.0, np.pi]))])
+    R = np.concatenate(
+        [R, rotation_rpy(np.array([np.pi, 0.0]), np.array([0.0, np.pi / 2]), np.array([0.0, np.pi]))]
+    )
     quats = quaternion_xyzw(R)
     for Rk, qk in zip(R, quats, strict=True):
         np.testing.assert_allclose(pin.Quaternion(qk).toRotationMatrix(), Rk, atol=1e-12)
@@ -151,7 +155,7 @@ def test_multibody_zmp_agrees_with_mujoco_inverse_dynamics(robot, body) -> None:
 
     model = robot_spec(robot.description).compile()
     data = mujoco.MjData(model)
-    q_index, v_index = _mujoco_joint_map(robot, model)
+    _, v_index = _mujoco_joint_map(robot, model)
     for k in range(m - 2):
         qk, vk, ak = q[k + 1], v[k], a[k]
         data.qpos[:] = to_mujoco_qpos(robot, model, qk)

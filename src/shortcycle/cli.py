@@ -60,14 +60,31 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         for name, scenario in builtin_scenarios().items():
             print(f"{name:15s} {scenario.description}")
         return 0
+    from shortcycle.generation.generator import PatternGenerator
+    from shortcycle.preview.table import load_gain_table
+
     scenario = load_scenario(args.scenario)
-    run = run_plan(scenario, progress=True)
-    summary = write_plan(run, Path(args.out))
-    err = summary["zmp_cart_error_m"]
+    table = load_gain_table()
+    whole_body = not args.cart_table
+    run = run_plan(scenario, progress=True, generator=PatternGenerator(table=table, whole_body=whole_body))
+    uncorrected = None
+    if whole_body:
+        uncorrected = run_plan(scenario, generator=PatternGenerator(table=table, correction=False))
+    summary = write_plan(run, Path(args.out), uncorrected)
+    if "multibody_zmp_error_m" in summary:
+        err, raw = summary["multibody_zmp_error_m"], summary["uncorrected_multibody_zmp_error_m"]
+        zmp = (
+            f"multibody ZMP error max {1e3 * err['max_x']:.1f} / {1e3 * err['max_y']:.1f} mm (x / y), "
+            f"RMS {1e3 * err['rms_x']:.1f} / {1e3 * err['rms_y']:.1f} mm; "
+            f"uncorrected RMS {1e3 * raw['rms_x']:.1f} / {1e3 * raw['rms_y']:.1f} mm"
+        )
+    else:
+        err = summary["zmp_cart_error_m"]
+        zmp = f"cart-table ZMP error max {1e3 * err['max_x']:.1f} / {1e3 * err['max_y']:.1f} mm (x / y)"
     print(
         f"{scenario.name}: {summary['cycles']} cycles, {summary['steps']} steps, "
-        f"{summary['distance_m']:.2f} m; cart-table ZMP error max {1e3 * err['max_norm']:.1f} mm; "
-        f"generation median {summary['generation_ms']['median']:.3f} ms"
+        f"{summary['distance_m']:.2f} m; "
+        f"{zmp}; generation median {summary['generation_ms']['median']:.3f} ms"
     )
     print(f"wrote {args.out}/pattern.csv, summary.json, pattern.png")
     return 0
@@ -90,6 +107,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     plan.add_argument("--out", default="out/plan", help="output directory (default: out/plan)")
     plan.add_argument("--list", action="store_true", help="list the built-in scenarios")
+    plan.add_argument(
+        "--cart-table", action="store_true", help="cart-table model only (no whole-body correction)"
+    )
     plan.set_defaults(func=_cmd_plan)
     return parser
 

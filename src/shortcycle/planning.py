@@ -18,6 +18,7 @@ from shortcycle.generation.generator import GeneratorEvent, PatternGenerator
 from shortcycle.generation.pattern import Pattern, write_csv
 from shortcycle.parameters import Parameters
 from shortcycle.robot.description import JVRC1, RobotDescription
+from shortcycle.robot.whole_body import WholeBody
 from shortcycle.scenarios import Scenario
 
 Array = NDArray[np.float64]
@@ -69,14 +70,47 @@ def run_plan(
     return PlanRun(scenario, params, pattern, cycle_ms, list(gen.events))
 
 
-def plan_summary(run: PlanRun) -> dict[str, Any]:
-    """Figures that describe a run, for ``summary.json``."""
+def error_figures(zmp: Array, reference: Array) -> dict[str, float]:
+    """Max and RMS per axis and max norm of a ZMP error [m]."""
+    error = zmp - reference
+    return {
+        "max_x": float(np.abs(error[:, 0]).max()),
+        "max_y": float(np.abs(error[:, 1]).max()),
+        "rms_x": float(np.sqrt(np.mean(error[:, 0] ** 2))),
+        "rms_y": float(np.sqrt(np.mean(error[:, 1] ** 2))),
+        "max_norm": float(np.linalg.norm(error, axis=1).max()),
+    }
+
+
+def recomputed_zmp(columns: dict[str, Array | list[str]], body: WholeBody, dt: float) -> Array:
+    """Multibody ZMP [m] of a pattern's commanded motion, from its ``base_*`` and
+    ``q_*`` columns by finite differences and inverse dynamics; NaN at the first
+    and last sample, where no central difference exists."""
+    q = configurations_from_columns(columns, body.robot.joint_names)
+    zmp = np.full((q.shape[0], 2), np.nan)
+    zmp[1:-1] = body.zmp(q, dt)
+    return zmp
+
+
+def configurations_from_columns(columns: dict[str, Array | list[str]], joint_names: tuple[str, ...]) -> Array:
+    """Pinocchio configurations (quaternion x, y, z, w) from pattern columns (quaternion w first)."""
+    base = [np.asarray(columns[f"base_{n}"], dtype=float) for n in ("x", "y", "z", "qx", "qy", "qz", "qw")]
+    joints = [np.asarray(columns[f"q_{name}"], dtype=float) for name in joint_names]
+    return np.column_stack(base + joints)
+
+
+def plan_summary(run: PlanRun, uncorrected: PlanRun | None = None) -> dict[str, Any]:
+    """Figures that describe a run, for ``summary.json``.
+
+    With a whole-body pattern: the error of the generated multibody ZMP (Fig. 3 (i))
+    and, when ``uncorrected`` is given (the same scenario without the multibody
+    correction), that pattern's error beside it.
+    """
     pattern = run.pattern
     com = pattern.stack("com")
-    error = pattern.stack("zmp_cart") - pattern.stack("zmp_ref")
     phases = [p for s in pattern.segments for p in s.phase]
     n_single = sum(1 for a, b in itertools.pairwise(phases) if a != b and b in ("LS", "RS"))
-    return {
+    summary: dict[str, Any] = {
         "scenario": {
             "name": run.scenario.name,
             "description": run.scenario.description,
@@ -89,13 +123,7 @@ def plan_summary(run: PlanRun) -> dict[str, Any]:
         "steps": n_single,
         "distance_m": float(np.linalg.norm(com[-1, :2] - com[0, :2])),
         "com_final_m": com[-1].tolist(),
-        "zmp_cart_error_m": {
-            "max_x": float(np.abs(error[:, 0]).max()),
-            "max_y": float(np.abs(error[:, 1]).max()),
-            "rms_x": float(np.sqrt(np.mean(error[:, 0] ** 2))),
-            "rms_y": float(np.sqrt(np.mean(error[:, 1] ** 2))),
-            "max_norm": float(np.linalg.norm(error, axis=1).max()),
-        },
+        "zmp_cart_error_m": error_figures(pattern.stack("zmp_cart"), pattern.stack("zmp_ref")),
         "generation_ms": {
             "median": float(np.median(run.cycle_ms)),
             "p99": float(np.percentile(run.cycle_ms, 99)),
@@ -103,15 +131,27 @@ def plan_summary(run: PlanRun) -> dict[str, Any]:
         },
         "events": [asdict(e) for e in run.events],
     }
+    if pattern.segments and pattern.segments[0].zmp_gen is not None:
+        zmp_ref = pattern.stack("zmp_ref")
+        summary["multibody_zmp_error_m"] = error_figures(pattern.stack("zmp_gen"), zmp_ref)
+        if uncorrected is not None:
+            summary["uncorrected_multibody_zmp_error_m"] = error_figures(
+                uncorrected.pattern.stack("zmp_gen"), uncorrected.pattern.stack("zmp_ref")
+            )
+        summary["zmp_cart_error_m"]["note"] = (
+            "the main pass previews the cart-table model corrected by the multibody model error, "
+            "so its cart-table ZMP departs from the reference on purpose"
+        )
+    return summary
 
 
-def write_plan(run: PlanRun, out: Path) -> dict[str, Any]:
+def write_plan(run: PlanRun, out: Path, uncorrected: PlanRun | None = None) -> dict[str, Any]:
     """Write ``pattern.csv``, ``summary.json`` and ``pattern.png`` into ``out``."""
     from shortcycle.plotting import plot_pattern
 
     out.mkdir(parents=True, exist_ok=True)
     write_csv(out / "pattern.csv", run.pattern.columns())
-    summary = plan_summary(run)
+    summary = plan_summary(run, uncorrected)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     plot_pattern(
         run.pattern.columns(), out / "pattern.png", title=f"{run.scenario.name}: {run.scenario.description}"

@@ -127,13 +127,12 @@ class Step:
         if t_now >= self.te:
             return self
         target = unwrap_target(self.swing_start, target)
+        if np.abs(pose_vector(target) - pose_vector(self.target)).max() < 1e-12:
+            return self  # same landing: the plan stands
         if t_now <= self.ts:
             plan = SwingPlan.pre_swing(self.ts, self.te, pose_vector(self.swing_start), pose_vector(target))
         else:
-            t = np.array([t_now])
-            plan = SwingPlan.replan(
-                t_now, self.te, self.plan.position(t)[0], self.plan.velocity(t)[0], pose_vector(target)
-            )
+            plan = self.plan.replanned(t_now, pose_vector(target))
         return replace(self, target=target, plan=plan)
 
 

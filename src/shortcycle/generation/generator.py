@@ -218,7 +218,12 @@ class PatternGenerator:
             self.com_state = CoMState(q=start.q, u_prev=self.com_state.u_prev)
         lap("cd")
         # (e) preview control for s + tp2
-        main = self.main.run(self.com_height, self.com_state.q, self.com_state.u_prev, references.zmp_ref)
+        pref_main = references.zmp_ref
+        if self.stage is not None and self.stage.model_error is not None:
+            pref_main = pref_main.copy()
+            d = self.stage.model_error
+            pref_main[: d.shape[0]] -= d
+        main = self.main.run(self.com_height, self.com_state.q, self.com_state.u_prev, pref_main)
         lap("e")
         # (f)-(i) whole-body check and correction
         whole = None

@@ -64,10 +64,16 @@ class Pattern:
                 cols[f"base_{name}"] = base[:, i]
             joints = self.stack("joints")
             if len(self.joint_names) != joints.shape[1]:
-                raise ValueError(f"{joints.shape[1]} joints in the pattern, {len(self.joint_names)} names given")
+                raise ValueError(
+                    f"{joints.shape[1]} joints in the pattern, {len(self.joint_names)} names given"
+                )
             for i, name in enumerate(self.joint_names):
                 cols[f"q_{name}"] = joints[:, i]
-            for field, prefix in (("zmp_gen", "zmp_gen"), ("zmp_main", "zmp_main"), ("correction", "gen_corr")):
+            for field, prefix in (
+                ("zmp_gen", "zmp_gen"),
+                ("zmp_main", "zmp_main"),
+                ("correction", "gen_corr"),
+            ):
                 values = self.stack(field)
                 cols[f"{prefix}_x"], cols[f"{prefix}_y"] = values[:, 0], values[:, 1]
         return cols

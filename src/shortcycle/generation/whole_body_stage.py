@@ -33,6 +33,20 @@ t0 - Δt, t0, t0 + Δt (Δt = 1 ms, the torso moved along its velocity and
 acceleration, the limbs along their references), which needs no
 proportionality. ``start_method="paper"`` uses (10) and (11) as written
 (ratio bounded to [0.5, 1.5] ρ, ρ where the torso is nearly still).
+
+Beyond the paper: the model error as feed-forward. Each cycle restarts the
+correction (g) from zero, while the next main pass starts from the corrected
+state and, not knowing why it is there, steers back to its cart-table
+reference; on JVRC-1, whose 10.5 kg legs swing 0.4 m in 0.56 s, the two
+passes then fight and a 9 mm RMS error remains. So the difference between
+the multibody ZMP (f) and the cart-table ZMP of the main pass,
+``d = P_mb - C q``, shifted by one cycle (held at its last value beyond the
+0.72 s it is known), is subtracted from the next main pass's ZMP reference:
+the main pass then plans the CoM that makes the *multibody* ZMP follow the
+target, and (g) corrects what changed since. Measured (``shortcycle plan``),
+RMS x error of the multibody ZMP: ``forward`` 25.0 mm uncorrected, 9.2 mm
+with (g) alone, 4.8 mm with both; ``posture-walk`` 15.4, 6.6, 4.4 mm;
+``turn`` 19.1, 10.7, 9.3 mm.
 """
 
 from __future__ import annotations
@@ -121,12 +135,22 @@ class WholeBodyStage:
         n_correction: Preview samples of the correction pass (tp2 / T).
         enabled: Apply the correction (g)-(h); when off, (f) and (i) still report the ZMP.
         start_method: "central" (default) or "paper" (eqs. 10, 11 as written); see the module doc.
+        feedforward: Subtract the last cycle's model error from the main pass's
+            reference (module doc); only with ``enabled``.
     """
 
     def __init__(
-        self, body: WholeBody, table: GainTable, dt: float, n_segment: int, n_correction: int,
-        enabled: bool = True, start_method: str = "central",
+        self,
+        body: WholeBody,
+        table: GainTable,
+        dt: float,
+        n_segment: int,
+        n_correction: int,
+        enabled: bool = True,
+        start_method: str = "central",
+        feedforward: bool = True,
     ) -> None:
+        self.feedforward = feedforward
         if start_method not in ("central", "paper"):
             raise ValueError(f"start_method must be 'central' or 'paper', got {start_method!r}")
         self.start_method = start_method
@@ -138,6 +162,7 @@ class WholeBodyStage:
         self.torso = TorsoState(np.zeros(2), np.zeros(2), np.zeros(2))
         self.q_previous: Array = body.robot.neutral()
         self.ratio = np.ones(2)
+        self.model_error: Array | None = None
         self._clamped = False
 
     def initialise(self, refs: BodyReferences, zmp_xy: Array, iterations: int = 8) -> Array:
@@ -172,7 +197,8 @@ class WholeBodyStage:
         X, V, A = self.torso.position, self.torso.velocity, self.torso.acceleration
         h, e = COM_DIFFERENCE_STEP, RATIO_STEP
         # t0, t0 + Δt, t0 - Δt, and t0 with the pelvis moved by e in x and in y (for ρ)
-        torso = np.stack([X, X + V * h + 0.5 * A * h * h, X - V * h + 0.5 * A * h * h, X + (e, 0.0), X + (0.0, e)])
+        ex, ey = np.array([e, 0.0]), np.array([0.0, e])
+        torso = np.stack([X, X + V * h + 0.5 * A * h * h, X - V * h + 0.5 * A * h * h, X + ex, X + ey])
         n_rows = refs.feet.shape[0]
         rows = np.array([0, n_rows - 2, n_rows - 1, 0, 0])
         base = np.column_stack([torso, np.full(5, refs.pelvis_height)])
@@ -193,7 +219,12 @@ class WholeBodyStage:
         return CoMState(q=state, u_prev=np.zeros(2)), float(Q0[2])
 
     def run(
-        self, refs: BodyReferences, zmp_ref: Array, main: PreviewResult, zh: float, timer: Callable[[str], None]
+        self,
+        refs: BodyReferences,
+        zmp_ref: Array,
+        main: PreviewResult,
+        zh: float,
+        timer: Callable[[str], None],
     ) -> WholeBodyResult:
         """(e') torso from the CoM, (f) multibody ZMP, (g) correction, (h) corrected torso, (i) final ZMP.
 
@@ -208,15 +239,18 @@ class WholeBodyStage:
         K = main.u.shape[0]
         self._clamped = False
         rho = self.ratio
-        # eq. (12), generalised (module doc): CoM with the torso held still, then the torso
-        held = np.tile(self.torso.position, (K + 1, 1))
-        q_held = self._configurations(held, refs, slice(0, K + 1))
+        # eq. (12), generalised (module doc): the CoM Q0 with the torso held still, then the torso
+        rows = slice(0, K + 1)
+        q_held = self._configurations(np.tile(self.torso.position, (K + 1, 1)), refs, rows)
         com_held = np.array([self.body.com(q)[:2] for q in q_held])
         torso = (main.q[:, 0, :] - com_held) / rho + self.torso.position
-        # (f) multibody ZMP of the generated motion at samples 0..K-1
-        q_main = self._configurations(torso, refs, slice(0, K + 1))
+        q_main = self._configurations(torso, refs, rows)
         zmp_main = self.body.zmp(np.vstack([self.q_previous[None, :], q_main]), T)
         timer("f")
+        if self.enabled and self.feedforward:
+            # what the cart-table model misses, for the next cycle's main pass (module doc)
+            d = zmp_main - main.p[:K]
+            self.model_error = np.concatenate([d[n:], np.repeat(d[-1:], n, axis=0)])
         # (g) correction with zero initial state, previewing the error over s + tp2
         if self.enabled:
             error_ref = zmp_ref[:K] - zmp_main
@@ -244,6 +278,10 @@ class WholeBodyStage:
         self.q_previous = q_corr[n - 1].copy()
         timer("i")
         return WholeBodyResult(
-            q=q_corr[:n].copy(), zmp_gen=zmp_gen, zmp_main=zmp_main[:n].copy(), com=com,
-            correction=delta[:n, 0, :].copy(), clamped=self._clamped,
+            q=q_corr[:n].copy(),
+            zmp_gen=zmp_gen,
+            zmp_main=zmp_main[:n].copy(),
+            com=com,
+            correction=delta[:n, 0, :].copy(),
+            clamped=self._clamped,
         )

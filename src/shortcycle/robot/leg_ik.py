@@ -52,11 +52,12 @@ class LegIK:
     """Analytic IK of one leg.
 
     Attributes:
-        hip: Hip centre in the pelvis frame [m].
+        hip: Hip centre in the pelvis frame [m], shape (3,); or (L, 3) for L legs
+            with the same knee and ankle offsets solved as one batch.
         d1: Knee joint in the thigh (hip) frame [m].
         d2: Ankle joint in the shank (knee) frame [m].
-        lower: Lower joint limits [rad], shape (6,).
-        upper: Upper joint limits [rad], shape (6,).
+        lower: Lower joint limits [rad], shape (6,) or (L, 6).
+        upper: Upper joint limits [rad], shape (6,) or (L, 6).
     """
 
     hip: Array
@@ -73,7 +74,14 @@ class LegIK:
         S = a1 * c2 - a2 * c1
         return float(np.hypot(A, S)), float(np.arctan2(S, A)), float(self.d1 @ self.d1 + self.d2 @ self.d2)
 
-    def solve(self, p_pelvis: Array, R_pelvis: Array, p_ankle: Array, R_ankle: Array) -> LegSolution:
+    def solve(
+        self,
+        p_pelvis: Array,
+        R_pelvis: Array,
+        p_ankle: Array,
+        R_ankle: Array,
+        rows_per_leg: int | None = None,
+    ) -> LegSolution:
         """Leg angles that put the ankle at ``(p_ankle, R_ankle)`` for the pelvis at ``(p_pelvis, R_pelvis)``.
 
         Args:
@@ -81,9 +89,18 @@ class LegIK:
             R_pelvis: Pelvis orientations, world, shape (m, 3, 3).
             p_ankle: Ankle joint positions, world [m], shape (m, 3).
             R_ankle: Ankle (sole) orientations, world, shape (m, 3, 3).
+            rows_per_leg: With L legs, the rows come as L blocks of this many
+                rows, one block per leg.
         """
         rho, phi, d_sq = self._knee_constants
-        p_hip = p_pelvis + np.einsum("mij,j->mi", R_pelvis, self.hip)
+        hip, lower, upper = self.hip, self.lower, self.upper
+        if hip.ndim == 2:
+            if rows_per_leg is None:
+                raise ValueError("rows_per_leg is needed when solving several legs")
+            hip, lower, upper = (np.repeat(x, rows_per_leg, axis=0) for x in (hip, lower, upper))
+            p_hip = p_pelvis + np.einsum("mij,mj->mi", R_pelvis, hip)
+        else:
+            p_hip = p_pelvis + np.einsum("mij,j->mi", R_pelvis, hip)
         r = np.einsum("mji,mj->mi", R_ankle, p_hip - p_ankle)  # hip in the ankle frame
         w = -r
         cos_arg = (np.einsum("mi,mi->m", r, r) - d_sq) / (2.0 * rho)
@@ -107,7 +124,7 @@ class LegIK:
         hip_pitch = np.arctan2(R_thigh[:, 0, 2], R_thigh[:, 2, 2])
         hip_yaw = np.arctan2(R_thigh[:, 1, 0], R_thigh[:, 1, 1])
         q = np.column_stack([hip_pitch, hip_roll, hip_yaw, knee, roll, pitch])
-        clipped = np.clip(q, self.lower, self.upper)
+        clipped = np.clip(q, lower, upper)
         clamped = out_of_reach | np.any(clipped != q, axis=1)
         return LegSolution(q=clipped, clamped=clamped)
 

@@ -42,7 +42,9 @@ class RobotModel:
             ankle_id = model.getFrameId(ankle)
             parent = model.frames[ankle_id]
             placement = parent.placement * pin.SE3(np.eye(3), np.array(description.sole_offset))
-            frame = pin.Frame(SOLE_FRAMES[side], parent.parentJoint, ankle_id, placement, pin.FrameType.OP_FRAME)
+            frame = pin.Frame(
+                SOLE_FRAMES[side], parent.parentJoint, ankle_id, placement, pin.FrameType.OP_FRAME
+            )
             self.sole_frame[side] = model.addFrame(frame)
         self.model = model
         self.data = model.createData()
@@ -81,8 +83,17 @@ class RobotModel:
         ids = [self.model.getJointId(n) for n in names]
         placements = [self.model.jointPlacements[i] for i in ids]
         kinds = [self.model.joints[i].shortname() for i in ids]
-        if kinds != ["JointModelRY", "JointModelRX", "JointModelRZ", "JointModelRY", "JointModelRX", "JointModelRY"]:
-            raise ValueError(f"{side.value} leg joints {kinds}: the analytic IK needs hip P-R-Y, knee P, ankle R-P")
+        if kinds != [
+            "JointModelRY",
+            "JointModelRX",
+            "JointModelRZ",
+            "JointModelRY",
+            "JointModelRX",
+            "JointModelRY",
+        ]:
+            raise ValueError(
+                f"{side.value} leg joints {kinds}: the analytic IK needs hip P-R-Y, knee P, ankle R-P"
+            )
         for index in (1, 2, 5):
             if np.abs(placements[index].translation).max() > 1e-9:
                 raise ValueError(f"{names[index]} is offset from the previous joint: axes do not intersect")

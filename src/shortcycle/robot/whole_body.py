@@ -48,8 +48,14 @@ def quaternion_xyzw(R: Array) -> Array:
         r = R[sel]
         if c == 0:
             s = 2.0 * np.sqrt(1.0 + tr[sel])
-            out[sel] = np.column_stack([(r[:, 2, 1] - r[:, 1, 2]) / s, (r[:, 0, 2] - r[:, 2, 0]) / s,
-                                        (r[:, 1, 0] - r[:, 0, 1]) / s, 0.25 * s])
+            out[sel] = np.column_stack(
+                [
+                    (r[:, 2, 1] - r[:, 1, 2]) / s,
+                    (r[:, 0, 2] - r[:, 2, 0]) / s,
+                    (r[:, 1, 0] - r[:, 0, 1]) / s,
+                    0.25 * s,
+                ]
+            )
         else:
             i = c - 1
             j, k = (i + 1) % 3, (i + 2) % 3
@@ -79,14 +85,28 @@ class WholeBody:
         for side in Side:
             hip, d1, d2 = robot.leg_geometry(side)
             index = robot.leg_q[side]
-            self.ik[side] = LegIK(hip, d1, d2, model.lowerPositionLimit[index].copy(),
-                                  model.upperPositionLimit[index].copy())
+            self.ik[side] = LegIK(
+                hip, d1, d2, model.lowerPositionLimit[index].copy(), model.upperPositionLimit[index].copy()
+            )
+        left, right = self.ik[Side.LEFT], self.ik[Side.RIGHT]
+        if not (np.allclose(left.d1, right.d1) and np.allclose(left.d2, right.d2)):
+            raise ValueError("the two legs must have the same knee and ankle offsets")
+        # both legs solved as one batch: rows 0..m-1 left, m..2m-1 right
+        self._both = LegIK(
+            np.stack([left.hip, right.hip]),
+            left.d1,
+            left.d2,
+            np.stack([left.lower, right.lower]),
+            np.stack([left.upper, right.upper]),
+        )
         self.sole_offset = np.array(robot.description.sole_offset)
         self.threads = max(1, threads)
         self._pool = pin.ModelPool(model, self.threads)
         self._neutral = robot.neutral()
 
-    def configurations(self, base_position: Array, base_rpy: Array, feet: Array, upper: Array) -> Configurations:
+    def configurations(
+        self, base_position: Array, base_rpy: Array, feet: Array, upper: Array
+    ) -> Configurations:
         """Configurations realising a torso pose, sole poses and upper-body angles.
 
         Args:
@@ -101,15 +121,20 @@ class WholeBody:
         q[:, :3] = base_position
         q[:, 3:7] = quaternion_xyzw(R_pelvis)
         q[:, self.robot.upper_q] = upper
-        clamped = np.zeros(m, dtype=bool)
-        zeros = np.zeros(m)
-        for j, side in enumerate(Side):
-            R_sole = rotation_rpy(zeros, zeros, feet[:, j, 3])
-            p_ankle = feet[:, j, :3] - R_sole @ self.sole_offset
-            solution = self.ik[side].solve(base_position, R_pelvis, p_ankle, R_sole)
-            q[:, self.robot.leg_q[side]] = solution.q
-            clamped |= solution.clamped
-        return Configurations(q=q, clamped=clamped)
+        soles = np.concatenate([feet[:, 0], feet[:, 1]])  # left rows, then right rows
+        zeros = np.zeros(2 * m)
+        R_sole = rotation_rpy(zeros, zeros, soles[:, 3])
+        p_ankle = soles[:, :3] - R_sole @ self.sole_offset
+        solution = self._both.solve(
+            np.concatenate([base_position, base_position]),
+            np.concatenate([R_pelvis, R_pelvis]),
+            p_ankle,
+            R_sole,
+            rows_per_leg=m,
+        )
+        q[:, self.robot.leg_q[Side.LEFT]] = solution.q[:m]
+        q[:, self.robot.leg_q[Side.RIGHT]] = solution.q[m:]
+        return Configurations(q=q, clamped=solution.clamped[:m] | solution.clamped[m:])
 
     def com(self, q: Array) -> Array:
         """Centre of mass, world [m], of configuration ``q`` (eq. 9)."""
@@ -147,8 +172,14 @@ class WholeBody:
         """
         m = q.shape[0]
         tau = np.zeros((self.robot.nv, m), order="F")
-        pin.rneaInParallel(self.threads, self._pool, np.asfortranarray(q.T), np.asfortranarray(v.T),
-                           np.asfortranarray(a.T), tau)
+        pin.rneaInParallel(
+            self.threads,
+            self._pool,
+            np.asfortranarray(q.T),
+            np.asfortranarray(v.T),
+            np.asfortranarray(a.T),
+            tau,
+        )
         local = tau[:6].T
         R = pin_rotations(q)
         f = np.einsum("mij,mj->mi", R, local[:, :3])

@@ -37,7 +37,9 @@ def clean_urdf(description: RobotDescription) -> str:
         for mimic in joint.findall("mimic"):
             joint.remove(mimic)
     extension = ET.SubElement(root, "mujoco")
-    ET.SubElement(extension, "compiler", {"fusestatic": "false", "discardvisual": "true", "strippath": "true"})
+    ET.SubElement(
+        extension, "compiler", {"fusestatic": "false", "discardvisual": "true", "strippath": "true"}
+    )
     return ET.tostring(root, encoding="unicode")
 
 

@@ -41,10 +41,13 @@ class SwingPlan:
 
     A cubic from the state at ``cubic.t0`` to the landing at ``cubic.t1 = te``
     with zero end velocity. Before the swing it starts at rest at ``ts``; a
-    replan during the swing starts from the current position and velocity.
+    replan during the swing starts from the current position and velocity,
+    and keeps the plan it replaced for the times before it (``before``), so
+    that the trajectory can still be evaluated just before the replan.
     """
 
     cubic: Cubic
+    before: SwingPlan | None = None
 
     @staticmethod
     def pre_swing(ts: float, te: float, start: Array, target: Array) -> SwingPlan:
@@ -56,6 +59,12 @@ class SwingPlan:
         """Replan at time ``t`` from the current state to ``target`` at ``te`` (spec Sec. 5)."""
         return SwingPlan(hermite_cubic(t, te, position, velocity, target))
 
+    def replanned(self, t: float, target: Array) -> SwingPlan:
+        """This plan replanned at time ``t`` [s] to ``target``, from its position and velocity at ``t``."""
+        at = np.array([t])
+        plan = SwingPlan.replan(t, self.cubic.t1, self.position(at)[0], self.velocity(at)[0], target)
+        return SwingPlan(plan.cubic, before=SwingPlan(self.cubic))
+
     @property
     def target(self) -> Array:
         """Landing (x, y, yaw) of this plan."""
@@ -64,8 +73,16 @@ class SwingPlan:
 
     def position(self, t: Array) -> Array:
         """(x, y, yaw) at times ``t`` -> shape (m, 3)."""
-        return evaluate_cubic(self.cubic, t, 0)
+        return self._evaluate(t, 0)
 
     def velocity(self, t: Array) -> Array:
         """Velocity of (x, y, yaw) at times ``t`` -> shape (m, 3)."""
-        return evaluate_cubic(self.cubic, t, 1)
+        return self._evaluate(t, 1)
+
+    def _evaluate(self, t: Array, order: int) -> Array:
+        value = evaluate_cubic(self.cubic, t, order)
+        if self.before is not None:
+            earlier = t < self.cubic.t0
+            if earlier.any():
+                value[earlier] = self.before._evaluate(t[earlier], order)
+        return value
