@@ -90,6 +90,16 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from shortcycle.bench import format_bench, run_bench
+
+    if args.cycles < 1:
+        raise InputError("--cycles", "must be at least 1")
+    result = run_bench(args.cycles)
+    print(json.dumps(result, indent=2) if args.json else format_bench(result))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``shortcycle`` command."""
     parser = argparse.ArgumentParser(prog="shortcycle", description="Short-cycle walking pattern generation.")
@@ -111,6 +121,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--cart-table", action="store_true", help="cart-table model only (no whole-body correction)"
     )
     plan.set_defaults(func=_cmd_plan)
+
+    bench = sub.add_parser("bench", help="time the sections of the generation cycle (Table 1)")
+    bench.add_argument("--cycles", type=int, default=600, help="cycles to time (default 600)")
+    bench.add_argument("--json", action="store_true", help="print JSON")
+    bench.set_defaults(func=_cmd_bench)
     return parser
 
 

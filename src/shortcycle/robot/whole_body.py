@@ -4,6 +4,7 @@ dynamics (Fig. 3 (f), (i))."""
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,10 +76,11 @@ class WholeBody:
 
     Args:
         robot: The pinocchio robot model.
-        threads: Threads for the batched inverse dynamics (pinocchio's rneaInParallel).
+        threads: Threads for the batched inverse dynamics (pinocchio's rneaInParallel);
+            default: 2 where the machine has two cores or more.
     """
 
-    def __init__(self, robot: RobotModel, threads: int = 1) -> None:
+    def __init__(self, robot: RobotModel, threads: int | None = None) -> None:
         self.robot = robot
         model = robot.model
         self.ik: dict[Side, LegIK] = {}
@@ -100,7 +102,7 @@ class WholeBody:
             np.stack([left.upper, right.upper]),
         )
         self.sole_offset = np.array(robot.description.sole_offset)
-        self.threads = max(1, threads)
+        self.threads = max(1, threads if threads is not None else min(2, os.cpu_count() or 1))
         self._pool = pin.ModelPool(model, self.threads)
         self._neutral = robot.neutral()
 

@@ -1,0 +1,98 @@
+"""``shortcycle bench``: per-section timing of the generation cycle (the paper's Table 1)."""
+
+from __future__ import annotations
+
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from shortcycle.generation.generator import SECTIONS, PatternGenerator
+from shortcycle.preview.table import load_gain_table
+from shortcycle.scenarios import builtin_scenarios
+
+#: What each section of Fig. 3 covers, for the printed table.
+SECTION_NAMES = {
+    "a": "commands",
+    "b": "reference design",
+    "cd": "CoM start state (eqs. 9-11)",
+    "e": "preview control 0.72 s",
+    "f": "torso, IK, multibody ZMP 0.72 s",
+    "g": "correction preview",
+    "h": "corrected torso, IK",
+    "i": "multibody ZMP of the 20 ms",
+}
+
+
+def cpu_name() -> str:
+    """The processor's model name, as the OS reports it."""
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        for line in cpuinfo.read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine()
+
+
+def run_bench(cycles: int = 600, warmup: int = 20) -> dict[str, Any]:
+    """Time ``cycles`` cycles of the ``forward`` walk on JVRC-1, repeating the walk as needed.
+
+    Returns:
+        ``{"cycles", "cpu", "sections": {name: {"median_ms", "p99_ms"}}, "cycle": {...}}``.
+    """
+    table = load_gain_table()
+    scenario = builtin_scenarios()["forward"]
+    per_walk = round(scenario.duration / 0.02)
+    laps: dict[str, list[float]] = {s: [] for s in SECTIONS}
+    totals: list[float] = []
+    gen = PatternGenerator(table=table)
+    done = 0
+    k = 0
+    while done < cycles:
+        if k % per_walk == 0:
+            gen = PatternGenerator(table=table)
+            gen.submit(scenario.commands[0].command)
+        start = time.perf_counter()
+        gen.cycle()
+        elapsed = 1e3 * (time.perf_counter() - start)
+        k += 1
+        if k % per_walk <= warmup and k > per_walk:
+            continue
+        if k <= warmup:
+            continue
+        totals.append(elapsed)
+        for name in SECTIONS:
+            laps[name].append(gen.timings.get(name, 0.0))
+        done += 1
+    total = np.array(totals)
+    return {
+        "cycles": len(totals),
+        "cpu": cpu_name(),
+        "sections": {
+            name: {"median_ms": float(np.median(v)), "p99_ms": float(np.percentile(v, 99))}
+            for name, v in laps.items()
+        },
+        "cycle": {
+            "median_ms": float(np.median(total)),
+            "p99_ms": float(np.percentile(total, 99)),
+            "max_ms": float(total.max()),
+        },
+    }
+
+
+def format_bench(result: dict[str, Any]) -> str:
+    """The benchmark as a table."""
+    lines = [f"{result['cycles']} cycles of the forward walk on JVRC-1, {result['cpu']}", ""]
+    lines.append(f"{'section':8s} {'':34s} {'median ms':>10s} {'p99 ms':>8s}")
+    for name, figures in result["sections"].items():
+        lines.append(
+            f"({name}){'':{6 - len(name)}s} {SECTION_NAMES[name]:34s} "
+            f"{figures['median_ms']:10.3f} {figures['p99_ms']:8.3f}"
+        )
+    c = result["cycle"]
+    lines.append(
+        f"{'cycle':8s} {'whole cycle':34s} {c['median_ms']:10.3f} {c['p99_ms']:8.3f}   max {c['max_ms']:.3f}"
+    )
+    return "\n".join(lines)

@@ -1,0 +1,22 @@
+"""The benchmark runs and reports every section (timings are reported, not asserted)."""
+
+from __future__ import annotations
+
+import json
+
+from shortcycle.cli import main
+from shortcycle.generation.generator import SECTIONS
+
+
+def test_bench_json_has_every_section(capsys) -> None:
+    assert main(["bench", "--cycles", "30", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["cycles"] == 30
+    assert set(result["sections"]) == set(SECTIONS)
+    for figures in result["sections"].values():
+        assert 0.0 <= figures["median_ms"] <= figures["p99_ms"]
+    cycle = result["cycle"]
+    assert cycle["median_ms"] <= cycle["p99_ms"] <= cycle["max_ms"]
+    # the sections account for the cycle
+    assert sum(f["median_ms"] for f in result["sections"].values()) <= 2.0 * cycle["median_ms"] + 0.1
+    assert isinstance(result["cpu"], str) and result["cpu"]

@@ -1,0 +1,79 @@
+"""The whole-body pattern: its multibody ZMP recomputed from pattern.csv, and the
+effect of the two-stage correction on the forward walk and on a posture walk."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from shortcycle.generation.generator import PatternGenerator
+from shortcycle.generation.pattern import read_csv, write_csv
+from shortcycle.planning import run_plan
+from shortcycle.robot.model import RobotModel
+from shortcycle.scenarios import builtin_scenarios
+
+
+def zmp_from_csv(path, robot: RobotModel) -> np.ndarray:
+    """Multibody ZMP recomputed from the commanded base pose and joint angles of a
+    pattern.csv: central differences with pinocchio's `difference`, one RNEA per
+    sample, the floor wrench moved to the world origin."""
+    columns = read_csv(path)
+    n = len(columns["t"])
+    q = np.zeros((n, robot.nq))
+    q[:, 0], q[:, 1], q[:, 2] = columns["base_x"], columns["base_y"], columns["base_z"]
+    q[:, 3], q[:, 4], q[:, 5], q[:, 6] = (
+        columns["base_qx"],
+        columns["base_qy"],
+        columns["base_qz"],
+        columns["base_qw"],
+    )
+    for name in robot.joint_names:
+        q[:, robot.model.idx_qs[robot.model.getJointId(name)]] = columns[f"q_{name}"]
+    T = 0.01
+    zmp = np.full((n, 2), np.nan)
+    for k in range(1, n - 1):
+        back = pin.difference(robot.model, q[k - 1], q[k])
+        ahead = pin.difference(robot.model, q[k], q[k + 1])
+        v = (back + ahead) / (2 * T)
+        a = (ahead - back) / T**2
+        tau = pin.rnea(robot.model, robot.data, q[k], v, a)
+        placement = pin.SE3(pin.Quaternion(q[k, 3:7]).toRotationMatrix(), q[k, :3])
+        wrench = placement.act(pin.Force(tau[:3], tau[3:6]))  # base frame -> world frame at the origin
+        zmp[k] = (-wrench.angular[1] / wrench.linear[2], wrench.angular[0] / wrench.linear[2])
+    return zmp
+
+
+@pytest.fixture(scope="module")
+def robot() -> RobotModel:
+    return RobotModel()
+
+
+def run(table, name: str, correction: bool, tmp_path_factory):
+    result = run_plan(
+        builtin_scenarios()[name], generator=PatternGenerator(table=table, correction=correction)
+    )
+    path = tmp_path_factory.mktemp(name) / "pattern.csv"
+    write_csv(path, result.pattern.columns())
+    return result, path
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["forward", "posture-walk"])
+def test_correction_at_least_halves_the_multibody_zmp_error(table, robot, tmp_path_factory, name) -> None:
+    corrected, path = run(table, name, True, tmp_path_factory)
+    _, raw_path = run(table, name, False, tmp_path_factory)
+    reference = read_csv(path)
+    zmp_ref = np.column_stack([reference["zmp_ref_x"], reference["zmp_ref_y"]])
+    zmp = zmp_from_csv(path, robot)
+    zmp_raw = zmp_from_csv(raw_path, robot)
+    # the recomputation agrees with what the generator reported in step (i)
+    inner = slice(1, -1)
+    np.testing.assert_allclose(zmp[inner], corrected.pattern.stack("zmp_gen")[inner], atol=1e-6)
+    error = np.linalg.norm(zmp[inner] - zmp_ref[inner], axis=1)
+    error_raw = np.linalg.norm(zmp_raw[inner] - zmp_ref[inner], axis=1)
+    rms, rms_raw = np.sqrt(np.mean(error**2)), np.sqrt(np.mean(error_raw**2))
+    assert rms <= 0.5 * rms_raw
+    assert error.max() < error_raw.max()
+    # the whole body really walked: the feet of the CSV are where the IK put them
+    assert not any(e.kind == "unreachable" for e in corrected.events)
