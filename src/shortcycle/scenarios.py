@@ -107,6 +107,15 @@ def _walk_time(steps: tuple[Footstep, ...], gait: GaitParameters) -> float:
     return gait.start_duration + sum(s.duration for s in steps) + gait.stop_duration
 
 
+def footstep_scenario(
+    name: str, description: str, steps: tuple[Footstep, ...], gait: GaitParameters
+) -> Scenario:
+    """A scenario that sends one footstep list at t = 0 and runs until 1 s after the stop period."""
+    return Scenario(
+        name, description, (TimedCommand(0.0, FootstepCommand(steps)),), _walk_time(steps, gait) + 1.0
+    )
+
+
 def builtin_scenarios(gait: GaitParameters | None = None) -> dict[str, Scenario]:
     """The built-in scenarios by name."""
     gait = gait or GaitParameters()
@@ -116,11 +125,11 @@ def builtin_scenarios(gait: GaitParameters | None = None) -> dict[str, Scenario]
 
     forward = straight_footsteps(10, 0.2, gait)
     scenarios.append(
-        Scenario(
+        footstep_scenario(
             "forward",
             "10 steps of 0.2 m forward (0.8 s per step, 0.1 s double support), then feet together",
-            (TimedCommand(0.0, FootstepCommand(forward)),),
-            _walk_time(forward, gait) + 1.0,
+            forward,
+            gait,
         )
     )
 
@@ -133,11 +142,11 @@ def builtin_scenarios(gait: GaitParameters | None = None) -> dict[str, Scenario]
         turn.append(Footstep(side, pose, T, ds))
         side = side.other
     scenarios.append(
-        Scenario(
+        footstep_scenario(
             "turn",
             "a quarter circle of 1 m radius to the left in 8 steps, then feet together",
-            (TimedCommand(0.0, FootstepCommand(tuple(turn))),),
-            _walk_time(tuple(turn), gait) + 1.0,
+            tuple(turn),
+            gait,
         )
     )
 
@@ -148,23 +157,11 @@ def builtin_scenarios(gait: GaitParameters | None = None) -> dict[str, Scenario]
         side_steps.append(Footstep(Side.LEFT, Pose2D(0.0, y + half), T, ds))
         side_steps.append(Footstep(Side.RIGHT, Pose2D(0.0, y - half), T, ds))
     scenarios.append(
-        Scenario(
-            "side",
-            "0.4 m to the left in four side steps of 0.1 m",
-            (TimedCommand(0.0, FootstepCommand(tuple(side_steps))),),
-            _walk_time(tuple(side_steps), gait) + 1.0,
-        )
+        footstep_scenario("side", "0.4 m to the left in four side steps of 0.1 m", tuple(side_steps), gait)
     )
 
     in_place = tuple(Footstep(s, Pose2D(0.0, s.sign * half), T, ds) for s in [Side.LEFT, Side.RIGHT] * 5)
-    scenarios.append(
-        Scenario(
-            "in-place",
-            "10 steps in place",
-            (TimedCommand(0.0, FootstepCommand(in_place)),),
-            _walk_time(in_place, gait) + 1.0,
-        )
-    )
+    scenarios.append(footstep_scenario("in-place", "10 steps in place", in_place, gait))
 
     tour = (
         TimedCommand(0.0, VelocityCommand(0.2, 0.0, 0.0)),
