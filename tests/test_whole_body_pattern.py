@@ -1,5 +1,7 @@
-"""The whole-body pattern: its multibody ZMP recomputed from pattern.csv, and the
-effect of the two-stage correction on the forward walk and on a posture walk."""
+"""The whole-body pattern: its multibody ZMP recomputed from pattern.csv stays
+within 15 mm of the reference at every sample with an RMS of at most 3 mm, on
+the forward walk and on a walk that bends the torso and swings arms and waist;
+the uncorrected pattern is at least twice as far off."""
 
 from __future__ import annotations
 
@@ -73,6 +75,8 @@ def test_correction_at_least_halves_the_multibody_zmp_error(table, robot, tmp_pa
     error = np.linalg.norm(zmp[inner] - zmp_ref[inner], axis=1)
     error_raw = np.linalg.norm(zmp_raw[inner] - zmp_ref[inner], axis=1)
     rms, rms_raw = np.sqrt(np.mean(error**2)), np.sqrt(np.mean(error_raw**2))
+    assert error.max() <= 0.015
+    assert rms <= 0.003
     assert rms <= 0.5 * rms_raw
     assert error.max() < error_raw.max()
     # the whole body really walked: the feet of the CSV are where the IK put them

@@ -294,8 +294,10 @@ class PatternGenerator:
         )
 
     def _body_references(self, t0: float, t: Array, items: tuple[Item, ...] = ()) -> BodyReferences:
-        """Feet, pelvis orientation and upper body at the sample times ``t``, at t0 + Δt and t0 - Δt."""
-        times = np.concatenate([t, [t0 + COM_DIFFERENCE_STEP, t0 - COM_DIFFERENCE_STEP]])
+        """Feet, pelvis orientation and upper body at the sample times ``t``, at t0 +- Δt and at
+        tn +- Δt, tn = t0 + s the next connection time (see :class:`BodyReferences`)."""
+        h, tn = COM_DIFFERENCE_STEP, t0 + self.params.gait.cycle
+        times = np.concatenate([t, [t0 + h, t0 - h, tn + h, tn - h]])
         feet = feet_reference(items, self.feet, times, self.params.gait.step_height).pose
         posture = self.posture.value(times)
         yaw = _mean_angle(feet[:, 0, 3], feet[:, 1, 3])

@@ -15,14 +15,20 @@ moves only about 0.83 times as far as the pelvis), and a swinging leg
 true CoM (eqs. 9-11), the literal (12) counts the leg's CoM motion twice
 and the torso velocity jumps at every connection; measured on the forward
 walk, ZMP errors of 6 cm and then divergence. The generator therefore moves
-the torso so that the whole-body CoM follows the preview CoM to first order:
+the torso so that the whole-body CoM follows the preview CoM:
 
     Xh(t) = Xh(t0) + (Qh(t) - Q0(t)) / ρ,
 
 where ``Q0(t)`` is the CoM with the torso held at ``Xh(t0)`` and the feet
 and upper body moving as designed, and ``ρ = ∂Q/∂X`` (x and y) is measured
-every cycle by moving the pelvis 1 mm with the feet fixed. With ``ρ = 1``
-and still limbs this is exactly (12); step (h) adds ``ΔQh / ρ`` likewise.
+every cycle by moving the pelvis 1 mm with the feet fixed; then one Newton
+step on the whole trajectory (the CoM of this torso, corrected by ρ) removes
+the error of the linearisation. With ``ρ = 1`` and still limbs this is
+exactly (12); step (h) adds ``ΔQh / ρ`` likewise. At the next connection the
+torso velocity and acceleration are set (one Newton step through the same
+central differences as (c)(d)) so that the next cycle starts with the CoM
+velocity and acceleration this one planned; without that, the plans of
+consecutive cycles disagreed and the ZMP showed a 20 ms ripple of 3 mm RMS.
 
 On eqs. (10), (11). The CoM velocity by the forward difference (10) is off
 by Q̈ Δt / 2, and (11) assumes the CoM velocity proportional to the torso's,
@@ -90,10 +96,11 @@ class BodyReferences:
     """Whole-body references of one cycle, at samples k = 0..K and at t0 + Δt (last row).
 
     Attributes:
-        feet: Sole (x, y, z, yaw), shape (K + 3, 2, 4); the last two rows
-            are at t0 + Δt and t0 - Δt.
-        rpy: Pelvis roll, pitch, yaw [rad], shape (K + 3, 3).
-        upper: Upper-body joints [rad], shape (K + 3, n_upper).
+        feet: Sole (x, y, z, yaw), shape (K + 5, 2, 4); the last four rows
+            are at t0 + Δt, t0 - Δt, tn + Δt and tn - Δt, with tn = t0 + s the
+            next connection time.
+        rpy: Pelvis roll, pitch, yaw [rad], shape (K + 5, 3).
+        upper: Upper-body joints [rad], shape (K + 5, n_upper).
         pelvis_height: Pelvis height [m].
     """
 
@@ -101,6 +108,11 @@ class BodyReferences:
     rpy: Array
     upper: Array
     pelvis_height: float
+
+    def extra_rows(self, at_next: bool) -> tuple[int, int]:
+        """Rows of (t + Δt, t - Δt) for t = t0, or for t = tn when ``at_next``."""
+        first = self.feet.shape[0] - (2 if at_next else 4)
+        return first, first + 1
 
 
 @dataclass(frozen=True)
@@ -195,18 +207,8 @@ class WholeBodyStage:
             caller) and the CoM height zh [m].
         """
         X, V, A = self.torso.position, self.torso.velocity, self.torso.acceleration
-        h, e = COM_DIFFERENCE_STEP, RATIO_STEP
-        # t0, t0 + Δt, t0 - Δt, and t0 with the pelvis moved by e in x and in y (for ρ)
-        ex, ey = np.array([e, 0.0]), np.array([0.0, e])
-        torso = np.stack([X, X + V * h + 0.5 * A * h * h, X - V * h + 0.5 * A * h * h, X + ex, X + ey])
-        n_rows = refs.feet.shape[0]
-        rows = np.array([0, n_rows - 2, n_rows - 1, 0, 0])
-        base = np.column_stack([torso, np.full(5, refs.pelvis_height)])
-        q = self.body.configurations(base, refs.rpy[rows], refs.feet[rows], refs.upper[rows]).q
-        Q0 = self.body.com(q[0])  # eq. (9)
-        Q_after = self.body.com(q[1])[:2]
-        Q_before = self.body.com(q[2])[:2]
-        self.ratio = np.array([self.body.com(q[3])[0] - Q0[0], self.body.com(q[4])[1] - Q0[1]]) / e
+        h = COM_DIFFERENCE_STEP
+        Q0, Q_after, Q_before, self.ratio = self._com_around(refs, 0, refs.extra_rows(False), X, V, A)
         if self.start_method == "paper":
             Qd = (Q_after - Q0[:2]) / h  # eq. (10)
             ratio = np.divide(Qd, V, out=self.ratio.copy(), where=np.abs(V) > TORSO_SPEED_FLOOR)
@@ -217,6 +219,26 @@ class WholeBodyStage:
             Qdd = (Q_after - 2.0 * Q0[:2] + Q_before) / (h * h)
         state = np.stack([Q0[:2], Qd, Qdd])
         return CoMState(q=state, u_prev=np.zeros(2)), float(Q0[2])
+
+    def _com_around(
+        self, refs: BodyReferences, row: int, extra: tuple[int, int], X: Array, V: Array, A: Array
+    ) -> tuple[Array, Array, Array, Array]:
+        """Whole-body CoM at a sample with the torso at X, and at +- Δt with the torso moved
+        along V, A and the limbs along their references; and ρ = ∂Q/∂X there.
+
+        Returns:
+            CoM (3,) at the sample, CoM (x, y) at + Δt and at - Δt, and ρ (2,).
+        """
+        h, e = COM_DIFFERENCE_STEP, RATIO_STEP
+        ex, ey = np.array([e, 0.0]), np.array([0.0, e])
+        torso = np.stack([X, X + V * h + 0.5 * A * h * h, X - V * h + 0.5 * A * h * h, X + ex, X + ey])
+        rows = np.array([row, extra[0], extra[1], row, row])
+        base = np.column_stack([torso, np.full(5, refs.pelvis_height)])
+        result = self.body.configurations(base, refs.rpy[rows], refs.feet[rows], refs.upper[rows])
+        self._clamped |= bool(result.clamped.any())
+        com = [self.body.com(q) for q in result.q]
+        ratio = np.array([com[3][0] - com[0][0], com[4][1] - com[0][1]]) / e
+        return com[0], com[1][:2], com[2][:2], ratio
 
     def run(
         self,
@@ -244,6 +266,11 @@ class WholeBodyStage:
         q_held = self._configurations(np.tile(self.torso.position, (K + 1, 1)), refs, rows)
         com_held = np.array([self.body.com(q)[:2] for q in q_held])
         torso = (main.q[:, 0, :] - com_held) / rho + self.torso.position
+        # one Newton step on the whole trajectory: the CoM of the first guess, the rest by ρ
+        q_main = self._configurations(torso, refs, rows)
+        com_main = np.array([self.body.com(q)[:2] for q in q_main])
+        torso = torso + (main.q[:, 0, :] - com_main) / rho
+        torso -= torso[0] - self.torso.position  # the connection stays where it is
         q_main = self._configurations(torso, refs, rows)
         zmp_main = self.body.zmp(np.vstack([self.q_previous[None, :], q_main]), T)
         timer("f")
@@ -270,11 +297,18 @@ class WholeBodyStage:
         # the limbs' CoM motion Q0 by central differences
         held_velocity = (com_held[n + 1] - com_held[n - 1]) / (2.0 * T)
         held_acceleration = (com_held[n + 1] - 2.0 * com_held[n] + com_held[n - 1]) / (T * T)
-        self.torso = TorsoState(
-            position=torso_corrected[n].copy(),
-            velocity=(main.q[n, 1, :] - held_velocity + delta[n, 1, :]) / rho,
-            acceleration=(main.q[n, 2, :] - held_acceleration + delta[n, 2, :]) / rho,
-        )
+        X = torso_corrected[n].copy()
+        planned_velocity = main.q[n, 1, :] + delta[n, 1, :]
+        planned_acceleration = main.q[n, 2, :] + delta[n, 2, :]
+        V = (planned_velocity - held_velocity) / rho
+        A = (planned_acceleration - held_acceleration) / rho
+        # one Newton step so that the next cycle's start state (c)(d) finds the CoM
+        # velocity and acceleration this cycle planned
+        h = COM_DIFFERENCE_STEP
+        Q, after, before, rho_n = self._com_around(refs, n, refs.extra_rows(True), X, V, A)
+        V = V + (planned_velocity - (after - before) / (2.0 * h)) / rho_n
+        A = A + (planned_acceleration - (after - 2.0 * Q[:2] + before) / (h * h)) / rho_n
+        self.torso = TorsoState(position=X, velocity=V, acceleration=A)
         self.q_previous = q_corr[n - 1].copy()
         timer("i")
         return WholeBodyResult(
