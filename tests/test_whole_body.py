@@ -10,7 +10,7 @@ import pytest
 from shortcycle.footsteps.footstep import Side
 from shortcycle.robot.leg_ik import rotation_rpy
 from shortcycle.robot.model import RobotModel
-from shortcycle.robot.whole_body import WholeBody, quaternion_xyzw
+from shortcycle.robot.whole_body import WholeBody, quaternion_from_rpy
 from shortcycle.simulation.mjcf import robot_spec
 
 
@@ -79,18 +79,6 @@ def test_leg_ik_reports_unreachable_and_limits(robot, body) -> None:
     lower, upper = robot.model.lowerPositionLimit[index], robot.model.upperPositionLimit[index]
     assert np.all(solution.q >= lower) and np.all(solution.q <= upper)
     assert np.isfinite(solution.q).all()
-
-
-def test_quaternions_match_pinocchio(robot) -> None:
-    rng = np.random.default_rng(3)
-    R = np.array([pin.exp3(rng.normal(size=3) * 2.0) for _ in range(200)])
-    R = np.concatenate(
-        [R, rotation_rpy(np.array([np.pi, 0.0]), np.array([0.0, np.pi / 2]), np.array([0.0, np.pi]))]
-    )
-    quats = quaternion_xyzw(R)
-    for Rk, qk in zip(R, quats, strict=True):
-        np.testing.assert_allclose(pin.Quaternion(qk).toRotationMatrix(), Rk, atol=1e-12)
-        assert qk[3] >= 0.0
 
 
 def test_sole_frames_sit_below_the_ankles(robot) -> None:
@@ -173,3 +161,14 @@ def test_multibody_zmp_agrees_with_mujoco_inverse_dynamics(robot, body) -> None:
         zmp_mj = np.array([-torque_world[1] / force_world[2], torque_world[0] / force_world[2]])
         np.testing.assert_allclose(zmp_pin[k], zmp_mj, atol=1e-6)
     assert np.ptp(zmp_pin[:, 0]) > 0.01  # the motion is dynamic enough to move the ZMP
+
+
+def test_quaternion_from_rpy_matches_the_rotation() -> None:
+    rng = np.random.default_rng(11)
+    rpy = rng.uniform(-3.0, 3.0, size=(100, 3))
+    quats = quaternion_from_rpy(rpy[:, 0], rpy[:, 1], rpy[:, 2])
+    R = rotation_rpy(rpy[:, 0], rpy[:, 1], rpy[:, 2])
+    for k in range(rpy.shape[0]):
+        np.testing.assert_allclose(pin.Quaternion(quats[k]).toRotationMatrix(), R[k], atol=1e-12)
+        # the same convention as pinocchio's roll-pitch-yaw
+        np.testing.assert_allclose(pin.rpy.rpyToMatrix(*rpy[k]), R[k], atol=1e-12)

@@ -50,7 +50,7 @@ from shortcycle.generation.whole_body_stage import (
 from shortcycle.parameters import Parameters
 from shortcycle.preview.controller import PreviewController, PreviewResult
 from shortcycle.preview.table import GainTable, load_gain_table
-from shortcycle.references.feet import feet_reference, phase_labels
+from shortcycle.references.feet import FeetReference, feet_reference, phase_labels
 from shortcycle.references.posture import FIRST_JOINT, TORSO_PITCH, TORSO_ROLL, PostureReference
 from shortcycle.references.timeline import Item, design_timeline
 from shortcycle.references.zmp import zmp_reference
@@ -157,7 +157,7 @@ class PatternGenerator:
             self.robot_model = RobotModel(robot)
             body = WholeBody(self.robot_model)
             self.stage = WholeBodyStage(body, self.table, p.dt, self.n_segment, p.n_correction, correction)
-            com = self.stage.initialise(self._body_references(0.0, np.zeros(1)), np.array([mid.x, mid.y]))
+            com = self.stage.initialise(self._body_references(0.0, np.zeros(1))[0], np.array([mid.x, mid.y]))
             self.com_state = CoMState.at_rest(float(com[0]), float(com[1]))
             self.com_height = float(com[2])
         self._incoming: list[FootstepCommand | VelocityCommand | StopCommand | PostureCommand] = []
@@ -208,9 +208,9 @@ class PatternGenerator:
         lap("a")
         # (b) references
         references = self._design(t0)
-        body_refs = None
+        body_refs, feet_refs = None, None
         if self.stage is not None:
-            body_refs = self._body_references(t0, references.t, references.items)
+            body_refs, feet_refs = self._body_references(t0, references.t, references.items)
         lap("b")
         # (c)(d) start state from the whole body at the connection time
         if self.stage is not None and body_refs is not None:
@@ -232,7 +232,7 @@ class PatternGenerator:
             if whole.clamped:
                 self._report("unreachable", "a leg pose was out of reach or at a joint limit; clamped")
         self.last_references, self.last_main = references, main
-        segment = self._segment(t0, references, main, whole)
+        segment = self._segment(t0, references, main, whole, feet_refs)
         n = self.n_segment
         self.com_state = CoMState(q=main.q[n].copy(), u_prev=main.u[n - 1].copy())
         self._commit(references.items, t0 + g.cycle - 0.5 * p.dt)
@@ -293,16 +293,19 @@ class PatternGenerator:
             t=t_ref[: self.n_generate + 1], items=items, zmp_ref=zmp_reference(items, t_ref)
         )
 
-    def _body_references(self, t0: float, t: Array, items: tuple[Item, ...] = ()) -> BodyReferences:
+    def _body_references(
+        self, t0: float, t: Array, items: tuple[Item, ...] = ()
+    ) -> tuple[BodyReferences, FeetReference]:
         """Feet, pelvis orientation and upper body at the sample times ``t``, at t0 +- Δt and at
-        tn +- Δt, tn = t0 + s the next connection time (see :class:`BodyReferences`)."""
+        tn +- Δt, tn = t0 + s the next connection time (see :class:`BodyReferences`); and the
+        feet with their velocities, whose first rows the segment reuses."""
         h, tn = COM_DIFFERENCE_STEP, t0 + self.params.gait.cycle
         times = np.concatenate([t, [t0 + h, t0 - h, tn + h, tn - h]])
-        feet = feet_reference(items, self.feet, times, self.params.gait.step_height).pose
+        feet = feet_reference(items, self.feet, times, self.params.gait.step_height)
         posture = self.posture.value(times)
-        yaw = _mean_angle(feet[:, 0, 3], feet[:, 1, 3])
+        yaw = _mean_angle(feet.pose[:, 0, 3], feet.pose[:, 1, 3])
         rpy = np.column_stack([posture[:, TORSO_ROLL], posture[:, TORSO_PITCH], yaw])
-        return BodyReferences(feet, rpy, posture[:, FIRST_JOINT:], self.robot.pelvis_height)
+        return BodyReferences(feet.pose, rpy, posture[:, FIRST_JOINT:], self.robot.pelvis_height), feet
 
     def _commit(self, items: tuple[Item, ...], t_limit: float) -> None:
         """Items that begin inside the emitted segment are fixed from now on."""
@@ -321,11 +324,19 @@ class PatternGenerator:
         self.committed = (*kept, *new)
 
     def _segment(
-        self, t0: float, references: CycleReferences, main: PreviewResult, whole: WholeBodyResult | None
+        self,
+        t0: float,
+        references: CycleReferences,
+        main: PreviewResult,
+        whole: WholeBodyResult | None,
+        feet_refs: FeetReference | None,
     ) -> Segment:
         n = self.n_segment
         t = references.t[:n]
-        feet = feet_reference(references.items, self.feet, t, self.params.gait.step_height)
+        if feet_refs is None:
+            feet = feet_reference(references.items, self.feet, t, self.params.gait.step_height)
+        else:
+            feet = FeetReference(feet_refs.pose[:n].copy(), feet_refs.velocity[:n].copy())
         posture = self.posture.value(t)
         yaw = _mean_angle(feet.pose[:, 0, 3], feet.pose[:, 1, 3])
         com = np.column_stack([main.q[:n, 0, :], np.full(n, self.com_height)])

@@ -175,6 +175,7 @@ class WholeBodyStage:
         self.q_previous: Array = body.robot.neutral()
         self.ratio = np.ones(2)
         self.model_error: Array | None = None
+        self._plan: tuple[Array, Array] | None = None
         self._clamped = False
 
     def initialise(self, refs: BodyReferences, zmp_xy: Array, iterations: int = 8) -> Array:
@@ -220,6 +221,23 @@ class WholeBodyStage:
         state = np.stack([Q0[:2], Qd, Qdd])
         return CoMState(q=state, u_prev=np.zeros(2)), float(Q0[2])
 
+    def _first_guess(self, refs: BodyReferences, Qh: Array, rho: Array) -> Array:
+        """Torso trajectory to start the Newton step from [m], shape (K + 1, 2).
+
+        The previous cycle's torso shifted by one cycle and moved by the change of
+        the preview CoM; on the first cycle, from the CoM Q0 with the torso held still.
+        """
+        K, n = Qh.shape[0] - 1, self.n_segment
+        X0 = self.torso.position
+        if self._plan is None:
+            rows = slice(0, K + 1)
+            q_held = self._configurations(np.tile(X0, (K + 1, 1)), refs, rows)
+            com_held = np.array([self.body.com(q)[:2] for q in q_held])
+            return np.asarray((Qh - com_held) / rho + X0)
+        torso_old, Qh_old = (_shift(x, n) for x in self._plan)
+        guess = torso_old + (Qh - Qh_old) / rho
+        return np.asarray(guess - (guess[0] - X0))
+
     def _com_around(
         self, refs: BodyReferences, row: int, extra: tuple[int, int], X: Array, V: Array, A: Array
     ) -> tuple[Array, Array, Array, Array]:
@@ -229,15 +247,13 @@ class WholeBodyStage:
         Returns:
             CoM (3,) at the sample, CoM (x, y) at + Δt and at - Δt, and ρ (2,).
         """
-        h, e = COM_DIFFERENCE_STEP, RATIO_STEP
-        ex, ey = np.array([e, 0.0]), np.array([0.0, e])
-        torso = np.stack([X, X + V * h + 0.5 * A * h * h, X - V * h + 0.5 * A * h * h, X + ex, X + ey])
-        rows = np.array([row, extra[0], extra[1], row, row])
-        base = np.column_stack([torso, np.full(5, refs.pelvis_height)])
-        result = self.body.configurations(base, refs.rpy[rows], refs.feet[rows], refs.upper[rows])
-        self._clamped |= bool(result.clamped.any())
-        com = [self.body.com(q) for q in result.q]
-        ratio = np.array([com[3][0] - com[0][0], com[4][1] - com[0][1]]) / e
+        torso, rows = _around(row, extra, X, V, A)
+        return self._com_of_around(self._configurations(torso, refs, rows))
+
+    def _com_of_around(self, q: Array) -> tuple[Array, Array, Array, Array]:
+        """The figures of :meth:`_com_around` from the five configurations of :func:`_around`."""
+        com = [self.body.com(qk) for qk in q]
+        ratio = np.array([com[3][0] - com[0][0], com[4][1] - com[0][1]]) / RATIO_STEP
         return com[0], com[1][:2], com[2][:2], ratio
 
     def run(
@@ -261,17 +277,15 @@ class WholeBodyStage:
         K = main.u.shape[0]
         self._clamped = False
         rho = self.ratio
-        # eq. (12), generalised (module doc): the CoM Q0 with the torso held still, then the torso
+        # eq. (12), generalised (module doc): first guess of the torso, then a Newton step
+        Qh = main.q[:, 0, :]
+        torso = self._first_guess(refs, Qh, rho)
         rows = slice(0, K + 1)
-        q_held = self._configurations(np.tile(self.torso.position, (K + 1, 1)), refs, rows)
-        com_held = np.array([self.body.com(q)[:2] for q in q_held])
-        torso = (main.q[:, 0, :] - com_held) / rho + self.torso.position
-        # one Newton step on the whole trajectory: the CoM of the first guess, the rest by ρ
-        q_main = self._configurations(torso, refs, rows)
-        com_main = np.array([self.body.com(q)[:2] for q in q_main])
-        torso = torso + (main.q[:, 0, :] - com_main) / rho
+        q_guess = self._configurations(torso, refs, rows)
+        torso = torso + (Qh - np.array([self.body.com(q)[:2] for q in q_guess])) / rho
         torso -= torso[0] - self.torso.position  # the connection stays where it is
         q_main = self._configurations(torso, refs, rows)
+        self._plan = (torso.copy(), Qh.copy())
         zmp_main = self.body.zmp(np.vstack([self.q_previous[None, :], q_main]), T)
         timer("f")
         if self.enabled and self.feedforward:
@@ -286,28 +300,27 @@ class WholeBodyStage:
         else:
             delta = np.zeros((n + 1, 3, 2))
         timer("g")
-        # (h) corrected torso for the emitted samples and the next start
+        # (h) corrected torso for the emitted samples and the next start; the torso state at
+        # the next connection, first from the torso trajectory (its IK in the same batch)
         torso_corrected = torso[: n + 1] + delta[:, 0, :] / rho
-        q_corr = self._configurations(torso_corrected, refs, slice(0, n + 1))
+        X = torso_corrected[n].copy()
+        V = (torso[n + 1] - torso[n - 1]) / (2.0 * T) + delta[n, 1, :] / rho
+        A = (torso[n + 1] - 2.0 * torso[n] + torso[n - 1]) / (T * T) + delta[n, 2, :] / rho
+        around, around_rows = _around(n, refs.extra_rows(True), X, V, A)
+        q_all = self._configurations(
+            np.vstack([torso_corrected, around]), refs, np.concatenate([np.arange(n + 1), around_rows])
+        )
+        q_corr = q_all[: n + 1]
         timer("h")
         # (i) multibody ZMP of the corrected 20 ms
         zmp_gen = self.body.zmp(np.vstack([self.q_previous[None, :], q_corr]), T)
         com = np.array([self.body.com(q) for q in q_corr[:n]])
-        # torso state at the next connection: (Qh - Q0) / ρ + ΔQh / ρ and its derivatives,
-        # the limbs' CoM motion Q0 by central differences
-        held_velocity = (com_held[n + 1] - com_held[n - 1]) / (2.0 * T)
-        held_acceleration = (com_held[n + 1] - 2.0 * com_held[n] + com_held[n - 1]) / (T * T)
-        X = torso_corrected[n].copy()
-        planned_velocity = main.q[n, 1, :] + delta[n, 1, :]
-        planned_acceleration = main.q[n, 2, :] + delta[n, 2, :]
-        V = (planned_velocity - held_velocity) / rho
-        A = (planned_acceleration - held_acceleration) / rho
-        # one Newton step so that the next cycle's start state (c)(d) finds the CoM
-        # velocity and acceleration this cycle planned
+        # one Newton step on the torso velocity and acceleration so that the next cycle's
+        # start state (c)(d) finds the CoM velocity and acceleration this cycle planned
         h = COM_DIFFERENCE_STEP
-        Q, after, before, rho_n = self._com_around(refs, n, refs.extra_rows(True), X, V, A)
-        V = V + (planned_velocity - (after - before) / (2.0 * h)) / rho_n
-        A = A + (planned_acceleration - (after - 2.0 * Q[:2] + before) / (h * h)) / rho_n
+        Q, after, before, rho_n = self._com_of_around(q_all[n + 1 :])
+        V = V + (main.q[n, 1, :] + delta[n, 1, :] - (after - before) / (2.0 * h)) / rho_n
+        A = A + (main.q[n, 2, :] + delta[n, 2, :] - (after - 2.0 * Q[:2] + before) / (h * h)) / rho_n
         self.torso = TorsoState(position=X, velocity=V, acceleration=A)
         self.q_previous = q_corr[n - 1].copy()
         timer("i")
@@ -319,3 +332,25 @@ class WholeBodyStage:
             correction=delta[:n, 0, :].copy(),
             clamped=self._clamped,
         )
+
+
+def _around(row: int, extra: tuple[int, int], X: Array, V: Array, A: Array) -> tuple[Array, Array]:
+    """Torso positions and reference rows for the CoM at a sample, at +- Δt along (V, A),
+    and with the pelvis moved by the ratio step in x and in y."""
+    h, e = COM_DIFFERENCE_STEP, RATIO_STEP
+    torso = np.stack(
+        [
+            X,
+            X + V * h + 0.5 * A * h * h,
+            X - V * h + 0.5 * A * h * h,
+            X + np.array([e, 0.0]),
+            X + np.array([0.0, e]),
+        ]
+    )
+    return torso, np.array([row, extra[0], extra[1], row, row])
+
+
+def _shift(x: Array, n: int) -> Array:
+    """``x`` advanced by ``n`` samples, the last ones extrapolated linearly."""
+    tail = x[-1] + np.arange(1, n + 1)[:, None] * (x[-1] - x[-2])
+    return np.vstack([x[n:], tail])

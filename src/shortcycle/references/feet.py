@@ -43,7 +43,7 @@ def feet_reference(
     Args:
         items: The timeline.
         feet: Sole poses before the first item, world frame.
-        t: Sample times [s], increasing, shape (m,).
+        t: Sample times [s], shape (m,).
         step_height: Peak swing height [m].
     """
     m = t.shape[0]
@@ -52,9 +52,10 @@ def feet_reference(
     for side in Side:
         p = feet[side]
         pose[:, _side_index(side), :] = (p.x, p.y, 0.0, p.yaw)
+    t_last = float(t.max()) if t.shape[0] else -np.inf
     for item in items:
-        if not isinstance(item, Step):
-            continue
+        if not isinstance(item, Step) or item.t_lift >= t_last:
+            continue  # a step that lifts off after the last sample changes no sample
         j = _side_index(item.swing_side)
         after = t >= item.t_land
         pose[after, j, :] = (item.target.x, item.target.y, 0.0, item.target.yaw)

@@ -27,6 +27,7 @@ and either case sets the sample's flag in :class:`LegSolution.clamped`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -66,7 +67,7 @@ class LegIK:
     lower: Array
     upper: Array
 
-    @property
+    @cached_property
     def _knee_constants(self) -> tuple[float, float, float]:
         a1, c1 = float(self.d1[0]), float(self.d1[2])
         a2, c2 = float(self.d2[0]), float(self.d2[2])
@@ -98,14 +99,15 @@ class LegIK:
             if rows_per_leg is None:
                 raise ValueError("rows_per_leg is needed when solving several legs")
             hip, lower, upper = (np.repeat(x, rows_per_leg, axis=0) for x in (hip, lower, upper))
-            p_hip = p_pelvis + np.einsum("mij,mj->mi", R_pelvis, hip)
+            p_hip = p_pelvis + (R_pelvis @ hip[:, :, None])[:, :, 0]
         else:
-            p_hip = p_pelvis + np.einsum("mij,j->mi", R_pelvis, hip)
-        r = np.einsum("mji,mj->mi", R_ankle, p_hip - p_ankle)  # hip in the ankle frame
+            p_hip = p_pelvis + R_pelvis @ hip
+        R_ankle_T = R_ankle.transpose(0, 2, 1)
+        r = (R_ankle_T @ (p_hip - p_ankle)[:, :, None])[:, :, 0]  # hip in the ankle frame
         w = -r
-        cos_arg = (np.einsum("mi,mi->m", r, r) - d_sq) / (2.0 * rho)
+        cos_arg = ((r * r).sum(axis=1) - d_sq) / (2.0 * rho)
         out_of_reach = np.abs(cos_arg) > 1.0
-        knee = phi + np.arccos(np.clip(cos_arg, -1.0, 1.0))
+        knee = phi + np.arccos(np.minimum(np.maximum(cos_arg, -1.0), 1.0))
         c, s = np.cos(knee), np.sin(knee)
         a1, c1 = self.d1[0], self.d1[2]
         vx = a1 * c - c1 * s + self.d2[0]
@@ -115,16 +117,16 @@ class LegIK:
             w = np.where(out_of_reach[:, None], w * (length / np.linalg.norm(w, axis=1))[:, None], w)
         sin_roll = w[:, 1] / vz
         out_of_reach |= np.abs(sin_roll) > 1.0
-        roll = np.arcsin(np.clip(sin_roll, -1.0, 1.0))
+        roll = np.arcsin(np.minimum(np.maximum(sin_roll, -1.0), 1.0))
         ux, uz = vx, np.cos(roll) * vz
         pitch = np.arctan2(ux * w[:, 2] - uz * w[:, 0], ux * w[:, 0] + uz * w[:, 2])
-        R_foot = np.einsum("mji,mjk->mik", R_pelvis, R_ankle)  # ankle in the pelvis frame
+        R_foot = R_pelvis.transpose(0, 2, 1) @ R_ankle  # ankle in the pelvis frame
         R_thigh = R_foot @ _ry(-pitch) @ _rx(-roll) @ _ry(-knee)
-        hip_roll = np.arcsin(np.clip(-R_thigh[:, 1, 2], -1.0, 1.0))
+        hip_roll = np.arcsin(np.minimum(np.maximum(-R_thigh[:, 1, 2], -1.0), 1.0))
         hip_pitch = np.arctan2(R_thigh[:, 0, 2], R_thigh[:, 2, 2])
         hip_yaw = np.arctan2(R_thigh[:, 1, 0], R_thigh[:, 1, 1])
-        q = np.column_stack([hip_pitch, hip_roll, hip_yaw, knee, roll, pitch])
-        clipped = np.clip(q, lower, upper)
+        q = np.stack([hip_pitch, hip_roll, hip_yaw, knee, roll, pitch], axis=1)
+        clipped = np.minimum(np.maximum(q, lower), upper)
         clamped = out_of_reach | np.any(clipped != q, axis=1)
         return LegSolution(q=clipped, clamped=clamped)
 
@@ -142,6 +144,14 @@ def _ry(angle: Array) -> Array:
     R = np.zeros((angle.shape[0], 3, 3))
     R[:, 1, 1] = 1.0
     R[:, 0, 0], R[:, 0, 2], R[:, 2, 0], R[:, 2, 2] = c, s, -s, c
+    return R
+
+
+def rotation_z(yaw: Array) -> Array:
+    """Rotation matrices about z, shape (m, 3, 3)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    R = np.zeros((yaw.shape[0], 3, 3))
+    R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s, s, c, 1.0
     return R
 
 

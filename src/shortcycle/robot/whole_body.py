@@ -12,7 +12,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from shortcycle.footsteps.footstep import Side
-from shortcycle.robot.leg_ik import LegIK, rotation_rpy
+from shortcycle.robot.leg_ik import LegIK, rotation_rpy, rotation_z
 from shortcycle.robot.model import RobotModel
 
 Array = NDArray[np.float64]
@@ -32,43 +32,20 @@ class Configurations:
     clamped: NDArray[np.bool_]
 
 
-def quaternion_xyzw(R: Array) -> Array:
-    """Unit quaternions (x, y, z, w) of rotation matrices, shape (m, 3, 3) -> (m, 4).
-
-    Shepperd's method, branch per sample on the largest of trace and diagonal.
-    """
-    m = R.shape[0]
-    out = np.empty((m, 4))
-    tr = R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2]
-    diag = np.stack([tr, R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]], axis=1)
-    case = np.argmax(diag, axis=1)
-    for c in range(4):
-        sel = case == c
-        if not sel.any():
-            continue
-        r = R[sel]
-        if c == 0:
-            s = 2.0 * np.sqrt(1.0 + tr[sel])
-            out[sel] = np.column_stack(
-                [
-                    (r[:, 2, 1] - r[:, 1, 2]) / s,
-                    (r[:, 0, 2] - r[:, 2, 0]) / s,
-                    (r[:, 1, 0] - r[:, 0, 1]) / s,
-                    0.25 * s,
-                ]
-            )
-        else:
-            i = c - 1
-            j, k = (i + 1) % 3, (i + 2) % 3
-            s = 2.0 * np.sqrt(1.0 + r[:, i, i] - r[:, j, j] - r[:, k, k])
-            q = np.empty((r.shape[0], 4))
-            q[:, i] = 0.25 * s
-            q[:, j] = (r[:, j, i] + r[:, i, j]) / s
-            q[:, k] = (r[:, k, i] + r[:, i, k]) / s
-            q[:, 3] = (r[:, k, j] - r[:, j, k]) / s
-            out[sel] = q
-    out *= np.where(out[:, 3:4] < 0.0, -1.0, 1.0)
-    return out
+def quaternion_from_rpy(roll: Array, pitch: Array, yaw: Array) -> Array:
+    """Quaternions (x, y, z, w) of ``Rz(yaw) Ry(pitch) Rx(roll)``, shape (m, 4), w >= 0."""
+    cr, sr = np.cos(0.5 * roll), np.sin(0.5 * roll)
+    cp, sp = np.cos(0.5 * pitch), np.sin(0.5 * pitch)
+    cy, sy = np.cos(0.5 * yaw), np.sin(0.5 * yaw)
+    q = np.column_stack(
+        [
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy,
+        ]
+    )
+    return np.asarray(q * np.where(q[:, 3:4] < 0.0, -1.0, 1.0))
 
 
 class WholeBody:
@@ -121,11 +98,10 @@ class WholeBody:
         R_pelvis = rotation_rpy(base_rpy[:, 0], base_rpy[:, 1], base_rpy[:, 2])
         q = np.tile(self._neutral, (m, 1))
         q[:, :3] = base_position
-        q[:, 3:7] = quaternion_xyzw(R_pelvis)
+        q[:, 3:7] = quaternion_from_rpy(base_rpy[:, 0], base_rpy[:, 1], base_rpy[:, 2])
         q[:, self.robot.upper_q] = upper
         soles = np.concatenate([feet[:, 0], feet[:, 1]])  # left rows, then right rows
-        zeros = np.zeros(2 * m)
-        R_sole = rotation_rpy(zeros, zeros, soles[:, 3])
+        R_sole = rotation_z(soles[:, 3])
         p_ankle = soles[:, :3] - R_sole @ self.sole_offset
         solution = self._both.solve(
             np.concatenate([base_position, base_position]),
