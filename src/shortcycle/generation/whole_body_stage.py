@@ -193,7 +193,7 @@ class WholeBodyStage:
         self.q_previous = self._configurations(position[None, :], refs, slice(0, 1))[0]
         return self.body.com(self.q_previous)
 
-    def _configurations(self, torso_xy: Array, refs: BodyReferences, rows: slice) -> Array:
+    def _configurations(self, torso_xy: Array, refs: BodyReferences, rows: slice | NDArray[np.int_]) -> Array:
         m = torso_xy.shape[0]
         base = np.column_stack([torso_xy, np.full(m, refs.pelvis_height)])
         result = self.body.configurations(base, refs.rpy[rows], refs.feet[rows], refs.upper[rows])
@@ -334,7 +334,7 @@ class WholeBodyStage:
         )
 
 
-def _around(row: int, extra: tuple[int, int], X: Array, V: Array, A: Array) -> tuple[Array, Array]:
+def _around(row: int, extra: tuple[int, int], X: Array, V: Array, A: Array) -> tuple[Array, NDArray[np.int_]]:
     """Torso positions and reference rows for the CoM at a sample, at +- Δt along (V, A),
     and with the pelvis moved by the ratio step in x and in y."""
     h, e = COM_DIFFERENCE_STEP, RATIO_STEP
