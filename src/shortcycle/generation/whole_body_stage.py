@@ -15,7 +15,8 @@ moves only about 0.83 times as far as the pelvis), and a swinging leg
 true CoM (eqs. 9-11), the literal (12) counts the leg's CoM motion twice
 and the torso velocity jumps at every connection; measured on the forward
 walk, ZMP errors of 6 cm and then divergence. The generator therefore moves
-the torso so that the whole-body CoM follows the preview CoM:
+the torso so that the whole-body CoM follows the preview CoM (first guess,
+warm-started from the previous cycle's torso after the first cycle):
 
     Xh(t) = Xh(t0) + (Qh(t) - Q0(t)) / ρ,
 
@@ -50,9 +51,9 @@ the multibody ZMP (f) and the cart-table ZMP of the main pass,
 0.72 s it is known), is subtracted from the next main pass's ZMP reference:
 the main pass then plans the CoM that makes the *multibody* ZMP follow the
 target, and (g) corrects what changed since. Measured (``shortcycle plan``),
-RMS x error of the multibody ZMP: ``forward`` 25.0 mm uncorrected, 9.2 mm
-with (g) alone, 4.8 mm with both; ``posture-walk`` 15.4, 6.6, 4.4 mm;
-``turn`` 19.1, 10.7, 9.3 mm.
+RMS x error of the multibody ZMP: ``forward`` 23.6 mm uncorrected, 7.1 mm
+with (g) alone, 2.4 mm with both; ``posture-walk`` 12.8, 4.0, 1.8 mm;
+``turn`` 15.8, 4.5, 1.7 mm.
 """
 
 from __future__ import annotations
