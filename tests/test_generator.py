@@ -15,6 +15,7 @@ from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.footsteps.step import Step
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import Pattern
+from shortcycle.parameters import LandingParameters, Parameters
 from shortcycle.planning import run_plan
 from shortcycle.scenarios import builtin_scenarios
 
@@ -81,14 +82,18 @@ def _current_step(gen: PatternGenerator) -> Step | None:
 
 
 def test_landing_change_at_any_cycle_shows_in_the_very_next_segment(table) -> None:
-    gen = PatternGenerator(table=table)
+    """With the free-leg limits out of the way (they may hold a late change back)."""
+    unlimited = LandingParameters(
+        max_velocity=(1e3, 1e3, 1e3), max_acceleration=(1e5, 1e5, 1e5), adjust=False
+    )
+    gen = PatternGenerator(Parameters(landing=unlimited), table=table)
     gen.submit(forward_command(6))
     _walk_until(gen, lambda g: (s := _current_step(g)) is not None and s.t_begin > 2.0)
     step = _current_step(gen)
     checked = 0
     while gen.t < step.t_end - 1e-9:
         twin = gen.fork()
-        target = step.target.compose(0.05, 0.03, 0.1)
+        target = step.target.compose(0.03, 0.0, 0.05)  # inside the landing region
         command = FootstepCommand((Footstep(step.swing_side, target, 0.8, 0.1), *twin.upper.pending))
         twin.submit(command)
         changed = twin.cycle()
@@ -99,7 +104,7 @@ def test_landing_change_at_any_cycle_shows_in_the_very_next_segment(table) -> No
             moved = _current_step(twin)
             assert moved.target.x == pytest.approx(target.x)
             landing = twin.last_references.zmp_ref[round((step.t_end - changed.t[0]) / 0.01)]
-            assert landing[0] == pytest.approx(0.5 * (step.support.x + target.x), abs=1e-9)
+            assert landing[0] == pytest.approx(0.5 * (step.support.x + moved.target.x), abs=1e-9)
         else:
             assert difference == 0.0  # after te the landing is fixed
             assert twin.events[-1].kind == "late-landing-change"

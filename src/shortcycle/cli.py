@@ -69,7 +69,13 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     run = run_plan(scenario, progress=True, generator=PatternGenerator(table=table, whole_body=whole_body))
     uncorrected = None
     if whole_body:
-        uncorrected = run_plan(scenario, generator=PatternGenerator(table=table, correction=False))
+        from dataclasses import replace
+
+        from shortcycle.parameters import Parameters
+
+        plain = Parameters()
+        plain = replace(plain, landing=replace(plain.landing, adjust=False))
+        uncorrected = run_plan(scenario, generator=PatternGenerator(plain, table=table, correction=False))
     summary = write_plan(run, Path(args.out), uncorrected)
     if "multibody_zmp_error_m" in summary:
         err, raw = summary["multibody_zmp_error_m"], summary["uncorrected_multibody_zmp_error_m"]
@@ -87,6 +93,21 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         f"{zmp}; generation median {summary['generation_ms']['median']:.3f} ms"
     )
     print(f"wrote {args.out}/pattern.csv, summary.json, pattern.png")
+    return 0
+
+
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    from shortcycle.experiments.sudden_change import write_sudden_change
+
+    out = Path(args.out)
+    summary = write_sudden_change(out, adjust=not args.no_adjust)
+    err = summary["zmp_error_after_change_m"]
+    print(
+        f"sudden-change ({'without' if args.no_adjust else 'with'} adjustment): "
+        "ZMP error after the change "
+        f"max {1e3 * err['max_x']:.1f} mm in x, {summary['adjustments']} adjustments"
+    )
+    print(f"wrote {out}/pattern.csv, summary.json, sudden_change.png")
     return 0
 
 
@@ -121,6 +142,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--cart-table", action="store_true", help="cart-table model only (no whole-body correction)"
     )
     plan.set_defaults(func=_cmd_plan)
+
+    experiment = sub.add_parser("experiment", help="run an experiment of the paper")
+    experiment.add_argument("name", choices=["sudden-change"], help="which experiment")
+    experiment.add_argument("--no-adjust", action="store_true", help="without foot placement adjustment")
+    experiment.add_argument("--out", default="out/experiment", help="output directory")
+    experiment.set_defaults(func=_cmd_experiment)
 
     bench = sub.add_parser("bench", help="time the sections of the generation cycle (Table 1)")
     bench.add_argument("--cycles", type=int, default=600, help="cycles to time (default 600)")

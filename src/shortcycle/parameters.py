@@ -114,11 +114,61 @@ class GaitParameters:
 
 
 @dataclass(frozen=True)
+class LandingParameters:
+    """Landing region (Fig. 7), free-leg limits (Table 2) and foot placement adjustment (Sec. 7).
+
+    The region is expressed in the support-foot frame, with ``e`` the lateral
+    offset of the landing outwards (away from the support foot) and ``dx`` its
+    forward offset. A landing is inside when
+
+    * ``dx² + (e - spacing)² <= radius²`` (the disc around the neutral landing),
+    * ``|e - spacing| <= band / 2`` (the lateral band),
+    * ``e >= min_distance + min_distance_per_yaw |θ|`` (the feet keep apart, more
+      when they are turned against each other), the disc cut by this line being
+      the half-disc of Fig. 7,
+    * ``-max_yaw_in <= θ <= max_yaw_out`` for the relative yaw θ (outwards positive).
+
+    JVRC-1 defaults: legs of 0.75 m and 0.2 m long soles allow strides of
+    0.25 m from the neutral landing (radius); the soles are 0.084 m wide, so
+    the centres stay at least 0.14 m apart (5.6 cm between the edges), plus
+    0.1 m per radian of relative yaw (the sole's half length swept by the
+    turn); the lateral band of 0.2 m lets a foot open by 0.1 m; turning out by
+    up to 0.5 rad per step and in by 0.2 rad. Limits of Table 2 (HRP-2).
+
+    Attributes:
+        radius: Disc radius a [m].
+        band: Band width w [m].
+        min_distance: Minimum lateral distance d between the sole centres at zero relative yaw [m].
+        min_distance_per_yaw: Growth of the minimum distance with |relative yaw| [m/rad].
+        max_yaw_out: Largest outward relative yaw [rad].
+        max_yaw_in: Largest inward relative yaw [rad].
+        max_velocity: Free-foot velocity limits (x, y [m/s], yaw [rad/s]) in the support frame.
+        max_acceleration: Free-foot acceleration limits (x, y [m/s²], yaw [rad/s²]).
+        retreat_step: Step towards the previous feasible target (x, y [m], yaw [rad]).
+        zmp_tolerance: ptor of eq. (20) [m].
+        adjust: Adjust the landing to keep the ZMP error within ``zmp_tolerance``.
+    """
+
+    radius: float = 0.25
+    band: float = 0.2
+    min_distance: float = 0.14
+    min_distance_per_yaw: float = 0.1
+    max_yaw_out: float = 0.5
+    max_yaw_in: float = 0.2
+    max_velocity: tuple[float, float, float] = (1.5, 0.5, 3.0)
+    max_acceleration: tuple[float, float, float] = (15.0, 5.0, 30.0)
+    retreat_step: tuple[float, float, float] = (0.0025, 0.0025, 0.025)
+    zmp_tolerance: float = 0.02
+    adjust: bool = True
+
+
+@dataclass(frozen=True)
 class Parameters:
     """All parameters of the generator."""
 
     preview: PreviewParameters = field(default_factory=PreviewParameters)
     gait: GaitParameters = field(default_factory=GaitParameters)
+    landing: LandingParameters = field(default_factory=LandingParameters)
 
     @property
     def horizon(self) -> float:

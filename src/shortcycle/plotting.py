@@ -58,3 +58,69 @@ def plot_pattern(columns: Columns, path: Path, title: str = "") -> None:
         fig.suptitle(title)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _phase_changes(columns: Columns) -> tuple[Array, Array]:
+    """Times of lift-off and of touch-down, from the phase column."""
+    t = _col(columns, "t")
+    phase = list(columns["phase"])
+    lift, land = [], []
+    for k in range(1, len(phase)):
+        if phase[k] in ("LS", "RS") and phase[k - 1] not in ("LS", "RS"):
+            lift.append(t[k])
+        if phase[k - 1] in ("LS", "RS") and phase[k] not in ("LS", "RS"):
+            land.append(t[k])
+    return np.array(lift), np.array(land)
+
+
+def plot_sudden_change(columns: Columns, path: Path, t_change: float, title: str) -> None:
+    """Figs. 9/10: feet x, reference and generated ZMP x, commanded and adjusted landings,
+    lift-off and touch-down marked; below, the ZMP error in x with the 0.02 m tolerance."""
+    t = _col(columns, "t")
+    fig, (ax, ax_err) = plt.subplots(
+        2, 1, figsize=(11, 7.5), sharex=True, constrained_layout=True, gridspec_kw={"height_ratios": (2.2, 1)}
+    )
+    lift, land = _phase_changes(columns)
+    for axis in (ax, ax_err):
+        for k, x in enumerate(lift):
+            axis.axvline(x, color="0.6", ls=":", lw=0.8, label="lift-off" if k == 0 and axis is ax else None)
+        for k, x in enumerate(land):
+            axis.axvline(
+                x, color="0.3", ls="--", lw=0.8, label="touch-down" if k == 0 and axis is ax else None
+            )
+        axis.axvline(t_change, color="tab:purple", lw=1.5, label="command changes" if axis is ax else None)
+        axis.grid(alpha=0.3)
+    ax.plot(t, _col(columns, "lfoot_x"), color="tab:blue", lw=1.2, label="left foot")
+    ax.plot(t, _col(columns, "rfoot_x"), color="tab:red", lw=1.2, label="right foot")
+    ax.plot(t, _col(columns, "zmp_ref_x"), color="k", lw=1.2, ls="--", label="reference ZMP")
+    ax.plot(t, _col(columns, "zmp_gen_x"), color="tab:green", lw=1.0, label="generated ZMP (multibody)")
+    ax.plot(
+        t,
+        _col(columns, "landing_cmd_x"),
+        color="tab:orange",
+        lw=0.0,
+        marker=".",
+        ms=2,
+        label="commanded landing",
+    )
+    ax.plot(
+        t,
+        _col(columns, "landing_adj_x"),
+        color="tab:brown",
+        lw=0.0,
+        marker=".",
+        ms=2,
+        label="landing (adjusted)",
+    )
+    ax.set_ylabel("x [m]")
+    ax.legend(loc="upper left", fontsize=8, ncol=3)
+    error = _col(columns, "zmp_gen_x") - _col(columns, "zmp_ref_x")
+    ax_err.plot(t, 1e3 * error, color="tab:green", lw=1.0)
+    ax_err.axhspan(-20, 20, color="tab:green", alpha=0.08)
+    ax_err.axhline(20, color="tab:green", lw=0.8, ls="--")
+    ax_err.axhline(-20, color="tab:green", lw=0.8, ls="--")
+    ax_err.set_ylabel("ZMP error x [mm]")
+    ax_err.set_xlabel("time [s]")
+    fig.suptitle(title)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

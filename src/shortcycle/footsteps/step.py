@@ -15,9 +15,14 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numpy.typing import NDArray
 
 from shortcycle.footsteps.footstep import Pose2D, Side, wrap_angle
+from shortcycle.swing.limits import SwingLimits, step_towards, within_limits
 from shortcycle.swing.trajectory import SwingPlan
+
+#: Upper bound on the retreats towards the previous target (2 m at 2.5 mm).
+MAX_RETREATS = 1000
 
 
 @dataclass(frozen=True)
@@ -117,23 +122,45 @@ class Step:
             zmp_hold,
         )
 
-    def with_target(self, target: Pose2D, t_now: float) -> Step:
+    def with_target(
+        self,
+        target: Pose2D,
+        t_now: float,
+        limits: SwingLimits | None = None,
+        retreat: NDArray[np.float64] | None = None,
+    ) -> tuple[Step, bool]:
         """This step with a new landing, replanned at ``t_now`` [s] (spec Sec. 5).
 
         Before ``ts`` the pre-swing cubic is redesigned; between ``ts`` and
         ``te`` a cubic from the current position and velocity is planned. After
         ``te`` the landing cannot change and this step is returned unchanged.
+
+        With ``limits``, a target whose cubic would exceed them moves towards
+        the current (feasible) target by ``retreat`` (x, y [m], yaw [rad]) per
+        try until the cubic is within the limits; the current target always
+        is, being the same cubic.
+
+        Returns:
+            The step and True if the limits moved the target.
         """
         if t_now >= self.te:
-            return self
-        target = unwrap_target(self.swing_start, target)
-        if np.abs(pose_vector(target) - pose_vector(self.target)).max() < 1e-12:
-            return self  # same landing: the plan stands
-        if t_now <= self.ts:
-            plan = SwingPlan.pre_swing(self.ts, self.te, pose_vector(self.swing_start), pose_vector(target))
-        else:
-            plan = self.plan.replanned(t_now, pose_vector(target))
-        return replace(self, target=target, plan=plan)
+            return self, False
+        wanted = pose_vector(unwrap_target(self.swing_start, target))
+        previous = pose_vector(self.target)
+        step = retreat if retreat is not None else np.array([0.0025, 0.0025, 0.025])
+        candidate = wanted
+        for tries in range(MAX_RETREATS):
+            if np.abs(candidate - previous).max() < 1e-12:
+                return self, tries > 0  # back at the current plan
+            if t_now <= self.ts:
+                plan = SwingPlan.pre_swing(self.ts, self.te, pose_vector(self.swing_start), candidate)
+            else:
+                plan = self.plan.replanned(t_now, candidate)
+            if limits is None or within_limits(plan.cubic, self.support.yaw, limits):
+                new = Pose2D(float(candidate[0]), float(candidate[1]), float(candidate[2]))
+                return replace(self, target=new, plan=plan), tries > 0
+            candidate = step_towards(candidate, previous, step)
+        return self, True
 
 
 def pose_vector(pose: Pose2D) -> np.ndarray:

@@ -24,31 +24,35 @@ import copy
 import logging
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
 from shortcycle.exceptions import CommandError
 from shortcycle.footsteps.commands import (
+    Command,
     FootstepCommand,
     PostureCommand,
     StopCommand,
     VelocityCommand,
     validate_command,
 )
-from shortcycle.footsteps.footstep import Pose2D, Side
+from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
+from shortcycle.footsteps.landing_region import clamp_landing
 from shortcycle.footsteps.step import Step
 from shortcycle.generation.segment import CoMState, Segment
 from shortcycle.generation.upper_layer import UpperLayer
 from shortcycle.generation.whole_body_stage import (
     COM_DIFFERENCE_STEP,
     BodyReferences,
+    TorsoState,
     WholeBodyResult,
     WholeBodyStage,
 )
 from shortcycle.parameters import Parameters
 from shortcycle.preview.controller import PreviewController, PreviewResult
+from shortcycle.preview.model import cart_table_matrices
 from shortcycle.preview.table import GainTable, load_gain_table
 from shortcycle.references.feet import FeetReference, feet_reference, phase_labels
 from shortcycle.references.posture import FIRST_JOINT, TORSO_PITCH, TORSO_ROLL, PostureReference
@@ -57,6 +61,7 @@ from shortcycle.references.zmp import zmp_reference
 from shortcycle.robot.description import JVRC1, RobotDescription
 from shortcycle.robot.model import RobotModel
 from shortcycle.robot.whole_body import WholeBody
+from shortcycle.swing.limits import SwingLimits
 
 Array = NDArray[np.float64]
 log = logging.getLogger("shortcycle")
@@ -93,6 +98,27 @@ class CycleReferences:
 
 
 SECTIONS = ("a", "b", "cd", "e", "f", "g", "h", "i")
+#: Foot placement adjustments tried within one cycle before the segment is kept.
+MAX_ADJUSTMENTS = 3
+
+
+@dataclass(frozen=True)
+class _Saved:
+    """The generator's state at the start of a cycle (see ``PatternGenerator._save``)."""
+
+    committed: tuple[Item, ...]
+    feet: dict[Side, Pose2D]
+    com_state: CoMState
+    com_height: float
+    upper: UpperLayer
+    posture: PostureReference
+    incoming: list[Command]
+    n_events: int
+    t: float
+    cycles: int
+    commanded: dict[int, Pose2D]
+    notes: dict[int, str]
+    stage: tuple[TorsoState, Array, Array, Array | None, tuple[Array, Array] | None] | None
 
 
 class Stopwatch:
@@ -152,6 +178,14 @@ class PatternGenerator:
         self._upper_index = {name: i for i, name in enumerate(robot.upper_body_joints)}
         self.posture = PostureReference.hold(np.concatenate([[0.0, 0.0], robot.nominal_upper_body()]))
         self.timings: dict[str, float] = {}
+        lp = self.params.landing
+        self._limits = SwingLimits.of(lp.max_velocity, lp.max_acceleration)
+        self._retreat = np.array(lp.retreat_step)
+        self._offsets: dict[int, Array] = {}
+        self._commanded: dict[int, Pose2D] = {}
+        self._notes: dict[int, str] = {}
+        self._reported: set[tuple[int, str, str]] = set()
+        self._ahead_error = np.zeros((0, 2))
         self.stage: WholeBodyStage | None = None
         if whole_body:
             self.robot_model = RobotModel(robot)
@@ -160,7 +194,7 @@ class PatternGenerator:
             com = self.stage.initialise(self._body_references(0.0, np.zeros(1))[0], np.array([mid.x, mid.y]))
             self.com_state = CoMState.at_rest(float(com[0]), float(com[1]))
             self.com_height = float(com[2])
-        self._incoming: list[FootstepCommand | VelocityCommand | StopCommand | PostureCommand] = []
+        self._incoming: list[Command] = []
         self.events: list[GeneratorEvent] = []
         self.last_references: CycleReferences | None = None
         self.last_main: PreviewResult | None = None
@@ -198,7 +232,37 @@ class PatternGenerator:
     # -- the cycle ------------------------------------------------------------------------------
 
     def cycle(self) -> Segment:
-        """Generate the next cycle's segment and advance by one cycle."""
+        """Generate the next cycle's segment and advance by one cycle.
+
+        With foot placement adjustment on (paper Sec. 7), a generated multibody
+        ZMP that leaves the tolerance circle at the next sample shifts a landing
+        (eqs. 16-20) and the cycle is generated again from the same start.
+        """
+        saved = self._save()
+        segment = self._generate()
+        if self.stage is None or not self.params.landing.adjust:
+            return segment
+        for _ in range(MAX_ADJUSTMENTS):
+            shift = self._placement_adjustment(segment)
+            if shift is None:
+                break
+            key, delta, size = shift
+            fresh = self.stage.model_error_now
+            self._restore(saved)
+            if fresh is not None:
+                # generate again with the model error of this cycle's motion: the one kept
+                # from the last cycle belongs to the swing before the change
+                self.stage.model_error = fresh
+            self._offsets[key] = self._offsets.get(key, np.zeros(2)) + delta
+            self._report(
+                "adjusted",
+                f"ZMP error {1e3 * size:.1f} mm: landing moved by "
+                f"({1e3 * delta[0]:.1f}, {1e3 * delta[1]:.1f}) mm",
+            )
+            segment = self._generate()
+        return segment
+
+    def _generate(self) -> Segment:
         p, g = self.params.preview, self.params.gait
         t0 = self.t
         lap = Stopwatch()
@@ -229,6 +293,8 @@ class PatternGenerator:
         whole = None
         if self.stage is not None and body_refs is not None:
             whole = self.stage.run(body_refs, references.zmp_ref, main, self.com_height, lap)
+            n = self.n_segment
+            self._ahead_error = whole.zmp_ahead - references.zmp_ref[n : n + whole.zmp_ahead.shape[0]]
             if whole.clamped:
                 self._report("unreachable", "a leg pose was out of reach or at a joint limit; clamped")
         self.last_references, self.last_main = references, main
@@ -253,6 +319,132 @@ class PatternGenerator:
                 keep.append(item)
         self.committed = tuple(keep)
 
+    # -- landings: region, limits, adjustment ------------------------------------------------
+
+    def _key(self, t_begin: float) -> int:
+        return round(t_begin / self.params.preview.dt)
+
+    def _prepare_footstep(self, footstep: Footstep, t_begin: float, feet: dict[Side, Pose2D]) -> Footstep:
+        """A footstep of a future step: commanded landing plus adjustment, clamped to the region."""
+        key = self._key(t_begin)
+        self._commanded[key] = footstep.pose
+        pose = _shifted(footstep.pose, self._offsets.get(key))
+        clamp = clamp_landing(
+            pose, feet[footstep.side.other], footstep.side, self.params.landing, self.params.gait.foot_spacing
+        )
+        if clamp.clamped:
+            self._notes[key] = clamp.message
+        return replace(footstep, pose=clamp.pose)
+
+    def _retarget(self, step: Step, requested: Pose2D | None, t0: float) -> Step:
+        """The step in progress aimed at its commanded landing (new if ``requested``) plus its
+        adjustment, clamped to the landing region and limited by the free-leg limits."""
+        key = self._key(step.t_begin)
+        if requested is not None:
+            self._commanded[key] = requested
+        commanded = self._commanded.get(key, step.target)
+        pose = _shifted(commanded, self._offsets.get(key))
+        if requested is None and key not in self._offsets:
+            return step
+        lp = self.params.landing
+        clamp = clamp_landing(pose, step.support, step.swing_side, lp, self.params.gait.foot_spacing)
+        if clamp.clamped:
+            self._report_once(key, "clamped", clamp.message)
+        new, limited = step.with_target(clamp.pose, t0, self._limits, self._retreat)
+        if limited:
+            self._report_once(
+                key,
+                "limited",
+                f"{step.swing_side.value} landing held back by the free-leg limits at "
+                f"({new.target.x:.3f}, {new.target.y:.3f}, {new.target.yaw:.3f})",
+            )
+        return new
+
+    def _report_once(self, key: int, kind: str, message: str) -> None:
+        if (key, kind, message) not in self._reported:
+            self._reported.add((key, kind, message))
+            self._report(kind, message)
+
+    def _placement_adjustment(self, segment: Segment) -> tuple[int, Array, float] | None:
+        """Landing shift of eqs. (16)-(20) if the ZMP error of the segment exceeds ptor.
+
+        The paper checks the next sample; here the emitted samples and the next
+        few of the generated motion are checked (a sudden change of the swing
+        shows in the multibody ZMP one or two samples later), and the largest
+        error is used.
+
+        The target ZMP can next change at the landing of the step in progress
+        (until ``te``) or, later in the single support, at the one after it:
+        ``l`` is the sample of that touch-down, where the reference starts to
+        move towards the new foot.
+
+        Returns:
+            The key of the step to move, the shift (x, y) [m] and the error [m], or None.
+        """
+        if segment.zmp_gen is None:
+            return None
+        p = self.params
+        errors = np.vstack([segment.zmp_gen - segment.zmp_ref, self._ahead_error])  # eq. (19)
+        error = errors[int(np.argmax(np.linalg.norm(errors, axis=1)))]
+        size = float(np.linalg.norm(error))
+        if not size > p.landing.zmp_tolerance:
+            return None
+        delta_p = -(error - p.landing.zmp_tolerance * error / size)  # eq. (20)
+        steps = [i for i in self.committed if isinstance(i, Step)]
+        if not steps:
+            return None
+        t0 = segment.t[0]
+        step = steps[-1]
+        if t0 + p.gait.cycle >= step.te:  # this landing is fixed: move the next one
+            t_begin, t_change = step.t_end, step.t_end + (step.t_land - step.t_begin)
+        else:
+            t_begin, t_change = step.t_begin, step.t_land
+        gains = self.main.gains(self.com_height)
+        l = min(max(round((t_change - t0) / p.preview.dt), 1), gains.n_preview)
+        _, B, C = cart_table_matrices(p.preview.dt, gains.zh, p.preview.gravity)
+        CB = float((C @ B)[0, 0])
+        delta_ref = -delta_p / (CB * gains.Gp[l - 1])  # eqs. (16)-(18), with the sign of eq. (8)
+        return self._key(t_begin), delta_ref, size
+
+    def _save(self) -> _Saved:
+        """What one cycle changes, to generate it again from the same start."""
+        stage = self.stage
+        return _Saved(
+            committed=self.committed,
+            feet=dict(self.feet),
+            com_state=self.com_state,
+            com_height=self.com_height,
+            upper=copy.deepcopy(self.upper),
+            posture=self.posture,
+            incoming=list(self._incoming),
+            n_events=len(self.events),
+            t=self.t,
+            cycles=self.cycles,
+            commanded=dict(self._commanded),
+            notes=dict(self._notes),
+            stage=None
+            if stage is None
+            else (stage.torso, stage.q_previous, stage.ratio, stage.model_error, stage._plan),
+        )
+
+    def _restore(self, saved: _Saved) -> None:
+        self.committed, self.com_state, self.com_height = saved.committed, saved.com_state, saved.com_height
+        self.feet = dict(saved.feet)
+        self.upper = copy.deepcopy(saved.upper)
+        self.posture = saved.posture
+        self._incoming = list(saved.incoming)
+        del self.events[saved.n_events :]
+        self.t, self.cycles = saved.t, saved.cycles
+        self._commanded, self._notes = dict(saved.commanded), dict(saved.notes)
+        if self.stage is not None and saved.stage is not None:
+            (
+                self.stage.torso,
+                self.stage.q_previous,
+                self.stage.ratio,
+                self.stage.model_error,
+                self.stage._plan,
+            ) = saved.stage
+
     def _take_commands(self, t0: float) -> None:
         for command in self._incoming:
             if isinstance(command, PostureCommand):
@@ -269,10 +461,10 @@ class PatternGenerator:
         self._incoming.clear()
         if self.committed and isinstance(self.committed[-1], Step):
             step = self.committed[-1]
-            new, late = self.upper.align_with_step(step, t0)
+            requested, late = self.upper.requested_landing(step, t0)
             if late:
                 self._report("late-landing-change", late)
-            self.committed = (*self.committed[:-1], new)
+            self.committed = (*self.committed[:-1], self._retarget(step, requested, t0))
         self.upper.fresh = False
 
     def _design(self, t0: float) -> CycleReferences:
@@ -288,6 +480,7 @@ class PatternGenerator:
             stop_duration=g.stop_duration,
             xy_start=g.swing_xy_start,
             xy_end=g.swing_xy_end,
+            prepare=self._prepare_footstep,
         )
         return CycleReferences(
             t=t_ref[: self.n_generate + 1], items=items, zmp_ref=zmp_reference(items, t_ref)
@@ -314,6 +507,9 @@ class PatternGenerator:
         source_index = 0
         for item in new:
             if isinstance(item, Step):
+                note = self._notes.pop(self._key(item.t_begin), None)
+                if note:
+                    self._report_once(self._key(item.t_begin), "clamped", note)
                 if self.upper.velocity is not None and self.upper.clamped.get(source_index, False):
                     self._report(
                         "clamped",
@@ -368,6 +564,13 @@ class PatternGenerator:
             jerk=main.u[:n].copy(),
             **extra,
         )
+
+
+def _shifted(pose: Pose2D, offset: Array | None) -> Pose2D:
+    """``pose`` moved by a world-frame offset (x, y) [m]."""
+    if offset is None:
+        return pose
+    return Pose2D(pose.x + float(offset[0]), pose.y + float(offset[1]), pose.yaw)
 
 
 def _is_interruptible(item: Item) -> bool:

@@ -77,30 +77,30 @@ class UpperLayer:
         elif self.stopping:
             self.stopping = False  # the closing step is under way; then stand
 
-    def align_with_step(self, step: Step, t_now: float) -> tuple[Step, str | None]:
-        """A new footstep list or velocity applied to the step in progress.
+    def requested_landing(self, step: Step, t_now: float) -> tuple[Pose2D | None, str | None]:
+        """The landing the commands ask of the step in progress.
 
         A footstep list whose first footstep names the foot now swinging
-        changes that step's landing (and is consumed); the velocity planner
-        replans the landing of the step in progress every cycle. After ``te``
-        the landing is fixed.
+        asks for a new landing of that step (and is consumed); the velocity
+        planner asks for one every cycle. After ``te`` the landing is fixed.
 
         Returns:
-            The step, and a message if a requested landing change came too late.
+            The requested landing (None: no request), and a message if a
+            requested landing change came too late.
         """
         fresh, self.fresh = self.fresh, False
         late = t_now >= step.te
         if self.velocity is not None:
             if late:
-                return step, None
+                return None, None
             footstep, _ = plan_velocity_footstep(step.support, step.swing_side, self.velocity, self.gait)
-            return step.with_target(footstep.pose, t_now), None
+            return footstep.pose, None
         if fresh and self.pending and self.pending[0].side is step.swing_side:
             footstep = self.pending.pop(0)
             if late:
-                return step, (
+                return None, (
                     f"landing change of the {step.swing_side.value} foot came after te = {step.te:.2f} s; "
                     "it lands where planned"
                 )
-            return step.with_target(footstep.pose, t_now), None
-        return step, None
+            return footstep.pose, None
+        return None, None

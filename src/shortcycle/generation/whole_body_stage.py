@@ -71,6 +71,8 @@ from shortcycle.robot.whole_body import WholeBody
 
 Array = NDArray[np.float64]
 
+#: Samples after the segment whose multibody ZMP the foot placement adjustment also checks.
+LOOK_AHEAD = 3
 #: Δt of eq. (10) [s].
 COM_DIFFERENCE_STEP = 0.001
 #: Below this torso speed [m/s] eq. (11) uses the ratio ρ instead of Q̇ / Ẋ.
@@ -124,6 +126,7 @@ class WholeBodyResult:
         q: Corrected configurations at the emitted samples, shape (n, nq).
         zmp_gen: Multibody ZMP of the corrected motion, step (i) [m], shape (n, 2).
         zmp_main: Multibody ZMP of the uncorrected main pass, step (f) [m], shape (n, 2).
+        zmp_ahead: The same for the next few samples after the segment [m], shape (LOOK_AHEAD, 2).
         com: Multibody CoM of ``q`` [m], shape (n, 3).
         correction: Torso correction ΔQh of step (g) [m], shape (n, 2).
         clamped: Whether a leg was out of reach at any sample of the cycle.
@@ -132,6 +135,7 @@ class WholeBodyResult:
     q: Array
     zmp_gen: Array
     zmp_main: Array
+    zmp_ahead: Array
     com: Array
     correction: Array
     clamped: bool
@@ -176,6 +180,7 @@ class WholeBodyStage:
         self.q_previous: Array = body.robot.neutral()
         self.ratio = np.ones(2)
         self.model_error: Array | None = None
+        self.model_error_now: Array | None = None
         self._plan: tuple[Array, Array] | None = None
         self._clamped = False
 
@@ -292,6 +297,7 @@ class WholeBodyStage:
         if self.enabled and self.feedforward:
             # what the cart-table model misses, for the next cycle's main pass (module doc)
             d = zmp_main - main.p[:K]
+            self.model_error_now = d
             self.model_error = np.concatenate([d[n:], np.repeat(d[-1:], n, axis=0)])
         # (g) correction with zero initial state, previewing the error over s + tp2
         if self.enabled:
@@ -329,6 +335,7 @@ class WholeBodyStage:
             q=q_corr[:n].copy(),
             zmp_gen=zmp_gen,
             zmp_main=zmp_main[:n].copy(),
+            zmp_ahead=zmp_main[n : n + LOOK_AHEAD].copy(),
             com=com,
             correction=delta[:n, 0, :].copy(),
             clamped=self._clamped,

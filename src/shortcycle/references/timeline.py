@@ -54,6 +54,10 @@ Item = Step | Rest
 #: swung last (None when standing). Returns None when it has no more.
 FootstepSource = Callable[[int, dict[Side, Pose2D], Side | None], Footstep | None]
 
+#: Turns a footstep into the one to take, given the time its step would begin
+#: and the sole poses before it (landing region, adjustments).
+FootstepFilter = Callable[[Footstep, float, dict[Side, Pose2D]], Footstep]
+
 
 def item_kind(item: Item) -> str:
     """The kind of a timeline item: "step", "stop" or "stand"."""
@@ -101,6 +105,7 @@ def design_timeline(
     stop_duration: float,
     xy_start: float,
     xy_end: float,
+    prepare: FootstepFilter | None = None,
     max_items: int = 64,
 ) -> tuple[Item, ...]:
     """Design the walk from ``t_now`` to at least ``t_until`` [s].
@@ -115,6 +120,7 @@ def design_timeline(
         stop_duration: Length of the stop period [s].
         xy_start, xy_end: Fractions of the single support bounding the
             horizontal swing motion.
+        prepare: Applied to every footstep from the source before its step is designed.
     """
     items: list[Item] = []
     feet = dict(feet)
@@ -143,6 +149,8 @@ def design_timeline(
             items.append(Rest(t, math.inf, pair, is_stop=False))
             break
         taken += 1
+        if prepare is not None:
+            footstep = prepare(footstep, t, feet)
         step = step_from_footstep(footstep, t, feet, walking, start_duration, xy_start, xy_end)
         items.append(step)
         feet[step.swing_side] = step.target

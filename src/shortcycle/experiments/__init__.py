@@ -1,0 +1,1 @@
+"""The experiments of the paper (Sec. 8), one module each."""
