@@ -9,7 +9,11 @@ from hypothesis import strategies as st
 from shortcycle.exceptions import CommandError
 from shortcycle.footsteps.commands import FootstepCommand, PostureCommand, StopCommand, VelocityCommand
 from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
+from shortcycle.footsteps.landing_region import is_inside
+from shortcycle.footsteps.step import Step
 from shortcycle.generation.generator import PatternGenerator
+from shortcycle.parameters import LandingParameters
+from shortcycle.swing.limits import SwingLimits
 
 anything = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True, width=64),
@@ -52,11 +56,25 @@ commands = st.one_of(
     anything,
 )
 
-_GENERATOR: dict[str, PatternGenerator] = {}
+REGION = LandingParameters()
+LIMITS = SwingLimits.of(REGION.max_velocity, REGION.max_acceleration)
+
+
+def check_landings_and_limits(gen: PatternGenerator, segment) -> None:
+    """Every step under way lands inside the region of its support foot, and its swing,
+    as emitted, stays within the free-leg limits."""
+    for item in gen.committed:
+        if isinstance(item, Step):
+            assert is_inside(item.target, item.support, item.swing_side, REGION, 0.19, tol=1e-6)
+            side = 0 if item.swing_side is Side.LEFT else 1
+            c, s = np.cos(item.support.yaw), np.sin(item.support.yaw)
+            v = segment.feet_velocity[:, side]
+            local = np.abs(np.column_stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1], v[:, 3]]))
+            assert np.all(local <= LIMITS.velocity + 1e-6)
 
 
 @seed(20261212)
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.lists(st.tuples(st.integers(1, 40), commands), min_size=1, max_size=8))
 def test_random_commands_raise_only_command_errors_and_output_stays_finite(table, sequence) -> None:
     gen = PatternGenerator(table=table)
@@ -70,3 +88,4 @@ def test_random_commands_raise_only_command_errors_and_output_stays_finite(table
             assert segment.is_finite()
             assert np.all(segment.feet[:, :, 2] >= -1e-12)
             assert set(segment.phase) <= {"LS", "RS", "DS", "STAND"}
+            check_landings_and_limits(gen, segment)

@@ -6,44 +6,14 @@ the uncorrected pattern is at least twice as far off."""
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
+from helpers import zmp_from_csv
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import read_csv, write_csv
 from shortcycle.planning import run_plan
 from shortcycle.robot.model import RobotModel
 from shortcycle.scenarios import builtin_scenarios
-
-
-def zmp_from_csv(path, robot: RobotModel) -> np.ndarray:
-    """Multibody ZMP recomputed from the commanded base pose and joint angles of a
-    pattern.csv: central differences with pinocchio's `difference`, one RNEA per
-    sample, the floor wrench moved to the world origin."""
-    columns = read_csv(path)
-    n = len(columns["t"])
-    q = np.zeros((n, robot.nq))
-    q[:, 0], q[:, 1], q[:, 2] = columns["base_x"], columns["base_y"], columns["base_z"]
-    q[:, 3], q[:, 4], q[:, 5], q[:, 6] = (
-        columns["base_qx"],
-        columns["base_qy"],
-        columns["base_qz"],
-        columns["base_qw"],
-    )
-    for name in robot.joint_names:
-        q[:, robot.model.idx_qs[robot.model.getJointId(name)]] = columns[f"q_{name}"]
-    T = 0.01
-    zmp = np.full((n, 2), np.nan)
-    for k in range(1, n - 1):
-        back = pin.difference(robot.model, q[k - 1], q[k])
-        ahead = pin.difference(robot.model, q[k], q[k + 1])
-        v = (back + ahead) / (2 * T)
-        a = (ahead - back) / T**2
-        tau = pin.rnea(robot.model, robot.data, q[k], v, a)
-        placement = pin.SE3(pin.Quaternion(q[k, 3:7]).toRotationMatrix(), q[k, :3])
-        wrench = placement.act(pin.Force(tau[:3], tau[3:6]))  # base frame -> world frame at the origin
-        zmp[k] = (-wrench.angular[1] / wrench.linear[2], wrench.angular[0] / wrench.linear[2])
-    return zmp
 
 
 @pytest.fixture(scope="module")

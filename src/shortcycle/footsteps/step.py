@@ -163,6 +163,26 @@ class Step:
         return self, True
 
 
+def limit_design(step: Step, limits: SwingLimits, retreat: NDArray[np.float64]) -> tuple[Step, bool]:
+    """A step designed before its swing, its landing drawn towards the swing start (no horizontal
+    motion, always feasible) by ``retreat`` per try until the pre-swing cubic respects ``limits``.
+
+    Returns:
+        The step and True if its landing had to move.
+    """
+    if within_limits(step.plan.cubic, step.support.yaw, limits):
+        return step, False
+    start = pose_vector(step.swing_start)
+    candidate = pose_vector(step.target)
+    for _ in range(MAX_RETREATS):
+        candidate = step_towards(candidate, start, retreat)
+        plan = SwingPlan.pre_swing(step.ts, step.te, start, candidate)
+        if within_limits(plan.cubic, step.support.yaw, limits) or np.abs(candidate - start).max() < 1e-12:
+            target = Pose2D(float(candidate[0]), float(candidate[1]), float(candidate[2]))
+            return replace(step, target=target, plan=plan), True
+    return step, True
+
+
 def pose_vector(pose: Pose2D) -> np.ndarray:
     """(x, y, yaw) of a pose as an array."""
     return np.array([pose.x, pose.y, pose.yaw])

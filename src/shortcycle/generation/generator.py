@@ -40,7 +40,7 @@ from shortcycle.footsteps.commands import (
 )
 from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.footsteps.landing_region import clamp_landing
-from shortcycle.footsteps.step import Step
+from shortcycle.footsteps.step import Step, limit_design
 from shortcycle.generation.segment import CoMState, Segment
 from shortcycle.generation.upper_layer import UpperLayer
 from shortcycle.generation.whole_body_stage import (
@@ -336,6 +336,18 @@ class PatternGenerator:
             self._notes[key] = clamp.message
         return replace(footstep, pose=clamp.pose)
 
+    def _limit_design(self, step: Step) -> Step:
+        """A step designed before its swing, within the free-leg limits."""
+        limited, moved = limit_design(step, self._limits, self._retreat)
+        if moved:
+            key = self._key(step.t_begin)
+            note = (
+                f"{step.swing_side.value} landing drawn back to ({limited.target.x:.3f}, "
+                f"{limited.target.y:.3f}) by the free-leg limits"
+            )
+            self._notes[key] = f"{self._notes[key]}; {note}" if key in self._notes else note
+        return limited
+
     def _retarget(self, step: Step, requested: Pose2D | None, t0: float) -> Step:
         """The step in progress aimed at its commanded landing (new if ``requested``) plus its
         adjustment, clamped to the landing region and limited by the free-leg limits."""
@@ -481,6 +493,7 @@ class PatternGenerator:
             xy_start=g.swing_xy_start,
             xy_end=g.swing_xy_end,
             prepare=self._prepare_footstep,
+            finish=self._limit_design,
         )
         return CycleReferences(
             t=t_ref[: self.n_generate + 1], items=items, zmp_ref=zmp_reference(items, t_ref)

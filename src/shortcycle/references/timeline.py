@@ -106,6 +106,7 @@ def design_timeline(
     xy_start: float,
     xy_end: float,
     prepare: FootstepFilter | None = None,
+    finish: Callable[[Step], Step] | None = None,
     max_items: int = 64,
 ) -> tuple[Item, ...]:
     """Design the walk from ``t_now`` to at least ``t_until`` [s].
@@ -121,6 +122,7 @@ def design_timeline(
         xy_start, xy_end: Fractions of the single support bounding the
             horizontal swing motion.
         prepare: Applied to every footstep from the source before its step is designed.
+        finish: Applied to every step designed from a footstep (free-leg limits).
     """
     items: list[Item] = []
     feet = dict(feet)
@@ -152,6 +154,8 @@ def design_timeline(
         if prepare is not None:
             footstep = prepare(footstep, t, feet)
         step = step_from_footstep(footstep, t, feet, walking, start_duration, xy_start, xy_end)
+        if finish is not None:
+            step = finish(step)
         items.append(step)
         feet[step.swing_side] = step.target
         last_swing, walking = step.swing_side, True

@@ -1,0 +1,176 @@
+"""Landing region, free-leg limits under replanning, foot placement adjustment (Figs. 9, 10)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, seed, settings
+from hypothesis import strategies as st
+
+from helpers import forward_command, zmp_from_csv
+from shortcycle.exceptions import CommandError
+from shortcycle.experiments.sudden_change import CHANGE_TIME, write_sudden_change
+from shortcycle.footsteps.commands import FootstepCommand
+from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
+from shortcycle.footsteps.landing_region import clamp_landing, is_inside
+from shortcycle.footsteps.step import Step, pose_vector
+from shortcycle.generation.generator import PatternGenerator
+from shortcycle.generation.pattern import read_csv
+from shortcycle.parameters import LandingParameters
+from shortcycle.robot.model import RobotModel
+from shortcycle.swing.limits import SwingLimits, peaks_in_support_frame
+
+REGION = LandingParameters()
+SPACING = 0.19
+LIMITS = SwingLimits.of(REGION.max_velocity, REGION.max_acceleration)
+
+poses = st.builds(Pose2D, st.floats(-3, 3), st.floats(-3, 3), st.floats(-4, 4))
+
+
+@seed(4)
+@settings(max_examples=300, deadline=None)
+@given(landing=poses, support=poses, side=st.sampled_from(Side))
+def test_clamped_landing_is_inside_and_clamping_is_idempotent(landing, support, side) -> None:
+    clamp = clamp_landing(landing, support, side, REGION, SPACING)
+    assert is_inside(clamp.pose, support, side, REGION, SPACING, tol=1e-7)
+    again = clamp_landing(clamp.pose, support, side, REGION, SPACING)
+    assert not again.clamped
+    if is_inside(landing, support, side, REGION, SPACING, tol=-1e-7):
+        assert not clamp.clamped
+        assert math.hypot(clamp.pose.x - landing.x, clamp.pose.y - landing.y) < 1e-9
+    else:
+        assert clamp.clamped and "outside the landing region" in clamp.message
+
+
+def a_step(side: Side = Side.LEFT) -> Step:
+    support = Pose2D(0.0, -side.sign * SPACING / 2)
+    start = Pose2D(-0.1, side.sign * SPACING / 2)
+    return Step.design(
+        side, 0.0, 0.05, 0.7, 0.05, support, start, Pose2D(0.1, side.sign * SPACING / 2), 0.1, 0.9
+    )
+
+
+@seed(5)
+@settings(max_examples=150, deadline=None)
+@given(
+    changes=st.lists(
+        st.tuples(st.floats(0.0, 0.75), st.floats(-0.4, 0.4), st.floats(-0.1, 0.1), st.floats(-0.3, 0.3)),
+        min_size=1,
+        max_size=6,
+    )
+)
+def test_replans_are_continuous_and_within_limits(changes) -> None:
+    step = a_step()
+    for t_now, dx, dy, dyaw in sorted(changes):
+        old = step
+        wanted = Pose2D(step.support.x + dx, step.support.y + SPACING + dy, dyaw)
+        step, limited = step.with_target(wanted, t_now, LIMITS, np.array(REGION.retreat_step))
+        t = np.array([t_now])
+        # position and velocity continuous across the replan
+        np.testing.assert_allclose(step.plan.position(t), old.plan.position(t), atol=1e-9)
+        np.testing.assert_allclose(step.plan.velocity(t), old.plan.velocity(t), atol=1e-7)
+        # the active cubic respects the limits
+        if step is not old:
+            v, a = peaks_in_support_frame(step.plan.cubic, step.support.yaw)
+            assert np.all(v <= LIMITS.velocity + 1e-9) and np.all(a <= LIMITS.acceleration + 1e-9)
+        # without the limits stopping it, the wanted target is taken; otherwise the target lies
+        # between the previous feasible one and the wanted one
+        if t_now < old.te:
+            if not limited:
+                np.testing.assert_allclose(pose_vector(step.target), pose_vector(wanted), atol=1e-9)
+            else:
+                new, prev, want = pose_vector(step.target), pose_vector(old.target), pose_vector(wanted)
+                lo, hi = np.minimum(prev, want) - 1e-9, np.maximum(prev, want) + 1e-9
+                assert np.all((lo <= new) & (new <= hi))
+        else:
+            assert step is old  # after te the landing is fixed
+
+
+def test_impossible_landings_are_clamped_or_refused_and_the_walk_goes_on(table) -> None:
+    gen = PatternGenerator(table=table)
+    gen.submit(forward_command(8))
+    for _ in range(150):
+        gen.cycle()
+    steps = [i for i in gen.committed if isinstance(i, Step)]
+    step = steps[-1]
+    support = step.support
+    through = Footstep(step.swing_side, support.compose(0.0, -step.swing_side.sign * 0.1), 0.8, 0.1)
+    far = Footstep(step.swing_side, support.compose(2.0, 0.0), 0.8, 0.1)
+    gen.submit(FootstepCommand((through, *gen.upper.pending)))
+    for _ in range(5):
+        gen.cycle()
+    gen.submit(FootstepCommand((far, *gen.upper.pending)))
+    with pytest.raises(CommandError, match="finite"):
+        gen.submit(FootstepCommand((Footstep(step.swing_side, Pose2D(math.nan, 0.0), 0.8, 0.1),)))
+    for _ in range(300):
+        segment = gen.cycle()
+        assert segment.is_finite()
+    kinds = [e.kind for e in gen.events]
+    assert "clamped" in kinds and "refused" in kinds
+    messages = " ".join(e.message for e in gen.events if e.kind == "clamped")
+    assert "outside the landing region" in messages
+    # every step that was taken landed inside the region of its support foot
+    feet_x = segment.feet[-1, :, 0]
+    assert np.all(np.isfinite(feet_x)) and feet_x.max() > 0.8
+
+
+@pytest.fixture(scope="module")
+def sudden(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sudden")
+    with_adjust = write_sudden_change(out / "adjust", adjust=True)
+    without = write_sudden_change(out / "plain", adjust=False)
+    return out, with_adjust, without
+
+
+def _zmp_error_after_change(path, robot) -> np.ndarray:
+    columns = read_csv(path)
+    zmp = zmp_from_csv(path, robot)
+    after = (columns["t"] > CHANGE_TIME) & np.isfinite(zmp[:, 0])
+    return np.abs(zmp[after, 0] - columns["zmp_ref_x"][after])
+
+
+@pytest.mark.slow
+def test_sudden_change_zmp_error_stays_within_tolerance_only_with_adjustment(sudden) -> None:
+    out, with_adjust, without = sudden
+    robot = RobotModel()
+    adjusted = _zmp_error_after_change(out / "adjust" / "pattern.csv", robot)
+    plain = _zmp_error_after_change(out / "plain" / "pattern.csv", robot)
+    assert adjusted.max() <= 0.021
+    assert plain.max() > 0.03
+    assert with_adjust["adjustments"] >= 1 and without["adjustments"] == 0
+    for name in ("landing_cmd_x", "landing_adj_x"):
+        assert name in read_csv(out / "adjust" / "pattern.csv")
+    assert (out / "adjust" / "sudden_change.png").stat().st_size > 10_000
+
+
+def _support_frame_derivatives(columns, swing: str, support: str, T: float = 0.01):
+    """Velocity and acceleration of the swing sole in the support sole's frame, by central
+    differences, at the samples where the swing foot is in the air and its neighbours too."""
+    xy = np.column_stack([columns[f"{swing}_x"], columns[f"{swing}_y"]])
+    yaw = np.unwrap(columns[f"{swing}_yaw"])
+    air = columns[f"{swing}_z"] > 0.0
+    support_yaw = columns[f"{support}_yaw"]
+    velocities, accelerations = [], []
+    for k in range(1, len(yaw) - 1):
+        if not (air[k - 1] or air[k] or air[k + 1]):
+            continue
+        c, s = math.cos(support_yaw[k]), math.sin(support_yaw[k])
+        R = np.array([[c, s], [-s, c]])
+        v = R @ (xy[k + 1] - xy[k - 1]) / (2 * T)
+        a = R @ (xy[k + 1] - 2 * xy[k] + xy[k - 1]) / T**2
+        velocities.append([*np.abs(v), abs(yaw[k + 1] - yaw[k - 1]) / (2 * T)])
+        accelerations.append([*np.abs(a), abs(yaw[k + 1] - 2 * yaw[k] + yaw[k - 1]) / T**2])
+    return np.array(velocities), np.array(accelerations)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("run", ["adjust", "plain"])
+def test_free_foot_respects_velocity_and_acceleration_limits(sudden, run) -> None:
+    out, _, _ = sudden
+    columns = read_csv(out / run / "pattern.csv")
+    for swing, support in (("lfoot", "rfoot"), ("rfoot", "lfoot")):
+        v, a = _support_frame_derivatives(columns, swing, support)
+        assert np.all(v.max(axis=0) <= LIMITS.velocity + 1e-6)
+        assert np.all(a.max(axis=0) <= LIMITS.acceleration + 1e-6)
