@@ -29,7 +29,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from shortcycle.exceptions import CommandError
+from shortcycle.exceptions import CommandError, ShortcycleError
 from shortcycle.footsteps.commands import (
     Command,
     FootstepCommand,
@@ -118,7 +118,7 @@ class _Saved:
     cycles: int
     commanded: dict[int, Pose2D]
     notes: dict[int, str]
-    stage: tuple[TorsoState, Array, Array, Array | None, tuple[Array, Array] | None] | None
+    stage: tuple[TorsoState, Array, Array, Array | None, tuple[Array, Array] | None, tuple[Array, ...]] | None
 
 
 class Stopwatch:
@@ -207,6 +207,19 @@ class PatternGenerator:
         if self.stage is not None:
             shared += (self.robot_model, self.stage.body, self.stage.correction)
         return copy.deepcopy(self, memo={id(x): x for x in shared})
+
+    def apply_torso_correction(self, delta_xy: Array) -> None:
+        """Shift the start of the next cycle by the sensor-feedback torso correction
+        predicted at the connection time (eq. 15, method 1: position only) [m].
+
+        The next cycle then starts from the state the feedback produced (Sec. 5).
+        """
+        if self.stage is None:
+            raise ShortcycleError("torso feedback needs the whole-body model")
+        delta = np.asarray(delta_xy, dtype=float)
+        if not np.all(np.isfinite(delta)):
+            raise ValueError("non-finite torso correction")
+        self.stage.shift_torso(delta)
 
     # -- commands ---------------------------------------------------------------------------
 
@@ -436,7 +449,14 @@ class PatternGenerator:
             notes=dict(self._notes),
             stage=None
             if stage is None
-            else (stage.torso, stage.q_previous, stage.ratio, stage.model_error, stage._plan),
+            else (
+                stage.torso,
+                stage.q_previous,
+                stage.ratio,
+                stage.model_error,
+                stage._plan,
+                stage._previous_refs,
+            ),
         )
 
     def _restore(self, saved: _Saved) -> None:
@@ -455,6 +475,7 @@ class PatternGenerator:
                 self.stage.ratio,
                 self.stage.model_error,
                 self.stage._plan,
+                self.stage._previous_refs,
             ) = saved.stage
 
     def _take_commands(self, t0: float) -> None:

@@ -182,6 +182,12 @@ class WholeBodyStage:
         self.model_error: Array | None = None
         self.model_error_now: Array | None = None
         self._plan: tuple[Array, Array] | None = None
+        self._previous_refs: tuple[Array, Array, Array, Array] = (
+            np.zeros(2),
+            np.zeros(3),
+            np.zeros((2, 4)),
+            np.zeros(0),
+        )
         self._clamped = False
 
     def initialise(self, refs: BodyReferences, zmp_xy: Array, iterations: int = 8) -> Array:
@@ -197,6 +203,7 @@ class WholeBodyStage:
             position -= com[:2] - zmp_xy
         self.torso = TorsoState(position, np.zeros(2), np.zeros(2))
         self.q_previous = self._configurations(position[None, :], refs, slice(0, 1))[0]
+        self._previous_refs = (position.copy(), refs.rpy[0].copy(), refs.feet[0].copy(), refs.upper[0].copy())
         return self.body.com(self.q_previous)
 
     def _configurations(self, torso_xy: Array, refs: BodyReferences, rows: slice | NDArray[np.int_]) -> Array:
@@ -226,6 +233,18 @@ class WholeBodyStage:
             Qdd = (Q_after - 2.0 * Q0[:2] + Q_before) / (h * h)
         state = np.stack([Q0[:2], Qd, Qdd])
         return CoMState(q=state, u_prev=np.zeros(2)), float(Q0[2])
+
+    def shift_torso(self, delta: Array) -> None:
+        """Move the torso state (and what follows from it) horizontally by ``delta`` [m]."""
+        self.torso = TorsoState(self.torso.position + delta, self.torso.velocity, self.torso.acceleration)
+        # the last emitted sample, with the torso moved and the feet where they were (leg IK again)
+        torso, rpy, feet, upper = self._previous_refs
+        torso = torso + delta
+        base = np.array([[torso[0], torso[1], self.q_previous[2]]])
+        self.q_previous = self.body.configurations(base, rpy[None, :], feet[None, :], upper[None, :]).q[0]
+        self._previous_refs = (torso, rpy, feet, upper)
+        if self._plan is not None:
+            self._plan = (self._plan[0] + delta, self._plan[1])
 
     def _first_guess(self, refs: BodyReferences, Qh: Array, rho: Array) -> Array:
         """Torso trajectory to start the Newton step from [m], shape (K + 1, 2).
@@ -330,6 +349,12 @@ class WholeBodyStage:
         A = A + (main.q[n, 2, :] + delta[n, 2, :] - (after - 2.0 * Q[:2] + before) / (h * h)) / rho_n
         self.torso = TorsoState(position=X, velocity=V, acceleration=A)
         self.q_previous = q_corr[n - 1].copy()
+        self._previous_refs = (
+            torso_corrected[n - 1].copy(),
+            refs.rpy[n - 1].copy(),
+            refs.feet[n - 1].copy(),
+            refs.upper[n - 1].copy(),
+        )
         timer("i")
         return WholeBodyResult(
             q=q_corr[:n].copy(),

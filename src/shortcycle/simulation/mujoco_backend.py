@@ -1,0 +1,132 @@
+"""The MuJoCo backend: JVRC-1 simulated at 1 ms."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from shortcycle.footsteps.footstep import Side
+from shortcycle.robot.description import JVRC1, RobotDescription
+from shortcycle.simulation.backend import JointCommand, Observation
+from shortcycle.simulation.scene import (
+    PUSH_SITE,
+    SOLE_SITE,
+    SceneParameters,
+    build_scene,
+    joint_addresses,
+    servo_gains,
+)
+
+Array = NDArray[np.float64]
+
+
+class MujocoBackend:
+    """Position servos with velocity feed-forward on every joint of a simulated robot.
+
+    A position actuator with damping lags a moving target by ``(kv / kp) q̇``, so
+    the command sent is ``q_des + (kv / kp) q̇_des``. Sensor readings are those
+    MuJoCo computed during the last step (at the state before it): a 1 ms delay,
+    as on a real robot.
+
+    Args:
+        description: The robot.
+        joint_names: Joint order of commands and observations (the robot model's).
+        params: Scene physics.
+    """
+
+    def __init__(
+        self,
+        description: RobotDescription = JVRC1,
+        joint_names: tuple[str, ...] | None = None,
+        params: SceneParameters | None = None,
+    ) -> None:
+        self.description = description
+        self.model = build_scene(description, params)
+        self.data = mujoco.MjData(self.model)
+        self.dt = float(self.model.opt.timestep)
+        names = joint_names or description.joint_names
+        self.joint_names = tuple(names)
+        self._qpos, self._qvel, self._act = joint_addresses(self.model, self.joint_names)
+        gains = np.array([servo_gains(n) for n in self.joint_names])
+        self._lead = gains[:, 1] / gains[:, 0]
+        self._force = {s: self.model.sensor(f"{SOLE_SITE[s]}_force").adr[0] for s in Side}
+        self._torque = {s: self.model.sensor(f"{SOLE_SITE[s]}_torque").adr[0] for s in Side}
+        self._sole_site = {s: self.model.site(SOLE_SITE[s]).id for s in Side}
+        self._gyro = self.model.sensor("gyro").adr[0]
+        self._accel = self.model.sensor("accel").adr[0]
+        self._base = self.model.body(description.base_frame).id
+        self._push = self.model.site(PUSH_SITE).id
+        self._sole_bodies = {self.model.geom(f"{SOLE_SITE[s]}_geom").bodyid[0] for s in Side}
+        self.warnings: list[str] = []
+
+    def reset(self, base_position: Array, base_quaternion_wxyz: Array, joint_positions: Array) -> Observation:
+        """Place the robot, at rest, and settle the sensors."""
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:3] = base_position
+        self.data.qpos[3:7] = base_quaternion_wxyz
+        self.data.qpos[self._qpos] = joint_positions
+        self.data.ctrl[self._act] = joint_positions
+        mujoco.mj_forward(self.model, self.data)
+        return self.observe()
+
+    def step(self, command: JointCommand, push_force: Array | None = None) -> Observation:
+        """One period with the joint targets, and an optional push on the torso [N], world frame."""
+        if not (np.all(np.isfinite(command.positions)) and np.all(np.isfinite(command.velocities))):
+            raise ValueError("non-finite joint command refused")
+        self.data.ctrl[self._act] = command.positions + self._lead * command.velocities
+        self.data.qfrc_applied[:] = 0.0
+        if command.torques is not None:
+            self.data.qfrc_applied[self._qvel] = command.torques
+        self.data.xfrc_applied[self._base] = 0.0
+        if push_force is not None and np.any(push_force):
+            lever = self.data.site_xpos[self._push] - self.data.xipos[self._base]
+            self.data.xfrc_applied[self._base, :3] = push_force
+            self.data.xfrc_applied[self._base, 3:] = np.cross(lever, push_force)
+        mujoco.mj_step(self.model, self.data)
+        for w in self.data.warning:
+            if w.number:
+                self.warnings.append(f"MuJoCo warning count {w.number}")
+        return self.observe()
+
+    def observe(self) -> Observation:
+        """Measurements of the current state (sensors from the last computation)."""
+        d = self.data
+        force = np.empty((2, 3))
+        torque = np.empty((2, 3))
+        position = np.empty((2, 3))
+        for j, side in enumerate(Side):
+            R = d.site_xmat[self._sole_site[side]].reshape(3, 3)
+            # the sensor reports what the ankle exerts on the sole, in the site frame:
+            # minus the ground reaction
+            force[j] = -R @ d.sensordata[self._force[side] : self._force[side] + 3]
+            torque[j] = -R @ d.sensordata[self._torque[side] : self._torque[side] + 3]
+            position[j] = d.site_xpos[self._sole_site[side]]
+        return Observation(
+            t=float(d.time),
+            base_position=d.qpos[:3].copy(),
+            base_quaternion=d.qpos[3:7].copy(),
+            joint_positions=d.qpos[self._qpos].copy(),
+            joint_velocities=d.qvel[self._qvel].copy(),
+            sole_force=force,
+            sole_torque=torque,
+            sole_position=position,
+            gyro=d.sensordata[self._gyro : self._gyro + 3].copy(),
+            accelerometer=d.sensordata[self._accel : self._accel + 3].copy(),
+        )
+
+    def non_sole_floor_contact(self) -> bool:
+        """True if a body other than a sole is within 2 cm of the floor (the bodies have
+        no collision geometry but the soles, so closeness stands for touching)."""
+        z = self.data.xpos[:, 2]
+        for body in range(1, self.model.nbody):
+            if body in self._sole_bodies or self.model.body_parentid[body] == 0:
+                continue
+            if z[body] < 0.02 and body not in self._sole_bodies:
+                name = self.model.body(body).name
+                if "ANKLE" not in name:
+                    return True
+        return False
+
+    def close(self) -> None:
+        """Nothing to release for the simulator."""

@@ -1,0 +1,157 @@
+"""The simulated JVRC-1 scene: robot from the URDF, primitive soles with 6-axis
+force/torque sensors, a pelvis IMU, a floor at z = 0 and position servos.
+
+Values from ``shared/notes``-style measurements on this model: 1 ms step,
+``implicitfast`` integrator, elliptic friction cones, stiff contact
+(time constant 5 ms on soles and floor), leg armature 0.1 kg m², servo gains
+per joint group.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from shortcycle.footsteps.footstep import Side
+from shortcycle.robot.description import RobotDescription
+from shortcycle.simulation.mjcf import robot_spec
+
+#: Servo gains (kp [N m/rad], kv [N m s/rad]) by joint-name fragment, first match wins.
+SERVO_GAINS = (
+    ("HIP", 15000.0, 90.0),
+    ("KNEE", 18000.0, 150.0),
+    ("ANKLE", 9000.0, 60.0),
+    ("WAIST", 5000.0, 32.0),
+    ("NECK", 1000.0, 21.0),
+    ("SHOULDER", 1100.0, 70.0),
+    ("ELBOW", 1200.0, 80.0),
+    ("WRIST", 500.0, 24.0),
+    ("", 500.0, 25.0),  # fingers
+)
+
+SOLE_BODY = {Side.LEFT: "l_sole_body", Side.RIGHT: "r_sole_body"}
+SOLE_SITE = {Side.LEFT: "l_sole", Side.RIGHT: "r_sole"}
+PUSH_SITE = "push"
+
+
+@dataclass(frozen=True)
+class SceneParameters:
+    """Physics of the scene.
+
+    Attributes:
+        timestep: Simulation period [s].
+        contact_time_constant: solref time constant of soles and floor [s].
+        friction: Sliding friction of the soles.
+        leg_armature: Rotor inertia added to each leg joint [kg m²].
+        push_height: Height of the push point above the pelvis origin [m] (about 1 m above the floor).
+    """
+
+    timestep: float = 0.001
+    contact_time_constant: float = 0.005
+    friction: float = 1.0
+    leg_armature: float = 0.1
+    push_height: float = 0.22
+
+
+def servo_gains(joint: str) -> tuple[float, float]:
+    """(kp, kv) of a joint by its name."""
+    for fragment, kp, kv in SERVO_GAINS:
+        if fragment in joint:
+            return kp, kv
+    raise AssertionError("unreachable")
+
+
+def build_scene(description: RobotDescription, params: SceneParameters | None = None) -> mujoco.MjModel:
+    """Compile the scene. Joint, actuator and sensor names follow the URDF."""
+    params = params or SceneParameters()
+    spec = robot_spec(description)
+    spec.option.timestep = params.timestep
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    solref = [params.contact_time_constant, 1.0]
+    floor = spec.worldbody.add_geom()
+    floor.name = "floor"
+    floor.type = mujoco.mjtGeom.mjGEOM_PLANE
+    floor.size = [50.0, 50.0, 0.1]
+    floor.solref = solref
+    floor.friction = [params.friction, 0.005, 0.0001]
+    light = spec.worldbody.add_light()
+    light.pos = [0.0, 0.0, 4.0]
+    light.dir = [0.0, 0.3, -1.0]
+    light.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
+    hx, hy = description.sole_half_size
+    for side in Side:
+        ankle_joint = description.leg_joints[side][-1]
+        ankle_body = _body_of_joint(spec, ankle_joint)
+        sole = ankle_body.add_body()
+        sole.name = SOLE_BODY[side]
+        sole.pos = list(description.sole_offset)
+        geom = sole.add_geom()
+        geom.name = f"{SOLE_SITE[side]}_geom"
+        geom.type = mujoco.mjtGeom.mjGEOM_BOX
+        geom.size = [hx, hy, 0.005]
+        geom.pos = [0.0, 0.0, 0.005]
+        geom.solref = solref
+        geom.friction = [params.friction, 0.005, 0.0001]
+        geom.mass = 0.0
+        geom.rgba = [0.2, 0.2, 0.25, 1.0]
+        site = sole.add_site()
+        site.name = SOLE_SITE[side]
+        for kind in (mujoco.mjtSensor.mjSENS_FORCE, mujoco.mjtSensor.mjSENS_TORQUE):
+            sensor = spec.add_sensor()
+            sensor.name = (
+                f"{SOLE_SITE[side]}_{'force' if kind == mujoco.mjtSensor.mjSENS_FORCE else 'torque'}"
+            )
+            sensor.type = kind
+            sensor.objtype = mujoco.mjtObj.mjOBJ_SITE
+            sensor.objname = SOLE_SITE[side]
+    pelvis = spec.body(description.base_frame)
+    imu = pelvis.add_site()
+    imu.name = "imu"
+    push = pelvis.add_site()
+    push.name = PUSH_SITE
+    push.pos = [0.0, 0.0, params.push_height]
+    for kind, name in (
+        (mujoco.mjtSensor.mjSENS_GYRO, "gyro"),
+        (mujoco.mjtSensor.mjSENS_ACCELEROMETER, "accel"),
+    ):
+        sensor = spec.add_sensor()
+        sensor.name = name
+        sensor.type = kind
+        sensor.objtype = mujoco.mjtObj.mjOBJ_SITE
+        sensor.objname = "imu"
+    legs = set(description.leg_joints[Side.LEFT]) | set(description.leg_joints[Side.RIGHT])
+    for joint in spec.joints:
+        if joint.type != mujoco.mjtJoint.mjJNT_HINGE:
+            continue
+        if joint.name in legs:
+            joint.armature = params.leg_armature
+        else:
+            joint.armature = 0.01
+        kp, kv = servo_gains(joint.name)
+        actuator = spec.add_actuator()
+        actuator.name = joint.name
+        actuator.target = joint.name
+        actuator.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        actuator.set_to_position(kp=kp, kv=kv)
+    return spec.compile()
+
+
+def _body_of_joint(spec: mujoco.MjSpec, joint_name: str) -> mujoco.MjsBody:
+    for body in spec.bodies:
+        for joint in body.joints:
+            if joint.name == joint_name:
+                return body
+    raise ValueError(f"joint {joint_name!r} not found")
+
+
+def joint_addresses(
+    model: mujoco.MjModel, names: tuple[str, ...]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """qpos, qvel and actuator indices of the named joints."""
+    qpos = np.array([model.joint(n).qposadr[0] for n in names])
+    qvel = np.array([model.joint(n).dofadr[0] for n in names])
+    act = np.array([model.actuator(n).id for n in names])
+    return qpos, qvel, act
