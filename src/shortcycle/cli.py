@@ -111,6 +111,53 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_walk(args: argparse.Namespace) -> int:
+    from shortcycle.scenarios import load_scenario
+    from shortcycle.walk import simulate, write_walk
+
+    scenario = load_scenario(args.scenario)
+    if args.view:
+        return _view(scenario)
+    result, gen, backend = simulate(scenario, progress=True)
+    summary = write_walk(result, gen, backend, scenario, Path(args.out), video=not args.no_video)
+    zmp = summary["zmp_tracking_m"]
+    print(
+        f"{scenario.name}: {'FELL at %.2f s' % summary['fall_time_s'] if summary['fell'] else 'no fall'}, "
+        f"{summary['distance_walked_m']:.2f} m walked, ZMP tracking RMS "
+        f"{1e3 * (zmp['rms_x'] or 0):.1f} / {1e3 * (zmp['rms_y'] or 0):.1f} mm, "
+        f"{summary['real_time_factor']:.1f}x real time, {summary['deadline_misses']} deadline misses"
+    )
+    print(f"wrote {args.out}/pattern.csv, sim.csv, summary.json, zmp.png, torso.png, feet.png"
+          + (", walk.mp4" if (summary.get("video") or "").startswith("walk.mp4") else ""))
+    return 1 if summary["fell"] else 0
+
+
+def _view(scenario: object) -> int:
+    import os
+
+    if not os.environ.get("DISPLAY") and sys.platform.startswith("linux"):
+        print("shortcycle: --view needs a display (DISPLAY is not set); run without --view for the files",
+              file=sys.stderr)
+        return 2
+    import mujoco.viewer
+
+    from shortcycle.walk import simulate
+
+    print("shortcycle: simulating, then replaying in the viewer", file=sys.stderr)
+    result, gen, backend = simulate(scenario, progress=True)  # type: ignore[arg-type]
+    with mujoco.viewer.launch_passive(backend.model, backend.data) as viewer:
+        names = gen.robot.joint_names
+        for base, joints in zip(result.log.base, result.log.joints, strict=True):
+            backend.data.qpos[:7] = base
+            for i, name in enumerate(names):
+                backend.data.qpos[backend.model.joint(name).qposadr[0]] = joints[i]
+            mujoco.mj_kinematics(backend.model, backend.data)
+            viewer.sync()
+            if not viewer.is_running():
+                break
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from shortcycle.bench import format_bench, run_bench
 
@@ -143,6 +190,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     plan.set_defaults(func=_cmd_plan)
 
+    walk = sub.add_parser("walk", help="walk JVRC-1 in MuJoCo in closed loop (the main job)")
+    walk.add_argument("scenario", nargs="?", default="walk-tour", help="built-in name or TOML file (default: walk-tour)")
+    walk.add_argument("--out", default="out/walk", help="output directory (default: out/walk)")
+    walk.add_argument("--no-video", action="store_true", help="do not render walk.mp4")
+    walk.add_argument("--view", action="store_true", help="replay in MuJoCo's viewer (needs a display)")
+    walk.set_defaults(func=_cmd_walk)
+
     experiment = sub.add_parser("experiment", help="run an experiment of the paper")
     experiment.add_argument("name", choices=["sudden-change"], help="which experiment")
     experiment.add_argument("--no-adjust", action="store_true", help="without foot placement adjustment")
@@ -158,6 +212,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``shortcycle`` command."""
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; must precede importing mujoco
     logging.basicConfig(level=logging.WARNING, format="shortcycle: %(message)s")
     args = build_parser().parse_args(argv)
     try:

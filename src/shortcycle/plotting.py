@@ -124,3 +124,57 @@ def plot_sudden_change(columns: Columns, path: Path, t_change: float, title: str
     fig.suptitle(title)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_walk(pattern: Columns, sim: Columns, out: Path) -> None:
+    """The plots of a closed-loop run: ``zmp.png``, ``torso.png``, ``feet.png``."""
+    tp, ts = _col(pattern, "t"), _col(sim, "t")
+    fig, axes = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True, constrained_layout=True)
+    for ax, axis in zip(axes, "xy", strict=True):
+        ax.plot(ts, _col(sim, f"zmp_meas_{axis}"), color="tab:red", lw=0.6, label="measured ZMP (sole sensors)")
+        ax.plot(tp, _col(pattern, f"zmp_gen_{axis}"), color="k", lw=1.0, label="reference ZMP (generator, Fig. 3 i)")
+        ax.set_ylabel(f"{axis} [m]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    axes[1].set_xlabel("time [s]")
+    fig.suptitle("ZMP: reference and measured")
+    fig.savefig(out / "zmp.png", dpi=110)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(3, 1, figsize=(11, 8), sharex=True, constrained_layout=True)
+    for ax, axis in zip(axes[:2], "xy", strict=True):
+        ax.plot(tp, _col(pattern, f"base_{axis}"), color="k", lw=1.0, label="generated torso")
+        ax.plot(ts, _col(sim, f"base_{axis}"), color="tab:blue", lw=0.8, label="executed torso (simulated)")
+        ax.set_ylabel(f"{axis} [m]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    axes[2].plot(ts, 1e3 * _col(sim, "corr_x"), lw=0.8, label="ΔXh x")
+    axes[2].plot(ts, 1e3 * _col(sim, "corr_y"), lw=0.8, label="ΔXh y")
+    axes[2].set_ylabel("feedback torso correction [mm]")
+    axes[2].set_xlabel("time [s]")
+    axes[2].legend(loc="best", fontsize=8)
+    axes[2].grid(alpha=0.3)
+    fig.suptitle("Torso: generated and executed, and the feedback correction (eq. 13)")
+    fig.savefig(out / "torso.png", dpi=110)
+    plt.close(fig)
+
+    fig, (ax_t, ax_top) = plt.subplots(1, 2, figsize=(12, 5), constrained_layout=True,
+                                       gridspec_kw={"width_ratios": (1.6, 1)})
+    for foot, color in (("lfoot", "tab:blue"), ("rfoot", "tab:red")):
+        ax_t.plot(tp, _col(pattern, f"{foot}_x"), color=color, lw=1.0, label=f"{foot} x")
+        ax_t.plot(tp, _col(pattern, f"{foot}_y"), color=color, lw=1.0, ls="--", label=f"{foot} y")
+        x, y, z = _col(pattern, f"{foot}_x"), _col(pattern, f"{foot}_y"), _col(pattern, f"{foot}_z")
+        ax_top.plot(x[z <= 1e-9], y[z <= 1e-9], ".", color=color, ms=2)
+    ax_top.plot(_col(sim, "base_x"), _col(sim, "base_y"), color="k", lw=0.8, label="pelvis (simulated)")
+    ax_t.set_xlabel("time [s]")
+    ax_t.set_ylabel("[m]")
+    ax_t.legend(loc="best", fontsize=8, ncol=2)
+    ax_t.grid(alpha=0.3)
+    ax_top.set_aspect("equal", adjustable="datalim")
+    ax_top.set_xlabel("x [m]")
+    ax_top.set_ylabel("y [m]")
+    ax_top.legend(loc="best", fontsize=8)
+    ax_top.grid(alpha=0.3)
+    fig.suptitle("Feet (generated) and the simulated pelvis seen from above")
+    fig.savefig(out / "feet.png", dpi=110)
+    plt.close(fig)

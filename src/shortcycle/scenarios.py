@@ -116,6 +116,32 @@ def footstep_scenario(
     )
 
 
+def tour_footsteps(gait: GaitParameters) -> tuple[Footstep, ...]:
+    """3.2 m forward in 16 steps of 0.2 m, a 90 degree turn on the spot in five pairs of
+    steps, 0.4 m to the left in four side steps, then the feet together."""
+    half = 0.5 * gait.foot_spacing
+    T, ds = gait.step_duration, gait.double_support_duration
+    feet = {Side.LEFT: Pose2D(0.0, half), Side.RIGHT: Pose2D(0.0, -half)}
+    steps: list[Footstep] = []
+
+    def step(side: Side, pose: Pose2D) -> None:
+        steps.append(Footstep(side, pose, T, ds))
+        feet[side] = pose
+
+    side = Side.LEFT
+    for _ in range(16):
+        step(side, feet[side.other].compose(0.2, side.sign * gait.foot_spacing))
+        side = side.other
+    step(side, feet[side.other].compose(0.0, side.sign * gait.foot_spacing))  # feet together
+    for _ in range(5):  # turn left on the spot, pi/10 a pair
+        step(Side.LEFT, feet[Side.RIGHT].compose(0.0, gait.foot_spacing, math.pi / 10))
+        step(Side.RIGHT, feet[Side.LEFT].compose(0.0, -gait.foot_spacing))
+    for _ in range(4):  # side steps to the left
+        step(Side.LEFT, feet[Side.RIGHT].compose(0.0, gait.foot_spacing + 0.1))
+        step(Side.RIGHT, feet[Side.LEFT].compose(0.0, -gait.foot_spacing))
+    return tuple(steps)
+
+
 def builtin_scenarios(gait: GaitParameters | None = None) -> dict[str, Scenario]:
     """The built-in scenarios by name."""
     gait = gait or GaitParameters()
@@ -162,6 +188,15 @@ def builtin_scenarios(gait: GaitParameters | None = None) -> dict[str, Scenario]
 
     in_place = tuple(Footstep(s, Pose2D(0.0, s.sign * half), T, ds) for s in [Side.LEFT, Side.RIGHT] * 5)
     scenarios.append(footstep_scenario("in-place", "10 steps in place", in_place, gait))
+
+    scenarios.append(
+        footstep_scenario(
+            "walk-tour",
+            "3.2 m forward, a 90 degree turn on the spot, 0.4 m of side steps, stop (the walk's default)",
+            tour_footsteps(gait),
+            gait,
+        )
+    )
 
     tour = (
         TimedCommand(0.0, VelocityCommand(0.2, 0.0, 0.0)),

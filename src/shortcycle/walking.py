@@ -186,13 +186,14 @@ class WalkingController:
                 nxt, predicted = current, np.zeros(2)
             samples = self._samples(current, nxt, predicted)
             torques = self._feedforward(current, samples) if self.torque_feedforward else None
+            joints, slopes = self._joint_samples(samples)
             for i in range(round(gen.params.gait.cycle / backend.dt)):
                 s_k = i / steps_per_sample
                 k = int(s_k)
                 w = s_k - k
                 ref = _interp(samples, k, w)
                 tau = None if torques is None else (1 - w) * torques[k] + w * torques[k + 1]
-                command = self._command(ref, last, tau)
+                command = self._command(joints, slopes, k, w, last, tau)
                 if command is None:
                     command = last
                 assert command is not None
@@ -255,17 +256,29 @@ class WalkingController:
             out.append(contact_torques(self.gen.robot_model, q[i + 1], v[i], a[i], weights))
         return np.array(out)
 
-    def _command(
-        self, ref: dict[str, Array], last: JointCommand | None, torques: Array | None = None
-    ) -> JointCommand | None:
+    def _joint_samples(self, samples: dict[str, Array]) -> tuple[Array, Array]:
+        """Joint angles at the three samples of this cycle and their change per metre of torso
+        correction in x and y (the leg IK at the torso moved by 1 mm), shape (3, n) and (3, n, 2).
+
+        Between samples, and for the small corrections of eq. (13), the legs follow by
+        linear interpolation of these: one IK batch per cycle instead of one per ms.
+        """
+        e = 1e-3
+        base = np.vstack([samples["base"]] * 3)
+        base[3:6, 0] += e
+        base[6:9, 1] += e
+        tile = lambda x: np.concatenate([x] * 3)  # noqa: E731
+        q = self.body.configurations(base, tile(samples["rpy"]), tile(samples["feet"]), tile(samples["upper"])).q
+        nominal = q[0:3, 7:]
+        slopes = np.stack([(q[3:6, 7:] - nominal) / e, (q[6:9, 7:] - nominal) / e], axis=2)
+        return nominal, slopes
+
+    def _command(self, joints: Array, slopes: Array, k: int, w: float, last: JointCommand | None,
+                 torques: Array | None = None) -> JointCommand | None:
         """Joint targets for the interpolated pattern with the torso moved by the feedback."""
-        base = ref["base"].copy()
-        base[:2] += self.feedback.correction
-        config = self.body.configurations(
-            base[None, :], ref["rpy"][None, :], ref["feet"][None, :], ref["upper"][None, :]
-        )
-        q = config.q[0]
-        positions = q[7:].copy()
+        nominal = (1.0 - w) * joints[k] + w * joints[k + 1]
+        slope = (1.0 - w) * slopes[k] + w * slopes[k + 1]
+        positions = nominal + slope @ self.feedback.correction
         if last is None:
             velocities = np.zeros_like(positions)
         else:

@@ -22,10 +22,13 @@ def measured_zmp(sole_force: Array, sole_torque: Array, sole_position: Array) ->
     Returns:
         (x, y), NaN when neither foot is loaded.
     """
-    loaded = sole_force[:, 2] > LOADED
-    if not loaded.any():
+    fz = nx = ny = 0.0
+    for j in range(2):
+        f, tau, p = sole_force[j], sole_torque[j], sole_position[j]
+        if f[2] > LOADED:
+            fz += f[2]
+            nx += tau[0] + p[1] * f[2] - p[2] * f[1]  # (n + p x f)_x
+            ny += tau[1] + p[2] * f[0] - p[0] * f[2]  # (n + p x f)_y
+    if fz == 0.0:
         return np.full(2, np.nan)
-    f = sole_force[loaded]
-    n = sole_torque[loaded] + np.cross(sole_position[loaded], f)
-    F, N = f.sum(axis=0), n.sum(axis=0)
-    return np.array([-N[1] / F[2], N[0] / F[2]])
+    return np.array([-ny / fz, nx / fz])

@@ -439,7 +439,7 @@ class PatternGenerator:
             feet=dict(self.feet),
             com_state=self.com_state,
             com_height=self.com_height,
-            upper=copy.deepcopy(self.upper),
+            upper=self.upper.copy(),
             posture=self.posture,
             incoming=list(self._incoming),
             n_events=len(self.events),
@@ -462,7 +462,7 @@ class PatternGenerator:
     def _restore(self, saved: _Saved) -> None:
         self.committed, self.com_state, self.com_height = saved.committed, saved.com_state, saved.com_height
         self.feet = dict(saved.feet)
-        self.upper = copy.deepcopy(saved.upper)
+        self.upper = saved.upper.copy()
         self.posture = saved.posture
         self._incoming = list(saved.incoming)
         del self.events[saved.n_events :]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from shortcycle.footsteps.commands import FootstepCommand, StopCommand, VelocityCommand
 from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
@@ -36,6 +36,10 @@ class UpperLayer:
     stopping: bool = False
     clamped: dict[int, bool] = field(default_factory=dict)
     fresh: bool = False
+
+    def copy(self) -> UpperLayer:
+        """An independent copy (the pending list and the clamp flags are copied)."""
+        return replace(self, pending=list(self.pending), clamped=dict(self.clamped))
 
     def accept(self, command: FootstepCommand | VelocityCommand | StopCommand) -> None:
         """Take a validated walking command; it replaces the one in force."""

@@ -33,6 +33,7 @@ class MujocoBackend:
         description: The robot.
         joint_names: Joint order of commands and observations (the robot model's).
         params: Scene physics.
+        visual_meshes: Folder of visual meshes to add for rendering (see :func:`build_scene`).
     """
 
     def __init__(
@@ -40,9 +41,10 @@ class MujocoBackend:
         description: RobotDescription = JVRC1,
         joint_names: tuple[str, ...] | None = None,
         params: SceneParameters | None = None,
+        visual_meshes: str | None = None,
     ) -> None:
         self.description = description
-        self.model = build_scene(description, params)
+        self.model = build_scene(description, params, visual_meshes)
         self.data = mujoco.MjData(self.model)
         self.dt = float(self.model.opt.timestep)
         names = joint_names or description.joint_names
@@ -58,7 +60,6 @@ class MujocoBackend:
         self._base = self.model.body(description.base_frame).id
         self._push = self.model.site(PUSH_SITE).id
         self._sole_bodies = {self.model.geom(f"{SOLE_SITE[s]}_geom").bodyid[0] for s in Side}
-        self.warnings: list[str] = []
 
     def reset(self, base_position: Array, base_quaternion_wxyz: Array, joint_positions: Array) -> Observation:
         """Place the robot, at rest, and settle the sensors."""
@@ -79,15 +80,16 @@ class MujocoBackend:
         if command.torques is not None:
             self.data.qfrc_applied[self._qvel] = command.torques
         self.data.xfrc_applied[self._base] = 0.0
-        if push_force is not None and np.any(push_force):
+        if push_force is not None and (push_force[0] or push_force[1] or push_force[2]):
             lever = self.data.site_xpos[self._push] - self.data.xipos[self._base]
             self.data.xfrc_applied[self._base, :3] = push_force
             self.data.xfrc_applied[self._base, 3:] = np.cross(lever, push_force)
         mujoco.mj_step(self.model, self.data)
-        for w in self.data.warning:
-            if w.number:
-                self.warnings.append(f"MuJoCo warning count {w.number}")
         return self.observe()
+
+    def warning_counts(self) -> dict[str, int]:
+        """MuJoCo's warnings so far, by kind (empty when there were none)."""
+        return {mujoco.mjtWarning(i).name: int(w.number) for i, w in enumerate(self.data.warning) if w.number}
 
     def observe(self) -> Observation:
         """Measurements of the current state (sensors from the last computation)."""

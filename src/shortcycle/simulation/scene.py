@@ -63,10 +63,24 @@ def servo_gains(joint: str) -> tuple[float, float]:
     raise AssertionError("unreachable")
 
 
-def build_scene(description: RobotDescription, params: SceneParameters | None = None) -> mujoco.MjModel:
-    """Compile the scene. Joint, actuator and sensor names follow the URDF."""
+def build_scene(
+    description: RobotDescription, params: SceneParameters | None = None, visual_meshes: str | None = None
+) -> mujoco.MjModel:
+    """Compile the scene. Joint, actuator and sensor names follow the URDF.
+
+    Args:
+        description: The robot.
+        params: Physics.
+        visual_meshes: Folder of the URDF's ``.dae`` meshes, to add them as visual geoms
+            (for rendering; they do not collide and weigh nothing).
+    """
     params = params or SceneParameters()
     spec = robot_spec(description)
+    if visual_meshes is not None:
+        from shortcycle.simulation.visuals import add_visual_meshes
+
+        add_visual_meshes(spec, description, visual_meshes)
+        spec.compiler.discardvisual = False
     spec.option.timestep = params.timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
@@ -75,6 +89,18 @@ def build_scene(description: RobotDescription, params: SceneParameters | None = 
     floor.name = "floor"
     floor.type = mujoco.mjtGeom.mjGEOM_PLANE
     floor.size = [50.0, 50.0, 0.1]
+    checker = spec.add_texture()
+    checker.name = "checker"
+    checker.type = mujoco.mjtTexture.mjTEXTURE_2D
+    checker.builtin = mujoco.mjtBuiltin.mjBUILTIN_CHECKER
+    checker.width = checker.height = 256
+    checker.rgb1 = [0.85, 0.85, 0.85]
+    checker.rgb2 = [0.65, 0.68, 0.72]
+    material = spec.add_material()
+    material.name = "floor"
+    material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "checker"
+    material.texrepeat = [20.0, 20.0]
+    floor.material = "floor"
     floor.solref = solref
     floor.friction = [params.friction, 0.005, 0.0001]
     light = spec.worldbody.add_light()
