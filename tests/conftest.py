@@ -8,6 +8,7 @@ import tempfile
 import pytest
 
 os.environ.setdefault("SHORTCYCLE_CACHE_DIR", tempfile.mkdtemp(prefix="shortcycle-cache-"))
+os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; must precede importing mujoco
 
 from shortcycle.parameters import PreviewParameters
 from shortcycle.preview.table import GainTable, load_gain_table

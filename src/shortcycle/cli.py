@@ -100,6 +100,40 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     from shortcycle.experiments.sudden_change import write_sudden_change
 
     out = Path(args.out)
+    if args.name == "stepping":
+        from shortcycle.experiments.stepping import run_stepping
+
+        summary = run_stepping(out)
+        zmp = summary["zmp_tracking_m"]
+        print(
+            f"stepping: {'FELL' if summary['fell'] else 'no fall'}, ZMP tracking RMS "
+            f"{1e3 * zmp['rms_x']:.1f} / {1e3 * zmp['rms_y']:.1f} mm (x / y)"
+        )
+        print(
+            f"wrote {out}/pattern.csv, sim.csv, summary.json, fig5_zmp_torso.png, fig6_torso_correction.png"
+        )
+        return 1 if summary["fell"] else 0
+    if args.name == "push":
+        from shortcycle.experiments.push import DEFAULT_IMPULSE, run_push
+
+        impulse = DEFAULT_IMPULSE if args.impulse is None else args.impulse
+        if not impulse >= 0.0:
+            raise InputError("--impulse", f"must be a non-negative number of N s, got {impulse}")
+        summary = run_push(out, impulse=impulse, adjust=not args.no_adjust)
+        outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "survived"
+        print(
+            f"push of {impulse:g} N s backwards ({'without' if args.no_adjust else 'with'} adjustment): "
+            f"{outcome}, {summary['adjustments']} adjustments"
+        )
+        print(f"wrote {out}/pattern.csv, sim.csv, summary.json, push.png")
+        return 0
+    if args.name == "push-sweep":
+        from shortcycle.experiments.push import run_sweep
+
+        summary = run_sweep(out)
+        print((out / "sweep.md").read_text(), end="")
+        print(f"wrote {out}/summary.json, sweep.md, sweep.png")
+        return 0
     summary = write_sudden_change(out, adjust=not args.no_adjust)
     err = summary["zmp_error_after_change_m"]
     print(
@@ -121,14 +155,17 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     result, gen, backend = simulate(scenario, progress=True)
     summary = write_walk(result, gen, backend, scenario, Path(args.out), video=not args.no_video)
     zmp = summary["zmp_tracking_m"]
+    outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "no fall"
     print(
-        f"{scenario.name}: {'FELL at %.2f s' % summary['fall_time_s'] if summary['fell'] else 'no fall'}, "
+        f"{scenario.name}: {outcome}, "
         f"{summary['distance_walked_m']:.2f} m walked, ZMP tracking RMS "
         f"{1e3 * (zmp['rms_x'] or 0):.1f} / {1e3 * (zmp['rms_y'] or 0):.1f} mm, "
         f"{summary['real_time_factor']:.1f}x real time, {summary['deadline_misses']} deadline misses"
     )
-    print(f"wrote {args.out}/pattern.csv, sim.csv, summary.json, zmp.png, torso.png, feet.png"
-          + (", walk.mp4" if (summary.get("video") or "").startswith("walk.mp4") else ""))
+    print(
+        f"wrote {args.out}/pattern.csv, sim.csv, summary.json, zmp.png, torso.png, feet.png"
+        + (", walk.mp4" if (summary.get("video") or "").startswith("walk.mp4") else "")
+    )
     return 1 if summary["fell"] else 0
 
 
@@ -136,8 +173,10 @@ def _view(scenario: object) -> int:
     import os
 
     if not os.environ.get("DISPLAY") and sys.platform.startswith("linux"):
-        print("shortcycle: --view needs a display (DISPLAY is not set); run without --view for the files",
-              file=sys.stderr)
+        print(
+            "shortcycle: --view needs a display (DISPLAY is not set); run without --view for the files",
+            file=sys.stderr,
+        )
         return 2
     import mujoco.viewer
 
@@ -191,14 +230,19 @@ def build_parser() -> argparse.ArgumentParser:
     plan.set_defaults(func=_cmd_plan)
 
     walk = sub.add_parser("walk", help="walk JVRC-1 in MuJoCo in closed loop (the main job)")
-    walk.add_argument("scenario", nargs="?", default="walk-tour", help="built-in name or TOML file (default: walk-tour)")
+    walk.add_argument(
+        "scenario", nargs="?", default="walk-tour", help="built-in name or TOML file (default: walk-tour)"
+    )
     walk.add_argument("--out", default="out/walk", help="output directory (default: out/walk)")
     walk.add_argument("--no-video", action="store_true", help="do not render walk.mp4")
     walk.add_argument("--view", action="store_true", help="replay in MuJoCo's viewer (needs a display)")
     walk.set_defaults(func=_cmd_walk)
 
     experiment = sub.add_parser("experiment", help="run an experiment of the paper")
-    experiment.add_argument("name", choices=["sudden-change"], help="which experiment")
+    experiment.add_argument(
+        "name", choices=["sudden-change", "stepping", "push", "push-sweep"], help="which experiment"
+    )
+    experiment.add_argument("--impulse", type=float, default=None, help="push impulse [N s] (push)")
     experiment.add_argument("--no-adjust", action="store_true", help="without foot placement adjustment")
     experiment.add_argument("--out", default="out/experiment", help="output directory")
     experiment.set_defaults(func=_cmd_experiment)

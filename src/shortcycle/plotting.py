@@ -131,8 +131,16 @@ def plot_walk(pattern: Columns, sim: Columns, out: Path) -> None:
     tp, ts = _col(pattern, "t"), _col(sim, "t")
     fig, axes = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True, constrained_layout=True)
     for ax, axis in zip(axes, "xy", strict=True):
-        ax.plot(ts, _col(sim, f"zmp_meas_{axis}"), color="tab:red", lw=0.6, label="measured ZMP (sole sensors)")
-        ax.plot(tp, _col(pattern, f"zmp_gen_{axis}"), color="k", lw=1.0, label="reference ZMP (generator, Fig. 3 i)")
+        ax.plot(
+            ts, _col(sim, f"zmp_meas_{axis}"), color="tab:red", lw=0.6, label="measured ZMP (sole sensors)"
+        )
+        ax.plot(
+            tp,
+            _col(pattern, f"zmp_gen_{axis}"),
+            color="k",
+            lw=1.0,
+            label="reference ZMP (generator, Fig. 3 i)",
+        )
         ax.set_ylabel(f"{axis} [m]")
         ax.grid(alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)
@@ -158,8 +166,9 @@ def plot_walk(pattern: Columns, sim: Columns, out: Path) -> None:
     fig.savefig(out / "torso.png", dpi=110)
     plt.close(fig)
 
-    fig, (ax_t, ax_top) = plt.subplots(1, 2, figsize=(12, 5), constrained_layout=True,
-                                       gridspec_kw={"width_ratios": (1.6, 1)})
+    fig, (ax_t, ax_top) = plt.subplots(
+        1, 2, figsize=(12, 5), constrained_layout=True, gridspec_kw={"width_ratios": (1.6, 1)}
+    )
     for foot, color in (("lfoot", "tab:blue"), ("rfoot", "tab:red")):
         ax_t.plot(tp, _col(pattern, f"{foot}_x"), color=color, lw=1.0, label=f"{foot} x")
         ax_t.plot(tp, _col(pattern, f"{foot}_y"), color=color, lw=1.0, ls="--", label=f"{foot} y")
@@ -177,4 +186,86 @@ def plot_walk(pattern: Columns, sim: Columns, out: Path) -> None:
     ax_top.grid(alpha=0.3)
     fig.suptitle("Feet (generated) and the simulated pelvis seen from above")
     fig.savefig(out / "feet.png", dpi=110)
+    plt.close(fig)
+
+
+def plot_stepping(pattern: Columns, sim: Columns, out: Path) -> None:
+    """Figs. 5 and 6 of the paper from a stepping-in-place run."""
+    tp, ts = _col(pattern, "t"), _col(sim, "t")
+    fig, (ax, ax_t) = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True, constrained_layout=True)
+    ax.plot(tp, _col(pattern, "zmp_gen_y"), color="k", lw=1.0, label="reference ZMP y (generator)")
+    ax.plot(ts, _col(sim, "zmp_meas_y"), color="tab:red", lw=0.6, label="measured ZMP y")
+    ax.set_ylabel("y [m]")
+    ax.legend(loc="best", fontsize=8)
+    ax.grid(alpha=0.3)
+    ax_t.plot(ts, _col(sim, "base_y"), color="tab:blue", lw=1.0, label="torso y (executed)")
+    ax_t.set_ylabel("torso y [m]")
+    ax_t.set_xlabel("time [s]")
+    ax_t.legend(loc="best", fontsize=8)
+    ax_t.grid(alpha=0.3)
+    fig.suptitle("Stepping in place with feedback (Fig. 5): reference and measured ZMP, lateral torso")
+    fig.savefig(out / "fig5_zmp_torso.png", dpi=110)
+    plt.close(fig)
+
+    window = (ts >= 4.0) & (ts <= 5.0)
+    window_p = (tp >= 4.0) & (tp <= 5.0)
+    fig, (ax, ax_c) = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True, constrained_layout=True)
+    ax.plot(tp[window_p], _col(pattern, "base_y")[window_p], "k.-", lw=1.0, ms=4, label="generated torso y")
+    ax.plot(ts[window], _col(sim, "base_y")[window], color="tab:blue", lw=1.0, label="executed torso y")
+    ax.set_ylabel("y [m]")
+    ax.legend(loc="best", fontsize=8)
+    ax.grid(alpha=0.3)
+    ax_c.plot(
+        ts[window], 1e3 * _col(sim, "corr_y")[window], color="tab:purple", lw=1.0, label="ΔXh y (eq. 13)"
+    )
+    for t in np.arange(4.0, 5.0001, 0.02):
+        ax_c.axvline(t, color="0.85", lw=0.6)
+    ax_c.set_ylabel("correction [mm]")
+    ax_c.set_xlabel("time [s] (grey: pattern connections every 20 ms)")
+    ax_c.legend(loc="best", fontsize=8)
+    ax_c.grid(alpha=0.3)
+    fig.suptitle("Generated vs executed torso (Fig. 6): the correction returns near zero every 20 ms")
+    fig.savefig(out / "fig6_torso_correction.png", dpi=110)
+    plt.close(fig)
+
+
+def plot_push(pattern: Columns, sim: Columns, path: Path, t_push: float, title: str) -> None:
+    """Fig. 11: feet x, torso x, generated and measured ZMP x, and the landings, around a push."""
+    tp, ts = _col(pattern, "t"), _col(sim, "t")
+    fig, (ax, ax_f) = plt.subplots(
+        2, 1, figsize=(11, 7), sharex=True, constrained_layout=True, gridspec_kw={"height_ratios": (2.2, 1)}
+    )
+    ax.plot(tp, _col(pattern, "lfoot_x"), color="tab:blue", lw=1.2, label="left foot x")
+    ax.plot(tp, _col(pattern, "rfoot_x"), color="tab:red", lw=1.2, label="right foot x")
+    ax.plot(tp, _col(pattern, "zmp_ref_x"), color="k", ls="--", lw=1.0, label="reference ZMP x")
+    ax.plot(tp, _col(pattern, "zmp_gen_x"), color="tab:green", lw=1.0, label="generated ZMP x")
+    ax.plot(ts, _col(sim, "zmp_meas_x"), color="tab:orange", lw=0.5, label="measured ZMP x")
+    ax.plot(ts, _col(sim, "base_x"), color="tab:purple", lw=1.2, label="torso x (executed)")
+    ax.axvline(t_push, color="0.3", lw=1.0, ls=":")
+    ax.set_ylabel("x [m]")
+    ax.legend(loc="best", fontsize=8, ncol=2)
+    ax.grid(alpha=0.3)
+    ax_f.plot(ts, _col(sim, "push_fx"), color="0.2", lw=1.0, label="push force x [N]")
+    ax_f.set_ylabel("push [N]")
+    ax_f.set_xlabel("time [s]")
+    ax_f.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_sweep(rows: Mapping[str, Mapping[str, float]], path: Path) -> None:
+    """Bar chart of the largest impulses survived, with and without adjustment."""
+    names = list(rows)
+    x = np.arange(len(names))
+    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    ax.bar(
+        x - 0.2, [rows[n]["with_adjustment_Ns"] for n in names], 0.4, label="with foot placement adjustment"
+    )
+    ax.bar(x + 0.2, [rows[n]["without_adjustment_Ns"] for n in names], 0.4, label="without")
+    ax.set_xticks(x, names)
+    ax.set_ylabel("largest impulse survived [N s]")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, axis="y")
+    fig.savefig(path, dpi=110)
     plt.close(fig)

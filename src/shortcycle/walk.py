@@ -22,8 +22,13 @@ Array = NDArray[np.float64]
 
 
 def simulate(
-    scenario: Scenario, push: PushProfile | None = None, adjust: bool = True, k1: float = 1e-3,
-    table: GainTable | None = None, progress: bool = False, visual_meshes: str | None = None,
+    scenario: Scenario,
+    push: PushProfile | None = None,
+    adjust: bool = True,
+    k1: float = 1e-3,
+    table: GainTable | None = None,
+    progress: bool = False,
+    visual_meshes: str | None = None,
 ) -> tuple[WalkResult, PatternGenerator, Any]:
     """Run a scenario in closed loop on the simulated JVRC-1.
 
@@ -42,8 +47,14 @@ def simulate(
     gen = PatternGenerator(params, table=table or load_gain_table())
     backend = MujocoBackend(joint_names=gen.robot.joint_names, visual_meshes=visual_meshes)
     controller = WalkingController(gen, backend, k1=k1)
-    bar = tqdm(total=round(scenario.duration, 2), unit="sim s", desc=scenario.name, disable=not progress,
-               file=sys.stderr, bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")
+    bar = tqdm(
+        total=round(scenario.duration, 2),
+        unit="sim s",
+        desc=scenario.name,
+        disable=not progress,
+        file=sys.stderr,
+        bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]",
+    )
     last = [0.0]
 
     def advance(t: float) -> None:
@@ -55,7 +66,9 @@ def simulate(
     return result, gen, backend
 
 
-def walk_summary(result: WalkResult, gen: PatternGenerator, backend: Any, scenario: Scenario) -> dict[str, Any]:
+def walk_summary(
+    result: WalkResult, gen: PatternGenerator, backend: Any, scenario: Scenario
+) -> dict[str, Any]:
     """Figures of a closed-loop run for ``summary.json``."""
     log = result.log
     t = np.array(log.t)
@@ -69,10 +82,16 @@ def walk_summary(result: WalkResult, gen: PatternGenerator, backend: Any, scenar
     at_connection = np.isclose(np.mod(t + 1e-9, 0.02), 1e-9 + 0.001, atol=5e-4)
     gen_ms = np.array(result.generation_ms)
     return {
-        "scenario": {"name": scenario.name, "description": scenario.description, "duration_s": scenario.duration},
+        "scenario": {
+            "name": scenario.name,
+            "description": scenario.description,
+            "duration_s": scenario.duration,
+        },
         "fell": result.fell,
         "fall_time_s": result.fall_time,
-        "distance_walked_m": float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0,
+        "distance_walked_m": float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+        if len(path) > 1
+        else 0.0,
         "displacement_m": float(np.linalg.norm(base[-1, :2] - base[0, :2])),
         "simulated_s": result.sim_time,
         "wall_s": result.wall_time,
@@ -92,7 +111,9 @@ def walk_summary(result: WalkResult, gen: PatternGenerator, backend: Any, scenar
         },
         "torso_correction_m": {
             "max": float(np.abs(corr).max()) if corr.size else 0.0,
-            "mean_abs_after_connection": float(np.abs(corr[at_connection]).mean()) if at_connection.any() else 0.0,
+            "mean_abs_after_connection": float(np.abs(corr[at_connection]).mean())
+            if at_connection.any()
+            else 0.0,
             "mean_abs": float(np.abs(corr).mean()) if corr.size else 0.0,
         },
         "mujoco_warnings": backend.warning_counts(),

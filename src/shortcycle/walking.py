@@ -11,6 +11,7 @@ new pattern takes over, the correction it absorbed is taken off.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -21,9 +22,9 @@ from numpy.typing import NDArray
 from shortcycle.exceptions import CommandError
 from shortcycle.feedback.torso import TorsoFeedback
 from shortcycle.feedback.zmp import measured_zmp
+from shortcycle.footsteps.footstep import Side
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import Pattern
-from shortcycle.footsteps.footstep import Side
 from shortcycle.generation.segment import Segment
 from shortcycle.robot.feedforward import contact_torques
 from shortcycle.scenarios import Scenario
@@ -156,7 +157,7 @@ class WalkingController:
             start = time.perf_counter()
             try:
                 segment = gen.cycle()
-            except Exception:  # noqa: BLE001 - a failed generation must not stop the robot
+            except Exception:
                 failures += 1
                 return None
             elapsed = time.perf_counter() - start
@@ -191,7 +192,7 @@ class WalkingController:
                 s_k = i / steps_per_sample
                 k = int(s_k)
                 w = s_k - k
-                ref = _interp(samples, k, w)
+                zmp_reference = (1.0 - w) * samples["zmp"][k] + w * samples["zmp"][k + 1]
                 tau = None if torques is None else (1 - w) * torques[k] + w * torques[k + 1]
                 command = self._command(joints, slopes, k, w, last, tau)
                 if command is None:
@@ -202,8 +203,8 @@ class WalkingController:
                 force = push(t_now) if push is not None else np.zeros(3)
                 obs = backend.step(command, force)
                 zmp = measured_zmp(obs.sole_force, obs.sole_torque, obs.sole_position)
-                correction = self.feedback.update(zmp, ref["zmp"])
-                log.add(obs, zmp, correction, force, ref["zmp"])
+                correction = self.feedback.update(zmp, zmp_reference)
+                log.add(obs, zmp, correction, force, zmp_reference)
                 if obs.base_position[2] < 0.5 or (i == 0 and _other_contact(backend)):
                     fell, fall_time = True, obs.t
                     break
@@ -233,8 +234,10 @@ class WalkingController:
         base_next = nxt.base_pose[:2, :3].copy()
         base_next[:, :2] -= offset
         q_next = self.body.configurations(base_next, nxt.torso_rpy[:2], nxt.feet[:2], nxt.upper_joints[:2]).q
-        rows = [np.concatenate([b[:3], b[4:7], b[3:4], j]) for b, j in zip(current.base_pose, current.joints,
-                                                                               strict=True)]
+        rows = [
+            np.concatenate([b[:3], b[4:7], b[3:4], j])
+            for b, j in zip(current.base_pose, current.joints, strict=True)
+        ]
         return {
             "base": np.vstack([current.base_pose[:, :3], base_next[:1]]),
             "rpy": np.vstack([current.torso_rpy, nxt.torso_rpy[:1]]),
@@ -268,13 +271,22 @@ class WalkingController:
         base[3:6, 0] += e
         base[6:9, 1] += e
         tile = lambda x: np.concatenate([x] * 3)  # noqa: E731
-        q = self.body.configurations(base, tile(samples["rpy"]), tile(samples["feet"]), tile(samples["upper"])).q
+        q = self.body.configurations(
+            base, tile(samples["rpy"]), tile(samples["feet"]), tile(samples["upper"])
+        ).q
         nominal = q[0:3, 7:]
         slopes = np.stack([(q[3:6, 7:] - nominal) / e, (q[6:9, 7:] - nominal) / e], axis=2)
         return nominal, slopes
 
-    def _command(self, joints: Array, slopes: Array, k: int, w: float, last: JointCommand | None,
-                 torques: Array | None = None) -> JointCommand | None:
+    def _command(
+        self,
+        joints: Array,
+        slopes: Array,
+        k: int,
+        w: float,
+        last: JointCommand | None,
+        torques: Array | None = None,
+    ) -> JointCommand | None:
         """Joint targets for the interpolated pattern with the torso moved by the feedback."""
         nominal = (1.0 - w) * joints[k] + w * joints[k + 1]
         slope = (1.0 - w) * slopes[k] + w * slopes[k + 1]
@@ -283,16 +295,9 @@ class WalkingController:
             velocities = np.zeros_like(positions)
         else:
             velocities = (positions - last.positions) / self.backend.dt
-        if not (np.all(np.isfinite(positions)) and np.all(np.isfinite(velocities))):
+        if not math.isfinite(float(positions.sum() + velocities.sum())):
             return None
         return JointCommand(positions, velocities, torques)
-
-
-def _interp(samples: dict[str, Array], k: int, w: float) -> dict[str, Array]:
-    out = {name: (1.0 - w) * value[k] + w * value[k + 1] for name, value in samples.items()}
-    yaw0, yaw1 = samples["rpy"][k, 2], samples["rpy"][k + 1, 2]
-    out["rpy"][2] = yaw0 + w * (np.mod(yaw1 - yaw0 + np.pi, 2 * np.pi) - np.pi)
-    return out
 
 
 def _contact_weights(feet: Array, zmp: Array) -> dict[Side, float]:

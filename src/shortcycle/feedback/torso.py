@@ -3,6 +3,7 @@ generation through the start state, eq. (15) with method 1."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,7 +33,7 @@ class TorsoFeedback:
 
     def update(self, zmp_measured: Array, zmp_reference: Array) -> Array:
         """One control period; a NaN measurement (no foot loaded) leaves ΔXh as it is."""
-        if np.all(np.isfinite(zmp_measured)) and np.all(np.isfinite(zmp_reference)):
+        if math.isfinite(float(zmp_measured[0] + zmp_measured[1] + zmp_reference[0] + zmp_reference[1])):
             step = self.k1 * (zmp_measured - zmp_reference)
             self.correction = np.clip(self.correction + step, -self.limit, self.limit)
         return self.correction

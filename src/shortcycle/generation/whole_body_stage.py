@@ -182,7 +182,7 @@ class WholeBodyStage:
         self.model_error: Array | None = None
         self.model_error_now: Array | None = None
         self._plan: tuple[Array, Array] | None = None
-        self._previous_refs: tuple[Array, Array, Array, Array] = (
+        self._previous_refs: tuple[Array, ...] = (
             np.zeros(2),
             np.zeros(3),
             np.zeros((2, 4)),

@@ -20,16 +20,23 @@ def renderer_available() -> tuple[bool, str]:
     try:
         import mujoco
 
-        model = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='1 1 1' type='plane'/></worldbody></mujoco>")
+        model = mujoco.MjModel.from_xml_string(
+            "<mujoco><worldbody><geom size='1 1 1' type='plane'/></worldbody></mujoco>"
+        )
         renderer = mujoco.Renderer(model, 32, 32)
         renderer.close()
-    except Exception as exc:  # noqa: BLE001 - any failure means no renderer
+    except Exception as exc:
         return False, f"offscreen rendering failed ({type(exc).__name__}: {exc})"
     return True, ""
 
 
 def render_video(
-    model: object, qpos: Array, times: Array, path: Path, fps: float = 30.0, size: tuple[int, int] = (640, 480)
+    model: object,
+    qpos: Array,
+    times: Array,
+    path: Path,
+    fps: float = 30.0,
+    size: tuple[int, int] = (640, 480),
 ) -> int:
     """Render ``qpos`` rows (MuJoCo order) at ``times`` [s] into an MP4, following the pelvis.
 

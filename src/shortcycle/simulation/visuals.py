@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import xml.etree.ElementTree as ET
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -19,8 +20,12 @@ DEFAULT_COLOUR = (0.6, 0.6, 0.65, 1.0)
 def _rpy_quaternion(rpy: list[float]) -> list[float]:
     r, p, y = (0.5 * a for a in rpy)
     cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return [cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy]  # w, x, y, z
+    return [
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    ]  # w, x, y, z
 
 
 def add_visual_meshes(spec: mujoco.MjSpec, description: RobotDescription, meshes_path: str) -> int:
@@ -41,7 +46,7 @@ def add_visual_meshes(spec: mujoco.MjSpec, description: RobotDescription, meshes
             path = os.path.join(meshes_path, filename)
             if not os.path.exists(path):
                 continue
-            loaded = trimesh.load(path, force="mesh")
+            loaded: Any = trimesh.load(path, force="mesh")
             name = f"visual_{link.get('name')}_{count}"
             mesh = spec.add_mesh()
             mesh.name = name
@@ -59,6 +64,8 @@ def add_visual_meshes(spec: mujoco.MjSpec, description: RobotDescription, meshes
                 geom.pos = [float(v) for v in origin.get("xyz", "0 0 0").split()]
                 geom.quat = _rpy_quaternion([float(v) for v in origin.get("rpy", "0 0 0").split()])
             material = visual.find("material")
-            geom.rgba = list(COLOURS.get(material.get("name", "") if material is not None else "", DEFAULT_COLOUR))
+            geom.rgba = list(
+                COLOURS.get(material.get("name", "") if material is not None else "", DEFAULT_COLOUR)
+            )
             count += 1
     return count

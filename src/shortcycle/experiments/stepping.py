@@ -1,0 +1,43 @@
+"""Stepping in place with sensor feedback (paper Figs. 5 and 6), on JVRC-1 in MuJoCo.
+
+Fig. 5: reference ZMP (from the generator), measured ZMP and the lateral torso
+position. Fig. 6: generated and executed torso and their difference, the
+feedback correction ΔXh, which returns close to zero every 20 ms when a new
+pattern, generated from the corrected state, connects.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from shortcycle.generation.pattern import write_csv
+from shortcycle.scenarios import builtin_scenarios
+from shortcycle.walk import simulate, walk_summary
+
+
+def run_stepping(out: Path) -> dict[str, Any]:
+    """Run the experiment and write ``pattern.csv``, ``sim.csv``, ``summary.json``,
+    ``fig5_zmp_torso.png`` and ``fig6_torso_correction.png``."""
+    from shortcycle.plotting import plot_stepping
+
+    scenario = builtin_scenarios()["in-place"]
+    result, gen, backend = simulate(scenario, progress=True)
+    out.mkdir(parents=True, exist_ok=True)
+    pattern = result.pattern.columns()
+    sim = result.log.columns(gen.robot.joint_names)
+    write_csv(out / "pattern.csv", pattern)
+    write_csv(out / "sim.csv", sim)
+    summary = walk_summary(result, gen, backend, scenario)
+    corr = np.array(result.log.correction)
+    t = np.array(result.log.t)
+    phase = np.round(np.mod(t, 0.02) / 0.001).astype(int)  # ms into the cycle (1..20, 0 = 20)
+    summary["correction_by_ms_into_cycle_m"] = [
+        float(np.abs(corr[phase == k]).mean()) if np.any(phase == k) else None for k in range(20)
+    ]
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    plot_stepping(pattern, sim, out)
+    return summary

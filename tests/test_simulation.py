@@ -1,0 +1,154 @@
+"""The simulated robot: scene, sensors, backend, and the closed loop."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from shortcycle.cli import main
+from shortcycle.feedback.torso import TorsoFeedback
+from shortcycle.feedback.zmp import measured_zmp
+from shortcycle.generation.generator import PatternGenerator
+from shortcycle.generation.pattern import read_csv
+from shortcycle.robot.description import JVRC1
+from shortcycle.simulation.backend import JointCommand
+from shortcycle.simulation.mujoco_backend import MujocoBackend
+from shortcycle.simulation.scene import build_scene
+
+
+@pytest.fixture(scope="module")
+def standing(table):
+    gen = PatternGenerator(table=table)
+    q0 = gen.stage.q_previous
+    return gen, q0
+
+
+def test_scene_builds_and_stands_a_second_without_warnings(standing) -> None:
+    gen, q0 = standing
+    backend = MujocoBackend(joint_names=gen.robot.joint_names)
+    obs = backend.reset(q0[:3], np.array([q0[6], q0[3], q0[4], q0[5]]), q0[7:])
+    hold = JointCommand(q0[7:].copy(), np.zeros(q0.shape[0] - 7))
+    for _ in range(1000):
+        obs = backend.step(hold)
+    assert backend.warning_counts() == {}
+    assert obs.base_position[2] > 0.77
+    # both soles carry the weight, 62.4 kg
+    assert obs.sole_force[:, 2].sum() == pytest.approx(62.4 * 9.81, rel=0.01)
+    assert not backend.non_sole_floor_contact()
+    with pytest.raises(ValueError, match="non-finite"):
+        backend.step(JointCommand(np.full(q0.shape[0] - 7, math.nan), np.zeros(q0.shape[0] - 7)))
+
+
+def test_sensor_zmp_equals_zmp_of_the_contact_forces(standing) -> None:
+    """The ZMP from the two 6-axis sole sensors against the one from MuJoCo's contact forces."""
+    gen, q0 = standing
+    backend = MujocoBackend(joint_names=gen.robot.joint_names)
+    backend.reset(q0[:3], np.array([q0[6], q0[3], q0[4], q0[5]]), q0[7:])
+    rng = np.random.default_rng(2)
+    target = q0[7:].copy()
+    model, data = backend.model, backend.data
+    for k in range(300):
+        if k % 50 == 0:
+            target = q0[7:] + rng.normal(scale=0.03, size=target.shape)  # sway the body
+        backend.step(JointCommand(target, np.zeros_like(target)))
+        mujoco.mj_forward(model, data)  # sensors and contacts of the same, current state
+        obs = backend.observe()
+        per_foot: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        wrench = np.zeros(6)
+        for i in range(data.ncon):
+            contact = data.contact[i]
+            mujoco.mj_contactForce(model, data, i, wrench)
+            f = contact.frame.reshape(3, 3).T @ wrench[:3]
+            if model.geom_bodyid[contact.geom1] != 0:
+                f = -f  # the force acts on geom2 along the normal from geom1: keep the force on the robot
+            foot = model.geom_bodyid[contact.geom1] or model.geom_bodyid[contact.geom2]
+            F, M = per_foot.get(foot, (np.zeros(3), np.zeros(3)))
+            per_foot[foot] = (F + f, M + np.cross(contact.pos, f))
+        loaded = [(F, M) for F, M in per_foot.values() if F[2] > 20.0]  # the sensor rule: loaded feet
+        force = sum((F for F, _ in loaded), np.zeros(3))
+        moment = sum((M for _, M in loaded), np.zeros(3))
+        if force[2] > 50.0:
+            from_contacts = np.array([-moment[1] / force[2], moment[0] / force[2]])
+            from_sensors = measured_zmp(obs.sole_force, obs.sole_torque, obs.sole_position)
+            np.testing.assert_allclose(from_sensors, from_contacts, atol=1e-6)
+
+
+def test_feedback_is_eq_13_and_rebases() -> None:
+    feedback = TorsoFeedback(k1=1e-3)
+    feedback.update(np.array([0.02, -0.01]), np.array([0.0, 0.0]))
+    feedback.update(np.array([0.02, -0.01]), np.array([0.0, 0.0]))
+    np.testing.assert_allclose(feedback.correction, [4e-5, -2e-5])
+    feedback.update(np.array([math.nan, math.nan]), np.zeros(2))  # no foot loaded: unchanged
+    np.testing.assert_allclose(feedback.correction, [4e-5, -2e-5])
+    absorbed = feedback.predicted()  # method 1
+    feedback.rebase(absorbed)
+    np.testing.assert_allclose(feedback.correction, 0.0)
+
+
+def test_model_is_built_from_the_urdf_with_sensors_and_servos() -> None:
+    model = build_scene(JVRC1)
+    assert model.nu == 44 and model.opt.timestep == 0.001
+    names = {model.sensor(i).name for i in range(model.nsensor)}
+    assert {"l_sole_force", "l_sole_torque", "r_sole_force", "r_sole_torque", "gyro", "accel"} <= names
+
+
+@pytest.mark.slow
+def test_walk_tour_walks_3_m_without_falling(tmp_path, capsys) -> None:
+    out = tmp_path / "walk"
+    assert main(["walk", "--no-video", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert not summary["fell"]
+    sim = read_csv(out / "sim.csv")
+    x, y = sim["base_x"], sim["base_y"]
+    assert x.max() - x[0] >= 3.0  # the straight part alone, recomputed from sim.csv
+    for name in ("t", "base_qw", "q_R_UTHUMB", "zmp_meas_x", "fz_left", "fz_right", "corr_x", "push_fx"):
+        assert name in sim
+    assert summary["real_time_factor"] > 0 and summary["mujoco_warnings"] == {}
+    for plot in ("zmp.png", "torso.png", "feet.png"):
+        assert (out / plot).stat().st_size > 10_000
+    del y
+
+
+@pytest.mark.slow
+def test_stepping_in_place_tracks_the_zmp_and_the_correction_resets(tmp_path) -> None:
+    out = tmp_path / "stepping"
+    assert main(["experiment", "stepping", "--out", str(out)]) == 0
+    sim = read_csv(out / "sim.csv")
+    pattern = read_csv(out / "pattern.csv")
+    t = sim["t"]
+    measured = np.column_stack([sim["zmp_meas_x"], sim["zmp_meas_y"]])
+    reference = np.column_stack(
+        [np.interp(t, pattern["t"], pattern["zmp_gen_x"]), np.interp(t, pattern["t"], pattern["zmp_gen_y"])]
+    )
+    ok = np.all(np.isfinite(measured), axis=1)
+    rms = np.sqrt(np.mean(np.sum((measured[ok] - reference[ok]) ** 2, axis=1)))
+    assert rms <= 0.015
+    # at every connection the correction drops: right after it is smaller than right before
+    corr = np.column_stack([sim["corr_x"], sim["corr_y"]])
+    before = np.linalg.norm(corr[19::20], axis=1)[:-1]  # last ms of each cycle
+    after = np.linalg.norm(corr[20::20], axis=1)  # first ms of the next
+    n = min(before.shape[0], after.shape[0])
+    moving = before[:n] > 1e-6
+    assert np.median(after[:n][moving] / before[:n][moving]) < 0.8
+    assert np.abs(corr).max() < 0.01
+
+
+@pytest.mark.slow
+def test_walk_writes_a_video_where_a_renderer_exists(tmp_path) -> None:
+    from shortcycle.simulation.video import renderer_available
+
+    scenario = tmp_path / "short.toml"
+    scenario.write_text('duration = 2.0\n[[command]]\nt = 0.0\ntype = "stop"\n')
+    out = tmp_path / "walk"
+    assert main(["walk", str(scenario), "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    available, why = renderer_available()
+    if available:
+        assert (out / "walk.mp4").stat().st_size > 10_000
+        assert summary["video"].startswith("walk.mp4")
+    else:
+        assert not (out / "walk.mp4").exists() and why in summary["video"]
