@@ -58,6 +58,7 @@ def simulate(
     last = [0.0]
 
     def advance(t: float) -> None:
+        t = min(t, float(bar.total))
         bar.update(t - last[0])
         last[0] = t
 
