@@ -152,3 +152,27 @@ def test_walk_writes_a_video_where_a_renderer_exists(tmp_path) -> None:
         assert summary["video"].startswith("walk.mp4")
     else:
         assert not (out / "walk.mp4").exists() and why in summary["video"]
+
+
+@pytest.mark.slow
+def test_a_failed_generation_is_counted_and_the_robot_keeps_stepping(table) -> None:
+    from shortcycle.scenarios import Scenario, builtin_scenarios
+    from shortcycle.walking import WalkingController
+
+    gen = PatternGenerator(table=table)
+    calls = {"n": 0}
+    original = gen.cycle
+
+    def flaky():
+        calls["n"] += 1
+        if calls["n"] in (120, 121, 150):  # mid-walk, in single support
+            raise RuntimeError("generation failed")
+        return original()
+
+    gen.cycle = flaky  # type: ignore[method-assign]
+    controller = WalkingController(gen, MujocoBackend(joint_names=gen.robot.joint_names))
+    steps = builtin_scenarios()["in-place"]
+    result = controller.run(Scenario("flaky", "", steps.commands, 5.0))
+    assert result.failed_generations == 3
+    assert not result.fell and result.sim_time == pytest.approx(5.0, abs=0.01)
+    assert sum(1 for e in gen.events if e.kind == "continued") == 3

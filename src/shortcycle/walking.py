@@ -157,14 +157,20 @@ class WalkingController:
             start = time.perf_counter()
             try:
                 segment = gen.cycle()
-            except Exception:
+            except Exception:  # a failed generation must not stop the robot
                 failures += 1
-                return None
+                try:
+                    return gen.continuation()
+                except Exception:
+                    return None
             elapsed = time.perf_counter() - start
             generation_ms.append(1e3 * elapsed)
             if elapsed > self.deadline:
                 misses += 1
-            return segment if segment.is_finite() else None
+            if not segment.is_finite():
+                failures += 1
+                return None
+            return segment
 
         current = generate()
         if current is None:
@@ -183,8 +189,8 @@ class WalkingController:
             predicted = self.feedback.predicted()
             gen.apply_torso_correction(predicted)
             nxt = generate()
-            if nxt is None:  # generation failed: the current pattern's own continuation goes on
-                nxt, predicted = current, np.zeros(2)
+            if nxt is None:  # neither a generation nor a continuation: stop rather than guess
+                break
             samples = self._samples(current, nxt, predicted)
             torques = self._feedforward(current, samples) if self.torque_feedforward else None
             joints, slopes = self._joint_samples(samples)

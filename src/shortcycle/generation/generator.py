@@ -208,6 +208,58 @@ class PatternGenerator:
             shared += (self.robot_model, self.stage.body, self.stage.correction)
         return copy.deepcopy(self, memo={id(x): x for x in shared})
 
+    def continuation(self) -> Segment:
+        """The next cycle from the previous cycle's plan, for when a generation fails or is
+        late: its torso over the 0.72 s ahead, the feet and upper body as designed then, the
+        legs by IK; the multibody ZMP is not recomputed (the reference stands in for it).
+        Advances the generator by one cycle like :meth:`cycle`."""
+        stage = self.stage
+        if stage is None or stage._plan is None or self.last_references is None:
+            raise ShortcycleError("no previous plan to continue")
+        p, g = self.params.preview, self.params.gait
+        n = self.n_segment
+        t0 = self.t
+        references = self.last_references
+        shift = round((t0 - references.t[0]) / p.dt)
+        torso_plan = stage._plan[0]
+        rows = np.clip(np.arange(shift, shift + n + 1), 0, torso_plan.shape[0] - 1)
+        t = t0 + p.dt * np.arange(n + 1)
+        body_refs, feet_refs = self._body_references(t0, t, references.items)
+        torso = torso_plan[rows]
+        base = np.column_stack([torso, np.full(n + 1, body_refs.pelvis_height)])
+        q = stage.body.configurations(
+            base, body_refs.rpy[: n + 1], body_refs.feet[: n + 1], body_refs.upper[: n + 1]
+        ).q
+        zmp = zmp_reference(references.items, t)
+        posture = self.posture.value(t[:n])
+        segment = Segment(
+            t=t[:n].copy(),
+            com=np.array([stage.body.com(qk) for qk in q[:n]]),
+            com_velocity=np.zeros((n, 3)),
+            com_acceleration=np.zeros((n, 3)),
+            zmp_ref=zmp[:n].copy(),
+            zmp_cart=zmp[:n].copy(),
+            feet=feet_refs.pose[:n].copy(),
+            feet_velocity=feet_refs.velocity[:n].copy(),
+            phase=tuple(phase_labels(references.items, t[:n])),
+            torso_rpy=body_refs.rpy[:n].copy(),
+            upper_joints=posture[:, FIRST_JOINT:].copy(),
+            jerk=np.zeros((n, 2)),
+            base_pose=np.column_stack([q[:n, :3], q[:n, 6], q[:n, 3:6]]),
+            joints=q[:n, 7:].copy(),
+            zmp_gen=zmp[:n].copy(),
+            zmp_main=zmp[:n].copy(),
+            correction=np.zeros((n, 2)),
+        )
+        velocity = (torso[n] - torso[n - 1]) / p.dt
+        stage.torso = TorsoState(torso[n].copy(), velocity, np.zeros(2))
+        stage.q_previous = q[n - 1].copy()
+        self._retire(t0 + g.cycle)
+        self.t = round((t0 + g.cycle) / p.dt) * p.dt
+        self.cycles += 1
+        self._report("continued", "generation failed or was late: the previous plan goes on")
+        return segment
+
     def apply_torso_correction(self, delta_xy: Array) -> None:
         """Shift the start of the next cycle by the sensor-feedback torso correction
         predicted at the connection time (eq. 15, method 1: position only) [m].
@@ -252,7 +304,11 @@ class PatternGenerator:
         (eqs. 16-20) and the cycle is generated again from the same start.
         """
         saved = self._save()
-        segment = self._generate()
+        try:
+            segment = self._generate()
+        except Exception:
+            self._restore(saved)  # a failed generation changes nothing
+            raise
         if self.stage is None or not self.params.landing.adjust:
             return segment
         for _ in range(MAX_ADJUSTMENTS):
