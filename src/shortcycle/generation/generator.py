@@ -223,7 +223,7 @@ class PatternGenerator:
         shift = round((t0 - references.t[0]) / p.dt)
         torso_plan = stage._plan[0]
         rows = np.clip(np.arange(shift, shift + n + 1), 0, torso_plan.shape[0] - 1)
-        t = t0 + p.dt * np.arange(n + 1)
+        t: Array = np.asarray(t0 + p.dt * np.arange(n + 1), dtype=np.float64)
         body_refs, feet_refs = self._body_references(t0, t, references.items)
         torso = torso_plan[rows]
         base = np.column_stack([torso, np.full(n + 1, body_refs.pelvis_height)])
