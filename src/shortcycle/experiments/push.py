@@ -39,7 +39,7 @@ DIRECTIONS = {
     "sideways": np.array([0.0, 1.0, 0.0]),
 }
 #: Default impulse of ``shortcycle experiment push`` [N s], backwards.
-DEFAULT_IMPULSE = 20.0
+DEFAULT_IMPULSE = 16.0
 
 
 def stepping_scenario(duration: float = DURATION) -> Scenario:
