@@ -176,3 +176,17 @@ def test_a_failed_generation_is_counted_and_the_robot_keeps_stepping(table) -> N
     assert result.failed_generations == 3
     assert not result.fell and result.sim_time == pytest.approx(5.0, abs=0.01)
     assert sum(1 for e in gen.events if e.kind == "continued") == 3
+
+
+@pytest.mark.slow
+def test_push_experiment_survives_the_default_push_and_detects_a_fall(tmp_path) -> None:
+    out = tmp_path / "push"
+    assert main(["experiment", "push", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert not summary["fell"] and summary["push"]["impulse_Ns"] > 0
+    sim = read_csv(out / "sim.csv")
+    assert sim["push_fx"].min() < -100.0  # the push was applied, backwards
+    assert (out / "push.png").stat().st_size > 10_000
+    strong = tmp_path / "strong"
+    assert main(["experiment", "push", "--impulse", "60", "--out", str(strong)]) == 0
+    assert json.loads((strong / "summary.json").read_text())["fell"]

@@ -122,6 +122,18 @@ def walk_summary(
     }
 
 
+def write_logs(
+    result: WalkResult, gen: PatternGenerator, backend: Any, scenario: Scenario, out: Path
+) -> tuple[dict[str, Array | list[str]], dict[str, Array | list[str]], dict[str, Any]]:
+    """Write ``pattern.csv`` and ``sim.csv`` into ``out``; return their columns and the summary."""
+    out.mkdir(parents=True, exist_ok=True)
+    pattern = result.pattern.columns()
+    sim = result.log.columns(gen.robot.joint_names)
+    write_csv(out / "pattern.csv", pattern)
+    write_csv(out / "sim.csv", sim)
+    return pattern, sim, walk_summary(result, gen, backend, scenario)
+
+
 def write_walk(
     result: WalkResult, gen: PatternGenerator, backend: Any, scenario: Scenario, out: Path, video: bool
 ) -> dict[str, Any]:
@@ -129,12 +141,8 @@ def write_walk(
     possible) ``walk.mp4`` into ``out``."""
     from shortcycle.plotting import plot_walk
 
-    out.mkdir(parents=True, exist_ok=True)
-    write_csv(out / "pattern.csv", result.pattern.columns())
-    sim_columns = result.log.columns(gen.robot.joint_names)
-    write_csv(out / "sim.csv", sim_columns)
-    summary = walk_summary(result, gen, backend, scenario)
-    plot_walk(result.pattern.columns(), sim_columns, out)
+    pattern, sim_columns, summary = write_logs(result, gen, backend, scenario, out)
+    plot_walk(pattern, sim_columns, out)
     summary["video"] = None
     if video:
         summary["video"] = _video(result, gen, out)

@@ -20,11 +20,10 @@ from numpy.typing import NDArray
 
 from shortcycle.footsteps.commands import FootstepCommand
 from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
-from shortcycle.generation.pattern import write_csv
 from shortcycle.parameters import GaitParameters
 from shortcycle.preview.table import GainTable, load_gain_table
 from shortcycle.scenarios import Scenario, TimedCommand
-from shortcycle.walk import simulate, walk_summary
+from shortcycle.walk import simulate, write_logs
 
 Array = NDArray[np.float64]
 
@@ -86,12 +85,7 @@ def run_push(out: Path, impulse: float = DEFAULT_IMPULSE, adjust: bool = True) -
     result, gen, backend = simulate(
         scenario, push=push_profile(impulse, direction), adjust=adjust, progress=True
     )
-    out.mkdir(parents=True, exist_ok=True)
-    pattern = result.pattern.columns()
-    sim = result.log.columns(gen.robot.joint_names)
-    write_csv(out / "pattern.csv", pattern)
-    write_csv(out / "sim.csv", sim)
-    summary = walk_summary(result, gen, backend, scenario)
+    pattern, sim, summary = write_logs(result, gen, backend, scenario, out)
     summary["push"] = {
         "impulse_Ns": impulse,
         "direction": direction.tolist(),

@@ -14,9 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from shortcycle.generation.pattern import write_csv
 from shortcycle.scenarios import builtin_scenarios
-from shortcycle.walk import simulate, walk_summary
+from shortcycle.walk import simulate, write_logs
 
 
 def run_stepping(out: Path) -> dict[str, Any]:
@@ -26,12 +25,7 @@ def run_stepping(out: Path) -> dict[str, Any]:
 
     scenario = builtin_scenarios()["in-place"]
     result, gen, backend = simulate(scenario, progress=True)
-    out.mkdir(parents=True, exist_ok=True)
-    pattern = result.pattern.columns()
-    sim = result.log.columns(gen.robot.joint_names)
-    write_csv(out / "pattern.csv", pattern)
-    write_csv(out / "sim.csv", sim)
-    summary = walk_summary(result, gen, backend, scenario)
+    pattern, sim, summary = write_logs(result, gen, backend, scenario, out)
     corr = np.array(result.log.correction)
     t = np.array(result.log.t)
     phase = np.round(np.mod(t, 0.02) / 0.001).astype(int)  # ms into the cycle (1..20, 0 = 20)
