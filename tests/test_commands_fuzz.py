@@ -13,6 +13,7 @@ from shortcycle.footsteps.landing_region import is_inside
 from shortcycle.footsteps.step import Step
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.parameters import LandingParameters
+from shortcycle.references.feet import PHASES
 from shortcycle.swing.limits import SwingLimits
 
 anything = st.one_of(
@@ -87,5 +88,5 @@ def test_random_commands_raise_only_command_errors_and_output_stays_finite(table
             segment = gen.cycle()
             assert segment.is_finite()
             assert np.all(segment.feet[:, :, 2] >= -1e-12)
-            assert set(segment.phase) <= {"LS", "RS", "DS", "STAND"}
+            assert set(segment.phase) <= set(PHASES)
             check_landings_and_limits(gen, segment)

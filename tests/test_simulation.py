@@ -103,14 +103,13 @@ def test_walk_tour_walks_3_m_without_falling(tmp_path, capsys) -> None:
     summary = json.loads((out / "summary.json").read_text())
     assert not summary["fell"]
     sim = read_csv(out / "sim.csv")
-    x, y = sim["base_x"], sim["base_y"]
+    x = sim["base_x"]
     assert x.max() - x[0] >= 3.0  # the straight part alone, recomputed from sim.csv
     for name in ("t", "base_qw", "q_R_UTHUMB", "zmp_meas_x", "fz_left", "fz_right", "corr_x", "push_fx"):
         assert name in sim
     assert summary["real_time_factor"] > 0 and summary["mujoco_warnings"] == {}
     for plot in ("zmp.png", "torso.png", "feet.png"):
         assert (out / plot).stat().st_size > 10_000
-    del y
 
 
 @pytest.mark.slow

@@ -11,7 +11,6 @@ keeps its balance. Without foot placement adjustment it does not.
 from __future__ import annotations
 
 import json
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -156,6 +155,3 @@ def run_sweep(
     (out / "sweep.md").write_text("\n".join(lines) + "\n")
     plot_sweep(rows, out / "sweep.png")
     return summary
-
-
-__all__ = ["replace"]

@@ -14,6 +14,7 @@ from shortcycle.swing.trajectory import swing_height
 
 Array = NDArray[np.float64]
 
+#: The support phases of the pattern: left support, right support, double support, standing.
 PHASES = ("LS", "RS", "DS", "STAND")
 
 
