@@ -189,3 +189,17 @@ def test_push_experiment_survives_the_default_push_and_detects_a_fall(tmp_path) 
     strong = tmp_path / "strong"
     assert main(["experiment", "push", "--impulse", "60", "--out", str(strong)]) == 0
     assert json.loads((strong / "summary.json").read_text())["fell"]
+
+
+@pytest.mark.slow
+def test_method_2_steps_in_place_with_the_papers_lower_gain(table) -> None:
+    from shortcycle.scenarios import Scenario, builtin_scenarios
+    from shortcycle.walking import WalkingController
+
+    gen = PatternGenerator(table=table)
+    controller = WalkingController(gen, MujocoBackend(joint_names=gen.robot.joint_names), k1=2e-4, method=2)
+    steps = builtin_scenarios()["in-place"]
+    result = controller.run(Scenario("method-2", "", steps.commands, 6.0))
+    assert not result.fell
+    with pytest.raises(ValueError, match="method"):
+        WalkingController(gen, controller.backend, method=3)

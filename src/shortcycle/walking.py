@@ -100,8 +100,13 @@ class WalkingController:
     Args:
         generator: A generator with the whole-body model.
         backend: The robot (simulated or real).
-        k1: Feedback gain of eq. (13) per control period.
+        k1: Feedback gain of eq. (13) per control period (paper: 1e-3 with method 1,
+            2e-4 with method 2).
         deadline: Generation budget [s] (the cycle, 20 ms).
+        torque_feedforward: Add the pattern's inverse-dynamics joint torques.
+        method: Prediction of eq. (15): 1 (correction velocity taken as zero, the
+            paper's choice and the default) or 2 (the correction keeps the velocity
+            it had over the last cycle, which enters the start state too).
     """
 
     def __init__(
@@ -111,6 +116,7 @@ class WalkingController:
         k1: float = 1e-3,
         deadline: float = 0.02,
         torque_feedforward: bool = True,
+        method: int = 1,
     ) -> None:
         if generator.stage is None:
             raise ValueError("the closed loop needs the whole-body generator")
@@ -120,6 +126,9 @@ class WalkingController:
         self.deadline = deadline
         self.body = generator.stage.body
         self.torque_feedforward = torque_feedforward
+        if method not in (1, 2):
+            raise ValueError(f"method must be 1 or 2 (eq. 15), got {method}")
+        self.method = method
         self._previous_q = generator.stage.q_previous.copy()
         self.legs = np.concatenate(
             [
@@ -176,6 +185,7 @@ class WalkingController:
         if current is None:
             raise RuntimeError("the first generation failed")
         absorbed_current = np.zeros(2)
+        start_of_cycle = np.zeros(2)
         wall = time.perf_counter()
         fell, fall_time = False, None
         last: JointCommand | None = None
@@ -184,10 +194,16 @@ class WalkingController:
             pattern.append(current)
             # ts: the current pattern takes over and absorbs its share of the correction;
             # the next one, connecting at tu = ts + 20 ms, starts from the predicted correction
+            rate = (self.feedback.correction - start_of_cycle) / gen.params.gait.cycle  # ΔẊh over the cycle
             self.feedback.rebase(absorbed_current)
             self._previous_q[:2] += absorbed_current  # the last sample played, in this pattern's frame
             predicted = self.feedback.predicted()
-            gen.apply_torso_correction(predicted)
+            if self.method == 2:  # eq. (15), method 2: the correction keeps its velocity
+                predicted = predicted + rate * gen.params.gait.cycle
+                gen.apply_torso_correction(predicted, rate)
+            else:
+                gen.apply_torso_correction(predicted)
+            start_of_cycle = self.feedback.correction.copy()
             nxt = generate()
             if nxt is None:  # neither a generation nor a continuation: stop rather than guess
                 break

@@ -260,18 +260,20 @@ class PatternGenerator:
         self._report("continued", "generation failed or was late: the previous plan goes on")
         return segment
 
-    def apply_torso_correction(self, delta_xy: Array) -> None:
+    def apply_torso_correction(self, delta_xy: Array, velocity_xy: Array | None = None) -> None:
         """Shift the start of the next cycle by the sensor-feedback torso correction
-        predicted at the connection time (eq. 15, method 1: position only) [m].
+        predicted at the connection time [m] (eq. 15; method 1: position only, method 2:
+        also its velocity [m/s]).
 
         The next cycle then starts from the state the feedback produced (Sec. 5).
         """
         if self.stage is None:
             raise ShortcycleError("torso feedback needs the whole-body model")
         delta = np.asarray(delta_xy, dtype=float)
-        if not np.all(np.isfinite(delta)):
+        velocity = np.zeros(2) if velocity_xy is None else np.asarray(velocity_xy, dtype=float)
+        if not (np.all(np.isfinite(delta)) and np.all(np.isfinite(velocity))):
             raise ValueError("non-finite torso correction")
-        self.stage.shift_torso(delta)
+        self.stage.shift_torso(delta, velocity)
 
     # -- commands ---------------------------------------------------------------------------
 

@@ -234,9 +234,13 @@ class WholeBodyStage:
         state = np.stack([Q0[:2], Qd, Qdd])
         return CoMState(q=state, u_prev=np.zeros(2)), float(Q0[2])
 
-    def shift_torso(self, delta: Array) -> None:
-        """Move the torso state (and what follows from it) horizontally by ``delta`` [m]."""
-        self.torso = TorsoState(self.torso.position + delta, self.torso.velocity, self.torso.acceleration)
+    def shift_torso(self, delta: Array, velocity: Array | None = None) -> None:
+        """Move the torso state (and what follows from it) horizontally by ``delta`` [m],
+        and add ``velocity`` [m/s] to its velocity."""
+        added = np.zeros(2) if velocity is None else velocity
+        self.torso = TorsoState(
+            self.torso.position + delta, self.torso.velocity + added, self.torso.acceleration
+        )
         # the last emitted sample, with the torso moved and the feet where they were (leg IK again)
         torso, rpy, feet, upper = self._previous_refs
         torso = torso + delta
