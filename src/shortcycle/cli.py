@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -100,6 +101,8 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     from shortcycle.experiments.sudden_change import write_sudden_change
 
     out = Path(args.out)
+    if args.ptor is not None and not (math.isfinite(args.ptor) and args.ptor > 0.0):
+        raise InputError("--ptor", f"must be a positive number of metres, got {args.ptor}")
     if args.name == "stepping":
         from shortcycle.experiments.stepping import run_stepping
 
@@ -119,7 +122,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         impulse = DEFAULT_IMPULSE if args.impulse is None else args.impulse
         if not impulse >= 0.0:
             raise InputError("--impulse", f"must be a non-negative number of N s, got {impulse}")
-        summary = run_push(out, impulse=impulse, adjust=not args.no_adjust)
+        summary = run_push(out, impulse=impulse, adjust=not args.no_adjust, ptor=args.ptor)
         outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "survived"
         print(
             f"push of {impulse:g} N s backwards ({'without' if args.no_adjust else 'with'} adjustment): "
@@ -130,7 +133,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     if args.name == "push-sweep":
         from shortcycle.experiments.push import run_sweep
 
-        summary = run_sweep(out)
+        summary = run_sweep(out, ptor=args.ptor)
         print((out / "sweep.md").read_text(), end="")
         print(f"wrote {out}/summary.json, sweep.md, sweep.png")
         return 0
@@ -243,6 +246,12 @@ def build_parser() -> argparse.ArgumentParser:
         "name", choices=["sudden-change", "stepping", "push", "push-sweep"], help="which experiment"
     )
     experiment.add_argument("--impulse", type=float, default=None, help="push impulse [N s] (push)")
+    experiment.add_argument(
+        "--ptor",
+        type=float,
+        default=None,
+        help="ZMP tolerance of the foot placement adjustment [m] (default 0.02)",
+    )
     experiment.add_argument("--no-adjust", action="store_true", help="without foot placement adjustment")
     experiment.add_argument("--out", default="out/experiment", help="output directory")
     experiment.set_defaults(func=_cmd_experiment)

@@ -29,8 +29,12 @@ def simulate(
     table: GainTable | None = None,
     progress: bool = False,
     visual_meshes: str | None = None,
+    zmp_tolerance: float | None = None,
 ) -> tuple[WalkResult, PatternGenerator, Any]:
     """Run a scenario in closed loop on the simulated JVRC-1.
+
+    Args:
+        zmp_tolerance: ptor of the foot placement adjustment [m] (default: the generator's, 0.02).
 
     Returns:
         The result, the generator (for its events) and the backend.
@@ -43,7 +47,8 @@ def simulate(
     from shortcycle.simulation.mujoco_backend import MujocoBackend
 
     base = Parameters()
-    params = replace(base, landing=replace(base.landing, adjust=adjust))
+    tolerance = base.landing.zmp_tolerance if zmp_tolerance is None else zmp_tolerance
+    params = replace(base, landing=replace(base.landing, adjust=adjust, zmp_tolerance=tolerance))
     gen = PatternGenerator(params, table=table or load_gain_table())
     backend = MujocoBackend(joint_names=gen.robot.joint_names, visual_meshes=visual_meshes)
     controller = WalkingController(gen, backend, k1=k1)

@@ -67,22 +67,30 @@ def push_profile(impulse: float, direction: Array):
     return profile
 
 
-def survives(impulse: float, direction: Array, adjust: bool, table: GainTable | None = None) -> bool:
+def survives(
+    impulse: float, direction: Array, adjust: bool, table: GainTable | None = None, ptor: float | None = None
+) -> bool:
     """Whether the robot survives the push (no fall until the end of the run)."""
     result, _, _ = simulate(
-        stepping_scenario(), push=push_profile(impulse, direction), adjust=adjust, table=table
+        stepping_scenario(),
+        push=push_profile(impulse, direction),
+        adjust=adjust,
+        table=table,
+        zmp_tolerance=ptor,
     )
     return not result.fell
 
 
-def run_push(out: Path, impulse: float = DEFAULT_IMPULSE, adjust: bool = True) -> dict[str, Any]:
+def run_push(
+    out: Path, impulse: float = DEFAULT_IMPULSE, adjust: bool = True, ptor: float | None = None
+) -> dict[str, Any]:
     """Run the Fig. 11 experiment and write its logs, summary and figure."""
     from shortcycle.plotting import plot_push
 
     scenario = stepping_scenario()
     direction = DIRECTIONS["backward"]
     result, gen, backend = simulate(
-        scenario, push=push_profile(impulse, direction), adjust=adjust, progress=True
+        scenario, push=push_profile(impulse, direction), adjust=adjust, progress=True, zmp_tolerance=ptor
     )
     pattern, sim, summary = write_logs(result, gen, backend, scenario, out)
     summary["push"] = {
@@ -91,6 +99,7 @@ def run_push(out: Path, impulse: float = DEFAULT_IMPULSE, adjust: bool = True) -
         "start_s": PUSH_TIME,
         "duration_s": PUSH_DURATION,
         "adjust": adjust,
+        "ptor_m": gen.params.landing.zmp_tolerance,
     }
     summary["adjustments"] = sum(1 for e in gen.events if e.kind == "adjusted")
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
@@ -108,16 +117,21 @@ def run_push(out: Path, impulse: float = DEFAULT_IMPULSE, adjust: bool = True) -
 
 
 def largest_survived(
-    direction: Array, adjust: bool, high: float = 120.0, iterations: int = 5, table: GainTable | None = None
+    direction: Array,
+    adjust: bool,
+    high: float = 120.0,
+    iterations: int = 5,
+    table: GainTable | None = None,
+    ptor: float | None = None,
 ) -> float:
     """The largest impulse survived [N s], by bisection between 0 and ``high``."""
     table = table or load_gain_table()
     low = 0.0
-    if survives(high, direction, adjust, table):
+    if survives(high, direction, adjust, table, ptor):
         return high
     for _ in range(iterations):
         mid = 0.5 * (low + high)
-        if survives(mid, direction, adjust, table):
+        if survives(mid, direction, adjust, table, ptor):
             low = mid
         else:
             high = mid
@@ -125,7 +139,7 @@ def largest_survived(
 
 
 def run_sweep(
-    out: Path, iterations: int = 5, directions: tuple[str, ...] = tuple(DIRECTIONS)
+    out: Path, iterations: int = 5, directions: tuple[str, ...] = tuple(DIRECTIONS), ptor: float | None = None
 ) -> dict[str, Any]:
     """The largest impulses survived with and without adjustment, as a table and a plot."""
     from shortcycle.plotting import plot_sweep
@@ -135,16 +149,17 @@ def run_sweep(
     for name in directions:
         rows[name] = {
             "with_adjustment_Ns": largest_survived(
-                DIRECTIONS[name], True, iterations=iterations, table=table
+                DIRECTIONS[name], True, iterations=iterations, table=table, ptor=ptor
             ),
             "without_adjustment_Ns": largest_survived(
-                DIRECTIONS[name], False, iterations=iterations, table=table
+                DIRECTIONS[name], False, iterations=iterations, table=table, ptor=ptor
             ),
         }
     out.mkdir(parents=True, exist_ok=True)
     summary = {
         "push_duration_s": PUSH_DURATION,
         "resolution_Ns": 120.0 / 2**iterations,
+        "ptor_m": 0.02 if ptor is None else ptor,
         "largest_survived": rows,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
