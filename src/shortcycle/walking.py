@@ -130,12 +130,6 @@ class WalkingController:
             raise ValueError(f"method must be 1 or 2 (eq. 15), got {method}")
         self.method = method
         self._previous_q = generator.stage.q_previous.copy()
-        self.legs = np.concatenate(
-            [
-                generator.robot_model.leg_q[s]
-                for s in sorted(generator.robot_model.leg_q, key=lambda s: s.value)
-            ]
-        )
 
     def run(
         self,
