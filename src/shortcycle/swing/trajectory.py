@@ -15,6 +15,9 @@ Array = NDArray[np.float64]
 def swing_height(t: Array, t_lift: float, t_land: float, height: float) -> tuple[Array, Array, Array]:
     """Sole height during the swing: two cubics, up then down, zero velocity at the ends.
 
+    Each half is the cubic with zero end velocities, ``h (3 s² - 2 s³)`` of the
+    normalised time ``s`` (mirrored for the way down).
+
     Args:
         t: Times [s], shape (m,).
         t_lift: Lift-off time [s].
@@ -24,15 +27,19 @@ def swing_height(t: Array, t_lift: float, t_land: float, height: float) -> tuple
     Returns:
         Height [m], vertical velocity [m/s] and acceleration [m/s²], each shape (m,).
     """
-    t_mid = 0.5 * (t_lift + t_land)
-    up = hermite_cubic(t_lift, t_mid, np.zeros(1), np.zeros(1), np.array([height]))
-    down = hermite_cubic(t_mid, t_land, np.array([height]), np.zeros(1), np.zeros(1))
-    rising = t < t_mid
-    out = []
-    for order in range(3):
-        value = np.where(rising, evaluate_cubic(up, t, order)[:, 0], evaluate_cubic(down, t, order)[:, 0])
-        out.append(np.where((t <= t_lift) | (t >= t_land), 0.0, value))
-    return out[0], out[1], out[2]
+    half = 0.5 * (t_land - t_lift)
+    if half <= 0.0:
+        zero = np.zeros_like(t, dtype=float)
+        return zero, zero.copy(), zero.copy()
+    rising = t < t_lift + half
+    # normalised time from the nearer end (lift-off going up, touch-down coming down)
+    s = np.clip(np.where(rising, t - t_lift, t_land - t) / half, 0.0, 1.0)
+    direction = np.where(rising, 1.0, -1.0)  # d s / d t, in units of 1 / half
+    z = height * s * s * (3.0 - 2.0 * s)
+    dz = direction * height * 6.0 * s * (1.0 - s) / half
+    ddz = height * (6.0 - 12.0 * s) / (half * half)
+    outside = (t <= t_lift) | (t >= t_land)
+    return np.where(outside, 0.0, z), np.where(outside, 0.0, dz), np.where(outside, 0.0, ddz)
 
 
 @dataclass(frozen=True)

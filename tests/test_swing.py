@@ -1,0 +1,57 @@
+"""Cubics and the free-foot height: boundary conditions, derivatives by finite
+differences, peaks against dense sampling."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, seed, settings
+from hypothesis import strategies as st
+
+from shortcycle.swing.cubic import cubic_peaks, evaluate_cubic, hermite_cubic
+from shortcycle.swing.trajectory import swing_height
+
+finite = st.floats(-2.0, 2.0)
+
+
+@seed(6)
+@settings(max_examples=100, deadline=None)
+@given(p0=finite, v0=finite, p1=finite, v1=finite, duration=st.floats(0.05, 2.0))
+def test_hermite_cubic_meets_its_end_conditions_and_peaks(p0, v0, p1, v1, duration) -> None:
+    c = hermite_cubic(1.0, 1.0 + duration, np.array([p0]), np.array([v0]), np.array([p1]), np.array([v1]))
+    ends = np.array([1.0, 1.0 + duration])
+    np.testing.assert_allclose(evaluate_cubic(c, ends, 0)[:, 0], [p0, p1], atol=1e-9)
+    np.testing.assert_allclose(evaluate_cubic(c, ends, 1)[:, 0], [v0, v1], atol=1e-7)
+    t = np.linspace(1.0, 1.0 + duration, 4001)
+    v_peak, a_peak = cubic_peaks(c)
+    assert v_peak[0] >= np.abs(evaluate_cubic(c, t, 1)).max() - 1e-9
+    assert v_peak[0] <= np.abs(evaluate_cubic(c, t, 1)).max() * (1 + 1e-3) + 1e-6
+    np.testing.assert_allclose(a_peak[0], np.abs(evaluate_cubic(c, t, 2)).max(), rtol=1e-9, atol=1e-9)
+
+
+def test_cubic_derivatives_match_finite_differences() -> None:
+    c = hermite_cubic(0.0, 0.8, np.array([0.1, -0.2]), np.array([0.5, 0.0]), np.array([0.4, 0.3]))
+    t = np.linspace(0.05, 0.75, 50)
+    h = 1e-6
+    fd = (evaluate_cubic(c, t + h, 0) - evaluate_cubic(c, t - h, 0)) / (2 * h)
+    np.testing.assert_allclose(evaluate_cubic(c, t, 1), fd, atol=1e-7)
+    fd2 = (evaluate_cubic(c, t + h, 1) - evaluate_cubic(c, t - h, 1)) / (2 * h)
+    np.testing.assert_allclose(evaluate_cubic(c, t, 2), fd2, atol=1e-5)
+
+
+def test_swing_height_rises_and_lands_with_zero_velocity() -> None:
+    t_lift, t_land, height = 1.0, 1.7, 0.05
+    ends = np.array([t_lift, 0.5 * (t_lift + t_land), t_land])
+    z, dz, _ = swing_height(ends + np.array([1e-9, 0.0, -1e-9]), t_lift, t_land, height)
+    np.testing.assert_allclose(z, [0.0, height, 0.0], atol=1e-9)
+    np.testing.assert_allclose(dz, 0.0, atol=1e-6)
+    t = np.linspace(t_lift + 0.01, t_land - 0.01, 200)
+    h = 1e-6
+    z, dz, ddz = swing_height(t, t_lift, t_land, height)
+    zp, dzp, _ = swing_height(t + h, t_lift, t_land, height)
+    zm, dzm, _ = swing_height(t - h, t_lift, t_land, height)
+    np.testing.assert_allclose(dz, (zp - zm) / (2 * h), atol=1e-6)
+    away_from_top = np.abs(t - 1.35) > 1e-3  # the acceleration jumps at the top
+    np.testing.assert_allclose(ddz[away_from_top], ((dzp - dzm) / (2 * h))[away_from_top], atol=1e-4)
+    assert np.all(z >= 0.0) and z.max() <= height + 1e-12
+    outside = swing_height(np.array([0.5, 2.0]), t_lift, t_land, height)
+    assert all(np.all(x == 0.0) for x in outside)
