@@ -184,7 +184,7 @@ class PatternGenerator:
         self._offsets: dict[int, Array] = {}
         self._commanded: dict[int, Pose2D] = {}
         self._notes: dict[int, str] = {}
-        self._reported: set[tuple[int, str, str]] = set()
+        self._reported: set[tuple[int, str]] = set()
         self._ahead_error = np.zeros((0, 2))
         self.stage: WholeBodyStage | None = None
         if whole_body:
@@ -444,8 +444,9 @@ class PatternGenerator:
         return new
 
     def _report_once(self, key: int, kind: str, message: str) -> None:
-        if (key, kind, message) not in self._reported:
-            self._reported.add((key, kind, message))
+        """Report the first event of a kind for a step (a clamp held over many cycles is one event)."""
+        if (key, kind) not in self._reported:
+            self._reported.add((key, kind))
             self._report(kind, message)
 
     def _placement_adjustment(self, segment: Segment) -> tuple[int, Array, float] | None:
