@@ -35,7 +35,3 @@ class ScenarioError(InputError):
 
 class GainTableRangeError(ShortcycleError, ValueError):
     """A CoM height outside the precomputed gain table was looked up."""
-
-
-class UnreachableError(ShortcycleError):
-    """A pose cannot be reached by the robot (inverse kinematics failed)."""

@@ -18,7 +18,6 @@ from shortcycle.generation.generator import GeneratorEvent, PatternGenerator
 from shortcycle.generation.pattern import Pattern, write_csv
 from shortcycle.parameters import Parameters
 from shortcycle.robot.description import JVRC1, RobotDescription
-from shortcycle.robot.whole_body import WholeBody
 from shortcycle.scenarios import Scenario
 
 Array = NDArray[np.float64]
@@ -80,23 +79,6 @@ def error_figures(zmp: Array, reference: Array) -> dict[str, float]:
         "rms_y": float(np.sqrt(np.mean(error[:, 1] ** 2))),
         "max_norm": float(np.linalg.norm(error, axis=1).max()),
     }
-
-
-def recomputed_zmp(columns: dict[str, Array | list[str]], body: WholeBody, dt: float) -> Array:
-    """Multibody ZMP [m] of a pattern's commanded motion, from its ``base_*`` and
-    ``q_*`` columns by finite differences and inverse dynamics; NaN at the first
-    and last sample, where no central difference exists."""
-    q = configurations_from_columns(columns, body.robot.joint_names)
-    zmp = np.full((q.shape[0], 2), np.nan)
-    zmp[1:-1] = body.zmp(q, dt)
-    return zmp
-
-
-def configurations_from_columns(columns: dict[str, Array | list[str]], joint_names: tuple[str, ...]) -> Array:
-    """Pinocchio configurations (quaternion x, y, z, w) from pattern columns (quaternion w first)."""
-    base = [np.asarray(columns[f"base_{n}"], dtype=float) for n in ("x", "y", "z", "qx", "qy", "qz", "qw")]
-    joints = [np.asarray(columns[f"q_{name}"], dtype=float) for name in joint_names]
-    return np.column_stack(base + joints)
 
 
 def plan_summary(run: PlanRun, uncorrected: PlanRun | None = None) -> dict[str, Any]:

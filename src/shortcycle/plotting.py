@@ -94,24 +94,11 @@ def plot_sudden_change(columns: Columns, path: Path, t_change: float, title: str
     ax.plot(t, _col(columns, "rfoot_x"), color="tab:red", lw=1.2, label="right foot")
     ax.plot(t, _col(columns, "zmp_ref_x"), color="k", lw=1.2, ls="--", label="reference ZMP")
     ax.plot(t, _col(columns, "zmp_gen_x"), color="tab:green", lw=1.0, label="generated ZMP (multibody)")
-    ax.plot(
-        t,
-        _col(columns, "landing_cmd_x"),
-        color="tab:orange",
-        lw=0.0,
-        marker=".",
-        ms=2,
-        label="commanded landing",
-    )
-    ax.plot(
-        t,
-        _col(columns, "landing_adj_x"),
-        color="tab:brown",
-        lw=0.0,
-        marker=".",
-        ms=2,
-        label="landing (adjusted)",
-    )
+    for name, color, label in (
+        ("landing_cmd_x", "tab:orange", "commanded landing"),
+        ("landing_adj_x", "tab:brown", "landing (adjusted)"),
+    ):
+        ax.plot(t, _col(columns, name), color=color, lw=0.0, marker=".", ms=2, label=label)
     ax.set_ylabel("x [m]")
     ax.legend(loc="upper left", fontsize=8, ncol=3)
     error = _col(columns, "zmp_gen_x") - _col(columns, "zmp_ref_x")

@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from shortcycle.footsteps.footstep import Pose2D, Side, wrap_angle
+from shortcycle.parameters import LandingParameters
 from shortcycle.swing.limits import SwingLimits, step_towards, within_limits
 from shortcycle.swing.trajectory import SwingPlan
 
@@ -147,7 +148,7 @@ class Step:
             return self, False
         wanted = pose_vector(unwrap_target(self.swing_start, target))
         previous = pose_vector(self.target)
-        step = retreat if retreat is not None else np.array([0.0025, 0.0025, 0.025])
+        step = retreat if retreat is not None else np.array(LandingParameters().retreat_step)
         candidate = wanted
         for tries in range(MAX_RETREATS):
             if np.abs(candidate - previous).max() < 1e-12:

@@ -197,7 +197,6 @@ class PatternGenerator:
         self._incoming: list[Command] = []
         self.events: list[GeneratorEvent] = []
         self.last_references: CycleReferences | None = None
-        self.last_main: PreviewResult | None = None
         self._t_samples: Array = np.asarray(p.dt * np.arange(self.main.n_reference), dtype=np.float64)
 
     def fork(self) -> PatternGenerator:
@@ -231,7 +230,6 @@ class PatternGenerator:
             base, body_refs.rpy[: n + 1], body_refs.feet[: n + 1], body_refs.upper[: n + 1]
         ).q
         zmp = zmp_reference(references.items, t)
-        posture = self.posture.value(t[:n])
         segment = Segment(
             t=t[:n].copy(),
             com=np.array([stage.body.com(qk) for qk in q[:n]]),
@@ -243,7 +241,7 @@ class PatternGenerator:
             feet_velocity=feet_refs.velocity[:n].copy(),
             phase=tuple(phase_labels(references.items, t[:n])),
             torso_rpy=body_refs.rpy[:n].copy(),
-            upper_joints=posture[:, FIRST_JOINT:].copy(),
+            upper_joints=body_refs.upper[:n].copy(),
             jerk=np.zeros((n, 2)),
             base_pose=np.column_stack([q[:n, :3], q[:n, 6], q[:n, 3:6]]),
             joints=q[:n, 7:].copy(),
@@ -368,7 +366,7 @@ class PatternGenerator:
             self._ahead_error = whole.zmp_ahead - references.zmp_ref[n : n + whole.zmp_ahead.shape[0]]
             if whole.clamped:
                 self._report("unreachable", "a leg pose was out of reach or at a joint limit; clamped")
-        self.last_references, self.last_main = references, main
+        self.last_references = references
         segment = self._segment(t0, references, main, whole, feet_refs)
         n = self.n_segment
         self.com_state = CoMState(q=main.q[n].copy(), u_prev=main.u[n - 1].copy())
@@ -588,10 +586,17 @@ class PatternGenerator:
         h, tn = COM_DIFFERENCE_STEP, t0 + self.params.gait.cycle
         times = np.concatenate([t, [t0 + h, t0 - h, tn + h, tn - h]])
         feet = feet_reference(items, self.feet, times, self.params.gait.step_height)
-        posture = self.posture.value(times)
-        yaw = _mean_angle(feet.pose[:, 0, 3], feet.pose[:, 1, 3])
-        rpy = np.column_stack([posture[:, TORSO_ROLL], posture[:, TORSO_PITCH], yaw])
-        return BodyReferences(feet.pose, rpy, posture[:, FIRST_JOINT:], self.robot.pelvis_height), feet
+        rpy, upper = self._posture(times, feet.pose)
+        return BodyReferences(feet.pose, rpy, upper, self.robot.pelvis_height), feet
+
+    def _posture(self, t: Array, feet: Array) -> tuple[Array, Array]:
+        """Pelvis roll, pitch, yaw [rad] (yaw halfway between the feet) and upper-body joints [rad]
+        at times ``t``, for soles ``feet`` (x, y, z, yaw) at those times."""
+        posture = self.posture.value(t)
+        yaw = _mean_angle(feet[:, 0, 3], feet[:, 1, 3])
+        return np.column_stack([posture[:, TORSO_ROLL], posture[:, TORSO_PITCH], yaw]), posture[
+            :, FIRST_JOINT:
+        ]
 
     def _commit(self, items: tuple[Item, ...], t_limit: float) -> None:
         """Items that begin inside the emitted segment are fixed from now on."""
@@ -626,8 +631,7 @@ class PatternGenerator:
             feet = feet_reference(references.items, self.feet, t, self.params.gait.step_height)
         else:
             feet = FeetReference(feet_refs.pose[:n].copy(), feet_refs.velocity[:n].copy())
-        posture = self.posture.value(t)
-        yaw = _mean_angle(feet.pose[:, 0, 3], feet.pose[:, 1, 3])
+        rpy, upper = self._posture(t, feet.pose)
         com = np.column_stack([main.q[:n, 0, :], np.full(n, self.com_height)])
         extra: dict[str, Array] = {}
         if whole is not None:
@@ -652,8 +656,8 @@ class PatternGenerator:
             feet=feet.pose,
             feet_velocity=feet.velocity,
             phase=tuple(phase_labels(references.items, t)),
-            torso_rpy=np.column_stack([posture[:, TORSO_ROLL], posture[:, TORSO_PITCH], yaw]),
-            upper_joints=posture[:, FIRST_JOINT:].copy(),
+            torso_rpy=rpy,
+            upper_joints=upper.copy(),
             jerk=main.u[:n].copy(),
             **extra,
         )

@@ -51,7 +51,6 @@ class RobotModel:
         self.mass = float(sum(inertia.mass for inertia in model.inertias))
         self.leg_q = {side: self.q_indices(names) for side, names in description.leg_joints.items()}
         self.upper_q = self.q_indices(description.upper_body_joints)
-        self.base_joint = 1
 
     @property
     def nq(self) -> int:
