@@ -178,17 +178,46 @@ def test_a_failed_generation_is_counted_and_the_robot_keeps_stepping(table) -> N
 
 
 @pytest.mark.slow
-def test_push_experiment_survives_the_default_push_and_detects_a_fall(tmp_path) -> None:
+def test_default_push_is_survived_with_adjustment_and_not_without(tmp_path) -> None:
+    from shortcycle.experiments.push import PUSH_LEAD, PUSH_TIME
+
     out = tmp_path / "push"
     assert main(["experiment", "push", "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert not summary["fell"] and summary["push"]["impulse_Ns"] > 0
+    assert not summary["fell"] and summary["push"]["impulse_Ns"] > 0 and summary["adjustments"] > 0
     sim = read_csv(out / "sim.csv")
     assert sim["push_fx"].min() < -100.0  # the push was applied, backwards
+    pattern = read_csv(out / "pattern.csv")
+    after = pattern["t"] > PUSH_TIME
+    # the robot stepped backwards: a foot landed well behind where it stepped in place
+    assert min(pattern["lfoot_x"][after].min(), pattern["rfoot_x"][after].min()) < -0.1
     assert (out / "push.png").stat().st_size > 10_000
-    strong = tmp_path / "strong"
-    assert main(["experiment", "push", "--impulse", "60", "--out", str(strong)]) == 0
-    assert json.loads((strong / "summary.json").read_text())["fell"]
+    plain = tmp_path / "plain"
+    assert main(["experiment", "push", "--no-adjust", "--out", str(plain)]) == 0
+    assert json.loads((plain / "summary.json").read_text())["fell"]
+    # the push comes PUSH_LEAD before a touch-down of the unchanged stepping (as in Fig. 11)
+    steps = read_csv(plain / "pattern.csv")
+    t, z = steps["t"], np.maximum(steps["lfoot_z"], steps["rfoot_z"])
+    touch = t[1:][(z[:-1] > 1e-4) & (z[1:] <= 1e-4)]
+    assert np.min(np.abs(touch - (PUSH_TIME + PUSH_LEAD))) < 0.015
+
+
+@pytest.mark.slow
+def test_backward_push_survived_with_adjustment_is_one_and_a_half_times_that_without(table) -> None:
+    """The sweep's criterion, by bisection of the largest push survived without adjustment."""
+    from shortcycle.experiments.push import DIRECTIONS, survives
+
+    back = DIRECTIONS["backward"]
+    low, high = 14.0, 26.0
+    assert not survives(high, back, adjust=False, table=table)
+    for _ in range(4):
+        mid = 0.5 * (low + high)
+        if survives(mid, back, adjust=False, table=table):
+            low = mid
+        else:
+            high = mid
+    assert low > 14.0
+    assert survives(1.5 * low, back, adjust=True, table=table)
 
 
 @pytest.mark.slow

@@ -122,7 +122,9 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         impulse = DEFAULT_IMPULSE if args.impulse is None else args.impulse
         if not impulse >= 0.0:
             raise InputError("--impulse", f"must be a non-negative number of N s, got {impulse}")
-        summary = run_push(out, impulse=impulse, adjust=not args.no_adjust, ptor=args.ptor)
+        summary = run_push(
+            out, impulse=impulse, adjust=not args.no_adjust, ptor=args.ptor, tilt_term=not args.no_tilt
+        )
         outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "survived"
         print(
             f"push of {impulse:g} N s backwards ({'without' if args.no_adjust else 'with'} adjustment): "
@@ -133,7 +135,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     if args.name == "push-sweep":
         from shortcycle.experiments.push import run_sweep
 
-        summary = run_sweep(out, ptor=args.ptor)
+        summary = run_sweep(out, ptor=args.ptor, tilt_term=not args.no_tilt)
         print((out / "sweep.md").read_text(), end="")
         print(f"wrote {out}/summary.json, sweep.md, sweep.png")
         return 0
@@ -253,6 +255,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="ZMP tolerance of the foot placement adjustment [m] (default 0.02)",
     )
     experiment.add_argument("--no-adjust", action="store_true", help="without foot placement adjustment")
+    experiment.add_argument(
+        "--no-tilt",
+        action="store_true",
+        help="push, push-sweep: adjust from the generated ZMP error only, as in the paper "
+        "(without the IMU-measured tipping)",
+    )
     experiment.add_argument("--out", default="out/experiment", help="output directory")
     experiment.set_defaults(func=_cmd_experiment)
 

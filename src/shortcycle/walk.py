@@ -30,11 +30,14 @@ def simulate(
     progress: bool = False,
     visual_meshes: str | None = None,
     zmp_tolerance: float | None = None,
+    tilt_term: bool = True,
 ) -> tuple[WalkResult, PatternGenerator, Any]:
     """Run a scenario in closed loop on the simulated JVRC-1.
 
     Args:
         zmp_tolerance: ptor of the foot placement adjustment [m] (default: the generator's, 0.02).
+        tilt_term: Let the adjustment see the IMU-measured tipping of the robot
+            (:class:`WalkingController`); False for the paper's adjustment alone.
 
     Returns:
         The result, the generator (for its events) and the backend.
@@ -51,7 +54,7 @@ def simulate(
     params = replace(base, landing=replace(base.landing, adjust=adjust, zmp_tolerance=tolerance))
     gen = PatternGenerator(params, table=table or load_gain_table())
     backend = MujocoBackend(joint_names=gen.robot.joint_names, visual_meshes=visual_meshes)
-    controller = WalkingController(gen, backend, k1=k1)
+    controller = WalkingController(gen, backend, k1=k1, tilt_term=tilt_term)
     bar = tqdm(
         total=round(scenario.duration, 2),
         unit="sim s",

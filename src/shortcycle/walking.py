@@ -7,6 +7,10 @@ feedback correction predicted with eq. (15), method 1; meanwhile the robot
 plays the current pattern, interpolated from 10 ms to 1 ms, with the torso
 moved by the correction of eq. (13) and the legs solved again for it. When the
 new pattern takes over, the correction it absorbed is taken off.
+
+Beyond the paper, the IMU-measured tipping of the robot at ``ts`` (its CoM
+displacement and velocity, :mod:`shortcycle.feedback.tilt`) is handed to the
+generator for the foot placement adjustment.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from shortcycle.exceptions import CommandError
+from shortcycle.feedback.tilt import predicted_deviation_state, tilt_com_deviation
 from shortcycle.feedback.torso import TorsoFeedback
 from shortcycle.feedback.zmp import measured_zmp
 from shortcycle.footsteps.footstep import Side
@@ -107,6 +112,11 @@ class WalkingController:
         method: Prediction of eq. (15): 1 (correction velocity taken as zero, the
             paper's choice and the default) or 2 (the correction keeps the velocity
             it had over the last cycle, which enters the start state too).
+        tilt_term: Give the generator the CoM deviation of the robot tipping about a
+            sole edge, measured by the pelvis IMU at ``ts`` and carried to ``tu``, for
+            its foot placement adjustment (beyond the paper; see
+            :mod:`shortcycle.feedback.tilt`). False: the adjustment sees only the
+            generated ZMP error, as in the paper.
     """
 
     def __init__(
@@ -117,6 +127,7 @@ class WalkingController:
         deadline: float = 0.02,
         torque_feedforward: bool = True,
         method: int = 1,
+        tilt_term: bool = True,
     ) -> None:
         if generator.stage is None:
             raise ValueError("the closed loop needs the whole-body generator")
@@ -129,6 +140,7 @@ class WalkingController:
         if method not in (1, 2):
             raise ValueError(f"method must be 1 or 2 (eq. 15), got {method}")
         self.method = method
+        self.tilt_term = tilt_term
         self._previous_q = generator.stage.q_previous.copy()
 
     def run(
@@ -183,6 +195,7 @@ class WalkingController:
         wall = time.perf_counter()
         fell, fall_time = False, None
         last: JointCommand | None = None
+        obs: Observation | None = None
         n_cycles = round(scenario.duration / gen.params.gait.cycle)
         for _ in range(n_cycles):
             pattern.append(current)
@@ -198,6 +211,13 @@ class WalkingController:
             else:
                 gen.apply_torso_correction(predicted)
             start_of_cycle = self.feedback.correction.copy()
+            if self.tilt_term and obs is not None:
+                displacement, velocity = tilt_com_deviation(
+                    obs.base_quaternion, current.torso_rpy[0], obs.gyro, gen.com_height
+                )
+                gen.measured_com_deviation = predicted_deviation_state(
+                    displacement, velocity, gen.params.gait.cycle
+                )
             nxt = generate()
             if nxt is None:  # neither a generation nor a continuation: stop rather than guess
                 break

@@ -186,6 +186,10 @@ class PatternGenerator:
         self._notes: dict[int, str] = {}
         self._reported: set[tuple[int, str]] = set()
         self._ahead_error = np.zeros((0, 2))
+        #: Measured CoM deviation from the plan predicted at the next connection,
+        #: [position m; velocity m/s; acceleration m/s²] x (x, y), world frame, or None.
+        #: Set by the closed loop before each cycle; see :meth:`_placement_adjustment`.
+        self.measured_com_deviation: Array | None = None
         self.stage: WholeBodyStage | None = None
         if whole_body:
             self.robot_model = RobotModel(robot)
@@ -403,6 +407,7 @@ class PatternGenerator:
         )
         if clamp.clamped:
             self._notes[key] = clamp.message
+            self._hold_offset(key, footstep.pose, clamp.pose)
         return replace(footstep, pose=clamp.pose)
 
     def _limit_design(self, step: Step) -> Step:
@@ -431,6 +436,7 @@ class PatternGenerator:
         clamp = clamp_landing(pose, step.support, step.swing_side, lp, self.params.gait.foot_spacing)
         if clamp.clamped:
             self._report_once(key, "clamped", clamp.message)
+            self._hold_offset(key, commanded, clamp.pose)
         new, limited = step.with_target(clamp.pose, t0, self._limits, self._retreat)
         if limited:
             self._report_once(
@@ -440,6 +446,12 @@ class PatternGenerator:
                 f"({new.target.x:.3f}, {new.target.y:.3f}, {new.target.yaw:.3f})",
             )
         return new
+
+    def _hold_offset(self, key: int, commanded: Pose2D, clamped: Pose2D) -> None:
+        """Keep only the part of a step's adjustment that the landing region lets it take
+        (anti-windup: an offset beyond the region would have to unwind before it acts)."""
+        if key in self._offsets:
+            self._offsets[key] = np.array([clamped.x - commanded.x, clamped.y - commanded.y])
 
     def _report_once(self, key: int, kind: str, message: str) -> None:
         """Report the first event of a kind for a step (a clamp held over many cycles is one event)."""
@@ -455,6 +467,15 @@ class PatternGenerator:
         shows in the multibody ZMP one or two samples later), and the largest
         error is used.
 
+        Beyond the paper, when the closed loop sets :attr:`measured_com_deviation`
+        (the CoM displacement and velocity of the robot tipping about a sole edge,
+        measured by the IMU), the ZMP change that preview control would make for
+        that start-state change (:meth:`PreviewController.state_response`) is
+        added to the error: the generator starts from the planned state, but the
+        landing is chosen for the state the robot is really in. A hard push tips
+        a stiff robot about its heel within 40 ms; the torso correction of
+        eq. (13) alone tells the generator too late (see the README).
+
         The target ZMP can next change at the landing of the step in progress
         (until ``te``) or, later in the single support, at the one after it:
         ``l`` is the sample of that touch-down, where the reference starts to
@@ -467,6 +488,10 @@ class PatternGenerator:
             return None
         p = self.params
         errors = np.vstack([segment.zmp_gen - segment.zmp_ref, self._ahead_error])  # eq. (19)
+        deviation = self.measured_com_deviation
+        if deviation is not None and np.all(np.isfinite(deviation)):
+            # the ZMP the generation would need had it started from the measured state
+            errors = errors + self.main.state_response(self.com_height, deviation, errors.shape[0])
         error = errors[int(np.argmax(np.linalg.norm(errors, axis=1)))]
         size = float(np.linalg.norm(error))
         if not size > p.landing.zmp_tolerance:

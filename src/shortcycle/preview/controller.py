@@ -118,6 +118,14 @@ class PreviewController:
             self._response[i] = cached
         return cached
 
+    def state_response(self, zh: float, dq0: Array, n: int) -> Array:
+        """ZMP change [m] at samples 0..n-1 caused by a change ``dq0`` of the start state
+        ([q, q̇, q̈] per axis, shape (3, n_axes)), with the references and the previous
+        jerk unchanged: the first rows of the closed loop's response, shape (n, n_axes)."""
+        M_q, _, gains = self._matrices(zh)
+        q = (M_q[: 3 * n, :3] @ dq0).reshape(n, 3, -1)
+        return q[:, 0, :] - (gains.zh / gains.gravity) * q[:, 2, :]
+
     def run(self, zh: float, q0: Array, u_prev: Array, pref: Array) -> PreviewResult:
         """Generate the CoM over K samples.
 
