@@ -10,9 +10,9 @@ pivot horizontally by ``r x (0, 0, h)``, i.e. ``(h r_y, -h r_x)``, at the
 velocity ``(h ω_y, -h ω_x)`` for the angular velocity ``ω``.
 
 In walking without disturbance the pelvis follows its planned orientation
-to a fraction of a degree and the deviation stays below a few millimetres;
-after a push it reaches tens of millimetres and tenths of a metre per second
-within 50 ms. The generator uses it to choose landings
+to 0.05 degrees (under a millimetre at the CoM) and turns at up to 0.03 rad/s
+(25 mm/s at the CoM); after a push the deviation reaches tens of millimetres
+and tenths of a metre per second within 50 ms. The generator uses it to choose landings
 (:meth:`PatternGenerator._placement_adjustment`); its start state stays the
 paper's (eq. 15).
 """
