@@ -45,9 +45,10 @@ def test_tilt_deviation_matches_the_com_of_the_rigidly_tipped_robot(axis) -> Non
     gyro = pin.XYZQUATToSE3(tipped[:7]).rotation.T @ (u * rate)  # in the pelvis frame
     wxyz = np.array([tipped[6], tipped[3], tipped[4], tipped[5]])
     displacement, velocity = tilt_com_deviation(wxyz, np.zeros(3), gyro, com[2])
-    # the formula neglects second-order terms and the CoM's offset from the pivot
+    # the formula is first order in the angle and leaves out the CoM's offset from the
+    # pivot: 0.25 mm of the 16 mm displacement, 2 mm/s of the 0.24 m/s velocity
     np.testing.assert_allclose(displacement, (c1 - com)[:2], atol=2.5e-4)
-    np.testing.assert_allclose(velocity, ((c2 - c1) / dt)[:2], atol=0.3 * rate * 0.1 * angle + 1e-3)
+    np.testing.assert_allclose(velocity, ((c2 - c1) / dt)[:2], atol=2e-3)
     # a planned tilt equal to the measured one is no deviation
     rpy = pin.rpy.matrixToRpy(pin.XYZQUATToSE3(tipped[:7]).rotation)
     still, _ = tilt_com_deviation(wxyz, rpy, np.zeros(3), com[2])
