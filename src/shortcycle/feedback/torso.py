@@ -34,8 +34,10 @@ class TorsoFeedback:
     def update(self, zmp_measured: Array, zmp_reference: Array) -> Array:
         """One control period; a NaN measurement (no foot loaded) leaves ΔXh as it is."""
         if math.isfinite(float(zmp_measured[0] + zmp_measured[1] + zmp_reference[0] + zmp_reference[1])):
-            step = self.k1 * (zmp_measured - zmp_reference)
-            self.correction = np.clip(self.correction + step, -self.limit, self.limit)
+            k1, limit = self.k1, self.limit
+            x = self.correction[0] + k1 * float(zmp_measured[0] - zmp_reference[0])
+            y = self.correction[1] + k1 * float(zmp_measured[1] - zmp_reference[1])
+            self.correction = np.array([min(max(x, -limit), limit), min(max(y, -limit), limit)])
         return self.correction
 
     def predicted(self) -> Array:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
@@ -60,6 +62,11 @@ class MujocoBackend:
         self._base = self.model.body(description.base_frame).id
         self._push = self.model.site(PUSH_SITE).id
         self._sole_bodies = {self.model.geom(f"{SOLE_SITE[s]}_geom").bodyid[0] for s in Side}
+        # index arrays for one vectorised read per step, sides in Side order (left, right)
+        self._sole_sites = np.array([self._sole_site[s] for s in Side])
+        self._wrench_rows = np.array(
+            [[self._force[s] + i for i in range(3)] + [self._torque[s] + i for i in range(3)] for s in Side]
+        )
 
     def reset(self, base_position: Array, base_quaternion_wxyz: Array, joint_positions: Array) -> Observation:
         """Place the robot, at rest, and settle the sensors."""
@@ -73,7 +80,7 @@ class MujocoBackend:
 
     def step(self, command: JointCommand, push_force: Array | None = None) -> Observation:
         """One period with the joint targets, and an optional push on the torso [N], world frame."""
-        if not (np.all(np.isfinite(command.positions)) and np.all(np.isfinite(command.velocities))):
+        if not math.isfinite(float(command.positions.sum() + command.velocities.sum())):
             raise ValueError("non-finite joint command refused")
         self.data.ctrl[self._act] = command.positions + self._lead * command.velocities
         self.data.qfrc_applied[:] = 0.0
@@ -94,25 +101,20 @@ class MujocoBackend:
     def observe(self) -> Observation:
         """Measurements of the current state (sensors from the last computation)."""
         d = self.data
-        force = np.empty((2, 3))
-        torque = np.empty((2, 3))
-        position = np.empty((2, 3))
-        for j, side in enumerate(Side):
-            R = d.site_xmat[self._sole_site[side]].reshape(3, 3)
-            # the sensor reports what the ankle exerts on the sole, in the site frame:
-            # minus the ground reaction
-            force[j] = -R @ d.sensordata[self._force[side] : self._force[side] + 3]
-            torque[j] = -R @ d.sensordata[self._torque[side] : self._torque[side] + 3]
-            position[j] = d.site_xpos[self._sole_site[side]]
+        R = d.site_xmat[self._sole_sites].reshape(2, 3, 3)
+        local = d.sensordata[self._wrench_rows].reshape(2, 2, 3)  # (side, force/torque, xyz)
+        # the sensor reports what the ankle exerts on the sole, in the site frame:
+        # minus the ground reaction, turned into the world frame
+        world = -np.einsum("sij,skj->ski", R, local)
         return Observation(
             t=float(d.time),
             base_position=d.qpos[:3].copy(),
             base_quaternion=d.qpos[3:7].copy(),
             joint_positions=d.qpos[self._qpos].copy(),
             joint_velocities=d.qvel[self._qvel].copy(),
-            sole_force=force,
-            sole_torque=torque,
-            sole_position=position,
+            sole_force=world[:, 0],
+            sole_torque=world[:, 1],
+            sole_position=d.site_xpos[self._sole_sites],
             gyro=d.sensordata[self._gyro : self._gyro + 3].copy(),
             accelerometer=d.sensordata[self._accel : self._accel + 3].copy(),
         )
