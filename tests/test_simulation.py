@@ -180,11 +180,17 @@ def test_a_failed_generation_is_counted_and_the_robot_keeps_stepping(table) -> N
 @pytest.mark.slow
 def test_default_push_is_survived_with_adjustment_and_not_without(tmp_path) -> None:
     from shortcycle.experiments.push import PUSH_LEAD, PUSH_TIME
+    from shortcycle.simulation.video import renderer_available
 
     out = tmp_path / "push"
-    assert main(["experiment", "push", "--out", str(out)]) == 0
+    assert main(["experiment", "push", "--video", "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert not summary["fell"] and summary["push"]["impulse_Ns"] > 0 and summary["adjustments"] > 0
+    available, why = renderer_available()
+    if available:
+        assert (out / "push.mp4").stat().st_size > 10_000 and summary["video"].startswith("push.mp4")
+    else:
+        assert not (out / "push.mp4").exists() and why in summary["video"]
     sim = read_csv(out / "sim.csv")
     assert sim["push_fx"].min() < -100.0  # the push was applied, backwards
     pattern = read_csv(out / "pattern.csv")

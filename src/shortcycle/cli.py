@@ -123,14 +123,21 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         if not impulse >= 0.0:
             raise InputError("--impulse", f"must be a non-negative number of N s, got {impulse}")
         summary = run_push(
-            out, impulse=impulse, adjust=not args.no_adjust, ptor=args.ptor, tilt_term=not args.no_tilt
+            out,
+            impulse=impulse,
+            adjust=not args.no_adjust,
+            ptor=args.ptor,
+            tilt_term=not args.no_tilt,
+            video=args.video,
         )
         outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "survived"
         print(
             f"push of {impulse:g} N s backwards ({'without' if args.no_adjust else 'with'} adjustment): "
             f"{outcome}, {summary['adjustments']} adjustments"
         )
-        print(f"wrote {out}/pattern.csv, sim.csv, summary.json, push.png")
+        print(
+            f"wrote {out}/pattern.csv, sim.csv, summary.json, push.png" + (", push.mp4" if args.video else "")
+        )
         return 0
     if args.name == "push-sweep":
         from shortcycle.experiments.push import run_sweep
@@ -261,6 +268,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="push, push-sweep: adjust from the generated ZMP error only, as in the paper "
         "(without the IMU-measured tipping)",
     )
+    experiment.add_argument("--video", action="store_true", help="push: also render push.mp4 (offscreen)")
     experiment.add_argument("--out", default="out/experiment", help="output directory")
     experiment.set_defaults(func=_cmd_experiment)
 

@@ -31,7 +31,7 @@ from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.parameters import GaitParameters
 from shortcycle.preview.table import GainTable, load_gain_table
 from shortcycle.scenarios import Scenario, TimedCommand
-from shortcycle.walk import simulate, write_logs
+from shortcycle.walk import simulate, write_logs, write_video
 
 Array = NDArray[np.float64]
 
@@ -107,8 +107,10 @@ def run_push(
     adjust: bool = True,
     ptor: float | None = None,
     tilt_term: bool = True,
+    video: bool = False,
 ) -> dict[str, Any]:
-    """Run the Fig. 11 experiment and write its logs, summary and figure."""
+    """Run the Fig. 11 experiment and write its logs, summary and figure (and ``push.mp4``
+    if ``video``)."""
     from shortcycle.plotting import plot_push
 
     scenario = stepping_scenario()
@@ -132,6 +134,7 @@ def run_push(
         "ptor_m": gen.params.landing.zmp_tolerance,
     }
     summary["adjustments"] = sum(1 for e in gen.events if e.kind == "adjusted")
+    summary["video"] = write_video(result, gen, out, "push.mp4") if video else None
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     plot_push(
         pattern,
