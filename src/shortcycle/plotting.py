@@ -20,6 +20,15 @@ def _col(columns: Columns, name: str) -> Array:
     return np.asarray(columns[name], dtype=float)
 
 
+def _dress(ax: plt.Axes, ylabel: str, xlabel: str | None = None, ncol: int = 1) -> None:
+    """Axis labels, a small legend where it fits best, and a light grid."""
+    ax.set_ylabel(ylabel)
+    if xlabel is not None:
+        ax.set_xlabel(xlabel)
+    ax.legend(loc="best", fontsize=8, ncol=ncol)
+    ax.grid(alpha=0.3)
+
+
 def plot_pattern(columns: Columns, path: Path, title: str = "") -> None:
     """x and y of CoM, reference and cart-table ZMP and both feet against time,
     and the path seen from above. Reads the columns of ``pattern.csv``."""
@@ -145,10 +154,7 @@ def plot_walk(pattern: Columns, sim: Columns, out: Path) -> None:
     axes[0].legend(loc="best", fontsize=8)
     axes[2].plot(ts, 1e3 * _col(sim, "corr_x"), lw=0.8, label="ΔXh x")
     axes[2].plot(ts, 1e3 * _col(sim, "corr_y"), lw=0.8, label="ΔXh y")
-    axes[2].set_ylabel("feedback torso correction [mm]")
-    axes[2].set_xlabel("time [s]")
-    axes[2].legend(loc="best", fontsize=8)
-    axes[2].grid(alpha=0.3)
+    _dress(axes[2], "feedback torso correction [mm]", "time [s]")
     fig.suptitle("Torso: generated and executed, and the feedback correction (eq. 13)")
     fig.savefig(out / "torso.png", dpi=110)
     plt.close(fig)
@@ -162,15 +168,9 @@ def plot_walk(pattern: Columns, sim: Columns, out: Path) -> None:
         x, y, z = _col(pattern, f"{foot}_x"), _col(pattern, f"{foot}_y"), _col(pattern, f"{foot}_z")
         ax_top.plot(x[z <= 1e-9], y[z <= 1e-9], ".", color=color, ms=2)
     ax_top.plot(_col(sim, "base_x"), _col(sim, "base_y"), color="k", lw=0.8, label="pelvis (simulated)")
-    ax_t.set_xlabel("time [s]")
-    ax_t.set_ylabel("[m]")
-    ax_t.legend(loc="best", fontsize=8, ncol=2)
-    ax_t.grid(alpha=0.3)
+    _dress(ax_t, "[m]", "time [s]", ncol=2)
     ax_top.set_aspect("equal", adjustable="datalim")
-    ax_top.set_xlabel("x [m]")
-    ax_top.set_ylabel("y [m]")
-    ax_top.legend(loc="best", fontsize=8)
-    ax_top.grid(alpha=0.3)
+    _dress(ax_top, "y [m]", "x [m]")
     fig.suptitle("Feet (generated) and the simulated pelvis seen from above")
     fig.savefig(out / "feet.png", dpi=110)
     plt.close(fig)
@@ -182,14 +182,9 @@ def plot_stepping(pattern: Columns, sim: Columns, out: Path) -> None:
     fig, (ax, ax_t) = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True, constrained_layout=True)
     ax.plot(tp, _col(pattern, "zmp_gen_y"), color="k", lw=1.0, label="reference ZMP y (generator)")
     ax.plot(ts, _col(sim, "zmp_meas_y"), color="tab:red", lw=0.6, label="measured ZMP y")
-    ax.set_ylabel("y [m]")
-    ax.legend(loc="best", fontsize=8)
-    ax.grid(alpha=0.3)
+    _dress(ax, "y [m]")
     ax_t.plot(ts, _col(sim, "base_y"), color="tab:blue", lw=1.0, label="torso y (executed)")
-    ax_t.set_ylabel("torso y [m]")
-    ax_t.set_xlabel("time [s]")
-    ax_t.legend(loc="best", fontsize=8)
-    ax_t.grid(alpha=0.3)
+    _dress(ax_t, "torso y [m]", "time [s]")
     fig.suptitle("Stepping in place with feedback (Fig. 5): reference and measured ZMP, lateral torso")
     fig.savefig(out / "fig5_zmp_torso.png", dpi=110)
     plt.close(fig)
@@ -199,18 +194,13 @@ def plot_stepping(pattern: Columns, sim: Columns, out: Path) -> None:
     fig, (ax, ax_c) = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True, constrained_layout=True)
     ax.plot(tp[window_p], _col(pattern, "base_y")[window_p], "k.-", lw=1.0, ms=4, label="generated torso y")
     ax.plot(ts[window], _col(sim, "base_y")[window], color="tab:blue", lw=1.0, label="executed torso y")
-    ax.set_ylabel("y [m]")
-    ax.legend(loc="best", fontsize=8)
-    ax.grid(alpha=0.3)
+    _dress(ax, "y [m]")
     ax_c.plot(
         ts[window], 1e3 * _col(sim, "corr_y")[window], color="tab:purple", lw=1.0, label="ΔXh y (eq. 13)"
     )
     for t in np.arange(4.0, 5.0001, 0.02):
         ax_c.axvline(t, color="0.85", lw=0.6)
-    ax_c.set_ylabel("correction [mm]")
-    ax_c.set_xlabel("time [s] (grey: pattern connections every 20 ms)")
-    ax_c.legend(loc="best", fontsize=8)
-    ax_c.grid(alpha=0.3)
+    _dress(ax_c, "correction [mm]", "time [s] (grey: pattern connections every 20 ms)")
     fig.suptitle("Generated vs executed torso (Fig. 6): the correction returns near zero every 20 ms")
     fig.savefig(out / "fig6_torso_correction.png", dpi=110)
     plt.close(fig)
@@ -229,9 +219,7 @@ def plot_push(pattern: Columns, sim: Columns, path: Path, t_push: float, title: 
     ax.plot(ts, _col(sim, "zmp_meas_x"), color="tab:orange", lw=0.5, label="measured ZMP x")
     ax.plot(ts, _col(sim, "base_x"), color="tab:purple", lw=1.2, label="torso x (executed)")
     ax.axvline(t_push, color="0.3", lw=1.0, ls=":")
-    ax.set_ylabel("x [m]")
-    ax.legend(loc="best", fontsize=8, ncol=2)
-    ax.grid(alpha=0.3)
+    _dress(ax, "x [m]", ncol=2)
     ax_f.plot(ts, _col(sim, "push_fx"), color="0.2", lw=1.0, label="push force x [N]")
     ax_f.set_ylabel("push [N]")
     ax_f.set_xlabel("time [s]")

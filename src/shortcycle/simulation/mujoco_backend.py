@@ -54,18 +54,22 @@ class MujocoBackend:
         self._qpos, self._qvel, self._act = joint_addresses(self.model, self.joint_names)
         gains = np.array([servo_gains(n) for n in self.joint_names])
         self._lead = gains[:, 1] / gains[:, 0]
-        self._force = {s: self.model.sensor(f"{SOLE_SITE[s]}_force").adr[0] for s in Side}
-        self._torque = {s: self.model.sensor(f"{SOLE_SITE[s]}_torque").adr[0] for s in Side}
-        self._sole_site = {s: self.model.site(SOLE_SITE[s]).id for s in Side}
         self._gyro = self.model.sensor("gyro").adr[0]
         self._accel = self.model.sensor("accel").adr[0]
         self._base = self.model.body(description.base_frame).id
         self._push = self.model.site(PUSH_SITE).id
         self._sole_bodies = {self.model.geom(f"{SOLE_SITE[s]}_geom").bodyid[0] for s in Side}
         # index arrays for one vectorised read per step, sides in Side order (left, right)
-        self._sole_sites = np.array([self._sole_site[s] for s in Side])
+        self._sole_sites = np.array([self.model.site(SOLE_SITE[s]).id for s in Side])
         self._wrench_rows = np.array(
-            [[self._force[s] + i for i in range(3)] + [self._torque[s] + i for i in range(3)] for s in Side]
+            [
+                [
+                    self.model.sensor(f"{SOLE_SITE[s]}_{kind}").adr[0] + i
+                    for kind in ("force", "torque")
+                    for i in range(3)
+                ]
+                for s in Side
+            ]
         )
 
     def reset(self, base_position: Array, base_quaternion_wxyz: Array, joint_positions: Array) -> Observation:
