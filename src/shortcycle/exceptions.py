@@ -35,3 +35,7 @@ class ScenarioError(InputError):
 
 class GainTableRangeError(ShortcycleError, ValueError):
     """A CoM height outside the precomputed gain table was looked up."""
+
+
+class GenerationError(ShortcycleError, RuntimeError):
+    """A generation cycle could not produce a finite pattern (the state it started from is kept)."""
