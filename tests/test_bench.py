@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 from shortcycle.cli import main
-from shortcycle.generation.generator import SECTIONS
+from shortcycle.generation.cycle import SECTIONS
 
 
 def test_bench_json_has_every_section(capsys) -> None:

@@ -23,7 +23,7 @@ from shortcycle.simulation.scene import build_scene
 @pytest.fixture(scope="module")
 def standing(table):
     gen = PatternGenerator(table=table)
-    q0 = gen.stage.q_previous
+    q0 = gen.last_configuration
     return gen, q0
 
 
@@ -155,24 +155,25 @@ def test_walk_writes_a_video_where_a_renderer_exists(tmp_path) -> None:
 
 @pytest.mark.slow
 def test_a_failed_generation_is_counted_and_the_robot_keeps_stepping(table) -> None:
+    from shortcycle.closed_loop import WalkingController
     from shortcycle.scenarios import Scenario, builtin_scenarios
-    from shortcycle.walking import WalkingController
 
     gen = PatternGenerator(table=table)
     calls = {"n": 0}
     original = gen.cycle
 
-    def flaky():
+    def flaky(com_deviation=None):
         calls["n"] += 1
         if calls["n"] in (120, 121, 150):  # mid-walk, in single support
             raise RuntimeError("generation failed")
-        return original()
+        return original(com_deviation)
 
     gen.cycle = flaky  # type: ignore[method-assign]
     controller = WalkingController(gen, MujocoBackend(joint_names=gen.robot.joint_names))
     steps = builtin_scenarios()["in-place"]
     result = controller.run(Scenario("flaky", "", steps.commands, 5.0))
     assert result.failed_generations == 3
+    assert all("RuntimeError: generation failed" in reason for reason in result.failures)
     assert not result.fell and result.sim_time == pytest.approx(5.0, abs=0.01)
     assert sum(1 for e in gen.events if e.kind == "continued") == 3
 
@@ -228,8 +229,8 @@ def test_backward_push_survived_with_adjustment_is_one_and_a_half_times_that_wit
 
 @pytest.mark.slow
 def test_method_2_steps_in_place_with_the_papers_lower_gain(table) -> None:
+    from shortcycle.closed_loop import WalkingController
     from shortcycle.scenarios import Scenario, builtin_scenarios
-    from shortcycle.walking import WalkingController
 
     gen = PatternGenerator(table=table)
     controller = WalkingController(gen, MujocoBackend(joint_names=gen.robot.joint_names), k1=2e-4, method=2)

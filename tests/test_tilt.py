@@ -102,11 +102,9 @@ def test_measured_tipping_moves_the_landing_of_the_step_in_the_air(table) -> Non
     assert not any(e.kind == "adjusted" for e in planned.events[len(gen.events) :])
     # the robot is tipping backwards at 0.25 m/s: the same cycles move the landing back
     n_events = len(gen.events)
-    gen.measured_com_deviation = predicted_deviation_state(
-        np.array([-0.01, 0.0]), np.array([-0.25, 0.0]), 0.02
-    )
+    deviation = predicted_deviation_state(np.array([-0.01, 0.0]), np.array([-0.25, 0.0]), 0.02)
     for _ in range(3):
-        gen.cycle()
+        gen.cycle(deviation)
     moved = next(i for i in gen.committed if isinstance(i, Step) and i.t_begin == step.t_begin)
     assert any(e.kind == "adjusted" for e in gen.events[n_events:])
     assert moved.target.x < target.x - 0.03
@@ -116,14 +114,12 @@ def test_measured_tipping_moves_the_landing_of_the_step_in_the_air(table) -> Non
 def test_non_finite_deviation_is_ignored_and_offsets_stay_within_the_region(table) -> None:
     gen, _ = _walking_generator(table)
     ref = gen.fork()
-    gen.measured_com_deviation = np.full((3, 2), math.nan)
-    ref.measured_com_deviation = None
-    a, b = gen.cycle(), ref.cycle()
+    a, b = gen.cycle(np.full((3, 2), math.nan)), ref.cycle()
     np.testing.assert_allclose(a.zmp_gen, b.zmp_gen)
     # a deviation far beyond any step: the stored adjustment is only what the region allows
-    gen.measured_com_deviation = predicted_deviation_state(np.array([-0.1, 0.0]), np.array([-2.0, 0.0]), 0.02)
+    deviation = predicted_deviation_state(np.array([-0.1, 0.0]), np.array([-2.0, 0.0]), 0.02)
     for _ in range(4):
-        gen.cycle()
-    offsets = np.array(list(gen._offsets.values()))
+        gen.cycle(deviation)
+    offsets = np.array([offset for _, offset in gen.state.book.offsets])
     radius = gen.params.landing.radius
     assert offsets.size and np.all(np.linalg.norm(offsets, axis=1) <= radius + 0.1 + 1e-9)

@@ -9,7 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from shortcycle.generation.generator import SECTIONS, PatternGenerator
+from shortcycle.generation.cycle import SECTIONS
+from shortcycle.generation.generator import PatternGenerator
 from shortcycle.preview.table import load_gain_table
 from shortcycle.scenarios import builtin_scenarios
 

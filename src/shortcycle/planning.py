@@ -13,8 +13,9 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
+from shortcycle.events import GeneratorEvent
 from shortcycle.exceptions import CommandError
-from shortcycle.generation.generator import GeneratorEvent, PatternGenerator
+from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import Pattern, write_csv
 from shortcycle.parameters import Parameters
 from shortcycle.robot.description import JVRC1, RobotDescription

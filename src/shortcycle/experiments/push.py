@@ -31,7 +31,7 @@ from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.parameters import GaitParameters
 from shortcycle.preview.table import GainTable, load_gain_table
 from shortcycle.scenarios import Scenario, TimedCommand
-from shortcycle.walk import simulate, write_logs, write_video
+from shortcycle.walk_command import simulate, write_logs, write_video
 
 Array = NDArray[np.float64]
 

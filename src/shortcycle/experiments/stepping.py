@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from shortcycle.scenarios import builtin_scenarios
-from shortcycle.walk import simulate, write_logs
+from shortcycle.walk_command import simulate, write_logs
 
 
 def run_stepping(out: Path) -> dict[str, Any]:

@@ -57,7 +57,7 @@ def run_sudden_change(adjust: bool = True, table: GainTable | None = None) -> di
                 commanded.append((np.nan, np.nan))
                 target.append((np.nan, np.nan))
             else:
-                wanted = gen._commanded.get(gen._key(swing.t_begin), swing.target)
+                wanted = gen.commanded_landing(swing)
                 commanded.append((wanted.x, wanted.y))
                 target.append((swing.target.x, swing.target.y))
     columns = pattern.columns()

@@ -13,7 +13,7 @@ In walking without disturbance the pelvis follows its planned orientation
 to 0.05 degrees (under a millimetre at the CoM) and turns at up to 0.03 rad/s
 (25 mm/s at the CoM); after a push the deviation reaches tens of millimetres
 and tenths of a metre per second within 50 ms. The generator uses it to choose landings
-(:meth:`PatternGenerator._placement_adjustment`); its start state stays the
+(the ``com_deviation`` input of :meth:`PatternGenerator.cycle`); its start state stays the
 paper's (eq. 15).
 """
 

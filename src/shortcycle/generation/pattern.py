@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -81,14 +82,15 @@ class Pattern:
 
 def write_csv(path: Path, columns: dict[str, Array | list[str]]) -> None:
     """Write named columns as CSV with a header row (floats with 12 significant digits, enough
-    to recompute accelerations from positions by finite differences)."""
+    to recompute accelerations from positions by finite differences; an empty cell where a
+    value is not finite, e.g. the measured ZMP when no foot is loaded)."""
     names = list(columns)
     n = len(columns[names[0]])
     formatted = []
     for name in names:
         col = columns[name]
         if isinstance(col, np.ndarray) and col.dtype.kind == "f":
-            formatted.append([f"{v:.12g}" for v in col.tolist()])
+            formatted.append([f"{v:.12g}" if math.isfinite(v) else "" for v in col.tolist()])
         else:
             formatted.append([str(v) for v in col])
     with open(path, "w", newline="") as fh:

@@ -22,6 +22,10 @@ class CoMState:
     q: Array
     u_prev: Array
 
+    def __post_init__(self) -> None:
+        self.q.setflags(write=False)
+        self.u_prev.setflags(write=False)
+
     @staticmethod
     def at_rest(x: float, y: float) -> CoMState:
         """CoM at (x, y) [m] with zero velocity, acceleration and jerk."""
@@ -89,3 +93,54 @@ class Segment:
             for f in fields(self)
             if isinstance(getattr(self, f.name), np.ndarray)
         )
+
+
+def build_segment(
+    t: Array,
+    phase: tuple[str, ...],
+    feet: Array,
+    feet_velocity: Array,
+    torso_rpy: Array,
+    upper_joints: Array,
+    com: Array,
+    com_velocity: Array,
+    com_acceleration: Array,
+    zmp_ref: Array,
+    zmp_cart: Array,
+    jerk: Array,
+    q: Array | None = None,
+    zmp_gen: Array | None = None,
+    zmp_main: Array | None = None,
+    correction: Array | None = None,
+) -> Segment:
+    """The segment of the first ``n = len(t)`` samples of each argument (every array is
+    copied); ``q`` are pinocchio configurations (quaternion x, y, z, w), turned into the
+    segment's base pose (quaternion w first) and joint angles."""
+    n = t.shape[0]
+
+    def first(a: Array | None) -> Array | None:
+        return None if a is None else np.array(a[:n], dtype=float)
+
+    base_pose = joints = None
+    if q is not None:
+        base_pose = np.column_stack([q[:n, :3], q[:n, 6], q[:n, 3:6]])
+        joints = np.array(q[:n, 7:])
+    return Segment(
+        t=np.array(t, dtype=float),
+        com=np.array(com[:n], dtype=float),
+        com_velocity=np.array(com_velocity[:n], dtype=float),
+        com_acceleration=np.array(com_acceleration[:n], dtype=float),
+        zmp_ref=np.array(zmp_ref[:n], dtype=float),
+        zmp_cart=np.array(zmp_cart[:n], dtype=float),
+        feet=np.array(feet[:n], dtype=float),
+        feet_velocity=np.array(feet_velocity[:n], dtype=float),
+        phase=phase,
+        torso_rpy=np.array(torso_rpy[:n], dtype=float),
+        upper_joints=np.array(upper_joints[:n], dtype=float),
+        jerk=np.array(jerk[:n], dtype=float),
+        base_pose=base_pose,
+        joints=joints,
+        zmp_gen=first(zmp_gen),
+        zmp_main=first(zmp_main),
+        correction=first(correction),
+    )

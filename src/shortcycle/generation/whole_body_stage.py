@@ -54,16 +54,21 @@ target, and (g) corrects what changed since. Measured (``shortcycle plan``),
 RMS x error of the multibody ZMP: ``forward`` 23.6 mm uncorrected, 7.1 mm
 with (g) alone, 2.4 mm with both; ``posture-walk`` 12.8, 4.0, 1.8 mm;
 ``turn`` 15.8, 4.5, 1.7 mm.
+
+The stage itself holds only what does not change (the robot, the correction
+controller, the options); what one cycle hands to the next is a
+:class:`StageState`, a value: every method returns a new one.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
+from shortcycle.exceptions import InputError
 from shortcycle.generation.segment import CoMState
 from shortcycle.preview.controller import PreviewController, PreviewResult
 from shortcycle.preview.table import GainTable
@@ -83,6 +88,14 @@ TORSO_SPEED_FLOOR = 1e-3
 RATIO_BOUNDS = (0.5, 1.5)
 #: Pelvis displacement used to measure ρ = ∂Q/∂X [m].
 RATIO_STEP = 0.001
+#: Ways of taking the start state (c)(d), see the module doc.
+START_METHODS = ("central", "paper")
+
+
+def frozen(a: Array) -> Array:
+    """``a`` made read-only (the states of the generator are values)."""
+    a.setflags(write=False)
+    return a
 
 
 @dataclass(frozen=True)
@@ -92,6 +105,57 @@ class TorsoState:
     position: Array
     velocity: Array
     acceleration: Array
+
+    def __post_init__(self) -> None:
+        for a in (self.position, self.velocity, self.acceleration):
+            frozen(a)
+
+
+@dataclass(frozen=True)
+class SampleReferences:
+    """References of one sample: torso (x, y) [m], pelvis roll, pitch, yaw [rad], soles
+    (2, 4) [m, rad], upper-body joints [rad]."""
+
+    torso: Array
+    rpy: Array
+    feet: Array
+    upper: Array
+
+    def __post_init__(self) -> None:
+        for a in (self.torso, self.rpy, self.feet, self.upper):
+            frozen(a)
+
+
+@dataclass(frozen=True)
+class StageState:
+    """What the whole-body stage hands from one cycle to the next.
+
+    Attributes:
+        torso: Torso state at the next connection.
+        q_previous: Configuration of the last emitted sample (pinocchio order, quaternion
+            x, y, z, w), the sample before the next cycle's first for finite differences.
+        last_sample: References of that sample (to solve it again for a torso shift).
+        ratio: ρ = ∂Q/∂X (x, y) of the last start state.
+        model_error: Multibody minus cart-table ZMP of the last cycle, shifted to the next
+            [m], shape (K, 2), or None (module doc).
+        plan: Torso [m] and preview CoM [m] of the last cycle over its K + 1 samples, or None.
+    """
+
+    torso: TorsoState
+    q_previous: Array
+    last_sample: SampleReferences
+    ratio: Array
+    model_error: Array | None = None
+    plan: tuple[Array, Array] | None = None
+
+    def __post_init__(self) -> None:
+        frozen(self.q_previous)
+        frozen(self.ratio)
+        if self.model_error is not None:
+            frozen(self.model_error)
+        if self.plan is not None:
+            frozen(self.plan[0])
+            frozen(self.plan[1])
 
 
 @dataclass(frozen=True)
@@ -117,6 +181,12 @@ class BodyReferences:
         first = self.feet.shape[0] - (2 if at_next else 4)
         return first, first + 1
 
+    def sample(self, row: int, torso: Array) -> SampleReferences:
+        """The references of sample ``row`` with the torso at ``torso`` [m]."""
+        return SampleReferences(
+            torso.copy(), self.rpy[row].copy(), self.feet[row].copy(), self.upper[row].copy()
+        )
+
 
 @dataclass(frozen=True)
 class WholeBodyResult:
@@ -130,6 +200,8 @@ class WholeBodyResult:
         com: Multibody CoM of ``q`` [m], shape (n, 3).
         correction: Torso correction ΔQh of step (g) [m], shape (n, 2).
         clamped: Whether a leg was out of reach at any sample of the cycle.
+        model_error_now: Multibody minus cart-table ZMP of this cycle [m], shape (K, 2), or None.
+        state: The stage's state for the next cycle.
     """
 
     q: Array
@@ -139,10 +211,22 @@ class WholeBodyResult:
     com: Array
     correction: Array
     clamped: bool
+    model_error_now: Array | None
+    state: StageState
+
+
+@dataclass(frozen=True)
+class StartState:
+    """Steps (c)(d): the CoM state for preview control (its jerk memory set by the caller),
+    the CoM height zh [m], and the ratio ρ measured there."""
+
+    com: CoMState
+    zh: float
+    ratio: Array
 
 
 class WholeBodyStage:
-    """The whole body inside the generation cycle; keeps the executed torso state.
+    """The whole body inside the generation cycle.
 
     Args:
         body: Kinematics and dynamics of the robot.
@@ -167,105 +251,101 @@ class WholeBodyStage:
         start_method: str = "central",
         feedforward: bool = True,
     ) -> None:
+        if start_method not in START_METHODS:
+            raise InputError("start_method", f"must be 'central' or 'paper', got {start_method!r}")
         self.feedforward = feedforward
-        if start_method not in ("central", "paper"):
-            raise ValueError(f"start_method must be 'central' or 'paper', got {start_method!r}")
         self.start_method = start_method
         self.body = body
         self.dt = dt
         self.n_segment = n_segment
         self.enabled = enabled
         self.correction = PreviewController(table, n_segment, n_correction)
-        self.torso = TorsoState(np.zeros(2), np.zeros(2), np.zeros(2))
-        self.q_previous: Array = body.robot.neutral()
-        self.ratio = np.ones(2)
-        self.model_error: Array | None = None
-        self.model_error_now: Array | None = None
-        self._plan: tuple[Array, Array] | None = None
-        self._previous_refs: tuple[Array, ...] = (
-            np.zeros(2),
-            np.zeros(3),
-            np.zeros((2, 4)),
-            np.zeros(0),
-        )
-        self._clamped = False
 
-    def initialise(self, refs: BodyReferences, zmp_xy: Array, iterations: int = 8) -> Array:
-        """Put the robot at rest with its CoM above ``zmp_xy`` [m]; returns the CoM [m].
+    def initial_state(
+        self, refs: BodyReferences, zmp_xy: Array, iterations: int = 8
+    ) -> tuple[StageState, Array]:
+        """The robot at rest with its CoM above ``zmp_xy`` [m]: its state and its CoM [m].
 
         The pelvis is moved horizontally until the multibody CoM is above the
         point (fixed-point iteration; the CoM moves almost rigidly with the pelvis).
         """
         position = zmp_xy.astype(float).copy()
         for _ in range(iterations):
-            q = self._configurations(position[None, :], refs, slice(0, 1))
+            q, _ = self._configurations(position[None, :], refs, slice(0, 1))
             com = self.body.com(q[0])
             position -= com[:2] - zmp_xy
-        self.torso = TorsoState(position, np.zeros(2), np.zeros(2))
-        self.q_previous = self._configurations(position[None, :], refs, slice(0, 1))[0]
-        self._previous_refs = (position.copy(), refs.rpy[0].copy(), refs.feet[0].copy(), refs.upper[0].copy())
-        return self.body.com(self.q_previous)
+        q_rest = self._configurations(position[None, :], refs, slice(0, 1))[0][0].copy()
+        zero = np.zeros(2)
+        state = StageState(
+            torso=TorsoState(position.copy(), zero.copy(), zero.copy()),
+            q_previous=q_rest,
+            last_sample=refs.sample(0, position),
+            ratio=np.ones(2),
+        )
+        return state, self.body.com(q_rest)
 
-    def _configurations(self, torso_xy: Array, refs: BodyReferences, rows: slice | NDArray[np.int_]) -> Array:
+    def _configurations(
+        self, torso_xy: Array, refs: BodyReferences, rows: slice | NDArray[np.int_]
+    ) -> tuple[Array, bool]:
+        """Whole-body configurations with the torso at ``torso_xy`` and the references of
+        ``rows``, and whether a leg had to be clamped."""
         m = torso_xy.shape[0]
         base = np.column_stack([torso_xy, np.full(m, refs.pelvis_height)])
         result = self.body.configurations(base, refs.rpy[rows], refs.feet[rows], refs.upper[rows])
-        self._clamped |= bool(result.clamped.any())
-        return result.q
+        return result.q, bool(result.clamped.any())
 
-    def start_state(self, refs: BodyReferences) -> tuple[CoMState, float]:
-        """(c)(d): CoM position, velocity, acceleration at t0 from the whole body, eqs. (9)-(11).
-
-        Returns:
-            The CoM state for preview control (its jerk memory is set by the
-            caller) and the CoM height zh [m].
-        """
-        X, V, A = self.torso.position, self.torso.velocity, self.torso.acceleration
+    def start_state(self, state: StageState, refs: BodyReferences) -> StartState:
+        """(c)(d): CoM position, velocity, acceleration at t0 from the whole body, eqs. (9)-(11)."""
+        X, V, A = state.torso.position, state.torso.velocity, state.torso.acceleration
         h = COM_DIFFERENCE_STEP
-        Q0, Q_after, Q_before, self.ratio = self._com_around(refs, 0, refs.extra_rows(False), X, V, A)
+        Q0, Q_after, Q_before, ratio = self._com_around(refs, 0, refs.extra_rows(False), X, V, A)
         if self.start_method == "paper":
             Qd = (Q_after - Q0[:2]) / h  # eq. (10)
-            ratio = np.divide(Qd, V, out=self.ratio.copy(), where=np.abs(V) > TORSO_SPEED_FLOOR)
-            ratio = np.clip(ratio, RATIO_BOUNDS[0] * self.ratio, RATIO_BOUNDS[1] * self.ratio)
-            Qdd = ratio * A  # eq. (11)
+            r = np.divide(Qd, V, out=ratio.copy(), where=np.abs(V) > TORSO_SPEED_FLOOR)
+            r = np.clip(r, RATIO_BOUNDS[0] * ratio, RATIO_BOUNDS[1] * ratio)
+            Qdd = r * A  # eq. (11)
         else:
             Qd = (Q_after - Q_before) / (2.0 * h)
             Qdd = (Q_after - 2.0 * Q0[:2] + Q_before) / (h * h)
-        state = np.stack([Q0[:2], Qd, Qdd])
-        return CoMState(q=state, u_prev=np.zeros(2)), float(Q0[2])
+        com = CoMState(q=np.stack([Q0[:2], Qd, Qdd]), u_prev=np.zeros(2))
+        return StartState(com, float(Q0[2]), ratio)
 
-    def shift_torso(self, delta: Array, velocity: Array | None = None) -> None:
-        """Move the torso state (and what follows from it) horizontally by ``delta`` [m],
-        and add ``velocity`` [m/s] to its velocity."""
+    def shifted(self, state: StageState, delta: Array, velocity: Array | None = None) -> StageState:
+        """``state`` with the torso (and what follows from it) moved horizontally by ``delta`` [m]
+        and ``velocity`` [m/s] added to its velocity."""
+        torso = state.torso
         added = np.zeros(2) if velocity is None else velocity
-        self.torso = TorsoState(
-            self.torso.position + delta, self.torso.velocity + added, self.torso.acceleration
-        )
         # the last emitted sample, with the torso moved and the feet where they were (leg IK again)
-        torso, rpy, feet, upper = self._previous_refs
-        torso = torso + delta
-        base = np.array([[torso[0], torso[1], self.q_previous[2]]])
-        self.q_previous = self.body.configurations(base, rpy[None, :], feet[None, :], upper[None, :]).q[0]
-        self._previous_refs = (torso, rpy, feet, upper)
-        if self._plan is not None:
-            self._plan = (self._plan[0] + delta, self._plan[1])
+        last = state.last_sample
+        moved = last.torso + delta
+        base = np.array([[moved[0], moved[1], state.q_previous[2]]])
+        q = self.body.configurations(base, last.rpy[None, :], last.feet[None, :], last.upper[None, :]).q[0]
+        plan = None if state.plan is None else (state.plan[0] + delta, state.plan[1])
+        return replace(
+            state,
+            torso=TorsoState(torso.position + delta, torso.velocity + added, torso.acceleration.copy()),
+            q_previous=q,
+            last_sample=replace(last, torso=moved),
+            plan=plan,
+        )
 
-    def _first_guess(self, refs: BodyReferences, Qh: Array, rho: Array) -> Array:
+    def _first_guess(
+        self, state: StageState, refs: BodyReferences, Qh: Array, rho: Array
+    ) -> tuple[Array, bool]:
         """Torso trajectory to start the Newton step from [m], shape (K + 1, 2).
 
         The previous cycle's torso shifted by one cycle and moved by the change of
         the preview CoM; on the first cycle, from the CoM Q0 with the torso held still.
         """
         K, n = Qh.shape[0] - 1, self.n_segment
-        X0 = self.torso.position
-        if self._plan is None:
-            rows = slice(0, K + 1)
-            q_held = self._configurations(np.tile(X0, (K + 1, 1)), refs, rows)
+        X0 = state.torso.position
+        if state.plan is None:
+            q_held, clamped = self._configurations(np.tile(X0, (K + 1, 1)), refs, slice(0, K + 1))
             com_held = np.array([self.body.com(q)[:2] for q in q_held])
-            return np.asarray((Qh - com_held) / rho + X0)
-        torso_old, Qh_old = (_shift(x, n) for x in self._plan)
+            return np.asarray((Qh - com_held) / rho + X0), clamped
+        torso_old, Qh_old = (_shift(x, n) for x in state.plan)
         guess = torso_old + (Qh - Qh_old) / rho
-        return np.asarray(guess - (guess[0] - X0))
+        return np.asarray(guess - (guess[0] - X0)), False
 
     def _com_around(
         self, refs: BodyReferences, row: int, extra: tuple[int, int], X: Array, V: Array, A: Array
@@ -277,7 +357,7 @@ class WholeBodyStage:
             CoM (3,) at the sample, CoM (x, y) at + Δt and at - Δt, and ρ (2,).
         """
         torso, rows = _around(row, extra, X, V, A)
-        return self._com_of_around(self._configurations(torso, refs, rows))
+        return self._com_of_around(self._configurations(torso, refs, rows)[0])
 
     def _com_of_around(self, q: Array) -> tuple[Array, Array, Array, Array]:
         """The figures of :meth:`_com_around` from the five configurations of :func:`_around`."""
@@ -287,46 +367,45 @@ class WholeBodyStage:
 
     def run(
         self,
+        state: StageState,
+        start: StartState,
         refs: BodyReferences,
         zmp_ref: Array,
         main: PreviewResult,
-        zh: float,
         timer: Callable[[str], None],
     ) -> WholeBodyResult:
         """(e') torso from the CoM, (f) multibody ZMP, (g) correction, (h) corrected torso, (i) final ZMP.
 
         Args:
+            state: The stage's state from the last cycle.
+            start: This cycle's start state (c)(d).
             refs: Whole-body references at samples 0..K (and t0 + Δt).
             zmp_ref: ZMP reference at samples 0..K-1 [m], shape (K, 2).
             main: Main preview pass over K samples.
-            zh: CoM height of the cycle [m].
             timer: Called with the name of each section as it ends.
         """
         n, T = self.n_segment, self.dt
         K = main.u.shape[0]
-        self._clamped = False
-        rho = self.ratio
+        rho, zh = start.ratio, start.zh
         # eq. (12), generalised (module doc): first guess of the torso, then a Newton step
         Qh = main.q[:, 0, :]
-        torso = self._first_guess(refs, Qh, rho)
+        torso, clamped = self._first_guess(state, refs, Qh, rho)
         rows = slice(0, K + 1)
-        q_guess = self._configurations(torso, refs, rows)
+        q_guess, c1 = self._configurations(torso, refs, rows)
         torso = torso + (Qh - np.array([self.body.com(q)[:2] for q in q_guess])) / rho
-        torso -= torso[0] - self.torso.position  # the connection stays where it is
-        q_main = self._configurations(torso, refs, rows)
-        self._plan = (torso.copy(), Qh.copy())
-        zmp_main = self.body.zmp(np.vstack([self.q_previous[None, :], q_main]), T)
+        torso -= torso[0] - state.torso.position  # the connection stays where it is
+        q_main, c2 = self._configurations(torso, refs, rows)
+        zmp_main = self.body.zmp(np.vstack([state.q_previous[None, :], q_main]), T)
         timer("f")
+        model_error_now, model_error = None, state.model_error
         if self.enabled and self.feedforward:
             # what the cart-table model misses, for the next cycle's main pass (module doc)
-            d = zmp_main - main.p[:K]
-            self.model_error_now = d
-            self.model_error = np.concatenate([d[n:], np.repeat(d[-1:], n, axis=0)])
+            model_error_now = zmp_main - main.p[:K]
+            model_error = np.concatenate([model_error_now[n:], np.repeat(model_error_now[-1:], n, axis=0)])
         # (g) correction with zero initial state, previewing the error over s + tp2
         if self.enabled:
             error_ref = zmp_ref[:K] - zmp_main
-            corr = self.correction.run(zh, np.zeros((3, 2)), np.zeros(2), error_ref)
-            delta = corr.q  # (n + 1, 3, 2)
+            delta = self.correction.run(zh, np.zeros((3, 2)), np.zeros(2), error_ref).q  # (n + 1, 3, 2)
         else:
             delta = np.zeros((n + 1, 3, 2))
         timer("g")
@@ -337,13 +416,13 @@ class WholeBodyStage:
         V = (torso[n + 1] - torso[n - 1]) / (2.0 * T) + delta[n, 1, :] / rho
         A = (torso[n + 1] - 2.0 * torso[n] + torso[n - 1]) / (T * T) + delta[n, 2, :] / rho
         around, around_rows = _around(n, refs.extra_rows(True), X, V, A)
-        q_all = self._configurations(
+        q_all, c3 = self._configurations(
             np.vstack([torso_corrected, around]), refs, np.concatenate([np.arange(n + 1), around_rows])
         )
         q_corr = q_all[: n + 1]
         timer("h")
         # (i) multibody ZMP of the corrected 20 ms
-        zmp_gen = self.body.zmp(np.vstack([self.q_previous[None, :], q_corr]), T)
+        zmp_gen = self.body.zmp(np.vstack([state.q_previous[None, :], q_corr]), T)
         com = np.array([self.body.com(q) for q in q_corr[:n]])
         # one Newton step on the torso velocity and acceleration so that the next cycle's
         # start state (c)(d) finds the CoM velocity and acceleration this cycle planned
@@ -351,15 +430,15 @@ class WholeBodyStage:
         Q, after, before, rho_n = self._com_of_around(q_all[n + 1 :])
         V = V + (main.q[n, 1, :] + delta[n, 1, :] - (after - before) / (2.0 * h)) / rho_n
         A = A + (main.q[n, 2, :] + delta[n, 2, :] - (after - 2.0 * Q[:2] + before) / (h * h)) / rho_n
-        self.torso = TorsoState(position=X, velocity=V, acceleration=A)
-        self.q_previous = q_corr[n - 1].copy()
-        self._previous_refs = (
-            torso_corrected[n - 1].copy(),
-            refs.rpy[n - 1].copy(),
-            refs.feet[n - 1].copy(),
-            refs.upper[n - 1].copy(),
-        )
         timer("i")
+        new_state = StageState(
+            torso=TorsoState(position=X, velocity=V, acceleration=A),
+            q_previous=q_corr[n - 1].copy(),
+            last_sample=refs.sample(n - 1, torso_corrected[n - 1]),
+            ratio=rho.copy(),
+            model_error=model_error,
+            plan=(torso.copy(), Qh.copy()),
+        )
         return WholeBodyResult(
             q=q_corr[:n].copy(),
             zmp_gen=zmp_gen,
@@ -367,8 +446,39 @@ class WholeBodyStage:
             zmp_ahead=zmp_main[n : n + LOOK_AHEAD].copy(),
             com=com,
             correction=delta[:n, 0, :].copy(),
-            clamped=self._clamped,
+            clamped=clamped or c1 or c2 or c3,
+            model_error_now=model_error_now,
+            state=new_state,
         )
+
+    def continued(
+        self, state: StageState, refs: BodyReferences, t0: float, t_plan: float
+    ) -> tuple[Array, StageState]:
+        """The next cycle from the last plan's torso (for a failed or late generation): the
+        configurations of samples 0..n, and the stage's state after it.
+
+        Args:
+            state: The stage's state (its plan starts at ``t_plan``).
+            refs: Whole-body references at the samples from ``t0`` on.
+            t0: Start of the cycle [s].
+            t_plan: Time of the plan's first sample [s].
+        """
+        if state.plan is None:
+            raise InputError("state", "no previous plan to continue")
+        n = self.n_segment
+        shift = round((t0 - t_plan) / self.dt)
+        torso_plan = state.plan[0]
+        rows = np.clip(np.arange(shift, shift + n + 1), 0, torso_plan.shape[0] - 1)
+        torso = torso_plan[rows]
+        q, _ = self._configurations(torso, refs, slice(0, n + 1))
+        velocity = (torso[n] - torso[n - 1]) / self.dt
+        new_state = replace(
+            state,
+            torso=TorsoState(torso[n].copy(), velocity, np.zeros(2)),
+            q_previous=q[n - 1].copy(),
+            last_sample=refs.sample(n - 1, torso[n - 1]),
+        )
+        return q, new_state
 
 
 def _around(row: int, extra: tuple[int, int], X: Array, V: Array, A: Array) -> tuple[Array, NDArray[np.int_]]:

@@ -1,4 +1,5 @@
-"""``shortcycle walk``: the closed loop on JVRC-1 in MuJoCo, with logs, plots and video."""
+"""``shortcycle walk``: the closed loop (:mod:`shortcycle.closed_loop`) on JVRC-1 in MuJoCo,
+with logs, plots and video."""
 
 from __future__ import annotations
 
@@ -12,11 +13,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from shortcycle.closed_loop import PushProfile, WalkingController, WalkResult
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import write_csv
 from shortcycle.preview.table import GainTable, load_gain_table
 from shortcycle.scenarios import Scenario
-from shortcycle.walking import PushProfile, WalkingController, WalkResult
 
 Array = NDArray[np.float64]
 
@@ -107,6 +108,8 @@ def walk_summary(
         "real_time_factor": result.sim_time / result.wall_time if result.wall_time > 0 else math.inf,
         "deadline_misses": result.deadline_misses,
         "failed_generations": result.failed_generations,
+        "failure_reasons": result.failures,
+        "stop_reason": result.stop_reason,
         "generation_ms": {
             "median": float(np.median(gen_ms)) if gen_ms.size else None,
             "p99": float(np.percentile(gen_ms, 99)) if gen_ms.size else None,

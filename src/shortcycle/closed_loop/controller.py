@@ -1,0 +1,210 @@
+"""The closed loop: the 20 ms generator, 1 ms playback and sensor feedback on a backend
+(paper Fig. 1). ``shortcycle walk`` runs it on JVRC-1 in MuJoCo.
+
+Timing (Sec. 5, :mod:`.timing`): the generation for the cycle that connects at ``tu``
+starts at ``ts = tu - 20 ms``, from the generator's own state at ``tu`` plus the feedback
+correction predicted with eq. (15); meanwhile the robot plays the current pattern
+(:mod:`.playback`), interpolated from 10 ms to 1 ms, with the torso moved by the
+correction of eq. (13) and the legs solved again for it. When the new pattern takes over,
+the correction it absorbed is taken off. Failed or late generations: :mod:`.guard`.
+
+Beyond the paper, the IMU-measured tipping of the robot at ``ts`` (its CoM displacement
+and velocity, :mod:`shortcycle.feedback.tilt`) is handed to the generator for the foot
+placement adjustment.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from shortcycle.closed_loop.guard import GenerationGuard
+from shortcycle.closed_loop.log import SimLog
+from shortcycle.closed_loop.playback import prepare_playback
+from shortcycle.closed_loop.timing import METHODS, connect, measured_deviation
+from shortcycle.exceptions import GenerationError, InputError
+from shortcycle.feedback.torso import TorsoFeedback
+from shortcycle.feedback.zmp import measured_zmp
+from shortcycle.generation.generator import PatternGenerator
+from shortcycle.generation.pattern import Pattern
+from shortcycle.scenarios import Scenario
+from shortcycle.simulation.backend import Backend, JointCommand, Observation
+
+Array = NDArray[np.float64]
+
+#: A push: force on the torso [N], world frame, as a function of time [s].
+PushProfile = Callable[[float], Array]
+#: The robot has fallen when its pelvis is below this height [m].
+FALL_HEIGHT = 0.5
+
+
+@dataclass
+class WalkResult:
+    """What a closed-loop run produced.
+
+    Attributes:
+        pattern: The pattern played, 10 ms samples.
+        log: The 1 ms log.
+        fell: Whether the robot fell; ``fall_time`` when [s].
+        deadline_misses: Generations over the 20 ms budget.
+        failures: Why each failed generation failed (it was continued from the last plan).
+        stop_reason: Why the run ended early without a fall, or None.
+        wall_time, sim_time: Wall and simulated time of the run [s].
+        generation_ms: Wall time of each generation [ms].
+    """
+
+    pattern: Pattern
+    log: SimLog
+    fell: bool
+    fall_time: float | None
+    deadline_misses: int
+    failures: list[str]
+    stop_reason: str | None
+    wall_time: float
+    sim_time: float
+    generation_ms: list[float]
+
+    @property
+    def failed_generations(self) -> int:
+        return len(self.failures)
+
+
+class WalkingController:
+    """Runs the generator against a backend with the paper's timing and feedback.
+
+    Args:
+        generator: A generator with the whole-body model.
+        backend: The robot (simulated or real).
+        k1: Feedback gain of eq. (13) per control period (paper: 1e-3 with method 1,
+            2e-4 with method 2).
+        deadline: Generation budget [s] (the cycle, 20 ms).
+        torque_feedforward: Add the pattern's inverse-dynamics joint torques.
+        method: Prediction of eq. (15): 1 (correction velocity taken as zero, the
+            paper's choice and the default) or 2 (the correction keeps the velocity
+            it had over the last cycle, which enters the start state too).
+        tilt_term: Give the generator the CoM deviation of the robot tipping about a
+            sole edge, measured by the pelvis IMU at ``ts`` and carried to ``tu``, for
+            its foot placement adjustment (beyond the paper; see
+            :mod:`shortcycle.feedback.tilt`). False: the adjustment sees only the
+            generated ZMP error, as in the paper.
+    """
+
+    def __init__(
+        self,
+        generator: PatternGenerator,
+        backend: Backend,
+        k1: float = 1e-3,
+        deadline: float = 0.02,
+        torque_feedforward: bool = True,
+        method: int = 1,
+        tilt_term: bool = True,
+    ) -> None:
+        if generator.body is None or generator.last_configuration is None:
+            raise InputError("generator", "the closed loop needs the whole-body generator")
+        if method not in METHODS:
+            raise InputError("method", f"must be 1 or 2 (eq. 15), got {method}")
+        self.gen = generator
+        self.backend = backend
+        self.feedback = TorsoFeedback(k1)
+        self.deadline = deadline
+        self.body = generator.body
+        self.torque_feedforward = torque_feedforward
+        self.method = method
+        self.tilt_term = tilt_term
+
+    def run(
+        self,
+        scenario: Scenario,
+        push: PushProfile | None = None,
+        progress: Callable[[float], None] | None = None,
+    ) -> WalkResult:
+        """Walk through ``scenario``; stops early if the robot falls or the generation
+        cannot go on (the reason is in the result)."""
+        gen, backend = self.gen, self.backend
+        q0 = gen.last_configuration
+        assert q0 is not None
+        previous_q = q0.copy()
+        backend.reset(q0[:3], np.array([q0[6], q0[3], q0[4], q0[5]]), q0[7:])
+        pattern = Pattern(gen.robot.joint_names)
+        log = SimLog()
+        guard = GenerationGuard(gen, self.deadline, list(scenario.commands))
+        cycle, dt = gen.params.gait.cycle, gen.params.preview.dt
+        steps_per_sample = round(dt / backend.dt)
+        current = guard.next_segment()
+        absorbed = np.zeros(2)
+        start_of_cycle = np.zeros(2)
+        wall = time.perf_counter()
+        fell, fall_time, stop_reason = False, None, None
+        last: JointCommand | None = None
+        obs: Observation | None = None
+        for _ in range(round(scenario.duration / cycle)):
+            pattern.append(current)
+            # ts: the current pattern takes over; the next one, connecting at tu, starts
+            # from the predicted correction (eq. 15)
+            prediction = connect(self.feedback, absorbed, start_of_cycle, self.method, cycle)
+            previous_q[:2] += absorbed  # the last sample played, in this pattern's frame
+            gen.apply_torso_correction(prediction.offset, prediction.velocity)
+            start_of_cycle = self.feedback.correction.copy()
+            deviation = None
+            if self.tilt_term and obs is not None:
+                deviation = measured_deviation(obs, current.torso_rpy[0], gen.com_height, cycle)
+            try:
+                nxt = guard.next_segment(deviation)
+            except GenerationError as exc:
+                stop_reason = str(exc)
+                break
+            playback = prepare_playback(
+                self.body,
+                gen.robot_model,
+                current,
+                nxt,
+                prediction.offset,
+                previous_q,
+                dt,
+                self.torque_feedforward,
+            )
+            previous_q = playback.last_configuration.copy()
+            for i in range(round(cycle / backend.dt)):
+                s_k = i / steps_per_sample
+                k = int(s_k)
+                w = s_k - k
+                command = playback.command(k, w, self.feedback.correction, last, backend.dt) or last
+                assert command is not None
+                last = command
+                t_now = log.t[-1] + backend.dt if log.t else backend.dt
+                force = push(t_now) if push is not None else np.zeros(3)
+                obs = backend.step(command, force)
+                zmp = measured_zmp(obs.sole_force, obs.sole_torque, obs.sole_position)
+                reference = playback.zmp_reference(k, w)
+                correction = self.feedback.update(zmp, reference)
+                log.add(obs, zmp, correction, force, reference)
+                if obs.base_position[2] < FALL_HEIGHT or (i == 0 and _other_contact(backend)):
+                    fell, fall_time = True, obs.t
+                    break
+            if fell:
+                break
+            if progress is not None:
+                progress(log.t[-1])
+            current, absorbed = nxt, prediction.offset
+        return WalkResult(
+            pattern,
+            log,
+            fell,
+            fall_time,
+            guard.misses,
+            guard.failures,
+            stop_reason,
+            time.perf_counter() - wall,
+            log.t[-1] if log.t else 0.0,
+            guard.generation_ms,
+        )
+
+
+def _other_contact(backend: Backend) -> bool:
+    """Whether a body other than a sole touches the floor (backends that can tell)."""
+    check = getattr(backend, "non_sole_floor_contact", None)
+    return bool(check()) if check is not None else False

@@ -1,0 +1,132 @@
+"""Where a step lands, paper Sec. 6: the commanded landing plus the foot placement
+adjustment, inside the landing region (Fig. 7), reached within the free-leg limits
+(Table 2), replanned mid-swing. Pure functions on a :class:`LandingBook`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from shortcycle.events import EventKind
+from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
+from shortcycle.footsteps.landing_book import LandingBook
+from shortcycle.footsteps.landing_region import clamp_landing
+from shortcycle.footsteps.step import Step, limit_design
+from shortcycle.parameters import Parameters
+from shortcycle.swing.limits import SwingLimits
+
+#: Called with what happened to a landing, in words.
+Report = Callable[[EventKind, str], None]
+
+
+@dataclass(frozen=True)
+class LandingRules:
+    """The landing region, the free-leg limits and their resolution, and the step keys.
+
+    Attributes:
+        params: Generator parameters (landing region in ``params.landing``).
+        limits: Free-leg velocity and acceleration limits.
+        resolution: Resolution (x, y [m], yaw [rad]) of a landing held back by the limits.
+    """
+
+    params: Parameters
+    limits: SwingLimits
+    resolution: NDArray[np.float64]
+
+    @staticmethod
+    def of(params: Parameters) -> LandingRules:
+        lp = params.landing
+        return LandingRules(
+            params, SwingLimits.of(lp.max_velocity, lp.max_acceleration), np.array(lp.retreat_step)
+        )
+
+    def key(self, t_begin: float) -> int:
+        """The key of the step that begins at ``t_begin`` [s] (its sample index)."""
+        return round(t_begin / self.params.preview.dt)
+
+    def clamp(self, pose: Pose2D, support: Pose2D, side: Side) -> tuple[Pose2D, str | None]:
+        """``pose`` moved into the landing region of ``support``, and the clamp's message."""
+        clamp = clamp_landing(pose, support, side, self.params.landing, self.params.gait.foot_spacing)
+        return clamp.pose, clamp.message if clamp.clamped else None
+
+
+def shifted(pose: Pose2D, offset: tuple[float, float] | None) -> Pose2D:
+    """``pose`` moved by a world-frame offset (x, y) [m]."""
+    if offset is None:
+        return pose
+    return Pose2D(pose.x + offset[0], pose.y + offset[1], pose.yaw)
+
+
+def held_offset(book: LandingBook, key: int, commanded: Pose2D, clamped: Pose2D) -> LandingBook:
+    """Keep only the part of a step's adjustment that the landing region lets it take
+    (anti-windup: an offset beyond the region would have to unwind before it acts)."""
+    if book.offset(key) is None:
+        return book
+    return book.with_offset(key, (clamped.x - commanded.x, clamped.y - commanded.y))
+
+
+def report_once(book: LandingBook, key: int, kind: EventKind, message: str, report: Report) -> LandingBook:
+    """Report the first event of a kind for a step (a clamp held over many cycles is one event)."""
+    if book.was_reported(key, kind):
+        return book
+    report(kind, message)
+    return book.with_reported(key, kind)
+
+
+def prepare_footstep(
+    rules: LandingRules, book: LandingBook, footstep: Footstep, t_begin: float, feet: dict[Side, Pose2D]
+) -> tuple[Footstep, LandingBook, str | None]:
+    """A footstep of a step not yet begun: commanded landing plus adjustment, clamped to the
+    region. Returns it, the book, and the clamp's message (reported when the step begins)."""
+    key = rules.key(t_begin)
+    book = book.with_commanded(key, footstep.pose)
+    pose, message = rules.clamp(
+        shifted(footstep.pose, book.offset(key)), feet[footstep.side.other], footstep.side
+    )
+    if message is not None:
+        book = held_offset(book, key, footstep.pose, pose)
+    return replace(footstep, pose=pose), book, message
+
+
+def limit_designed_step(rules: LandingRules, step: Step) -> tuple[Step, str | None]:
+    """A step designed before its swing, within the free-leg limits, and a message if its
+    landing had to be drawn back."""
+    limited, moved = limit_design(step, rules.limits, rules.resolution)
+    if not moved:
+        return step, None
+    return limited, (
+        f"{step.swing_side.value} landing drawn back to ({limited.target.x:.3f}, "
+        f"{limited.target.y:.3f}) by the free-leg limits"
+    )
+
+
+def retarget(
+    rules: LandingRules, book: LandingBook, step: Step, requested: Pose2D | None, t_now: float, report: Report
+) -> tuple[Step, LandingBook]:
+    """The step in progress aimed at its commanded landing (new if ``requested``) plus its
+    adjustment, clamped to the landing region and held back by the free-leg limits (Sec. 6)."""
+    key = rules.key(step.t_begin)
+    if requested is not None:
+        book = book.with_commanded(key, requested)
+    commanded = book.commanded_landing(key) or step.target
+    if requested is None and book.offset(key) is None:
+        return step, book
+    pose, message = rules.clamp(shifted(commanded, book.offset(key)), step.support, step.swing_side)
+    if message is not None:
+        book = report_once(book, key, EventKind.CLAMPED, message, report)
+        book = held_offset(book, key, commanded, pose)
+    new, limited = step.with_target(pose, t_now, rules.limits, rules.resolution)
+    if limited:
+        book = report_once(
+            book,
+            key,
+            EventKind.LIMITED,
+            f"{step.swing_side.value} landing held back by the free-leg limits at "
+            f"({new.target.x:.3f}, {new.target.y:.3f}, {new.target.yaw:.3f})",
+            report,
+        )
+    return new, book

@@ -1,0 +1,378 @@
+"""One generation cycle, paper Fig. 3: ``(state, inputs) -> (segment, new state)``.
+
+:func:`generate` is Fig. 3 (a)-(i) from one start; :func:`cycle` adds the foot
+placement adjustment of Sec. 7, generating again from the same start with a landing
+moved (nothing of the start state changes, so a discarded attempt leaves no trace);
+:func:`continuation` continues the last plan when a generation fails or is late.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from shortcycle.events import EventKind, GeneratorEvent
+from shortcycle.exceptions import GenerationError, InputError
+from shortcycle.footsteps.step import Step
+from shortcycle.generation.adjustment import LandingShift, placement_adjustment
+from shortcycle.generation.design import (
+    body_references,
+    commit,
+    design,
+    posture_references,
+    retire,
+    take_commands,
+)
+from shortcycle.generation.segment import CoMState, Segment, build_segment
+from shortcycle.generation.setup import GeneratorSetup
+from shortcycle.generation.state import CycleInputs, CycleReferences, GeneratorState
+from shortcycle.generation.whole_body_stage import WholeBodyResult
+from shortcycle.preview.controller import PreviewResult
+from shortcycle.preview.model import cart_table_matrices
+from shortcycle.references.feet import FeetReference, feet_reference, phase_labels
+from shortcycle.references.zmp import zmp_reference
+
+Array = NDArray[np.float64]
+
+#: The sections of Fig. 3 timed by :class:`Stopwatch`.
+SECTIONS = ("a", "b", "cd", "e", "f", "g", "h", "i")
+#: Foot placement adjustments tried within one cycle before the segment is kept.
+MAX_ADJUSTMENTS = 3
+
+
+class Stopwatch:
+    """Wall time of the sections of one cycle [ms]."""
+
+    def __init__(self) -> None:
+        self.laps: dict[str, float] = {}
+        self._last = time.perf_counter()
+
+    def __call__(self, name: str) -> None:
+        now = time.perf_counter()
+        self.laps[name] = 1e3 * (now - self._last)
+        self._last = now
+
+
+@dataclass(frozen=True)
+class Attempt:
+    """One generation from a start state.
+
+    Attributes:
+        segment: The next 20 ms.
+        state: The state after it.
+        zmp_errors: Generated multibody ZMP minus target over the emitted samples and the
+            next few [m], shape (m, 2), or None without the whole-body model.
+        model_error_now: The multibody minus cart-table ZMP of this attempt [m], or None.
+        laps: Wall time of each section [ms].
+    """
+
+    segment: Segment
+    state: GeneratorState
+    zmp_errors: Array | None
+    model_error_now: Array | None
+    laps: dict[str, float]
+
+
+@dataclass(frozen=True)
+class CycleResult:
+    """The outcome of :func:`cycle`.
+
+    Attributes:
+        segment: The next 20 ms of pattern.
+        state: The state after it.
+        attempts: Generations run (1 + the adjustments tried).
+        laps: Wall time of each section summed over the attempts [ms].
+    """
+
+    segment: Segment
+    state: GeneratorState
+    attempts: int
+    laps: dict[str, float]
+
+
+def generate(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> Attempt:
+    """Fig. 3 (a)-(i): the next 20 ms from ``state``."""
+    p, g = setup.params.preview, setup.params.gait
+    lap, events = Stopwatch(), list[GeneratorEvent]()
+    t0 = state.t
+
+    def report(kind: EventKind, message: str) -> None:
+        events.append(GeneratorEvent(t0, kind, message))
+
+    # (a) commands
+    state = take_commands(setup, retire(setup, state, t0), inputs.commands, report)
+    lap("a")
+    # (b) timeline, ZMP, feet and posture references
+    planned = design(setup, state)
+    state, references = planned.state, planned.references
+    body = None if setup.stage is None else body_references(setup, state, references.t, references.items)
+    lap("b")
+    # (c)(d) start state from the whole body at the connection time
+    start = None
+    com, zh = state.com, state.com_height
+    if setup.stage is not None and body is not None and state.stage is not None:
+        start = setup.stage.start_state(state.stage, body[0])
+        com, zh = CoMState(q=start.com.q, u_prev=state.com.u_prev), start.zh
+    lap("cd")
+    # (e) preview control for s + tp2, on the reference less the last model error
+    main = setup.main.run(zh, com.q, com.u_prev, _main_reference(references.zmp_ref, state))
+    lap("e")
+    # (f)-(i) multibody ZMP, correction, corrected torso, final ZMP
+    whole = None
+    if setup.stage is not None and body is not None and start is not None and state.stage is not None:
+        whole = setup.stage.run(state.stage, start, body[0], references.zmp_ref, main, lap)
+        if whole.clamped:
+            report(EventKind.UNREACHABLE, "a leg pose was out of reach or at a joint limit; clamped")
+    n = setup.n_segment
+    segment = _segment(setup, state, references, main, whole, None if body is None else body[1], zh)
+    state = commit(setup, state, planned, t0 + g.cycle - 0.5 * p.dt, report)
+    state = replace(
+        state,
+        t=round((t0 + g.cycle) / p.dt) * p.dt,
+        cycles=state.cycles + 1,
+        com=CoMState(q=main.q[n].copy(), u_prev=main.u[n - 1].copy()),
+        com_height=zh,
+        stage=state.stage if whole is None else whole.state,
+        references=references,
+        events=(*state.events, *events),
+    )
+    errors = None
+    if whole is not None:
+        ahead = whole.zmp_ahead - references.zmp_ref[n : n + whole.zmp_ahead.shape[0]]
+        errors = np.vstack([segment.zmp_gen - segment.zmp_ref, ahead])  # type: ignore[operator]
+    return Attempt(segment, state, errors, None if whole is None else whole.model_error_now, lap.laps)
+
+
+def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> CycleResult:
+    """One cycle: :func:`generate`, then, with foot placement adjustment on (Sec. 7), while
+    the ZMP error leaves ptor, a landing moved (eqs. 16-20) and the cycle generated again
+    from the same start, up to :data:`MAX_ADJUSTMENTS` times.
+
+    Raises:
+        GenerationError: The pattern is not finite; ``state`` stays as it was.
+    """
+    attempt = generate(setup, state, inputs)
+    attempts = [attempt]
+    shifts: list[LandingShift] = []
+    if setup.stage is not None and setup.params.landing.adjust:
+        for _ in range(MAX_ADJUSTMENTS):
+            shift = _adjustment(setup, attempt, inputs)
+            if shift is None:
+                break
+            shifts.append(shift)
+            attempt = generate(setup, _retry_state(setup, state, attempt, shift), inputs)
+            attempts.append(attempt)
+    if not attempt.segment.is_finite():
+        raise GenerationError(f"the pattern generated at t = {state.t:.2f} s is not finite")
+    new = attempt.state
+    if shifts:
+        event = GeneratorEvent(
+            state.t, EventKind.ADJUSTED, _adjusted_message(setup, attempts[0], attempt, shifts)
+        )
+        new = replace(new, events=(*new.events, event))
+    laps = {name: sum(a.laps.get(name, 0.0) for a in attempts) for name in SECTIONS}
+    return CycleResult(attempt.segment, new, len(attempts), laps)
+
+
+def _adjustment(setup: GeneratorSetup, attempt: Attempt, inputs: CycleInputs) -> LandingShift | None:
+    """The landing shift the ZMP error of ``attempt`` asks for, eqs. (16)-(20).
+
+    The paper checks the next sample; here the emitted samples and the next few of the
+    generated motion are checked (a sudden change of the swing shows in the multibody
+    ZMP one or two samples later).
+
+    Beyond the paper, with ``inputs.com_deviation`` (the CoM displacement and velocity of
+    the robot tipping about a sole edge, measured by the IMU), the ZMP change that preview
+    control would make for that start-state change (:meth:`PreviewController.state_response`)
+    is added to the error: the generation starts from the planned state, but the landing is
+    chosen for the state the robot is really in (see the README).
+    """
+    if attempt.zmp_errors is None:
+        return None
+    p = setup.params
+    errors = attempt.zmp_errors
+    zh = attempt.state.com_height
+    deviation = inputs.com_deviation
+    if deviation is not None and np.all(np.isfinite(deviation)):
+        errors = errors + setup.main.state_response(zh, deviation, errors.shape[0])
+    gains = setup.main.gains(zh)
+    _, B, C = cart_table_matrices(p.preview.dt, gains.zh, p.preview.gravity)
+    steps = tuple(i for i in attempt.state.committed if isinstance(i, Step))
+    return placement_adjustment(
+        errors,
+        p.landing.zmp_tolerance,
+        steps,
+        float(attempt.segment.t[0]),
+        p.gait.cycle,
+        p.preview.dt,
+        gains.Gp,
+        float((C @ B)[0, 0]),
+    )
+
+
+def _retry_state(
+    setup: GeneratorSetup, state: GeneratorState, attempt: Attempt, shift: LandingShift
+) -> GeneratorState:
+    """The start of the cycle generated again: ``state`` with the attempt's landing offsets
+    plus ``shift``, and the model error of the attempt's own motion (the one kept from the
+    last cycle belongs to the swing before the change)."""
+    book = state.book.with_offsets(attempt.state.book.offsets)
+    book = book.added_offset(setup.key(shift.t_begin), float(shift.shift[0]), float(shift.shift[1]))
+    stage = state.stage
+    if stage is not None and attempt.model_error_now is not None:
+        stage = replace(stage, model_error=attempt.model_error_now)
+    return replace(state, book=book, stage=stage)
+
+
+def _landing(setup: GeneratorSetup, attempt: Attempt, key: int) -> Step | None:
+    """The step of ``key`` in the timeline of ``attempt``, or None."""
+    references = attempt.state.references
+    items = () if references is None else references.items
+    for item in items:
+        if isinstance(item, Step) and setup.key(item.t_begin) == key:
+            return item
+    return None
+
+
+def _adjusted_message(
+    setup: GeneratorSetup, first: Attempt, last: Attempt, shifts: list[LandingShift]
+) -> str:
+    """What the adjustment of one cycle took: for each step moved, its landing before and
+    after (the landing region and the free-leg limits may take less than was asked)."""
+    size = max(s.error for s in shifts)
+    parts = []
+    for key in dict.fromkeys(setup.key(s.t_begin) for s in shifts):
+        before, after = _landing(setup, first, key), _landing(setup, last, key)
+        if before is None or after is None:
+            continue
+        dx, dy = after.target.x - before.target.x, after.target.y - before.target.y
+        parts.append(
+            f"{after.swing_side.value} landing moved by ({1e3 * dx:.1f}, {1e3 * dy:.1f}) mm "
+            f"to ({after.target.x:.3f}, {after.target.y:.3f})"
+        )
+    taken = "; ".join(parts) if parts else "no landing could move"
+    return f"ZMP error {1e3 * size:.1f} mm: {taken} ({len(shifts)} tries)"
+
+
+def _main_reference(zmp_ref: Array, state: GeneratorState) -> Array:
+    """The main pass's ZMP reference: the target less the last cycle's model error."""
+    if state.stage is None or state.stage.model_error is None:
+        return zmp_ref
+    d = state.stage.model_error
+    reference = zmp_ref.copy()
+    reference[: d.shape[0]] -= d
+    return reference
+
+
+def _segment(
+    setup: GeneratorSetup,
+    state: GeneratorState,
+    references: CycleReferences,
+    main: PreviewResult,
+    whole: WholeBodyResult | None,
+    feet_refs: FeetReference | None,
+    zh: float,
+) -> Segment:
+    """The emitted samples of a generated cycle."""
+    n = setup.n_segment
+    t = references.t[:n]
+    feet = feet_refs or feet_reference(references.items, state.feet, t, setup.params.gait.step_height)
+    rpy, upper = posture_references(state, t, feet.pose[:n])
+    zeros = np.zeros(n)
+    return build_segment(
+        t=t,
+        phase=tuple(phase_labels(references.items, t)),
+        feet=feet.pose,
+        feet_velocity=feet.velocity,
+        torso_rpy=rpy,
+        upper_joints=upper,
+        com=np.column_stack([main.q[:n, 0, :], np.full(n, zh)]) if whole is None else whole.com,
+        com_velocity=np.column_stack([main.q[:n, 1, :], zeros]),
+        com_acceleration=np.column_stack([main.q[:n, 2, :], zeros]),
+        zmp_ref=references.zmp_ref,
+        zmp_cart=main.p,
+        jerk=main.u,
+        q=None if whole is None else whole.q,
+        zmp_gen=None if whole is None else whole.zmp_gen,
+        zmp_main=None if whole is None else whole.zmp_main,
+        correction=None if whole is None else whole.correction,
+    )
+
+
+def continuation(setup: GeneratorSetup, state: GeneratorState) -> tuple[Segment, GeneratorState]:
+    """The next cycle from the last cycle's plan, for when a generation fails or is late:
+    its torso over the 0.72 s ahead, the feet and upper body as designed then, the legs by
+    IK; the multibody ZMP is not recomputed (the reference stands in for it).
+
+    Raises:
+        GenerationError: There is no plan to continue.
+    """
+    references = state.references
+    if setup.stage is None or state.stage is None or state.stage.plan is None or references is None:
+        raise GenerationError("no previous plan to continue")
+    p, g = setup.params.preview, setup.params.gait
+    n, t0 = setup.n_segment, state.t
+    t: Array = np.asarray(t0 + p.dt * np.arange(n + 1), dtype=np.float64)
+    body, feet = body_references(setup, state, t, references.items)
+    q, stage = setup.stage.continued(state.stage, body, t0, float(references.t[0]))
+    zmp = zmp_reference(references.items, t)
+    zeros = np.zeros((n, 3))
+    assert setup.stage is not None
+    segment = build_segment(
+        t=t[:n],
+        phase=tuple(phase_labels(references.items, t[:n])),
+        feet=feet.pose,
+        feet_velocity=feet.velocity,
+        torso_rpy=body.rpy,
+        upper_joints=body.upper,
+        com=np.array([setup.stage.body.com(qk) for qk in q[:n]]),
+        com_velocity=zeros,
+        com_acceleration=zeros,
+        zmp_ref=zmp,
+        zmp_cart=zmp,
+        jerk=zeros[:, :2],
+        q=q,
+        zmp_gen=zmp,
+        zmp_main=zmp,
+        correction=zeros[:, :2],
+    )
+    state = retire(setup, state, t0 + g.cycle)
+    event = GeneratorEvent(
+        t0, EventKind.CONTINUED, "generation failed or was late: the previous plan goes on"
+    )
+    return segment, replace(
+        state,
+        t=round((t0 + g.cycle) / p.dt) * p.dt,
+        cycles=state.cycles + 1,
+        stage=stage,
+        events=(*state.events, event),
+    )
+
+
+def shift_torso(
+    setup: GeneratorSetup, state: GeneratorState, delta_xy: Array, velocity_xy: Array | None = None
+) -> GeneratorState:
+    """``state`` with the start of the next cycle shifted by the sensor-feedback torso
+    correction predicted at the connection time (eq. 15): ``delta_xy`` [m] (method 1),
+    and ``velocity_xy`` [m/s] (method 2), world frame, each shape (2,)."""
+    if setup.stage is None or state.stage is None:
+        raise InputError("torso correction", "needs the whole-body model")
+    delta = _vector2("delta_xy", delta_xy)
+    velocity = np.zeros(2) if velocity_xy is None else _vector2("velocity_xy", velocity_xy)
+    return replace(state, stage=setup.stage.shifted(state.stage, delta, velocity))
+
+
+def _vector2(name: str, value: object) -> Array:
+    """``value`` as a finite (x, y) array, or an :class:`InputError` naming ``name``."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(name, f"must be two numbers (x, y), got {value!r}") from exc
+    if a.shape != (2,):
+        raise InputError(name, f"must have shape (2,), got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(name, f"must be finite, got {a.tolist()}")
+    return a

@@ -1,0 +1,101 @@
+"""What a generator is built from and never changes: parameters, robot, gain table,
+preview controllers, whole-body model; and the state a walk starts from."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from shortcycle.exceptions import InputError
+from shortcycle.footsteps.footstep import Pose2D, Side
+from shortcycle.footsteps.landing_book import LandingBook
+from shortcycle.footsteps.landings import LandingRules
+from shortcycle.generation.segment import CoMState
+from shortcycle.generation.state import GeneratorState
+from shortcycle.generation.upper_layer import UpperLayer
+from shortcycle.generation.whole_body_stage import WholeBodyStage
+from shortcycle.parameters import Parameters
+from shortcycle.preview.controller import PreviewController
+from shortcycle.preview.table import GainTable
+from shortcycle.references.posture import PostureReference
+from shortcycle.robot.description import RobotDescription
+from shortcycle.robot.model import RobotModel
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class GeneratorSetup:
+    """The immutable parts of a generator, shared by every state and every fork.
+
+    Attributes:
+        params: Generator parameters.
+        robot: Robot description.
+        table: Preview gain table.
+        main: The main preview pass (s + tp2 generated, tp1 previewed).
+        rules: Landing region, free-leg limits, step keys.
+        model: The robot's pinocchio model, or None without the whole-body model.
+        stage: The whole-body stage (c)(d), (f)-(i), or None.
+        n_segment: Samples emitted per cycle, s / T.
+        n_generate: Samples generated per cycle, (s + tp2) / T.
+        t_samples: Sample offsets of the references from the cycle start [s], (K + N,).
+    """
+
+    params: Parameters
+    robot: RobotDescription
+    table: GainTable
+    main: PreviewController
+    rules: LandingRules
+    model: RobotModel | None
+    stage: WholeBodyStage | None
+    n_segment: int
+    n_generate: int
+    t_samples: Array
+
+    def key(self, t_begin: float) -> int:
+        """The key of the step that begins at ``t_begin`` [s] in the landing book."""
+        return self.rules.key(t_begin)
+
+
+def check_feet(feet: dict[Side, Pose2D]) -> None:
+    """Refuse initial sole poses that are missing or not finite."""
+    for side in Side:
+        pose = feet.get(side)
+        if not isinstance(pose, Pose2D):
+            raise InputError(f"feet[{side.value}]", f"must be a Pose2D, got {pose!r}")
+        if not all(math.isfinite(v) for v in (pose.x, pose.y, pose.yaw)):
+            raise InputError(f"feet[{side.value}]", f"must be finite, got {pose}")
+
+
+def first_state(setup: GeneratorSetup, feet: dict[Side, Pose2D]) -> GeneratorState:
+    """The robot standing on ``feet`` (world frame) at t = 0, at rest with its CoM above the
+    middle of the feet."""
+    from shortcycle.generation.design import body_references
+
+    check_feet(feet)
+    g = setup.params.gait
+    mid = feet[Side.LEFT].midpoint(feet[Side.RIGHT])
+    state = GeneratorState(
+        t=0.0,
+        cycles=0,
+        committed=(),
+        left=feet[Side.LEFT],
+        right=feet[Side.RIGHT],
+        com=CoMState.at_rest(mid.x, mid.y),
+        com_height=g.com_height,
+        posture=PostureReference.hold(np.concatenate([[0.0, 0.0], setup.robot.nominal_upper_body()])),
+        upper=UpperLayer(g),
+        book=LandingBook(),
+        stage=None,
+        references=None,
+    )
+    if setup.stage is None:
+        return state
+    refs, _ = body_references(setup, state, np.zeros(1), ())
+    stage, com = setup.stage.initial_state(refs, np.array([mid.x, mid.y]))
+    return replace(
+        state, stage=stage, com=CoMState.at_rest(float(com[0]), float(com[1])), com_height=float(com[2])
+    )

@@ -1,0 +1,100 @@
+"""The generator's state and the inputs of one cycle: values that can be copied, pickled
+and sent to another process.
+
+One cycle is ``(GeneratorState, CycleInputs) -> (Segment, GeneratorState)``
+(:func:`shortcycle.generation.cycle.cycle`); nothing of a state changes after it is made,
+so an attempt that is discarded leaves no trace.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from shortcycle.events import GeneratorEvent
+from shortcycle.footsteps.commands import Command
+from shortcycle.footsteps.footstep import Pose2D, Side
+from shortcycle.footsteps.landing_book import LandingBook
+from shortcycle.generation.segment import CoMState
+from shortcycle.generation.upper_layer import UpperLayer
+from shortcycle.generation.whole_body_stage import StageState, frozen
+from shortcycle.references.posture import PostureReference
+from shortcycle.references.timeline import Item
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class CycleReferences:
+    """References designed in step (b) of one cycle.
+
+    Attributes:
+        t: Sample times of the generated interval s + tp2 [s], shape (K + 1,).
+        items: The timeline.
+        zmp_ref: ZMP reference over s + tp1 + tp2 [m], shape (K + N, 2).
+    """
+
+    t: Array
+    items: tuple[Item, ...]
+    zmp_ref: Array
+
+    def __post_init__(self) -> None:
+        frozen(self.t)
+        frozen(self.zmp_ref)
+
+
+@dataclass(frozen=True)
+class GeneratorState:
+    """Everything one cycle hands to the next.
+
+    Attributes:
+        t: Start time of the next cycle, the connection time [s].
+        cycles: Cycles generated so far.
+        committed: Timeline items that have begun (their timing is fixed), in order.
+        left, right: Sole poses before the first committed item, world frame.
+        com: Cart-table CoM state at ``t`` (and the jerk of the sample before).
+        com_height: CoM height zh of the last cycle [m].
+        posture: Torso orientation and upper-body references.
+        upper: Walking commands in force.
+        book: Commanded landings, adjustment offsets and notes per step.
+        stage: The whole-body stage's state, or None without the whole-body model.
+        references: The last cycle's references (continuation needs them), or None.
+        events: Everything reported so far, in order.
+    """
+
+    t: float
+    cycles: int
+    committed: tuple[Item, ...]
+    left: Pose2D
+    right: Pose2D
+    com: CoMState
+    com_height: float
+    posture: PostureReference
+    upper: UpperLayer
+    book: LandingBook
+    stage: StageState | None
+    references: CycleReferences | None
+    events: tuple[GeneratorEvent, ...] = ()
+
+    @property
+    def feet(self) -> dict[Side, Pose2D]:
+        """Sole poses before the first committed item, by side (a new dict)."""
+        return {Side.LEFT: self.left, Side.RIGHT: self.right}
+
+
+@dataclass(frozen=True)
+class CycleInputs:
+    """What enters one cycle from outside.
+
+    Attributes:
+        commands: Validated commands sent since the last cycle, in order.
+        com_deviation: Measured CoM deviation from the plan predicted at the connection,
+            [position m; velocity m/s; acceleration m/s²] x (x, y), world frame, or None:
+            the tipping the closed loop measured (:mod:`shortcycle.feedback.tilt`), used by
+            the foot placement adjustment only.
+    """
+
+    commands: tuple[Command, ...] = ()
+    com_deviation: Array | None = None
