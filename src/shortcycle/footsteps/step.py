@@ -12,18 +12,34 @@ start duration when the step starts a walk from standing.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from shortcycle.footsteps.footstep import Pose2D, Side, wrap_angle
 from shortcycle.parameters import LandingParameters
-from shortcycle.swing.limits import SwingLimits, step_towards, within_limits
+from shortcycle.swing.limits import (
+    SwingLimits,
+    bisect_fraction,
+    largest_fraction,
+    mean_velocity_bounds,
+    support_frame,
+    within_limits,
+)
 from shortcycle.swing.trajectory import SwingPlan
 
-#: Upper bound on the retreats towards the previous target (2 m at 2.5 mm).
-MAX_RETREATS = 1000
+Array = NDArray[np.float64]
+
+#: How the landing is searched along its segment: the exact boundary of the limits
+#: ("closed-form", checked by one evaluation of the limits, bisection if that check fails) or
+#: bisection down to the resolution ("bisection").
+Search = Literal["closed-form", "bisection"]
+
+#: Relative slack of the limits (that of :func:`~shortcycle.swing.limits.within_limits`).
+LIMIT_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -129,59 +145,234 @@ class Step:
         t_now: float,
         limits: SwingLimits | None = None,
         retreat: NDArray[np.float64] | None = None,
+        search: Search = "closed-form",
     ) -> tuple[Step, bool]:
+        """This step with a new landing, replanned at ``t_now`` [s] (spec Sec. 5).
+
+        See :meth:`retarget`, of which this is the step and the ``limited`` flag; ``retreat`` is
+        its ``resolution``.
+
+        Returns:
+            The step and True if the limits moved the target.
+        """
+        result = self.retarget(target, t_now, limits, retreat, search)
+        return result.step, result.limited
+
+    def retarget(
+        self,
+        target: Pose2D,
+        t_now: float,
+        limits: SwingLimits | None = None,
+        resolution: NDArray[np.float64] | None = None,
+        search: Search = "closed-form",
+    ) -> LimitSearch:
         """This step with a new landing, replanned at ``t_now`` [s] (spec Sec. 5).
 
         Before ``ts`` the pre-swing cubic is redesigned; between ``ts`` and
         ``te`` a cubic from the current position and velocity is planned. After
         ``te`` the landing cannot change and this step is returned unchanged.
 
-        With ``limits``, a target whose cubic would exceed them moves towards
-        the current (feasible) target by ``retreat`` (x, y [m], yaw [rad]) per
-        try until the cubic is within the limits; the current target always
-        is, being the same cubic.
-
-        Returns:
-            The step and True if the limits moved the target.
+        With ``limits``, a target whose cubic would exceed them is moved back
+        along the segment to the current target (feasible, being the same cubic)
+        to the farthest point whose cubic is within the limits: exactly with
+        ``search="closed-form"``, to within ``resolution`` (x, y [m], yaw [rad];
+        default ``LandingParameters().retreat_step``) with ``"bisection"``.
         """
         if t_now >= self.te:
-            return self, False
+            return LimitSearch(self, False, 0.0, 0)
         wanted = pose_vector(unwrap_target(self.swing_start, target))
         previous = pose_vector(self.target)
-        step = retreat if retreat is not None else np.array(LandingParameters().retreat_step)
-        candidate = wanted
-        for tries in range(MAX_RETREATS):
-            if np.abs(candidate - previous).max() < 1e-12:
-                return self, tries > 0  # back at the current plan
-            if t_now <= self.ts:
-                plan = SwingPlan.pre_swing(self.ts, self.te, pose_vector(self.swing_start), candidate)
-            else:
-                plan = self.plan.replanned(t_now, candidate)
-            if limits is None or within_limits(plan.cubic, self.support.yaw, limits):
-                new = Pose2D(float(candidate[0]), float(candidate[1]), float(candidate[2]))
-                return replace(self, target=new, plan=plan), tries > 0
-            candidate = step_towards(candidate, previous, step)
-        return self, True
+        if np.abs(wanted - previous).max() < 1e-12:
+            return LimitSearch(self, False, 1.0, 0)
+        if t_now <= self.ts:
+            start = pose_vector(self.swing_start)
+
+            def build(candidate: Array) -> SwingPlan:
+                return SwingPlan.pre_swing(self.ts, self.te, start, candidate)
+
+            p0, v0, duration = start, np.zeros(3), self.te - self.ts
+        else:
+
+            def build(candidate: Array) -> SwingPlan:
+                return self.plan.replanned(t_now, candidate)
+
+            at = np.array([t_now])
+            p0, v0 = self.plan.position(at)[0], self.plan.velocity(at)[0]
+            duration = self.plan.cubic.t1 - t_now
+        if limits is None:
+            plan = build(wanted)
+            return LimitSearch(replace(self, target=_pose(wanted), plan=plan), False, 1.0, 0)
+        found = search_segment(
+            previous,
+            wanted,
+            build,
+            self.support.yaw,
+            limits,
+            _resolution(resolution),
+            search,
+            (p0, v0, duration),
+        )
+        if found.plan is None:
+            return LimitSearch(self, True, 0.0, found.evaluations)
+        step = replace(self, target=_pose(found.target), plan=found.plan)
+        return LimitSearch(step, found.fraction < 1.0, found.fraction, found.evaluations)
 
 
-def limit_design(step: Step, limits: SwingLimits, retreat: NDArray[np.float64]) -> tuple[Step, bool]:
-    """A step designed before its swing, its landing drawn towards the swing start (no horizontal
-    motion, always feasible) by ``retreat`` per try until the pre-swing cubic respects ``limits``.
+@dataclass(frozen=True)
+class LimitSearch:
+    """A step whose landing was searched under the free-leg limits.
+
+    Attributes:
+        step: The step with the landing found.
+        limited: True if the limits moved the landing away from the one wanted.
+        fraction: Where the landing lies on the segment from the previous (feasible) landing, 0,
+            to the wanted one, 1.
+        evaluations: Limit checks the search made (each builds a cubic and compares its peaks).
+    """
+
+    step: Step
+    limited: bool
+    fraction: float
+    evaluations: int
+
+
+@dataclass(frozen=True)
+class SegmentSearch:
+    """The farthest point of a segment whose plan is within the limits.
+
+    Attributes:
+        fraction: Its fraction of the segment (0 the feasible end, 1 the wanted end).
+        target: The landing there (x, y, yaw).
+        plan: Its plan; None at fraction 0, where the plan is the one the search started from.
+        evaluations: Limit checks made.
+    """
+
+    fraction: float
+    target: Array
+    plan: SwingPlan | None
+    evaluations: int
+
+
+def search_segment(
+    feasible: Array,
+    wanted: Array,
+    build: Callable[[Array], SwingPlan],
+    support_yaw: float,
+    limits: SwingLimits,
+    resolution: Array,
+    search: Search = "closed-form",
+    cubic: tuple[Array, Array, float] | None = None,
+) -> SegmentSearch:
+    """The farthest landing on the segment from ``feasible`` to ``wanted`` whose plan
+    (``build(landing)``) is within ``limits`` in the frame of the support foot.
+
+    The plan's cubic is affine in its landing, so its velocity and acceleration at each time are
+    affine in the fraction ``s`` along the segment and each limit holds on an interval of ``s``
+    around the feasible end: the feasible fractions are one interval [0, s*].
+
+    * ``"closed-form"``: ``s*`` from :func:`~shortcycle.swing.limits.mean_velocity_bounds` for the
+      cubic ``cubic = (start position, start velocity, duration)`` that ``build`` makes (from
+      that state to the landing at rest), checked by one evaluation of the limits; if the check
+      fails (it should not), bisection.
+    * ``"bisection"``: bisection on ``s`` until its step moves no component by more than
+      ``resolution`` (x, y [m], yaw [rad]), i.e. ``1 + ceil(log2(max |wanted - feasible| /
+      resolution))`` evaluations; the result is feasible and within one resolution of ``s*``.
+    """
+    delta = wanted - feasible
+    moving = np.abs(delta) > 0.0
+    s_resolution = float(np.min(resolution[moving] / np.abs(delta[moving]))) if moving.any() else 1.0
+    plans: dict[float, SwingPlan] = {}
+
+    def check(s: float) -> bool:
+        plan = build(feasible + s * delta if s < 1.0 else wanted)
+        plans[s] = plan
+        return within_limits(plan.cubic, support_yaw, limits, LIMIT_TOLERANCE)
+
+    evaluations = 0
+    s: float | None = None
+    if search == "closed-form":
+        if cubic is None:
+            raise ValueError("the closed-form search needs the cubic's start state and duration")
+        p0, v0, duration = cubic
+        v0_support = support_frame(v0, support_yaw)
+        w_feasible = support_frame((feasible - p0) / duration, support_yaw)
+        w_wanted = support_frame((wanted - p0) / duration, support_yaw)
+        # the wanted landing is taken if it is within the limits' slack; else the exact boundary
+        lo, hi = mean_velocity_bounds(v0_support, duration, limits, 1.0 + 0.5 * LIMIT_TOLERANCE)
+        if largest_fraction(w_feasible, w_wanted, lo, hi) >= 1.0:
+            s_star = 1.0
+        else:
+            lo, hi = mean_velocity_bounds(v0_support, duration, limits)
+            s_star = largest_fraction(w_feasible, w_wanted, lo, hi)
+        if s_star <= 0.0:
+            return SegmentSearch(0.0, feasible, None, 0)
+        evaluations = 1
+        if check(s_star):
+            s = s_star
+    if s is None:
+        s, more = bisect_fraction(check, s_resolution)
+        evaluations += more
+    if s <= 0.0:
+        return SegmentSearch(0.0, feasible, None, evaluations)
+    target = feasible + s * delta if s < 1.0 else wanted
+    return SegmentSearch(s, target, plans[s], evaluations)
+
+
+def limit_design(
+    step: Step, limits: SwingLimits, retreat: NDArray[np.float64], search: Search = "closed-form"
+) -> tuple[Step, bool]:
+    """A step designed before its swing, its landing drawn back towards the swing start until
+    the pre-swing cubic respects ``limits`` (see :func:`search_design`; ``retreat`` is its
+    ``resolution``).
 
     Returns:
         The step and True if its landing had to move.
     """
-    if within_limits(step.plan.cubic, step.support.yaw, limits):
-        return step, False
+    result = search_design(step, limits, retreat, search)
+    return result.step, result.limited
+
+
+def search_design(
+    step: Step, limits: SwingLimits, resolution: NDArray[np.float64], search: Search = "closed-form"
+) -> LimitSearch:
+    """A step designed before its swing, its landing moved, if its pre-swing cubic exceeds
+    ``limits``, to the farthest point of the segment from the swing start (no horizontal motion,
+    always feasible) to the landing whose cubic respects them (:func:`search_segment`)."""
     start = pose_vector(step.swing_start)
-    candidate = pose_vector(step.target)
-    for _ in range(MAX_RETREATS):
-        candidate = step_towards(candidate, start, retreat)
-        plan = SwingPlan.pre_swing(step.ts, step.te, start, candidate)
-        if within_limits(plan.cubic, step.support.yaw, limits) or np.abs(candidate - start).max() < 1e-12:
-            target = Pose2D(float(candidate[0]), float(candidate[1]), float(candidate[2]))
-            return replace(step, target=target, plan=plan), True
-    return step, True
+    wanted = pose_vector(step.target)
+    if np.abs(wanted - start).max() < 1e-12:
+        return LimitSearch(step, False, 1.0, 0)
+
+    def build(candidate: Array) -> SwingPlan:
+        if candidate is wanted:
+            return step.plan
+        return SwingPlan.pre_swing(step.ts, step.te, start, candidate)
+
+    found = search_segment(
+        start,
+        wanted,
+        build,
+        step.support.yaw,
+        limits,
+        _resolution(resolution),
+        search,
+        (start, np.zeros(3), step.te - step.ts),
+    )
+    if found.fraction >= 1.0:
+        return LimitSearch(step, False, 1.0, found.evaluations)
+    plan = found.plan if found.plan is not None else SwingPlan.pre_swing(step.ts, step.te, start, start)
+    limited = replace(step, target=_pose(found.target), plan=plan)
+    return LimitSearch(limited, True, found.fraction, found.evaluations)
+
+
+def _resolution(resolution: NDArray[np.float64] | None) -> Array:
+    if resolution is None:
+        return np.array(LandingParameters().retreat_step, dtype=float)
+    return np.asarray(resolution, dtype=float)
+
+
+def _pose(vector: Array) -> Pose2D:
+    return Pose2D(float(vector[0]), float(vector[1]), float(vector[2]))
 
 
 def pose_vector(pose: Pose2D) -> np.ndarray:
