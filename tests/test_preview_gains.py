@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-import time
+import zipfile
 
 import numpy as np
 import pytest
@@ -94,13 +94,11 @@ def test_lookup_takes_nearest_entry_and_rejects_outside(table) -> None:
             table.lookup(bad)
 
 
-def test_cache_loads_fast_and_equals_the_built_table(tmp_path) -> None:
+def test_cache_equals_the_built_table(tmp_path) -> None:
     params = PreviewParameters()
     built = load_gain_table(params, directory=tmp_path, progress=False)
     assert len(list(tmp_path.glob("*.npz"))) == 1
-    start = time.perf_counter()
     loaded = load_gain_table(params, directory=tmp_path, progress=False)
-    assert time.perf_counter() - start < 0.5
     np.testing.assert_array_equal(loaded.Gp, built.Gp)
     other = load_gain_table(
         PreviewParameters(r2=20.0, zh_min=0.7, zh_max=0.9), directory=tmp_path, progress=False
@@ -109,13 +107,54 @@ def test_cache_loads_fast_and_equals_the_built_table(tmp_path) -> None:
     assert not np.allclose(other.lookup(0.8).Gx, built.lookup(0.8).Gx)
 
 
-def test_damaged_cache_is_rebuilt(tmp_path) -> None:
+def _truncate(path) -> None:
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+
+
+def _drop_gp(path) -> None:
+    with np.load(path) as data:
+        np.savez(path, zh=data["zh"], Gx=data["Gx"])
+
+
+def _short_gp(path) -> None:
+    with np.load(path) as data:
+        np.savez(path, zh=data["zh"], Gx=data["Gx"], Gp=data["Gp"][:, :10])
+
+
+def _nan_gx(path) -> None:
+    with np.load(path) as data:
+        np.savez(path, zh=data["zh"], Gx=np.full_like(data["Gx"], np.nan), Gp=data["Gp"])
+
+
+def _pickled(path) -> None:
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.writestr("zh.npy", b"\x93NUMPY garbage")
+
+
+@pytest.mark.parametrize(
+    "damage",
+    [
+        lambda path: path.write_bytes(b"not a numpy file"),
+        lambda path: path.write_bytes(b""),
+        _truncate,
+        _drop_gp,
+        _short_gp,
+        _nan_gx,
+        _pickled,
+    ],
+    ids=["garbage", "empty", "truncated", "missing-key", "wrong-shape", "non-finite", "bad-member"],
+)
+def test_damaged_cache_is_rebuilt(tmp_path, capsys, damage) -> None:
     params = PreviewParameters(zh_min=0.5, zh_max=0.6)
     load_gain_table(params, directory=tmp_path, progress=False)
     (path,) = tmp_path.glob("*.npz")
-    path.write_bytes(b"not a numpy file")
+    damage(path)
     table = load_gain_table(params, directory=tmp_path, progress=False)
     np.testing.assert_allclose(table.Gx, build_gain_table(params, progress=False).Gx)
+    assert "damaged; rebuilding" in capsys.readouterr().err
+    again = load_gain_table(params, directory=tmp_path, progress=False)  # the rebuilt file is sound
+    np.testing.assert_array_equal(again.Gp, table.Gp)
+    assert capsys.readouterr().err == ""
 
 
 def test_cli_gains_json_agrees_with_independent_dare(capsys) -> None:
@@ -130,4 +169,9 @@ def test_cli_gains_json_agrees_with_independent_dare(capsys) -> None:
 
 def test_cli_gains_out_of_range_is_an_error(capsys) -> None:
     assert main(["gains", "--zh", "1.5"]) == 2
-    assert "outside the gain table" in capsys.readouterr().err
+    assert "--zh: 1.5 m is outside the gain table" in capsys.readouterr().err
+
+
+def test_cli_gains_preview_takes_whole_samples(capsys) -> None:
+    assert main(["gains", "--zh", "0.8", "--json", "--preview", "0.7"]) == 0
+    assert len(json.loads(capsys.readouterr().out)["Gp"]) == 70

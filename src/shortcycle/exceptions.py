@@ -1,7 +1,9 @@
 """Errors raised by shortcycle.
 
 Every error of the package derives from :class:`ShortcycleError`, so a caller
-can catch them all at once. Input errors name the offending field.
+can catch them all at once, and also from the built-in class it stands for
+(ValueError, RuntimeError), so that code catching those keeps working. Input
+errors name the offending field.
 """
 
 from __future__ import annotations
@@ -31,6 +33,10 @@ class CommandError(InputError):
 
 class ScenarioError(InputError):
     """A scenario (built-in name or TOML file) is malformed."""
+
+
+class OutputError(InputError):
+    """An output folder cannot be created or written in (the field is the option naming it)."""
 
 
 class GainTableRangeError(ShortcycleError, ValueError):

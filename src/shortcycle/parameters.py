@@ -8,8 +8,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
+from typing import ClassVar
 
 from shortcycle.exceptions import InputError
+
+#: Relative tolerance of "a whole number of samples".
+_WHOLE_TOLERANCE = 1e-6
 
 
 @dataclass(frozen=True)
@@ -38,10 +42,24 @@ class PreviewParameters:
     zh_max: float = 1.000
     zh_step: float = 0.001
 
+    prefix: ClassVar[str] = "preview"
+
     def __post_init__(self) -> None:
-        _check_positive(self)
+        _check_fields(self)
         if self.zh_max <= self.zh_min:
-            raise InputError("preview.zh_max", "must be larger than zh_min")
+            raise InputError(
+                "preview.zh_max", f"must be larger than zh_min = {self.zh_min} m, got {self.zh_max} m"
+            )
+        for name in ("preview_main", "preview_correction"):
+            _check_whole_samples(f"preview.{name}", getattr(self, name), self.dt, "preview.dt", "s")
+        _check_whole_samples(
+            "preview.zh_max",
+            self.zh_max - self.zh_min,
+            self.zh_step,
+            "preview.zh_step",
+            "m",
+            "zh_max - zh_min",
+        )
 
     @property
     def n_main(self) -> int:
@@ -105,12 +123,22 @@ class GaitParameters:
     max_stride_lateral: float = 0.10
     max_turn: float = 0.35
 
+    prefix: ClassVar[str] = "gait"
+    non_negative: ClassVar[frozenset[str]] = frozenset({"swing_xy_start"})
+
     def __post_init__(self) -> None:
-        _check_positive(self)
-        if not 0.0 <= self.swing_xy_start < self.swing_xy_end <= 1.0:
-            raise InputError("gait.swing_xy_start", "need 0 <= swing_xy_start < swing_xy_end <= 1")
+        _check_fields(self)
+        if not self.swing_xy_start < self.swing_xy_end <= 1.0:
+            raise InputError(
+                "gait.swing_xy_end",
+                f"must be in (swing_xy_start = {self.swing_xy_start}, 1], got {self.swing_xy_end}",
+            )
         if self.double_support_duration >= self.step_duration:
-            raise InputError("gait.double_support_duration", "must be shorter than step_duration")
+            raise InputError(
+                "gait.double_support_duration",
+                f"must be shorter than step_duration = {self.step_duration} s, "
+                f"got {self.double_support_duration} s",
+            )
 
 
 @dataclass(frozen=True)
@@ -161,6 +189,14 @@ class LandingParameters:
     zmp_tolerance: float = 0.02
     adjust: bool = True
 
+    prefix: ClassVar[str] = "landing"
+    non_negative: ClassVar[frozenset[str]] = frozenset(
+        {"min_distance", "min_distance_per_yaw", "max_yaw_out", "max_yaw_in"}
+    )
+
+    def __post_init__(self) -> None:
+        _check_fields(self)
+
 
 @dataclass(frozen=True)
 class Parameters:
@@ -170,16 +206,66 @@ class Parameters:
     gait: GaitParameters = field(default_factory=GaitParameters)
     landing: LandingParameters = field(default_factory=LandingParameters)
 
+    def __post_init__(self) -> None:
+        for name, kind in (
+            ("preview", PreviewParameters),
+            ("gait", GaitParameters),
+            ("landing", LandingParameters),
+        ):
+            if not isinstance(getattr(self, name), kind):
+                raise InputError(name, f"must be a {kind.__name__}, got {type(getattr(self, name)).__name__}")
+        p, g = self.preview, self.gait
+        _check_whole_samples("gait.cycle", g.cycle, p.dt, "preview.dt", "s")
+        if not p.zh_min <= g.com_height <= p.zh_max:
+            raise InputError(
+                "gait.com_height",
+                f"must be within the gain table [preview.zh_min, preview.zh_max] = "
+                f"[{p.zh_min}, {p.zh_max}] m, got {g.com_height} m",
+            )
+
     @property
     def horizon(self) -> float:
         """Time the references must cover beyond the start of a cycle [s]: s + tp2 + tp1."""
         return self.gait.cycle + self.preview.preview_main + self.preview.preview_correction
 
 
-def _check_positive(obj: object) -> None:
-    for f in fields(obj):  # type: ignore[arg-type]
-        if f.name == "swing_xy_start":
-            continue
-        value = getattr(obj, f.name)
-        if isinstance(value, float | int) and not (math.isfinite(value) and value > 0):
-            raise InputError(f"{type(obj).__name__}.{f.name}", f"must be finite and positive, got {value}")
+def _check_fields(obj: PreviewParameters | GaitParameters | LandingParameters) -> None:
+    """Every number finite and positive (zero allowed for the fields in ``obj.non_negative``),
+    triples element by element, flags bool; raises InputError naming ``<prefix>.<field>``."""
+    non_negative: frozenset[str] = getattr(obj, "non_negative", frozenset())
+    for f in fields(obj):
+        name, value = f"{obj.prefix}.{f.name}", getattr(obj, f.name)
+        kind = str(f.type)
+        if kind == "bool":
+            if not isinstance(value, bool):
+                raise InputError(name, f"must be True or False, got {value!r}")
+        elif kind.startswith("tuple"):
+            if not isinstance(value, tuple) or len(value) != 3:
+                raise InputError(name, f"must be a tuple of 3 numbers (x, y, yaw), got {value!r}")
+            for i, element in enumerate(value):
+                _check_number(f"{name}[{i}]", element, f.name in non_negative)
+        else:
+            _check_number(name, value, f.name in non_negative)
+
+
+def _check_number(name: str, value: object, zero_allowed: bool) -> None:
+    """``value`` a finite number, positive (or zero if ``zero_allowed``)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InputError(name, f"must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise InputError(name, f"must be finite, got {value}")
+    if value < 0.0 or (value == 0.0 and not zero_allowed):
+        wanted = "zero or positive" if zero_allowed else "positive"
+        raise InputError(name, f"must be {wanted}, got {value}")
+
+
+def _check_whole_samples(
+    name: str, value: float, sample: float, sample_name: str, unit: str, what: str = ""
+) -> None:
+    """``value`` a whole number (at least one) of ``sample``, both in ``unit``."""
+    count = value / sample
+    if round(count) < 1 or abs(count - round(count)) > _WHOLE_TOLERANCE * max(1.0, count):
+        got = f"{what} = {value:g} {unit}" if what else f"{value:g} {unit}"
+        raise InputError(
+            name, f"must be a whole number of samples of {sample_name} = {sample:g} {unit}, got {got}"
+        )

@@ -32,6 +32,25 @@ TOML format (all values SI: m, s, rad)::
     type = "stop"
 
 Every field is checked; an error names it (``command[1].steps[0].x: ...``).
+
+Timing rules. The generator takes the commands sent since its last cycle at
+the start of each cycle (every ``gait.cycle`` = 20 ms), so a command sent at
+``t`` acts from the first cycle starting at or after ``t``. A scenario is
+refused (:class:`~shortcycle.exceptions.ScenarioError` naming ``command[i].t``
+or the field) rather than a command silently lost when
+
+* commands are not in time order;
+* a command is taken after the last cycle of the run (``t`` later than
+  ``duration - cycle``): it would never be sent;
+* two walking commands (footsteps, velocity, stop) are taken in the same
+  cycle: the later replaces the earlier before it acts;
+* two posture commands taken in the same cycle set the same channel (torso
+  roll, torso pitch or a joint): only the later value would be used.
+
+A walking command and a posture command at the same time both act (they
+drive different parts of the pattern), and so do two posture commands on
+different channels. Within a footstep command the feet must alternate
+(:func:`~shortcycle.footsteps.commands.validate_command`).
 """
 
 from __future__ import annotations
@@ -321,6 +340,71 @@ def _parse_command(table: Any, where: str, gait: GaitParameters) -> TimedCommand
     return TimedCommand(t, command)
 
 
+#: Walking commands: a later one replaces the one in force.
+WALKING_COMMANDS = (FootstepCommand, VelocityCommand, StopCommand)
+_KIND_NAMES = {FootstepCommand: "footsteps", VelocityCommand: "velocity", PostureCommand: "posture"}
+
+
+def cycle_taking(t: float, cycle: float) -> int:
+    """Index of the generation cycle that takes a command sent at ``t`` [s]: the first one
+    starting at or after ``t``, cycles starting every ``cycle`` [s] from 0."""
+    return math.ceil((t - 1e-9) / cycle)
+
+
+def _kind(command: Command) -> str:
+    return _KIND_NAMES.get(type(command), "stop")
+
+
+def _posture_channels(command: PostureCommand) -> list[str]:
+    """Field names of the channels a posture command sets."""
+    torso = [name for name in ("torso_roll", "torso_pitch") if getattr(command, name) is not None]
+    return torso + [f"joints.{name}" for name in command.joints]
+
+
+def check_timing(commands: tuple[TimedCommand, ...], duration: float, gait: GaitParameters) -> None:
+    """Refuse commands that would be lost (see the module doc); ``duration`` [s].
+
+    Raises:
+        ScenarioError: naming ``command[i].t`` or the posture channel set twice.
+    """
+    times = [c.t for c in commands]
+    if times != sorted(times):
+        raise ScenarioError("command", "commands must be in time order")
+    n_cycles = max(1, round(duration / gait.cycle))
+    walking: dict[int, int] = {}
+    channels: dict[tuple[int, str], int] = {}
+    for i, timed in enumerate(commands):
+        k = cycle_taking(timed.t, gait.cycle)
+        if k >= n_cycles:
+            raise ScenarioError(
+                f"command[{i}].t",
+                f"{timed.t} s is after the scenario's last cycle at {(n_cycles - 1) * gait.cycle:g} s "
+                f"(duration {duration} s): the command would never be sent",
+            )
+        if isinstance(timed.command, PostureCommand):
+            for channel in _posture_channels(timed.command):
+                if (k, channel) in channels:
+                    j = channels[(k, channel)]
+                    raise _same_cycle(commands, i, j, gait, f"command[{i}].{channel}", "value")
+                channels[(k, channel)] = i
+        elif isinstance(timed.command, WALKING_COMMANDS):
+            if k in walking:
+                raise _same_cycle(commands, i, walking[k], gait, f"command[{i}].t", "walking command")
+            walking[k] = i
+
+
+def _same_cycle(
+    commands: tuple[TimedCommand, ...], i: int, j: int, gait: GaitParameters, field: str, what: str
+) -> ScenarioError:
+    """The error for command ``i`` taken in the same cycle as command ``j`` and overriding it."""
+    late, early = commands[i], commands[j]
+    return ScenarioError(
+        field,
+        f"{_kind(late.command)} at {late.t} s is taken in the same {1e3 * gait.cycle:g} ms cycle as "
+        f"command[{j}] ({_kind(early.command)} at {early.t} s): only the later {what} would take effect",
+    )
+
+
 def parse_scenario(
     data: dict[str, Any], name: str, gait: GaitParameters | None = None, robot: RobotDescription = JVRC1
 ) -> Scenario:
@@ -331,6 +415,9 @@ def parse_scenario(
     """
     gait = gait or GaitParameters()
     _only(data, {"name", "description", "duration", "command"}, "scenario")
+    for key in ("name", "description"):
+        if key in data and not isinstance(data[key], str):
+            raise ScenarioError(f"scenario.{key}", f"must be a string, got {data[key]!r}")
     commands_raw = data.get("command")
     if not isinstance(commands_raw, list) or not commands_raw:
         raise ScenarioError("command", "a scenario needs at least one [[command]] table")
@@ -338,17 +425,15 @@ def parse_scenario(
     for i, raw in enumerate(commands_raw):
         timed = _parse_command(raw, f"command[{i}]", gait)
         try:
-            validate_command(timed.command, robot.upper_body_limits)
+            validate_command(timed.command, robot.upper_body_limits, gait)
         except CommandError as exc:
             field = exc.field.replace("footsteps[", "steps[", 1)  # the TOML name of the list
             raise ScenarioError(f"command[{i}].{field}", exc.problem) from None
         commands.append(timed)
-    times = [c.t for c in commands]
-    if times != sorted(times):
-        raise ScenarioError("command", "commands must be in time order")
-    duration = _number(data, "duration", "scenario", times[-1] + 12.0)
+    duration = _number(data, "duration", "scenario", max(c.t for c in commands) + 12.0)
     if duration <= 0.0 or duration > 3600.0:
-        raise ScenarioError("scenario.duration", f"must be in (0, 3600] s, got {duration}")
+        raise ScenarioError("scenario.duration", f"must be in (0, 3600] s, got {duration} s")
+    check_timing(tuple(commands), duration, gait)
     return Scenario(str(data.get("name", name)), str(data.get("description", "")), tuple(commands), duration)
 
 

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 from shortcycle.exceptions import CommandError
 from shortcycle.footsteps.footstep import Footstep, Side
+from shortcycle.parameters import GaitParameters
 
 
 @dataclass(frozen=True)
@@ -94,24 +95,36 @@ def check_finite(name: str, value: object) -> float:
 MIN_SINGLE_SUPPORT = 0.2
 #: Longest step a command may ask for [s].
 MAX_STEP_DURATION = 10.0
+#: Slack of the single-support check, so that 0.25 s - 0.05 s passes as 0.2 s [s].
+_TIME_TOLERANCE = 1e-9
 
 
 def check_duration(name: str, value: float) -> float:
-    """A step duration in [MIN_SINGLE_SUPPORT, MAX_STEP_DURATION] [s]."""
+    """A step duration [s] longer than MIN_SINGLE_SUPPORT (a step is a single support plus
+    a double support) and at most MAX_STEP_DURATION."""
     value = check_finite(name, value)
-    if not MIN_SINGLE_SUPPORT <= value <= MAX_STEP_DURATION:
-        raise CommandError(name, f"must be in [{MIN_SINGLE_SUPPORT}, {MAX_STEP_DURATION}] s, got {value} s")
+    if not MIN_SINGLE_SUPPORT < value <= MAX_STEP_DURATION:
+        raise CommandError(
+            name,
+            f"must be longer than {MIN_SINGLE_SUPPORT} s (the shortest single support, plus a double "
+            f"support) and at most {MAX_STEP_DURATION} s, got {value} s",
+        )
     return value
 
 
 def check_double_support(name: str, value: float, duration: float) -> float:
-    """A double-support duration that leaves MIN_SINGLE_SUPPORT of single support [s]."""
+    """A positive double-support duration [s] that leaves at least MIN_SINGLE_SUPPORT of
+    single support in a step of ``duration`` [s]."""
     value = check_finite(name, value)
-    if not 0.0 < value <= duration - MIN_SINGLE_SUPPORT:
+    if not value > 0.0:
+        raise CommandError(name, f"must be positive, got {value} s")
+    single = duration - value
+    if single < MIN_SINGLE_SUPPORT - _TIME_TOLERANCE:
         raise CommandError(
             name,
-            f"must be in (0, {duration - MIN_SINGLE_SUPPORT:.3f}] s "
-            f"(at least {MIN_SINGLE_SUPPORT} s of single support), got {value} s",
+            f"leaves {max(single, 0.0):.3g} s of single support in a {duration:g} s step, "
+            f"at least {MIN_SINGLE_SUPPORT} s is needed (so at most {duration - MIN_SINGLE_SUPPORT:.3g} s), "
+            f"got {value} s",
         )
     return value
 
@@ -128,44 +141,77 @@ def validate_footstep(prefix: str, step: Footstep) -> None:
     check_double_support(f"{prefix}.double_support", step.double_support, duration)
 
 
-def validate_command(command: object, upper_joints: Mapping[str, tuple[float, float]]) -> None:
+def validate_footsteps(command: FootstepCommand) -> None:
+    """Check a footstep list: at least one footstep, each valid, the feet alternating."""
+    if not isinstance(command.footsteps, tuple):
+        raise CommandError("footsteps", "must be a tuple of Footstep")
+    if not command.footsteps:
+        raise CommandError("footsteps", "needs at least one footstep (send a stop command to stop)")
+    for i, step in enumerate(command.footsteps):
+        if not isinstance(step, Footstep):
+            raise CommandError(f"footsteps[{i}]", f"must be a Footstep, got {type(step).__name__}")
+        validate_footstep(f"footsteps[{i}]", step)
+        if i > 0 and step.side == command.footsteps[i - 1].side:
+            raise CommandError(
+                f"footsteps[{i}].side",
+                f"is {step.side.value}, like the footstep before it: footsteps must alternate feet",
+            )
+
+
+def validate_velocity(command: VelocityCommand, gait: GaitParameters | None = None) -> None:
+    """Check a velocity command. A step duration or double support left to the gait default
+    is checked with ``gait``'s value when ``gait`` is given."""
+    for name in ("vx", "vy", "yaw_rate"):
+        check_finite(name, getattr(command, name))
+    duration = MAX_STEP_DURATION if gait is None else gait.step_duration
+    if command.step_duration is not None:
+        duration = check_duration("step_duration", command.step_duration)
+    if command.double_support is not None:
+        check_double_support("double_support", command.double_support, duration)
+    elif gait is not None and duration - gait.double_support_duration < MIN_SINGLE_SUPPORT - _TIME_TOLERANCE:
+        raise CommandError(
+            "step_duration",
+            f"{duration} s leaves less than {MIN_SINGLE_SUPPORT} s of single support with the gait's "
+            f"double support of {gait.double_support_duration} s (give double_support too)",
+        )
+
+
+def validate_posture(command: PostureCommand, upper_joints: Mapping[str, tuple[float, float]]) -> None:
+    """Check the torso angles [rad] and the upper-body joint targets [rad] against their limits."""
+    for name in ("torso_roll", "torso_pitch"):
+        value = getattr(command, name)
+        if value is not None and abs(check_finite(name, value)) > MAX_TORSO_ANGLE:
+            raise CommandError(name, f"|{value}| rad is beyond the {MAX_TORSO_ANGLE} rad allowed")
+    if not isinstance(command.joints, Mapping):
+        raise CommandError("joints", f"must be a mapping of joint name to angle, got {command.joints!r}")
+    for joint, value in command.joints.items():
+        if joint not in upper_joints:
+            raise CommandError(f"joints.{joint}", "is not an upper-body joint of the robot")
+        target = check_finite(f"joints.{joint}", value)
+        lower, upper = upper_joints[joint]
+        if not lower <= target <= upper:
+            raise CommandError(f"joints.{joint}", f"{target} rad is outside the limits [{lower}, {upper}]")
+
+
+def validate_command(
+    command: object, upper_joints: Mapping[str, tuple[float, float]], gait: GaitParameters | None = None
+) -> None:
     """Check a command before it reaches the generator.
 
     Args:
         command: The command.
         upper_joints: Upper-body joint names with their (lower, upper) limits [rad].
+        gait: The gait whose defaults stand in for a velocity command's missing step
+            duration or double support; None checks only the values the command gives.
 
     Raises:
         CommandError: naming the field and the problem.
     """
     if isinstance(command, FootstepCommand):
-        if not isinstance(command.footsteps, tuple):
-            raise CommandError("footsteps", "must be a tuple of Footstep")
-        for i, step in enumerate(command.footsteps):
-            if not isinstance(step, Footstep):
-                raise CommandError(f"footsteps[{i}]", f"must be a Footstep, got {type(step).__name__}")
-            validate_footstep(f"footsteps[{i}]", step)
+        validate_footsteps(command)
     elif isinstance(command, VelocityCommand):
-        for name in ("vx", "vy", "yaw_rate"):
-            check_finite(name, getattr(command, name))
-        duration = MAX_STEP_DURATION
-        if command.step_duration is not None:
-            duration = check_duration("step_duration", command.step_duration)
-        if command.double_support is not None:
-            check_double_support("double_support", command.double_support, duration)
+        validate_velocity(command, gait)
     elif isinstance(command, PostureCommand):
-        for name in ("torso_roll", "torso_pitch"):
-            value = getattr(command, name)
-            if value is not None and abs(check_finite(name, value)) > MAX_TORSO_ANGLE:
-                raise CommandError(name, f"|{value}| rad is beyond the {MAX_TORSO_ANGLE} rad allowed")
-        for joint, value in command.joints.items():
-            if joint not in upper_joints:
-                raise CommandError(f"joints.{joint}", "is not an upper-body joint of the robot")
-            target = check_finite(f"joints.{joint}", value)
-            lower, upper = upper_joints[joint]
-            if not lower <= target <= upper:
-                raise CommandError(
-                    f"joints.{joint}", f"{target} rad is outside the limits [{lower}, {upper}]"
-                )
+        validate_posture(command, upper_joints)
     elif not isinstance(command, StopCommand):
         raise CommandError("command", f"unknown command type {type(command).__name__}")

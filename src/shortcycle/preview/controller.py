@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from shortcycle.exceptions import InputError
 from shortcycle.preview.gains import PreviewGains
 from shortcycle.preview.model import cart_table_matrices
 from shortcycle.preview.table import GainTable
@@ -57,7 +58,7 @@ def simulate_preview(
     A, B, C = cart_table_matrices(gains.dt, gains.zh, gains.gravity)
     K, N = n_generate, gains.n_preview
     if pref.shape[0] < K + N:
-        raise ValueError(f"reference needs {K + N} samples, got {pref.shape[0]}")
+        raise InputError("pref", f"needs {K + N} samples (K + N), got {pref.shape[0]}")
     b = B.ravel()
     c = C.ravel()
     dpref = np.diff(pref[: K + N], axis=0)  # dpref[i] = pref(i+1) - pref(i)
@@ -88,6 +89,10 @@ class PreviewController:
     """
 
     def __init__(self, table: GainTable, n_generate: int, n_preview: int) -> None:
+        if n_generate < 1:
+            raise InputError("n_generate", f"must be at least 1 sample, got {n_generate}")
+        if not 1 <= n_preview <= table.Gp.shape[1]:
+            raise InputError("n_preview", f"must be in 1..{table.Gp.shape[1]} samples, got {n_preview}")
         self.table = table
         self.n_generate = n_generate
         self.n_preview = n_preview
@@ -135,6 +140,8 @@ class PreviewController:
             u_prev: Jerk of the sample before the start per axis [m/s³], shape (n_axes,).
             pref: ZMP reference [m] at samples 0..K+N-1, shape (K + N, n_axes).
         """
+        if pref.shape[0] < self.n_reference:
+            raise InputError("pref", f"needs {self.n_reference} samples (K + N), got {pref.shape[0]}")
         M_q, M_u, gains = self._matrices(zh)
         K = self.n_generate
         x = np.concatenate([q0, u_prev[None, :], pref[: self.n_reference]], axis=0)

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
 import sys
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -13,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
-from shortcycle.exceptions import GainTableRangeError
+from shortcycle.exceptions import GainTableRangeError, InputError
 from shortcycle.parameters import PreviewParameters
 from shortcycle.preview.gains import PreviewGains, gains_from_riccati, riccati_solution
 
@@ -73,7 +75,7 @@ class GainTable:
         i = self.index(zh)
         n = self.Gp.shape[1] if n_preview is None else n_preview
         if not 0 < n <= self.Gp.shape[1]:
-            raise ValueError(f"n_preview must be in 1..{self.Gp.shape[1]}, got {n}")
+            raise InputError("n_preview", f"must be in 1..{self.Gp.shape[1]} samples, got {n}")
         p = self.params
         return PreviewGains(
             zh=float(self.zh[i]),
@@ -102,7 +104,7 @@ def table_key(params: PreviewParameters) -> str:
 
 def build_gain_table(params: PreviewParameters, progress: bool = True) -> GainTable:
     """Solve the DARE for every CoM height of the grid (about one second)."""
-    m = round((params.zh_max - params.zh_min) / params.zh_step) + 1
+    m = grid_size(params)
     zh = np.asarray(params.zh_min + params.zh_step * np.arange(m), dtype=np.float64)
     n = max(params.n_main, params.n_correction)
     Gx = np.empty((m, 4))
@@ -114,10 +116,49 @@ def build_gain_table(params: PreviewParameters, progress: bool = True) -> GainTa
     return GainTable(params=params, zh=zh, Gx=Gx, Gp=Gp)
 
 
+#: What reading a damaged cache file may raise: not a zip file, truncated, a member
+#: missing or malformed, unreadable.
+_DAMAGED = (zipfile.BadZipFile, EOFError, KeyError, ValueError, OSError)
+
+
+def grid_size(params: PreviewParameters) -> int:
+    """Number M of CoM heights of the table grid."""
+    return round((params.zh_max - params.zh_min) / params.zh_step) + 1
+
+
+def read_cached_table(path: Path, params: PreviewParameters) -> GainTable | None:
+    """The table cached in ``path``, or None if it is missing, unreadable or not the table
+    of ``params`` (wrong shapes, a grid that differs, non-finite gains)."""
+    try:
+        with np.load(path) as data:
+            table = GainTable(
+                params=params,
+                zh=np.asarray(data["zh"], dtype=np.float64),
+                Gx=np.asarray(data["Gx"], dtype=np.float64),
+                Gp=np.asarray(data["Gp"], dtype=np.float64),
+            )
+    except _DAMAGED:
+        return None
+    return table if _matches(table, params) else None
+
+
+def _matches(table: GainTable, params: PreviewParameters) -> bool:
+    """Whether ``table`` has the shapes and grid of ``params`` and finite gains."""
+    m, n = grid_size(params), max(params.n_main, params.n_correction)
+    if table.zh.shape != (m,) or table.Gx.shape != (m, 4) or table.Gp.shape != (m, n):
+        return False
+    grid = params.zh_min + params.zh_step * np.arange(m)
+    return bool(
+        np.allclose(table.zh, grid, rtol=0.0, atol=1e-9)
+        and np.isfinite(table.Gx).all()
+        and np.isfinite(table.Gp).all()
+    )
+
+
 def load_gain_table(
     params: PreviewParameters | None = None, directory: Path | None = None, progress: bool = True
 ) -> GainTable:
-    """Load the gain table from the cache, building and caching it if missing.
+    """Load the gain table from the cache, building and caching it if missing or damaged.
 
     Args:
         params: Preview parameters (defaults: the paper's).
@@ -128,17 +169,26 @@ def load_gain_table(
     directory = directory or cache_dir()
     path = directory / f"preview-gains-{table_key(params)}.npz"
     if path.exists():
-        try:
-            with np.load(path) as data:
-                return GainTable(params=params, zh=data["zh"], Gx=data["Gx"], Gp=data["Gp"])
-        except (OSError, KeyError, ValueError):
-            pass  # a damaged cache file is rebuilt below
+        cached = read_cached_table(path, params)
+        if cached is not None:
+            return cached
+        print(
+            f"shortcycle: the cached gain table {path} is unreadable or damaged; rebuilding it",
+            file=sys.stderr,
+        )
     table = build_gain_table(params, progress=progress)
+    _save(table, path)
+    return table
+
+
+def _save(table: GainTable, path: Path) -> None:
+    """Write ``table`` to ``path`` atomically; a cache that cannot be written is reported and skipped."""
+    tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
     try:
-        directory.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
+        path.parent.mkdir(parents=True, exist_ok=True)
         np.savez(tmp, zh=table.zh, Gx=table.Gx, Gp=table.Gp)
         os.replace(tmp, path)
     except OSError as exc:  # read-only cache: work without it
-        print(f"shortcycle: could not cache the gain table in {directory}: {exc}", file=sys.stderr)
-    return table
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        print(f"shortcycle: could not cache the gain table in {path.parent}: {exc}", file=sys.stderr)

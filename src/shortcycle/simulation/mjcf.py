@@ -13,6 +13,7 @@ import xml.etree.ElementTree as ET
 
 import mujoco
 
+from shortcycle.exceptions import InputError
 from shortcycle.robot.description import RobotDescription
 
 
@@ -48,7 +49,7 @@ def robot_spec(description: RobotDescription) -> mujoco.MjSpec:
     spec = mujoco.MjSpec.from_string(clean_urdf(description))
     body = spec.body(description.base_frame)
     if body is None:
-        raise ValueError(f"base body {description.base_frame!r} not found in the MuJoCo model")
+        raise InputError("robot.base_frame", f"{description.base_frame!r} is not a body of the MuJoCo model")
     body.add_freejoint()
     for equality in list(spec.equalities):
         spec.delete(equality)

@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Side
 from shortcycle.robot.description import JVRC1, RobotDescription
 from shortcycle.simulation.backend import JointCommand, Observation
@@ -85,7 +86,7 @@ class MujocoBackend:
     def step(self, command: JointCommand, push_force: Array | None = None) -> Observation:
         """One period with the joint targets, and an optional push on the torso [N], world frame."""
         if not math.isfinite(float(command.positions.sum() + command.velocities.sum())):
-            raise ValueError("non-finite joint command refused")
+            raise InputError("command", "non-finite joint positions or velocities refused")
         self.data.ctrl[self._act] = command.positions + self._lead * command.velocities
         self.data.qfrc_applied[:] = 0.0
         if command.torques is not None:

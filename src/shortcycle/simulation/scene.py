@@ -14,8 +14,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Side
 from shortcycle.robot.description import RobotDescription
+from shortcycle.simulation.environment import keep_log_off_disk
 from shortcycle.simulation.mjcf import robot_spec
 
 #: Servo gains (kp [N m/rad], kv [N m s/rad]) by joint-name fragment, first match wins.
@@ -60,7 +62,7 @@ def servo_gains(joint: str) -> tuple[float, float]:
     for fragment, kp, kv in SERVO_GAINS:
         if fragment in joint:
             return kp, kv
-    raise AssertionError("unreachable")
+    raise InputError("joint", f"{joint!r} matches no entry of SERVO_GAINS")
 
 
 def build_scene(
@@ -74,6 +76,7 @@ def build_scene(
         visual_meshes: Folder of the URDF's ``.dae`` meshes, to add them as visual geoms
             (for rendering; they do not collide and weigh nothing).
     """
+    keep_log_off_disk()
     params = params or SceneParameters()
     spec = robot_spec(description)
     if visual_meshes is not None:
@@ -170,7 +173,7 @@ def _body_of_joint(spec: mujoco.MjSpec, joint_name: str) -> mujoco.MjsBody:
         for joint in body.joints:
             if joint.name == joint_name:
                 return body
-    raise ValueError(f"joint {joint_name!r} not found")
+    raise InputError("joint", f"{joint_name!r} is not a joint of the MuJoCo model")
 
 
 def joint_addresses(

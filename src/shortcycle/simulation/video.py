@@ -9,23 +9,26 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from shortcycle.simulation.environment import keep_log_off_disk
+
 Array = NDArray[np.float64]
 
 
 def renderer_available() -> tuple[bool, str]:
     """Whether offscreen rendering works here, and why not if it does not."""
-    backend = os.environ.get("MUJOCO_GL", "")
+    backend = os.environ.get("MUJOCO_GL", "").lower().strip()
     if backend not in ("egl", "osmesa", "glfw"):
         return False, "set MUJOCO_GL=egl or MUJOCO_GL=osmesa before starting (no renderer configured)"
     try:
         import mujoco
 
+        keep_log_off_disk()
         model = mujoco.MjModel.from_xml_string(
             "<mujoco><worldbody><geom size='1 1 1' type='plane'/></worldbody></mujoco>"
         )
         renderer = mujoco.Renderer(model, 32, 32)
         renderer.close()
-    except Exception as exc:
+    except Exception as exc:  # any failure of PyOpenGL, EGL, OSMesa or GLFW means no renderer here
         return False, f"offscreen rendering failed ({type(exc).__name__}: {exc})"
     return True, ""
 

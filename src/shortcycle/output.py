@@ -1,0 +1,102 @@
+"""The output folder of a command, checked before any computation.
+
+:func:`prepare_output` creates the folder, proves that a file can be written
+in it (a temporary probe file), refuses names the run would have to write but
+cannot (a folder in the way), and removes the outputs of an earlier run that
+this run will not write, so that the folder never mixes two runs.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Collection
+from pathlib import Path
+
+from shortcycle.exceptions import OutputError
+
+
+def prepare_output(
+    folder: Path, writes: Collection[str], may_write: Collection[str] = (), field: str = "--out"
+) -> Path:
+    """Make ``folder`` ready for a run.
+
+    Args:
+        folder: The output folder; created with its parents if missing.
+        writes: Names of the files this run will write in it.
+        may_write: Names of every file the command may write (``writes`` among them);
+            those this run will not write are removed, as stale outputs of an earlier run.
+        field: The option that named the folder, for the error.
+
+    Returns:
+        ``folder``.
+
+    Raises:
+        OutputError: naming ``field``, if the folder cannot be created or written in,
+            a file to write is a folder, or a stale output cannot be removed.
+    """
+    _create(folder, field)
+    _probe(folder, field)
+    for name in writes:
+        if (folder / name).is_dir():
+            raise OutputError(field, f"{folder / name} is a folder; the run would write a file there")
+    remove_stale(folder, [name for name in may_write if name not in writes], field)
+    return folder
+
+
+def remove_stale(folder: Path, names: Collection[str], field: str = "--out") -> None:
+    """Remove the files ``names`` from ``folder`` where they exist.
+
+    Raises:
+        OutputError: naming ``field``, if one exists and cannot be removed.
+    """
+    for name in names:
+        path = folder / name
+        if path.is_dir():
+            raise OutputError(field, f"{path} is a folder where an earlier run's output was expected")
+        try:
+            path.unlink(missing_ok=True)
+        except OSError as exc:
+            raise OutputError(field, f"cannot remove the stale {path}: {_reason(exc)}") from None
+
+
+def _create(folder: Path, field: str) -> None:
+    """Create ``folder`` and its parents; OutputError naming ``field`` if impossible."""
+    blocker = _file_in_the_way(folder)
+    if blocker is not None:
+        what = "is a file" if blocker == folder else f"is below the file {blocker}"
+        raise OutputError(field, f"{folder} {what}, not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(field, f"cannot create the folder {folder}: {_reason(exc)}") from None
+
+
+def _file_in_the_way(folder: Path) -> Path | None:
+    """``folder`` or the nearest of its parents that exists and is not a folder, if any."""
+    for path in (folder, *folder.parents):
+        if path.exists():
+            return None if path.is_dir() else path
+    return None
+
+
+def _probe(folder: Path, field: str) -> None:
+    """Write and remove a small file in ``folder``; OutputError naming ``field`` if impossible."""
+    try:
+        handle, name = tempfile.mkstemp(prefix=".shortcycle-probe-", dir=folder)
+    except OSError as exc:
+        raise OutputError(field, f"cannot write in {folder}: {_reason(exc)}") from None
+    try:
+        os.write(handle, b"probe")
+    except OSError as exc:
+        raise OutputError(field, f"cannot write in {folder}: {_reason(exc)}") from None
+    finally:
+        os.close(handle)
+        with contextlib.suppress(OSError):
+            os.unlink(name)
+
+
+def _reason(exc: OSError) -> str:
+    """The system's words for ``exc`` (e.g. "Read-only file system")."""
+    return exc.strerror or str(exc)

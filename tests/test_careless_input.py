@@ -1,0 +1,538 @@
+"""Careless input: every bad flag, file, folder or environment is refused before any
+long computation with one line on stderr naming it (exit 2); a fall exits 1; nothing
+prints a traceback."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import shortcycle
+from shortcycle.cli import EXIT_BROKEN_PIPE, build_parser, experiment_out, main
+from shortcycle.exceptions import CommandError, InputError, ShortcycleError
+from shortcycle.footsteps.commands import FootstepCommand, VelocityCommand, validate_command
+from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
+from shortcycle.parameters import GaitParameters, LandingParameters, Parameters, PreviewParameters
+from shortcycle.preview.table import CACHE_ENV, load_gain_table, table_key
+
+SRC = Path(shortcycle.__file__).parent
+
+
+def refused(capsys, argv: list[str], field: str, status: int = 2) -> str:
+    """Run the command; assert its exit status and one stderr line naming ``field``."""
+    assert main(argv) == status
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err + captured.out
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1, captured.err
+    assert lines[0].startswith(f"shortcycle: error: {field}: "), lines[0]
+    return lines[0]
+
+
+@pytest.fixture
+def no_runs(monkeypatch, tmp_path):
+    """Every long computation fails the test if reached; the working folder is ``tmp_path``."""
+    import shortcycle.bench
+    import shortcycle.experiments.push
+    import shortcycle.experiments.stepping
+    import shortcycle.experiments.sudden_change
+    import shortcycle.planning
+    import shortcycle.preview.table
+    import shortcycle.walk_command
+
+    def reached(*args, **kwargs):
+        raise AssertionError("a computation started before the input was checked")
+
+    for module, name in [
+        (shortcycle.walk_command, "simulate"),
+        (shortcycle.planning, "run_plan"),
+        (shortcycle.experiments.push, "run_push"),
+        (shortcycle.experiments.push, "run_sweep"),
+        (shortcycle.experiments.stepping, "run_stepping"),
+        (shortcycle.experiments.sudden_change, "write_sudden_change"),
+        (shortcycle.bench, "run_bench"),
+        (shortcycle.preview.table, "load_gain_table"),
+    ]:
+        monkeypatch.setattr(module, name, reached)
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def _subprocess(args: list[str], env: dict[str, str], cwd: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-c", *args], capture_output=True, text=True, env=env, cwd=cwd, timeout=120
+    )
+
+
+# -- 1, 3: numeric flags ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf", "-0.5", "0", "0.004", "0.015", "1.61", "2"])
+def test_gains_preview_must_be_whole_samples_within_the_table(capsys, no_runs, value) -> None:
+    line = refused(capsys, ["gains", "--zh", "0.8", f"--preview={value}"], "--preview")
+    if value == "0.004":
+        assert "from one sample (0.01 s) to 1.6 s" in line and "got 0.004 s" in line
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-1", "0", "1.5"])
+def test_gains_zh_must_be_finite_and_in_the_table(capsys, no_runs, value) -> None:
+    refused(capsys, ["gains", f"--zh={value}"], "--zh")
+
+
+@pytest.mark.parametrize("value", ["0", "-3", "1000000"])
+def test_bench_cycles_in_range(capsys, no_runs, value) -> None:
+    refused(capsys, ["bench", f"--cycles={value}"], "--cycles")
+
+
+@pytest.mark.parametrize("value", ["inf", "nan", "-inf", "-1", "1e9"])
+def test_push_impulse_must_be_finite_and_in_range(capsys, no_runs, value) -> None:
+    refused(capsys, ["experiment", "push", f"--impulse={value}"], "--impulse")
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "0", "-0.01", "5"])
+def test_ptor_must_be_a_finite_positive_tolerance(capsys, no_runs, value) -> None:
+    for name in ("push", "push-sweep"):
+        refused(capsys, ["experiment", name, f"--ptor={value}"], "--ptor")
+
+
+@pytest.mark.parametrize(
+    ("argv", "field"),
+    [
+        (["experiment", "stepping", "--impulse", "5"], "--impulse"),
+        (["experiment", "sudden-change", "--ptor", "0.03"], "--ptor"),
+        (["experiment", "push-sweep", "--no-adjust"], "--no-adjust"),
+        (["experiment", "stepping", "--video"], "--video"),
+        (["experiment", "sudden-change", "--no-tilt"], "--no-tilt"),
+        (["walk", "--view", "--out", "x"], "--out"),
+        (["walk", "--view", "--no-video"], "--no-video"),
+        (["plan", "--list", "--out", "x"], "--out"),
+        (["plan", "--list", "forward"], "scenario"),
+    ],
+)
+def test_flags_that_would_be_ignored_are_refused(capsys, no_runs, argv, field) -> None:
+    refused(capsys, argv, field)
+    assert not (no_runs / "x").exists()
+
+
+# -- 2: the output folder ---------------------------------------------------------------------
+
+
+def _bad_folders(tmp_path: Path) -> dict[str, Path]:
+    afile = tmp_path / "a-file"
+    afile.write_text("x")
+    return {"file": afile, "below-a-file": afile / "sub", "proc": Path("/proc/shortcycle-test/out")}
+
+
+@pytest.mark.parametrize("kind", ["file", "below-a-file", "proc"])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["walk", "--no-video"],
+        ["plan", "forward"],
+        ["experiment", "push"],
+        ["experiment", "push-sweep"],
+        ["experiment", "stepping"],
+        ["experiment", "sudden-change"],
+    ],
+)
+def test_unusable_out_is_refused_before_the_run(capsys, no_runs, kind, command) -> None:
+    out = _bad_folders(no_runs)[kind]
+    line = refused(capsys, [*command, "--out", str(out)], "--out")
+    assert str(out) in line or "a-file" in line
+
+
+def test_read_only_out_is_refused(capsys, no_runs, monkeypatch) -> None:
+    import tempfile
+
+    def read_only(*args, **kwargs):
+        raise OSError(30, "Read-only file system")
+
+    monkeypatch.setattr(tempfile, "mkstemp", read_only)
+    line = refused(capsys, ["walk", "--no-video", "--out", str(no_runs / "ro")], "--out")
+    assert "Read-only file system" in line
+
+
+def test_a_folder_where_an_output_goes_is_refused(capsys, no_runs) -> None:
+    (no_runs / "o" / "summary.json").mkdir(parents=True)
+    refused(capsys, ["plan", "--out", str(no_runs / "o")], "--out")
+
+
+def _fake_walk(monkeypatch, fell: bool, video: str | None) -> None:
+    import shortcycle.walk_command
+
+    summary = {
+        "fell": fell,
+        "fall_time_s": 3.0 if fell else None,
+        "zmp_tracking_m": {"rms_x": 0.001, "rms_y": 0.001},
+        "distance_walked_m": 1.0,
+        "real_time_factor": 3.0,
+        "deadline_misses": 0,
+        "video": video,
+    }
+    monkeypatch.setattr(shortcycle.walk_command, "simulate", lambda scenario, progress: (None, None, None))
+    monkeypatch.setattr(shortcycle.walk_command, "write_walk", lambda *args, **kwargs: summary)
+
+
+def test_stale_video_is_removed_when_this_run_writes_none(capsys, monkeypatch, tmp_path) -> None:
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "walk"
+    out.mkdir()
+    for name in ("walk.mp4", "sim.csv", "notes.txt"):
+        (out / name).write_text("old")
+    _fake_walk(monkeypatch, fell=False, video=None)
+    assert main(["walk", "--no-video", "--out", str(out)]) == 0
+    assert not (out / "walk.mp4").exists()
+    assert (out / "sim.csv").exists() and (out / "notes.txt").exists()  # rewritten / not ours
+    (out / "walk.mp4").write_text("old")
+    _fake_walk(monkeypatch, fell=False, video="not written: no renderer")
+    assert main(["walk", "--out", str(out)]) == 0
+    assert not (out / "walk.mp4").exists()
+    assert "walk.mp4" not in capsys.readouterr().out
+
+
+def test_stale_push_video_is_removed_without_video(capsys, monkeypatch, tmp_path) -> None:
+    import shortcycle.experiments.push
+
+    out = tmp_path / "push"
+    out.mkdir()
+    (out / "push.mp4").write_text("old")
+    summary = {"fell": False, "fall_time_s": None, "adjustments": 2, "video": None}
+    monkeypatch.setattr(shortcycle.experiments.push, "run_push", lambda out, **kwargs: summary)
+    assert main(["experiment", "push", "--out", str(out)]) == 0
+    assert not (out / "push.mp4").exists()
+
+
+# -- 4: messages that state the true constraint ---------------------------------------------------
+
+
+def _step(duration: float, double_support: float) -> FootstepCommand:
+    return FootstepCommand((Footstep(Side.LEFT, Pose2D(0.0, 0.095), duration, double_support),))
+
+
+def test_single_support_of_exactly_the_minimum_is_accepted() -> None:
+    validate_command(_step(0.25, 0.05), {})
+
+
+def test_too_long_double_support_states_the_single_support_minimum() -> None:
+    with pytest.raises(CommandError) as info:
+        validate_command(_step(0.25, 0.06), {})
+    assert info.value.field == "footsteps[0].double_support"
+    assert "at least 0.2 s" in info.value.problem and "at most 0.05 s" in info.value.problem
+    assert "got 0.06 s" in info.value.problem
+
+
+def test_a_step_of_the_minimum_single_support_alone_states_why() -> None:
+    with pytest.raises(CommandError) as info:
+        validate_command(_step(0.2, 0.05), {})
+    assert info.value.field == "footsteps[0].duration"
+    assert "longer than 0.2 s" in info.value.problem
+
+
+def test_velocity_step_duration_is_checked_with_the_gait_double_support() -> None:
+    with pytest.raises(CommandError) as info:
+        validate_command(VelocityCommand(0.1, step_duration=0.25), {}, GaitParameters())
+    assert info.value.field == "step_duration"
+    validate_command(VelocityCommand(0.1, step_duration=0.25, double_support=0.05), {}, GaitParameters())
+
+
+# -- 5: a damaged gain cache ---------------------------------------------------------------------
+
+
+def test_truncated_cache_is_rebuilt_by_the_next_command(capsys, monkeypatch, tmp_path, table) -> None:
+    session_cache = Path(os.environ[CACHE_ENV])
+    name = f"preview-gains-{table_key(PreviewParameters())}.npz"
+    damaged = tmp_path / name
+    data = (session_cache / name).read_bytes()
+    damaged.write_bytes(data[: len(data) // 3])
+    monkeypatch.setenv(CACHE_ENV, str(tmp_path))
+    assert main(["gains", "--zh", "0.8", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["zh"] == 0.8
+    assert captured.err.strip().splitlines() == [
+        f"shortcycle: the cached gain table {damaged} is unreadable or damaged; rebuilding it"
+    ]
+    np.testing.assert_array_equal(load_gain_table(directory=tmp_path, progress=False).Gp, table.Gp)
+
+
+# -- 6: a closed pipe -------------------------------------------------------------------------------
+
+
+def test_closed_stdout_exits_141_quietly(table, tmp_path) -> None:
+    code = "import sys; from shortcycle.cli import main; sys.exit(main(sys.argv[1:]))"
+    process = subprocess.Popen(
+        [sys.executable, "-c", code, "gains", "--zh", "0.8"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+    )
+    assert process.stdout is not None and process.stderr is not None
+    process.stdout.close()  # the reader is gone before anything is written, as `| head` after its lines
+    status = process.wait(timeout=120)
+    err = process.stderr.read()
+    process.stderr.close()
+    assert status == EXIT_BROKEN_PIPE
+    assert err == ""
+
+
+# -- 7: MUJOCO_GL ----------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("value", ["bogus", "EGL2", "vulkan"])
+def test_bad_mujoco_gl_is_refused_before_mujoco_is_imported(tmp_path, value) -> None:
+    code = (
+        "import sys; from shortcycle.cli import main; status = main(sys.argv[1:]); "
+        "print('mujoco imported' if 'mujoco' in sys.modules else 'mujoco not imported'); sys.exit(status)"
+    )
+    env = {**os.environ, "MUJOCO_GL": value}
+    for argv in (["walk", "--no-video"], ["experiment", "stepping"], ["walk", "--view"]):
+        done = _subprocess([code, *argv], env, tmp_path)
+        assert done.returncode == 2, done.stderr
+        assert done.stdout.strip() == "mujoco not imported"
+        lines = done.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("shortcycle: error: MUJOCO_GL: "), done.stderr
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("value", ["egl", "osmesa", "glfw", "", " EGL "])
+def test_values_mujoco_accepts_pass(value) -> None:
+    from shortcycle.simulation.environment import check_mujoco_gl
+
+    check_mujoco_gl({"MUJOCO_GL": value})
+    check_mujoco_gl({})
+
+
+def test_bad_mujoco_gl_in_process(capsys, no_runs, monkeypatch) -> None:
+    monkeypatch.setenv("MUJOCO_GL", "bogus")
+    refused(capsys, ["walk", "--no-video"], "MUJOCO_GL")
+    refused(capsys, ["experiment", "push"], "MUJOCO_GL")
+
+
+# -- 8: the display for --view ---------------------------------------------------------------------
+
+
+def _free_display() -> int:
+    """A display number with no X server (no socket file, no TCP listener)."""
+    for number in range(87, 200):
+        if Path(f"/tmp/.X11-unix/X{number}").exists():
+            continue
+        with socket.socket() as sock:
+            if sock.connect_ex(("127.0.0.1", 6000 + number)) != 0:
+                return number
+    pytest.skip("no free X display number")
+
+
+needs_linux = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="DISPLAY is probed on Linux")
+
+
+@needs_linux
+@pytest.mark.parametrize("form", [":{n}", ":{n}.0", "unix:{n}", "localhost:{n}.0", "127.0.0.1:{n}"])
+def test_view_without_an_x_server_is_refused_before_simulating(capsys, no_runs, monkeypatch, form) -> None:
+    display = form.format(n=_free_display())
+    monkeypatch.setenv("DISPLAY", display)
+    line = refused(capsys, ["walk", "--view"], "DISPLAY")
+    assert display in line
+    assert not (no_runs / "MUJOCO_LOG.TXT").exists()
+
+
+@needs_linux
+@pytest.mark.parametrize("display", ["", "nonsense", ":x"])
+def test_view_with_no_or_a_malformed_display_is_refused(capsys, no_runs, monkeypatch, display) -> None:
+    monkeypatch.setenv("DISPLAY", display)
+    refused(capsys, ["walk", "--view"], "DISPLAY")
+
+
+@needs_linux
+def test_view_through_the_console_script_leaves_no_mujoco_log(tmp_path) -> None:
+    env = {**os.environ, "DISPLAY": f":{_free_display()}", "MUJOCO_GL": "egl"}
+    code = "import sys; from shortcycle.cli import main; sys.exit(main(sys.argv[1:]))"
+    done = _subprocess([code, "walk", "--view"], env, tmp_path)
+    assert done.returncode == 2
+    assert len(done.stderr.strip().splitlines()) == 1 and "DISPLAY" in done.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_mujoco_warnings_do_not_write_a_log_file(monkeypatch, tmp_path) -> None:
+    import mujoco
+
+    from shortcycle.simulation.environment import keep_log_off_disk
+
+    monkeypatch.chdir(tmp_path)
+    keep_log_off_disk()
+    model = mujoco.MjModel.from_xml_string(
+        "<mujoco><worldbody><body><freejoint/><geom size='0.1'/></body></worldbody></mujoco>"
+    )
+    data = mujoco.MjData(model)
+    data.qvel[:] = np.inf
+    mujoco.mj_step(model, data)
+    assert data.warning[mujoco.mjtWarning.mjWARN_BADQVEL].number == 1
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+# -- 9: exit status of a fall -------------------------------------------------------------------------
+
+
+def test_a_fall_exits_1_in_every_command(capsys, monkeypatch, tmp_path) -> None:
+    import shortcycle.experiments.push
+    import shortcycle.experiments.stepping
+
+    monkeypatch.chdir(tmp_path)
+    fell = {
+        "fell": True,
+        "fall_time_s": 7.3,
+        "adjustments": 0,
+        "video": None,
+        "zmp_tracking_m": {"rms_x": 0.01, "rms_y": 0.01},
+    }
+    monkeypatch.setattr(shortcycle.experiments.push, "run_push", lambda out, **kwargs: fell)
+    monkeypatch.setattr(shortcycle.experiments.stepping, "run_stepping", lambda out: fell)
+    _fake_walk(monkeypatch, fell=True, video=None)
+    assert main(["experiment", "push"]) == 1
+    assert main(["experiment", "stepping"]) == 1
+    assert main(["walk", "--no-video"]) == 1
+    assert "FELL" in capsys.readouterr().out
+
+
+def test_a_sweep_exits_0_although_pushes_fell(capsys, monkeypatch, tmp_path) -> None:
+    import shortcycle.experiments.push
+
+    def sweep(out, **kwargs):
+        (out / "sweep.md").write_text("| direction |\n")
+        return {"largest_survived": {}}
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(shortcycle.experiments.push, "run_sweep", sweep)
+    assert main(["experiment", "push-sweep"]) == 0
+
+
+def test_argparse_errors_exit_2(capsys) -> None:
+    assert main(["walk", "--no-such-flag"]) == 2
+    assert main(["experiment", "dance"]) == 2
+    assert main(["gains", "--zh", "high"]) == 2
+    assert "Traceback" not in capsys.readouterr().err
+
+
+# -- 10, 11: default folders and the version ------------------------------------------------------------
+
+
+def test_every_experiment_has_its_own_default_out() -> None:
+    parser = build_parser()
+    for name in ("sudden-change", "stepping", "push", "push-sweep"):
+        assert experiment_out(parser.parse_args(["experiment", name])) == Path("out") / name
+    assert experiment_out(parser.parse_args(["experiment", "push", "--out", "here"])) == Path("here")
+
+
+def test_version(capsys) -> None:
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"shortcycle {shortcycle.__version__}"
+
+
+# -- 12: commands a scenario would lose ---------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("commands", "field"),
+    [
+        ('[[command]]\nt = 9.0\ntype = "stop"\n', "command[1].t"),
+        ('[[command]]\nt = 0.0\ntype = "stop"\n', "command[1].t"),
+        (
+            '[[command]]\nt = 1.0\ntype = "footsteps"\n'
+            'steps = [ { side = "left", x = 0.0, y = 0.1 }, { side = "left", x = 0.1, y = 0.1 } ]\n',
+            "command[1].steps[1].side",
+        ),
+    ],
+)
+def test_scenario_commands_that_would_be_lost_are_refused(capsys, no_runs, commands, field) -> None:
+    path = no_runs / "lossy.toml"
+    path.write_text('duration = 8.0\n[[command]]\nt = 0.0\ntype = "velocity"\nvx = 0.1\n' + commands)
+    refused(capsys, ["plan", str(path)], field)
+    refused(capsys, ["walk", str(path), "--no-video"], field)
+    assert not (no_runs / "out").exists()
+
+
+# -- 13: parameters ---------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("build", "field"),
+    [
+        (lambda: Parameters(gait=GaitParameters(cycle=0.025)), "gait.cycle"),
+        (lambda: Parameters(gait=GaitParameters(com_height=1.5)), "gait.com_height"),
+        (lambda: GaitParameters(step_height=float("nan")), "gait.step_height"),
+        (lambda: GaitParameters(swing_xy_end=0.05), "gait.swing_xy_end"),
+        (lambda: GaitParameters(double_support_duration=0.9), "gait.double_support_duration"),
+        (lambda: PreviewParameters(dt=float("inf")), "preview.dt"),
+        (lambda: PreviewParameters(preview_main=1.605), "preview.preview_main"),
+        (lambda: PreviewParameters(zh_min=0.5, zh_max=0.6005), "preview.zh_max"),
+        (lambda: LandingParameters(radius=-0.25), "landing.radius"),
+        (lambda: LandingParameters(zmp_tolerance=float("nan")), "landing.zmp_tolerance"),
+        (lambda: LandingParameters(min_distance=-0.1), "landing.min_distance"),
+        (lambda: LandingParameters(max_velocity=(1.5, float("inf"), 3.0)), "landing.max_velocity[1]"),
+        (lambda: LandingParameters(max_acceleration=(15.0, -5.0, 30.0)), "landing.max_acceleration[1]"),
+        (lambda: LandingParameters(retreat_step=(0.0025, 0.0025)), "landing.retreat_step"),
+        (lambda: LandingParameters(band="wide"), "landing.band"),
+        (lambda: LandingParameters(adjust="no"), "landing.adjust"),
+    ],
+)
+def test_parameters_are_validated_when_constructed(build, field) -> None:
+    with pytest.raises(InputError) as info:
+        build()
+    assert info.value.field == field
+
+
+def test_cycle_message_names_dt() -> None:
+    with pytest.raises(InputError, match=r"^gait\.cycle: must be a whole number of samples of preview\.dt"):
+        Parameters(gait=GaitParameters(cycle=0.025))
+    Parameters(gait=GaitParameters(cycle=0.04))
+    LandingParameters(max_yaw_in=0.0, min_distance_per_yaw=0.0)
+
+
+# -- 14: every error is a ShortcycleError ---------------------------------------------------------------
+
+MINE = [
+    "cli.py",
+    "parameters.py",
+    "scenarios.py",
+    "output.py",
+    "exceptions.py",
+    "footsteps/commands.py",
+    "footsteps/velocity_planner.py",
+    "robot/description.py",
+    *[f"preview/{p.name}" for p in (SRC / "preview").glob("*.py")],
+    *[f"simulation/{p.name}" for p in (SRC / "simulation").glob("*.py")],
+]
+
+
+@pytest.mark.parametrize("name", MINE)
+def test_no_builtin_exception_is_raised_and_broad_catches_are_justified(name) -> None:
+    source = (SRC / name).read_text()
+    assert not re.search(r"raise (ValueError|RuntimeError|KeyError|TypeError|AssertionError)\b", source)
+    for line in source.splitlines():
+        if re.search(r"except (Exception|BaseException)\b|except:", line):
+            assert "#" in line, line
+
+
+def test_library_errors_are_shortcycle_errors(table) -> None:
+    from shortcycle.preview.controller import PreviewController
+
+    with pytest.raises(ShortcycleError):
+        table.lookup(0.8, 0)
+    with pytest.raises(ShortcycleError):
+        PreviewController(table, 72, 160).run(0.8, np.zeros((3, 2)), np.zeros(2), np.zeros((10, 2)))
+    with pytest.raises(ValueError):  # also the built-in class it stands for
+        table.lookup(0.8, 0)
+
+
+def test_the_output_probe_leaves_nothing(tmp_path) -> None:
+    from shortcycle.output import prepare_output
+
+    prepare_output(tmp_path / "o", ["a.csv"])
+    assert list((tmp_path / "o").iterdir()) == []
