@@ -44,6 +44,61 @@ def test_clamped_landing_is_inside_and_clamping_is_idempotent(landing, support, 
         assert clamp.clamped and "outside the landing region" in clamp.message
 
 
+def in_region(dx, e, theta, tol: float = 1e-9):
+    """The region as LandingParameters defines it, in the support frame (dx forward, e lateral
+    outwards, θ relative yaw outwards), written out from its docstring."""
+    r = REGION
+    return (
+        (dx**2 + (e - SPACING) ** 2 <= r.radius**2 + tol)
+        & (np.abs(e - SPACING) <= r.band / 2 + tol)
+        & (e >= r.min_distance + r.min_distance_per_yaw * np.abs(theta) - tol)
+        & (-r.max_yaw_in - tol <= theta)
+        & (theta <= r.max_yaw_out + tol)
+    )
+
+
+def support_coordinates(pose: Pose2D, support: Pose2D, side: Side) -> tuple[float, float, float]:
+    """(dx, e, θ) of a pose in the frame of the support sole, lateral and yaw outwards."""
+    c, s = math.cos(support.yaw), math.sin(support.yaw)
+    ex, ey = pose.x - support.x, pose.y - support.y
+    dyaw = math.remainder(pose.yaw - support.yaw, 2 * math.pi)
+    return c * ex + s * ey, side.sign * (-s * ex + c * ey), side.sign * dyaw
+
+
+GRID_STEP = 0.001
+_DX, _E = np.meshgrid(
+    np.arange(-REGION.radius, REGION.radius + GRID_STEP / 2, GRID_STEP),
+    np.arange(SPACING - REGION.radius, SPACING + REGION.radius + GRID_STEP / 2, GRID_STEP),
+)
+YAW_GRID = np.linspace(-math.pi, math.pi, 62832)
+
+
+@seed(7)
+@settings(max_examples=200, deadline=None)
+@given(
+    support=poses,
+    side=st.sampled_from(Side),
+    offset=st.tuples(st.floats(-0.6, 0.6), st.floats(-0.3, 0.7), st.floats(-1.2, 1.2)),
+)
+def test_clamped_landing_is_the_nearest_point_of_the_region(support, side, offset) -> None:
+    """Against a brute-force search: the yaw is the allowed relative yaw nearest the landing's
+    (on a grid of 1e-4 rad), and no point of a 1 mm grid of the region at that yaw is nearer in
+    position than the clamped landing (and the grid comes within two steps of it)."""
+    dx, e, theta = offset
+    landing = support.compose(dx, side.sign * e, side.sign * theta)
+    clamp = clamp_landing(landing, support, side, REGION, SPACING)
+    dx_c, e_c, theta_c = support_coordinates(clamp.pose, support, side)
+    allowed = YAW_GRID[in_region(0.0, SPACING, YAW_GRID)]  # the neutral position is in at every allowed yaw
+    assert abs(theta_c - allowed[np.argmin(np.abs(allowed - theta))]) <= 1e-4
+    assert in_region(dx_c, e_c, theta_c, tol=1e-9)
+    grid = in_region(_DX, _E, theta_c)
+    nearest = np.sqrt((_DX[grid] - dx) ** 2 + (_E[grid] - e) ** 2).min()
+    distance = math.hypot(dx_c - dx, e_c - e)
+    assert distance <= nearest + 1e-9
+    assert distance >= nearest - 2 * GRID_STEP
+    assert clamp.clamped == (distance > 1e-9 or abs(theta_c - theta) > 1e-9)
+
+
 def a_step(side: Side = Side.LEFT) -> Step:
     support = Pose2D(0.0, -side.sign * SPACING / 2)
     start = Pose2D(-0.1, side.sign * SPACING / 2)
@@ -90,28 +145,42 @@ def test_replans_are_continuous_and_within_limits(changes) -> None:
 
 def test_impossible_landings_are_clamped_or_refused_and_the_walk_goes_on(table) -> None:
     gen = PatternGenerator(table=table)
+    seen: dict[tuple[float, Side], Step] = {}  # every step's landing as planned at each cycle
+
+    def run(cycles: int):
+        segment = None
+        for _ in range(cycles):
+            segment = gen.cycle()
+            assert segment.is_finite()
+            for item in gen.committed:
+                if isinstance(item, Step):
+                    check_inside(item)
+                    seen[(round(item.t_begin, 6), item.swing_side)] = item
+        return segment
+
+    def check_inside(step: Step) -> None:
+        assert in_region(*support_coordinates(step.target, step.support, step.swing_side), tol=1e-7), step
+
     gen.submit(forward_command(8))
-    for _ in range(150):
-        gen.cycle()
+    run(150)
     steps = [i for i in gen.committed if isinstance(i, Step)]
     step = steps[-1]
     support = step.support
     through = Footstep(step.swing_side, support.compose(0.0, -step.swing_side.sign * 0.1), 0.8, 0.1)
     far = Footstep(step.swing_side, support.compose(2.0, 0.0), 0.8, 0.1)
     gen.submit(FootstepCommand((through, *gen.upper.pending)))
-    for _ in range(5):
-        gen.cycle()
+    run(5)
     gen.submit(FootstepCommand((far, *gen.upper.pending)))
     with pytest.raises(CommandError, match="finite"):
         gen.submit(FootstepCommand((Footstep(step.swing_side, Pose2D(math.nan, 0.0), 0.8, 0.1),)))
-    for _ in range(300):
-        segment = gen.cycle()
-        assert segment.is_finite()
+    segment = run(300)
     kinds = [e.kind for e in gen.events]
     assert "clamped" in kinds and "refused" in kinds
     messages = " ".join(e.message for e in gen.events if e.kind == "clamped")
     assert "outside the landing region" in messages
-    # every step that was taken landed inside the region of its support foot
+    # every step planned (at every cycle, so also every step taken) landed inside the region of
+    # its support foot (checked in run), and the walk went on past the far landing's region
+    assert len(seen) >= 8
     feet_x = segment.feet[-1, :, 0]
     assert np.all(np.isfinite(feet_x)) and feet_x.max() > 0.8
 
