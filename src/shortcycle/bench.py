@@ -1,4 +1,4 @@
-"""``shortcycle bench``: per-section timing of the generation cycle (the paper's Table 1)."""
+"""``shortcycle bench``: per-section timing of the generation cycle (the paper's Table 1) over a scenario."""
 
 from __future__ import annotations
 
@@ -9,10 +9,11 @@ from typing import Any
 
 import numpy as np
 
+from shortcycle.exceptions import CommandError
 from shortcycle.generation.cycle import SECTIONS
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.preview.table import load_gain_table
-from shortcycle.scenarios import builtin_scenarios
+from shortcycle.scenarios import Scenario, TimedCommand, load_scenario
 
 #: What each section of Fig. 3 covers, for the printed table.
 SECTION_NAMES = {
@@ -37,38 +38,49 @@ def cpu_name() -> str:
     return platform.processor() or platform.machine()
 
 
-def run_bench(cycles: int = 600, warmup: int = 20) -> dict[str, Any]:
-    """Time ``cycles`` cycles of the ``forward`` walk on JVRC-1, repeating the walk as needed.
+def run_bench(cycles: int = 600, warmup: int = 20, scenario: Scenario | str = "forward") -> dict[str, Any]:
+    """Time ``cycles`` cycles of ``scenario`` on JVRC-1, walking it again from the start as
+    needed (the first ``warmup`` cycles of each walk are not timed: caches fill there).
+
+    Every generation of a cycle is counted: the sections are summed over the foot placement
+    adjustment's retries, and ``attempts`` says how many there were.
 
     Returns:
-        ``{"cycles", "cpu", "sections": {name: {"median_ms", "p99_ms"}}, "cycle": {...}}``.
+        ``{"scenario", "cycles", "cpu", "sections": {name: {"median_ms", "p99_ms"}},
+        "cycle": {"median_ms", "p99_ms", "max_ms"}, "attempts": {"total", "max", "mean"}}``.
     """
     table = load_gain_table()
-    scenario = builtin_scenarios()["forward"]
-    per_walk = round(scenario.duration / 0.02)
+    if isinstance(scenario, str):
+        scenario = load_scenario(scenario)
+    per_walk = max(1, round(scenario.duration / 0.02))
     laps: dict[str, list[float]] = {s: [] for s in SECTIONS}
     totals: list[float] = []
+    attempts: list[int] = []
     gen = PatternGenerator(table=table)
-    done = 0
+    pending: list[TimedCommand] = []
     k = 0
-    while done < cycles:
+    while len(totals) < cycles:
         if k % per_walk == 0:
             gen = PatternGenerator(table=table)
-            gen.submit(scenario.commands[0].command)
+            pending = list(scenario.commands)
+        while pending and pending[0].t <= gen.t + 1e-9:
+            try:
+                gen.submit(pending.pop(0).command)
+            except CommandError:
+                pass  # refused and reported; the last good command stays in force
         start = time.perf_counter()
         gen.cycle()
         elapsed = 1e3 * (time.perf_counter() - start)
         k += 1
-        if k % per_walk <= warmup and k > per_walk:
-            continue
-        if k <= warmup:
+        if (k - 1) % per_walk < warmup and per_walk > warmup:
             continue
         totals.append(elapsed)
+        attempts.append(gen.attempts)
         for name in SECTIONS:
             laps[name].append(gen.timings.get(name, 0.0))
-        done += 1
     total = np.array(totals)
     return {
+        "scenario": scenario.name,
         "cycles": len(totals),
         "cpu": cpu_name(),
         "sections": {
@@ -80,12 +92,23 @@ def run_bench(cycles: int = 600, warmup: int = 20) -> dict[str, Any]:
             "p99_ms": float(np.percentile(total, 99)),
             "max_ms": float(total.max()),
         },
+        "attempts": {
+            "total": int(sum(attempts)),
+            "max": int(max(attempts)),
+            "mean": float(np.mean(attempts)),
+        },
     }
 
 
 def format_bench(result: dict[str, Any]) -> str:
     """The benchmark as a table."""
-    lines = [f"{result['cycles']} cycles of the forward walk on JVRC-1, {result['cpu']}", ""]
+    a = result["attempts"]
+    lines = [
+        f"{result['cycles']} cycles of {result['scenario']} on JVRC-1, {result['cpu']}",
+        f"{a['total']} generations ({a['mean']:.2f} per cycle, at most {a['max']}: "
+        "foot placement adjustments included)",
+        "",
+    ]
     lines.append(f"{'section':8s} {'':34s} {'median ms':>10s} {'p99 ms':>8s}")
     for name, figures in result["sections"].items():
         lines.append(

@@ -28,8 +28,8 @@ from shortcycle.generation.design import (
 )
 from shortcycle.generation.segment import CoMState, Segment, build_segment
 from shortcycle.generation.setup import GeneratorSetup
+from shortcycle.generation.stage_state import WholeBodyResult
 from shortcycle.generation.state import CycleInputs, CycleReferences, GeneratorState
-from shortcycle.generation.whole_body_stage import WholeBodyResult
 from shortcycle.preview.controller import PreviewResult
 from shortcycle.preview.model import cart_table_matrices
 from shortcycle.references.feet import FeetReference, feet_reference, phase_labels

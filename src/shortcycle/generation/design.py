@@ -19,8 +19,9 @@ from shortcycle.footsteps.commands import Command, PostureCommand
 from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.footsteps.landings import Report, limit_designed_step, prepare_footstep, report_once, retarget
 from shortcycle.footsteps.step import Step
+from shortcycle.generation.stage_state import BodyReferences
 from shortcycle.generation.state import CycleReferences, GeneratorState
-from shortcycle.generation.whole_body_stage import COM_DIFFERENCE_STEP, BodyReferences
+from shortcycle.generation.whole_body_stage import COM_DIFFERENCE_STEP
 from shortcycle.references.feet import FeetReference, feet_reference
 from shortcycle.references.posture import FIRST_JOINT, TORSO_PITCH, TORSO_ROLL
 from shortcycle.references.timeline import Item, design_timeline

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from shortcycle.exceptions import InputError
 from shortcycle.generation.segment import Segment
 
 Array = NDArray[np.float64]
@@ -65,8 +66,9 @@ class Pattern:
                 cols[f"base_{name}"] = base[:, i]
             joints = self.stack("joints")
             if len(self.joint_names) != joints.shape[1]:
-                raise ValueError(
-                    f"{joints.shape[1]} joints in the pattern, {len(self.joint_names)} names given"
+                raise InputError(
+                    "joint_names",
+                    f"{joints.shape[1]} joints in the pattern, {len(self.joint_names)} names given",
                 )
             for i, name in enumerate(self.joint_names):
                 cols[f"q_{name}"] = joints[:, i]

@@ -18,8 +18,8 @@ from shortcycle.footsteps.commands import Command
 from shortcycle.footsteps.footstep import Pose2D, Side
 from shortcycle.footsteps.landing_book import LandingBook
 from shortcycle.generation.segment import CoMState
+from shortcycle.generation.stage_state import StageState, frozen
 from shortcycle.generation.upper_layer import UpperLayer
-from shortcycle.generation.whole_body_stage import StageState, frozen
 from shortcycle.references.posture import PostureReference
 from shortcycle.references.timeline import Item
 

@@ -63,13 +63,20 @@ controller, the options); what one cycle hands to the next is a
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
 
 from shortcycle.exceptions import InputError
 from shortcycle.generation.segment import CoMState
+from shortcycle.generation.stage_state import (
+    BodyReferences,
+    StageState,
+    StartState,
+    TorsoState,
+    WholeBodyResult,
+)
 from shortcycle.preview.controller import PreviewController, PreviewResult
 from shortcycle.preview.table import GainTable
 from shortcycle.robot.whole_body import WholeBody
@@ -90,139 +97,6 @@ RATIO_BOUNDS = (0.5, 1.5)
 RATIO_STEP = 0.001
 #: Ways of taking the start state (c)(d), see the module doc.
 START_METHODS = ("central", "paper")
-
-
-def frozen(a: Array) -> Array:
-    """``a`` made read-only (the states of the generator are values)."""
-    a.setflags(write=False)
-    return a
-
-
-@dataclass(frozen=True)
-class TorsoState:
-    """Horizontal pelvis state, world frame: position [m], velocity [m/s], acceleration [m/s²], each (2,)."""
-
-    position: Array
-    velocity: Array
-    acceleration: Array
-
-    def __post_init__(self) -> None:
-        for a in (self.position, self.velocity, self.acceleration):
-            frozen(a)
-
-
-@dataclass(frozen=True)
-class SampleReferences:
-    """References of one sample: torso (x, y) [m], pelvis roll, pitch, yaw [rad], soles
-    (2, 4) [m, rad], upper-body joints [rad]."""
-
-    torso: Array
-    rpy: Array
-    feet: Array
-    upper: Array
-
-    def __post_init__(self) -> None:
-        for a in (self.torso, self.rpy, self.feet, self.upper):
-            frozen(a)
-
-
-@dataclass(frozen=True)
-class StageState:
-    """What the whole-body stage hands from one cycle to the next.
-
-    Attributes:
-        torso: Torso state at the next connection.
-        q_previous: Configuration of the last emitted sample (pinocchio order, quaternion
-            x, y, z, w), the sample before the next cycle's first for finite differences.
-        last_sample: References of that sample (to solve it again for a torso shift).
-        ratio: ρ = ∂Q/∂X (x, y) of the last start state.
-        model_error: Multibody minus cart-table ZMP of the last cycle, shifted to the next
-            [m], shape (K, 2), or None (module doc).
-        plan: Torso [m] and preview CoM [m] of the last cycle over its K + 1 samples, or None.
-    """
-
-    torso: TorsoState
-    q_previous: Array
-    last_sample: SampleReferences
-    ratio: Array
-    model_error: Array | None = None
-    plan: tuple[Array, Array] | None = None
-
-    def __post_init__(self) -> None:
-        frozen(self.q_previous)
-        frozen(self.ratio)
-        if self.model_error is not None:
-            frozen(self.model_error)
-        if self.plan is not None:
-            frozen(self.plan[0])
-            frozen(self.plan[1])
-
-
-@dataclass(frozen=True)
-class BodyReferences:
-    """Whole-body references of one cycle, at samples k = 0..K and at t0 + Δt (last row).
-
-    Attributes:
-        feet: Sole (x, y, z, yaw), shape (K + 5, 2, 4); the last four rows
-            are at t0 + Δt, t0 - Δt, tn + Δt and tn - Δt, with tn = t0 + s the
-            next connection time.
-        rpy: Pelvis roll, pitch, yaw [rad], shape (K + 5, 3).
-        upper: Upper-body joints [rad], shape (K + 5, n_upper).
-        pelvis_height: Pelvis height [m].
-    """
-
-    feet: Array
-    rpy: Array
-    upper: Array
-    pelvis_height: float
-
-    def extra_rows(self, at_next: bool) -> tuple[int, int]:
-        """Rows of (t + Δt, t - Δt) for t = t0, or for t = tn when ``at_next``."""
-        first = self.feet.shape[0] - (2 if at_next else 4)
-        return first, first + 1
-
-    def sample(self, row: int, torso: Array) -> SampleReferences:
-        """The references of sample ``row`` with the torso at ``torso`` [m]."""
-        return SampleReferences(
-            torso.copy(), self.rpy[row].copy(), self.feet[row].copy(), self.upper[row].copy()
-        )
-
-
-@dataclass(frozen=True)
-class WholeBodyResult:
-    """What the whole-body stage hands back for the emitted samples.
-
-    Attributes:
-        q: Corrected configurations at the emitted samples, shape (n, nq).
-        zmp_gen: Multibody ZMP of the corrected motion, step (i) [m], shape (n, 2).
-        zmp_main: Multibody ZMP of the uncorrected main pass, step (f) [m], shape (n, 2).
-        zmp_ahead: The same for the next few samples after the segment [m], shape (LOOK_AHEAD, 2).
-        com: Multibody CoM of ``q`` [m], shape (n, 3).
-        correction: Torso correction ΔQh of step (g) [m], shape (n, 2).
-        clamped: Whether a leg was out of reach at any sample of the cycle.
-        model_error_now: Multibody minus cart-table ZMP of this cycle [m], shape (K, 2), or None.
-        state: The stage's state for the next cycle.
-    """
-
-    q: Array
-    zmp_gen: Array
-    zmp_main: Array
-    zmp_ahead: Array
-    com: Array
-    correction: Array
-    clamped: bool
-    model_error_now: Array | None
-    state: StageState
-
-
-@dataclass(frozen=True)
-class StartState:
-    """Steps (c)(d): the CoM state for preview control (its jerk memory set by the caller),
-    the CoM height zh [m], and the ratio ρ measured there."""
-
-    com: CoMState
-    zh: float
-    ratio: Array
 
 
 class WholeBodyStage:

@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Side
 from shortcycle.robot.description import JVRC1, RobotDescription
 
@@ -90,20 +91,28 @@ class RobotModel:
             "JointModelRX",
             "JointModelRY",
         ]:
-            raise ValueError(
-                f"{side.value} leg joints {kinds}: the analytic IK needs hip P-R-Y, knee P, ankle R-P"
+            raise InputError(
+                f"robot.{side.value}_leg",
+                f"joints {kinds}: the analytic IK needs hip P-R-Y, knee P, ankle R-P",
             )
         for index in (1, 2, 5):
             if np.abs(placements[index].translation).max() > 1e-9:
-                raise ValueError(f"{names[index]} is offset from the previous joint: axes do not intersect")
+                raise InputError(
+                    f"robot.{names[index]}", "offset from the previous joint: axes do not intersect"
+                )
         for p in placements:
             if np.abs(p.rotation - np.eye(3)).max() > 1e-9:
-                raise ValueError("leg joint frames must be aligned with the pelvis at zero configuration")
+                raise InputError(
+                    f"robot.{side.value}_leg",
+                    "joint frames must be aligned with the pelvis at q = 0",
+                )
         hip = placements[0].translation.copy()
         knee = placements[3].translation.copy()
         ankle = placements[4].translation.copy()
         if abs(knee[1]) > 1e-9 or abs(ankle[1]) > 1e-9:
-            raise ValueError("knee and ankle offsets must lie in the sagittal plane of the leg")
+            raise InputError(
+                f"robot.{side.value}_leg", "knee and ankle offsets must lie in the sagittal plane"
+            )
         return hip, knee, ankle
 
     def neutral(self) -> Array:
