@@ -9,9 +9,9 @@ from typing import Any
 
 import numpy as np
 
-from shortcycle.exceptions import CommandError
 from shortcycle.generation.cycle import SECTIONS
 from shortcycle.generation.generator import PatternGenerator
+from shortcycle.planning import submit_due
 from shortcycle.preview.table import load_gain_table
 from shortcycle.scenarios import Scenario, TimedCommand, load_scenario
 
@@ -63,11 +63,7 @@ def run_bench(cycles: int = 600, warmup: int = 20, scenario: Scenario | str = "f
         if k % per_walk == 0:
             gen = PatternGenerator(table=table)
             pending = list(scenario.commands)
-        while pending and pending[0].t <= gen.t + 1e-9:
-            try:
-                gen.submit(pending.pop(0).command)
-            except CommandError:
-                pass  # refused and reported; the last good command stays in force
+        submit_due(gen, pending)
         start = time.perf_counter()
         gen.cycle()
         elapsed = 1e3 * (time.perf_counter() - start)

@@ -19,7 +19,7 @@ from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import Pattern, write_csv
 from shortcycle.parameters import Parameters
 from shortcycle.robot.description import JVRC1, RobotDescription
-from shortcycle.scenarios import Scenario
+from shortcycle.scenarios import Scenario, TimedCommand
 
 Array = NDArray[np.float64]
 
@@ -58,16 +58,22 @@ def run_plan(
     pending = list(scenario.commands)
     cycle_ms = np.empty(n_cycles)
     for k in tqdm(range(n_cycles), desc=scenario.name, unit="cycle", disable=not progress):
-        while pending and pending[0].t <= gen.t + 1e-9:
-            try:
-                gen.submit(pending.pop(0).command)
-            except CommandError:
-                pass  # refused and reported; the last good command stays in force
+        submit_due(gen, pending)
         start = time.perf_counter()
         segment = gen.cycle()
         cycle_ms[k] = 1e3 * (time.perf_counter() - start)
         pattern.append(segment)
     return PlanRun(scenario, params, pattern, cycle_ms, list(gen.events))
+
+
+def submit_due(gen: PatternGenerator, pending: list[TimedCommand]) -> None:
+    """Send ``gen`` the commands of ``pending`` (in time order) due by its time, removing them;
+    a malformed one is refused and reported in ``gen.events``, the last good one stays in force."""
+    while pending and pending[0].t <= gen.t + 1e-9:
+        try:
+            gen.submit(pending.pop(0).command)
+        except CommandError:
+            pass  # refused and reported in the generator's events
 
 
 def error_figures(zmp: Array, reference: Array) -> dict[str, float]:

@@ -16,9 +16,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from shortcycle.exceptions import CommandError, GenerationError
+from shortcycle.exceptions import GenerationError
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.segment import Segment
+from shortcycle.planning import submit_due
 from shortcycle.scenarios import TimedCommand
 
 Array = NDArray[np.float64]
@@ -53,11 +54,7 @@ class GenerationGuard:
             GenerationError: Neither the generation nor the continuation worked.
         """
         gen = self.generator
-        while self.pending and self.pending[0].t <= gen.t + 1e-9:
-            try:
-                gen.submit(self.pending.pop(0).command)
-            except CommandError:
-                pass  # refused and reported in the generator's events; the last good command stays
+        submit_due(gen, self.pending)
         start = time.perf_counter()
         try:
             segment = gen.cycle(com_deviation)
