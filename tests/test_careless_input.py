@@ -7,9 +7,11 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import socket
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -324,8 +326,10 @@ def _free_display() -> int:
     for number in range(87, 200):
         if Path(f"/tmp/.X11-unix/X{number}").exists():
             continue
-        with socket.socket() as sock:
-            if sock.connect_ex(("127.0.0.1", 6000 + number)) != 0:
+        with socket.socket(socket.AF_UNIX) as local, socket.socket() as tcp:
+            if local.connect_ex(f"\0/tmp/.X11-unix/X{number}") and tcp.connect_ex(
+                ("127.0.0.1", 6000 + number)
+            ):
                 return number
     pytest.skip("no free X display number")
 
@@ -348,6 +352,43 @@ def test_view_without_an_x_server_is_refused_before_simulating(capsys, no_runs, 
 def test_view_with_no_or_a_malformed_display_is_refused(capsys, no_runs, monkeypatch, display) -> None:
     monkeypatch.setenv("DISPLAY", display)
     refused(capsys, ["walk", "--view"], "DISPLAY")
+
+
+@needs_linux
+@pytest.mark.skipif(shutil.which("xdpyinfo") is None, reason="needs xdpyinfo")
+def test_an_x_server_that_refuses_is_refused() -> None:
+    """Something answers on the display's socket but refuses the X connection: xdpyinfo says so."""
+    from shortcycle.simulation.environment import display_problem
+
+    number = _free_display()
+    refusal = b"\x00\x07\x0b\x00\x00\x00\x02\x00" + b"go away\x00"  # X11 setup reply "Failed"
+    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as listener:
+        listener.bind(f"\0/tmp/.X11-unix/X{number}")  # abstract: no file is created
+        listener.listen(4)
+        listener.settimeout(0.1)
+        stop = threading.Event()
+
+        def refuse() -> None:
+            while not stop.is_set():
+                try:
+                    connection, _ = listener.accept()
+                except OSError:
+                    continue
+                with connection:
+                    try:
+                        connection.recv(1024)
+                        connection.sendall(refusal)
+                    except OSError:
+                        pass  # the socket probe hangs up without a word
+
+        thread = threading.Thread(target=refuse, daemon=True)
+        thread.start()
+        try:
+            problem = display_problem(f":{number}")
+        finally:
+            stop.set()
+            thread.join()
+    assert problem is not None and "refused" in problem and f":{number}" in problem
 
 
 @needs_linux

@@ -71,3 +71,17 @@ def test_plan_bad_scenario_exits_non_zero_naming_the_field(tmp_path, capsys) -> 
     assert main(["plan", str(path), "--out", str(tmp_path / "o")]) == 2
     assert "command[0].vx" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_plan_list_writes_nothing(tmp_path, monkeypatch, capsys) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(["plan", "--list"]) == 0
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_plan_into_a_file_is_refused_before_generating(tmp_path, capsys) -> None:
+    target = tmp_path / "taken"
+    target.write_text("mine")
+    assert main(["plan", "forward", "--out", str(target)]) == 2
+    assert capsys.readouterr().err == f"shortcycle: error: --out: {target} is a file\n"
+    assert target.read_text() == "mine"

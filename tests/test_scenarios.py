@@ -6,7 +6,8 @@ import pytest
 
 from shortcycle.exceptions import ScenarioError
 from shortcycle.footsteps.commands import FootstepCommand, PostureCommand, StopCommand, VelocityCommand
-from shortcycle.scenarios import builtin_scenarios, load_scenario
+from shortcycle.parameters import GaitParameters
+from shortcycle.scenarios import builtin_scenarios, check_timing, cycle_taking, load_scenario
 
 GOOD = """
 name = "demo"
@@ -83,3 +84,89 @@ def test_not_toml_and_missing_file_are_errors(tmp_path) -> None:
         load_scenario(str(path))
     with pytest.raises(ScenarioError, match="neither a built-in"):
         load_scenario(str(tmp_path / "missing.toml"))
+
+
+def _scenario(tmp_path, text: str):
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    return load_scenario(str(path))
+
+
+def _refused_field(tmp_path, text: str) -> str:
+    with pytest.raises(ScenarioError) as info:
+        _scenario(tmp_path, text)
+    return info.value.field
+
+
+def test_builtins_lose_no_command() -> None:
+    gait = GaitParameters()
+    for scenario in builtin_scenarios().values():
+        check_timing(scenario.commands, scenario.duration, gait)
+
+
+def test_a_command_is_taken_by_the_first_cycle_at_or_after_it() -> None:
+    assert [cycle_taking(t, 0.02) for t in (0.0, 0.01, 0.02, 1.0, 1.01, 1.02, 0.06)] == [
+        0,
+        1,
+        1,
+        50,
+        51,
+        51,
+        3,
+    ]
+
+
+def test_a_command_after_the_last_cycle_is_refused(tmp_path) -> None:
+    assert _refused_field(tmp_path, GOOD.replace("t = 3.0", "t = 6.5")) == "command[3].t"
+    assert _refused_field(tmp_path, GOOD.replace("t = 3.0", "t = 5.99")) == "command[3].t"
+    with pytest.raises(
+        ScenarioError, match=r"after the scenario's last cycle at 5\.98 s \(duration 6\.0 s\)"
+    ):
+        _scenario(tmp_path, GOOD.replace("t = 3.0", "t = 6.5"))
+    assert _scenario(tmp_path, GOOD.replace("t = 3.0", "t = 5.98")).commands[-1].t == 5.98
+
+
+def test_two_walking_commands_in_one_cycle_are_refused(tmp_path) -> None:
+    assert _refused_field(tmp_path, GOOD.replace("t = 1.0", "t = 0.0")) == "command[1].t"
+    one_cycle = GOOD.replace("t = 0.0", "t = 0.005").replace("t = 1.0", "t = 0.02")  # both taken at 0.02 s
+    assert _refused_field(tmp_path, one_cycle) == "command[1].t"
+    with pytest.raises(ScenarioError, match=r"only the later walking command would take effect"):
+        _scenario(tmp_path, one_cycle)
+    assert len(_scenario(tmp_path, GOOD.replace("t = 1.0", "t = 0.01")).commands) == 4
+
+
+def test_posture_and_walking_commands_at_the_same_time_both_act(tmp_path) -> None:
+    scenario = _scenario(tmp_path, GOOD.replace("t = 2.0", "t = 1.0"))
+    assert [c.t for c in scenario.commands] == [0.0, 1.0, 1.0, 3.0]
+
+
+def test_two_postures_in_one_cycle_may_not_set_the_same_channel(tmp_path) -> None:
+    extra = '[[command]]\nt = 2.0\ntype = "posture"\n'
+    base = GOOD.replace('[[command]]\nt = 3.0\ntype = "stop"\n', "")
+    assert _refused_field(tmp_path, base + extra + "torso_pitch = 0.2\n") == "command[3].torso_pitch"
+    joints = extra + "joints = { L_SHOULDER_P = 0.1 }\n"
+    assert _refused_field(tmp_path, base + joints) == "command[3].joints.L_SHOULDER_P"
+    other = extra + "torso_roll = 0.1\njoints = { R_SHOULDER_P = 0.1 }\n"
+    assert len(_scenario(tmp_path, base + other).commands) == 4
+
+
+def test_footsteps_of_one_command_must_alternate(tmp_path) -> None:
+    text = GOOD.replace('{ side = "right", x = 0.2, y = -0.095', '{ side = "left", x = 0.4, y = 0.095')
+    assert _refused_field(tmp_path, text) == "command[0].steps[1].side"
+    empty = GOOD.replace(
+        'steps = [ { side = "left", x = 0.2, y = 0.095 }, '
+        '{ side = "right", x = 0.2, y = -0.095, duration = 1.0 } ]',
+        "steps = []",
+    )
+    assert _refused_field(tmp_path, empty) == "command[0].steps"
+
+
+def test_velocity_step_duration_is_checked_with_the_gait_default(tmp_path) -> None:
+    assert _refused_field(tmp_path, GOOD.replace("vx = 0.1", "vx = 0.1\nstep_duration = 0.25")) == (
+        "command[1].step_duration"
+    )
+    assert _scenario(tmp_path, GOOD.replace("vx = 0.1", "vx = 0.1\nstep_duration = 0.35"))
+
+
+def test_name_and_description_must_be_strings(tmp_path) -> None:
+    assert _refused_field(tmp_path, GOOD.replace('name = "demo"', "name = 5")) == "scenario.name"

@@ -74,7 +74,7 @@ _WHOLE_TOLERANCE = 1e-6
 def check_finite(flag: str, value: float, unit: str) -> float:
     """``value`` if it is a finite number; InputError naming ``flag`` otherwise."""
     if not math.isfinite(value):
-        raise InputError(flag, f"must be a finite number of {unit}, got {value}")
+        raise InputError(flag, f"must be a finite number [{unit}], got {value}")
     return value
 
 

@@ -65,8 +65,12 @@ def _create(folder: Path, field: str) -> None:
     """Create ``folder`` and its parents; OutputError naming ``field`` if impossible."""
     blocker = _file_in_the_way(folder)
     if blocker is not None:
-        what = "is a file" if blocker == folder else f"is below the file {blocker}"
-        raise OutputError(field, f"{folder} {what}, not a folder")
+        why = (
+            f"{folder} is a file"
+            if blocker == folder
+            else f"{folder} cannot be a folder: {blocker} is a file"
+        )
+        raise OutputError(field, why)
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

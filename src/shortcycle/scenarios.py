@@ -405,6 +405,11 @@ def _same_cycle(
     )
 
 
+def _toml_field(field: str) -> str:
+    """A command's field under its TOML name: the list ``footsteps`` is ``steps`` there."""
+    return "steps" + field.removeprefix("footsteps") if field.startswith("footsteps") else field
+
+
 def parse_scenario(
     data: dict[str, Any], name: str, gait: GaitParameters | None = None, robot: RobotDescription = JVRC1
 ) -> Scenario:
@@ -427,7 +432,7 @@ def parse_scenario(
         try:
             validate_command(timed.command, robot.upper_body_limits, gait)
         except CommandError as exc:
-            field = exc.field.replace("footsteps[", "steps[", 1)  # the TOML name of the list
+            field = _toml_field(exc.field)
             raise ScenarioError(f"command[{i}].{field}", exc.problem) from None
         commands.append(timed)
     duration = _number(data, "duration", "scenario", max(c.t for c in commands) + 12.0)
