@@ -19,7 +19,7 @@ import pytest
 
 import shortcycle
 from shortcycle.cli import EXIT_BROKEN_PIPE, build_parser, experiment_out, main
-from shortcycle.exceptions import CommandError, InputError, ShortcycleError
+from shortcycle.exceptions import CommandError, GenerationError, InputError, ShortcycleError
 from shortcycle.footsteps.commands import FootstepCommand, VelocityCommand, validate_command
 from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.parameters import GaitParameters, LandingParameters, Parameters, PreviewParameters
@@ -452,6 +452,27 @@ def test_a_sweep_exits_0_although_pushes_fell(capsys, monkeypatch, tmp_path) -> 
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(shortcycle.experiments.push, "run_sweep", sweep)
     assert main(["experiment", "push-sweep"]) == 0
+
+
+@pytest.mark.parametrize(
+    ("error", "status", "line"),
+    [
+        (OSError(28, "No space left on device"), 3, "shortcycle: error: [Errno 28] No space left on device"),
+        (GenerationError("the pattern is not finite"), 3, "shortcycle: error: the pattern is not finite"),
+        (KeyboardInterrupt(), 130, "shortcycle: interrupted"),
+    ],
+)
+def test_a_run_that_fails_otherwise_says_so_in_one_line(capsys, monkeypatch, tmp_path, error, status, line):
+    import shortcycle.experiments.sudden_change
+
+    def fail(out, adjust):
+        raise error
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(shortcycle.experiments.sudden_change, "write_sudden_change", fail)
+    assert main(["experiment", "sudden-change"]) == status
+    captured = capsys.readouterr()
+    assert captured.err.strip().splitlines() == [line]
 
 
 def test_argparse_errors_exit_2(capsys) -> None:
