@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
 
 from shortcycle.footsteps.footstep import Side
 from shortcycle.robot.leg_ik import LegIK, rotation_rpy, rotation_z
@@ -34,6 +35,7 @@ class Configurations:
 
 def quaternion_from_rpy(roll: Array, pitch: Array, yaw: Array) -> Array:
     """Quaternions (x, y, z, w) of ``Rz(yaw) Ry(pitch) Rx(roll)``, shape (m, 4), w >= 0."""
+    # by hand: 19 us for 73 rows; scipy from_euler('ZYX').as_quat(canonical=True) 82 us, pinocchio loop 158 us
     cr, sr = np.cos(0.5 * roll), np.sin(0.5 * roll)
     cp, sp = np.cos(0.5 * pitch), np.sin(0.5 * pitch)
     cy, sy = np.cos(0.5 * yaw), np.sin(0.5 * yaw)
@@ -189,16 +191,6 @@ def zmp_from_wrench(wrench: Array) -> Array:
 
 
 def pin_rotations(q: Array) -> Array:
-    """Base rotation matrices from pinocchio configurations (quaternion x, y, z, w)."""
-    x, y, z, w = q[:, 3], q[:, 4], q[:, 5], q[:, 6]
-    R = np.empty((q.shape[0], 3, 3))
-    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    R[:, 0, 1] = 2 * (x * y - z * w)
-    R[:, 0, 2] = 2 * (x * z + y * w)
-    R[:, 1, 0] = 2 * (x * y + z * w)
-    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    R[:, 1, 2] = 2 * (y * z - x * w)
-    R[:, 2, 0] = 2 * (x * z - y * w)
-    R[:, 2, 1] = 2 * (y * z + x * w)
-    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return R
+    """Base rotation matrices from pinocchio configurations (quaternion x, y, z, w), shape (m, 3, 3)."""
+    # scipy: 10 us for 73 rows, against 18 us for the products written out by hand
+    return np.asarray(Rotation.from_quat(q[:, 3:7]).as_matrix())
