@@ -15,7 +15,7 @@ from shortcycle.footsteps.footstep import Pose2D, Side
 from shortcycle.footsteps.step import Step, pose_vector, search_design
 from shortcycle.parameters import LandingParameters
 from shortcycle.swing.cubic import evaluate_cubic, hermite_cubic
-from shortcycle.swing.limits import SwingLimits, mean_velocity_bounds, within_limits
+from shortcycle.swing.limits import SwingLimits, bisect_fraction, mean_velocity_bounds, within_limits
 from shortcycle.swing.trajectory import SwingPlan
 
 REGION = LandingParameters()
@@ -333,6 +333,20 @@ def test_limit_evaluations_are_logarithmic_in_the_distance(method) -> None:
             assert result.evaluations <= bound
         total, total_old = total + result.evaluations, total_old + checks_old
     assert total * 3 < total_old
+
+
+@pytest.mark.parametrize("boundary", [0.0, 1e-3, 0.3, 0.5, 0.77, 1.0 - 1e-3])
+@pytest.mark.parametrize("resolution", [0.5, 0.1, 1e-3, 1e-6])
+def test_bisection_stops_within_its_resolution_of_the_boundary(boundary, resolution) -> None:
+    calls: list[float] = []
+
+    def feasible(s: float) -> bool:
+        calls.append(s)
+        return s <= boundary
+
+    s, evaluations = bisect_fraction(feasible, resolution)
+    assert evaluations == len(calls) == 1 + math.ceil(math.log2(1.0 / resolution) - 1e-12)
+    assert s <= boundary < s + resolution and calls[0] == 1.0
 
 
 def test_unchanged_and_feasible_landings_cost_at_most_one_evaluation() -> None:

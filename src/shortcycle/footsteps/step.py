@@ -173,9 +173,10 @@ class Step:
         ``te`` the landing cannot change and this step is returned unchanged.
 
         With ``limits``, a target whose cubic would exceed them is moved back
-        along the segment to the current target (feasible, being the same cubic)
-        to the farthest point whose cubic is within the limits: exactly with
-        ``search="closed-form"``, to within ``resolution`` (x, y [m], yaw [rad];
+        along the segment towards the current target (feasible, being the same
+        cubic), to the farthest point whose cubic is within the limits
+        (:func:`search_segment`): exactly with ``search="closed-form"`` (one
+        evaluation of the limits), to within ``resolution`` (x, y [m], yaw [rad];
         default ``LandingParameters().retreat_step``) with ``"bisection"``.
         """
         if t_now >= self.te:
