@@ -19,7 +19,10 @@ stiff robot that never slips:
   the sensor rule counts (it ignores a sole under 20 N), though a real sole could not
   press outside its plate;
 * the gyro is the base's rotation over the step, the accelerometer the specific force of
-  the base's second difference of position.
+  the base's second difference of position;
+* optionally the IMU also reports a tipping of the whole robot, ``tilt(t)`` (a rotation
+  vector, world frame [rad]) on top of the kinematic base orientation, with its rate in
+  the gyro; nothing else sees it (the joints, soles and base position stay kinematic).
 
 A push force is recorded (:attr:`pushes`) but moves nothing.
 """
@@ -61,13 +64,22 @@ class KinematicBackend:
         dt: Control period [s].
         zmp: Where to put the measured ZMP, from the time [s], the sole positions (2, 3)
             and which soles are loaded (2,) bool.
+        tilt: Tipping the IMU reports on top of the kinematics, rotation vector (3,) [rad]
+            world frame, from the time [s]; None: none.
     """
 
-    def __init__(self, robot: RobotModel | None = None, dt: float = 0.001, zmp: ZmpChoice | None = None):
+    def __init__(
+        self,
+        robot: RobotModel | None = None,
+        dt: float = 0.001,
+        zmp: ZmpChoice | None = None,
+        tilt: Callable[[float], np.ndarray] | None = None,
+    ):
         self.robot = robot or RobotModel()
         self.data = self.robot.model.createData()
         self.dt = dt
         self.zmp = zmp or mean_of_loaded
+        self.tilt = tilt
         self.steps = 0
         self.pushes = 0
         self.closed = False
@@ -109,9 +121,10 @@ class KinematicBackend:
             self.handovers.append(
                 (self.t + self.dt, Side.LEFT if other == 0 else Side.RIGHT, self.anchor_pose)
             )
-        self.omega = pin.log3(previous.rotation.T @ self.base.rotation) / self.dt  # pelvis frame
+        before = self._imu_rotation(previous.rotation, self.t)
         self._positions = [*self._positions[1:], self.base.translation.copy()]
         self.t = round((self.t + self.dt) / self.dt) * self.dt
+        self.omega = pin.log3(before.T @ self._imu_rotation(self.base.rotation, self.t)) / self.dt
         self.steps += 1
         return self._observe(relative)
 
@@ -119,6 +132,12 @@ class KinematicBackend:
         self.closed = True
 
     # -- measurements ------------------------------------------------------------------------
+
+    def _imu_rotation(self, rotation: np.ndarray, t: float) -> np.ndarray:
+        """The pelvis orientation the IMU reports at time ``t``: the kinematic one, tipped."""
+        if self.tilt is None:
+            return rotation
+        return pin.exp3(np.asarray(self.tilt(t), dtype=float)) @ rotation
 
     def _soles_in_base(self, joints: np.ndarray) -> list[pin.SE3]:
         """Sole frames relative to the pelvis for these joint angles, (left, right)."""
@@ -147,7 +166,7 @@ class KinematicBackend:
                 torque[j] = np.cross(lever, force[j])  # pressing at p, about the sole frame origin
         x0, x1, x2 = self._positions
         acceleration = (x2 - 2.0 * x1 + x0) / self.dt**2
-        R = self.base.rotation
+        R = self._imu_rotation(self.base.rotation, self.t)
         quaternion = pin.Quaternion(R)
         return Observation(
             t=self.t,
