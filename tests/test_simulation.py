@@ -200,7 +200,7 @@ def test_default_push_is_survived_with_adjustment_and_not_without(tmp_path) -> N
     assert min(pattern["lfoot_x"][after].min(), pattern["rfoot_x"][after].min()) < -0.1
     assert (out / "push.png").stat().st_size > 10_000
     plain = tmp_path / "plain"
-    assert main(["experiment", "push", "--no-adjust", "--out", str(plain)]) == 0
+    assert main(["experiment", "push", "--no-adjust", "--out", str(plain)]) == 1  # a fall exits 1
     assert json.loads((plain / "summary.json").read_text())["fell"]
     # the push comes PUSH_LEAD before a touch-down of the unchanged stepping (as in Fig. 11)
     steps = read_csv(plain / "pattern.csv")

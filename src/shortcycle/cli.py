@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import math
 import os
 import sys
 from collections.abc import Sequence
@@ -31,7 +30,19 @@ from typing import Any
 
 import numpy as np
 
-from shortcycle import __version__
+from shortcycle import cli_parser
+from shortcycle.cli_checks import (
+    EXPERIMENT_FLAGS,
+    EXPERIMENT_OUTPUTS,
+    MAX_BENCH_CYCLES,
+    MAX_IMPULSE,
+    MAX_PTOR,
+    PLAN_OUTPUTS,
+    WALK_OUTPUTS,
+    check_range,
+    check_zh,
+    preview_samples,
+)
 from shortcycle.exceptions import GainTableRangeError, InputError, ShortcycleError
 from shortcycle.output import prepare_output, remove_stale
 
@@ -41,75 +52,6 @@ EXIT_USAGE = 2
 EXIT_FAILED = 3
 EXIT_INTERRUPTED = 130
 EXIT_BROKEN_PIPE = 141
-
-#: Files each command may write in its output folder.
-PLAN_OUTPUTS = ("pattern.csv", "summary.json", "pattern.png")
-WALK_OUTPUTS = ("pattern.csv", "sim.csv", "summary.json", "zmp.png", "torso.png", "feet.png", "walk.mp4")
-EXPERIMENT_OUTPUTS = {
-    "sudden-change": ("pattern.csv", "summary.json", "sudden_change.png"),
-    "stepping": ("pattern.csv", "sim.csv", "summary.json", "fig5_zmp_torso.png", "fig6_torso_correction.png"),
-    "push": ("pattern.csv", "sim.csv", "summary.json", "push.png", "push.mp4"),
-    "push-sweep": ("summary.json", "sweep.md", "sweep.png"),
-}
-#: Optional flags of ``experiment`` (argparse destinations) that each experiment reads.
-EXPERIMENT_FLAGS = {
-    "sudden-change": ("no_adjust",),
-    "stepping": (),
-    "push": ("impulse", "ptor", "no_adjust", "no_tilt", "video"),
-    "push-sweep": ("ptor", "no_tilt"),
-}
-#: Largest push impulse accepted [N s] (1000 N s would throw the 62.4 kg robot at 16 m/s).
-MAX_IMPULSE = 1000.0
-#: Largest ZMP tolerance ptor accepted [m] (beyond it the adjustment never acts; see --no-adjust).
-MAX_PTOR = 1.0
-#: Largest number of cycles ``bench`` times (about 5 minutes at 3 ms a cycle).
-MAX_BENCH_CYCLES = 100_000
-#: Relative tolerance of "a whole number of samples".
-_WHOLE_TOLERANCE = 1e-6
-
-
-# -- checks of numeric flags ----------------------------------------------------------------
-
-
-def check_finite(flag: str, value: float, unit: str) -> float:
-    """``value`` if it is a finite number; InputError naming ``flag`` otherwise."""
-    if not math.isfinite(value):
-        raise InputError(flag, f"must be a finite number [{unit}], got {value}")
-    return value
-
-
-def check_range(flag: str, value: float, low: float, high: float, unit: str, low_open: bool = False) -> float:
-    """``value`` if it is finite and in [low, high] (``(low, high]`` if ``low_open``) [unit]."""
-    check_finite(flag, value, unit)
-    if value < low or value > high or (low_open and value == low):
-        bracket = "(" if low_open else "["
-        raise InputError(flag, f"must be in {bracket}{low:g}, {high:g}] {unit}, got {value:g} {unit}")
-    return value
-
-
-def preview_samples(value: float, dt: float, longest: float) -> int:
-    """The number of samples of a ``--preview`` of ``value`` [s]: a whole number of samples of
-    ``dt`` [s], from one sample to ``longest`` [s]."""
-    check_finite("--preview", value, "s")
-    count = value / dt
-    n = round(count)
-    whole = abs(count - n) <= _WHOLE_TOLERANCE * max(1.0, count)
-    if not (whole and 1 <= n <= round(longest / dt)):
-        raise InputError(
-            "--preview",
-            f"must be a whole number of samples of {dt:g} s, from one sample ({dt:g} s) to {longest:g} s, "
-            f"got {value:g} s",
-        )
-    return n
-
-
-def check_zh(value: float, zh_min: float, zh_max: float, step: float) -> float:
-    """``--zh`` [m] if the gain table holds it (within half a grid step of its ends)."""
-    check_finite("--zh", value, "m")
-    if not zh_min - 0.5 * step <= value <= zh_max + 0.5 * step:
-        raise InputError("--zh", f"{value:g} m is outside the gain table [{zh_min:g}, {zh_max:g}] m")
-    return value
-
 
 # -- commands -------------------------------------------------------------------------------
 
@@ -373,10 +315,11 @@ def _view(scenario: Any) -> int:
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     from shortcycle.bench import format_bench, run_bench
+    from shortcycle.scenarios import load_scenario
 
     if not 1 <= args.cycles <= MAX_BENCH_CYCLES:
         raise InputError("--cycles", f"must be in [1, {MAX_BENCH_CYCLES}], got {args.cycles}")
-    result = run_bench(args.cycles)
+    result = run_bench(args.cycles, scenario=load_scenario(args.scenario))
     print(json.dumps(result, indent=2) if args.json else format_bench(result))
     return EXIT_OK
 
@@ -390,89 +333,15 @@ def _print_wrote(out: Path, names: Sequence[str]) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``shortcycle`` command."""
-    parser = argparse.ArgumentParser(prog="shortcycle", description="Short-cycle walking pattern generation.")
-    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
-    _add_gains(sub)
-    _add_plan(sub)
-    _add_walk(sub)
-    _add_experiment(sub)
-    _add_bench(sub)
-    return parser
-
-
-def _add_gains(sub: Any) -> None:
-    gains = sub.add_parser("gains", help="print the preview gains for one CoM height")
-    gains.add_argument("--zh", type=float, required=True, help="CoM height above the ZMP plane [m]")
-    gains.add_argument(
-        "--preview",
-        type=float,
-        default=None,
-        help="preview length [s], whole samples of 0.01 s (default 1.6)",
+    return cli_parser.build_parser(
+        {
+            "gains": _cmd_gains,
+            "plan": _cmd_plan,
+            "walk": _cmd_walk,
+            "experiment": _cmd_experiment,
+            "bench": _cmd_bench,
+        }
     )
-    gains.add_argument("--json", action="store_true", help="print JSON")
-    gains.set_defaults(func=_cmd_gains)
-
-
-def _add_plan(sub: Any) -> None:
-    plan = sub.add_parser("plan", help="run the generator alone (no physics) through a scenario")
-    plan.add_argument(
-        "scenario", nargs="?", default=None, help="built-in name or TOML file (default: forward)"
-    )
-    plan.add_argument("--out", default=None, help="output directory (default: out/plan)")
-    plan.add_argument("--list", action="store_true", help="list the built-in scenarios")
-    plan.add_argument(
-        "--cart-table", action="store_true", help="cart-table model only (no whole-body correction)"
-    )
-    plan.set_defaults(func=_cmd_plan)
-
-
-def _add_walk(sub: Any) -> None:
-    walk = sub.add_parser("walk", help="walk JVRC-1 in MuJoCo in closed loop (the main job)")
-    walk.add_argument(
-        "scenario", nargs="?", default="walk-tour", help="built-in name or TOML file (default: walk-tour)"
-    )
-    walk.add_argument("--out", default=None, help="output directory (default: out/walk)")
-    walk.add_argument("--no-video", action="store_true", help="do not render walk.mp4")
-    walk.add_argument(
-        "--view", action="store_true", help="replay in MuJoCo's viewer (needs a display; writes no files)"
-    )
-    walk.set_defaults(func=_cmd_walk)
-
-
-def _add_experiment(sub: Any) -> None:
-    experiment = sub.add_parser("experiment", help="run an experiment of the paper")
-    experiment.add_argument("name", choices=list(EXPERIMENT_OUTPUTS), help="which experiment")
-    experiment.add_argument(
-        "--impulse", type=float, default=None, help=f"push: impulse [N s], 0 to {MAX_IMPULSE:g} (default 24)"
-    )
-    experiment.add_argument(
-        "--ptor",
-        type=float,
-        default=None,
-        help="push, push-sweep: ZMP tolerance of the foot placement adjustment [m] (default 0.02)",
-    )
-    experiment.add_argument(
-        "--no-adjust", action="store_true", help="sudden-change, push: without foot placement adjustment"
-    )
-    experiment.add_argument(
-        "--no-tilt",
-        action="store_true",
-        help="push, push-sweep: adjust from the generated ZMP error only, as in the paper "
-        "(without the IMU-measured tipping)",
-    )
-    experiment.add_argument("--video", action="store_true", help="push: also render push.mp4 (offscreen)")
-    experiment.add_argument("--out", default=None, help="output directory (default: out/<name>)")
-    experiment.set_defaults(func=_cmd_experiment)
-
-
-def _add_bench(sub: Any) -> None:
-    bench = sub.add_parser("bench", help="time the sections of the generation cycle (Table 1)")
-    bench.add_argument(
-        "--cycles", type=int, default=600, help=f"cycles to time, 1 to {MAX_BENCH_CYCLES} (default 600)"
-    )
-    bench.add_argument("--json", action="store_true", help="print JSON")
-    bench.set_defaults(func=_cmd_bench)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -232,6 +232,19 @@ def builtin_scenarios(gait: GaitParameters | None = None) -> dict[str, Scenario]
             21.0,
         )
     )
+    quick = (
+        TimedCommand(0.0, VelocityCommand(0.5, 0.0, 0.0, step_duration=0.25, double_support=0.04)),
+        TimedCommand(6.0, StopCommand()),
+    )
+    scenarios.append(
+        Scenario(
+            "quick-steps",
+            "joystick at 0.5 m/s with 0.25 s steps and 0.04 s double support (the free-leg limits "
+            "hold every landing back), then stop",
+            quick,
+            9.0,
+        )
+    )
 
     posture = (
         TimedCommand(0.0, VelocityCommand(0.15, 0.0, 0.0)),

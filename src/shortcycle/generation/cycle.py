@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from shortcycle.events import EventKind, GeneratorEvent
 from shortcycle.exceptions import GenerationError, InputError
+from shortcycle.footsteps.landings import landing_with
 from shortcycle.footsteps.step import Step
 from shortcycle.generation.adjustment import LandingShift, placement_adjustment
 from shortcycle.generation.design import (
@@ -162,8 +163,11 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
             shift = _adjustment(setup, attempt, inputs)
             if shift is None:
                 break
+            retry = _retry_state(setup, state, attempt, shift)
+            if not _moves_landing(setup, attempt, retry, shift):
+                break  # the region or the limits hold the landing: generating again changes nothing
             shifts.append(shift)
-            attempt = generate(setup, _retry_state(setup, state, attempt, shift), inputs)
+            attempt = generate(setup, retry, inputs)
             attempts.append(attempt)
     if not attempt.segment.is_finite():
         raise GenerationError(f"the pattern generated at t = {state.t:.2f} s is not finite")
@@ -225,6 +229,20 @@ def _retry_state(
     if stage is not None and attempt.model_error_now is not None:
         stage = replace(stage, model_error=attempt.model_error_now)
     return replace(state, book=book, stage=stage)
+
+
+def _moves_landing(
+    setup: GeneratorSetup, attempt: Attempt, retry: GeneratorState, shift: LandingShift
+) -> bool:
+    """Whether ``shift`` moves the landing it is for by at least the landing resolution
+    (``LandingParameters.retreat_step``, 2.5 mm) from where ``attempt`` put it, once the
+    landing region and the free-leg limits have taken their share."""
+    step = _landing(setup, attempt, setup.key(shift.t_begin))
+    if step is None:
+        return True  # a step the timeline has not designed yet: only a generation tells
+    target = landing_with(setup.rules, retry.book, step, float(attempt.segment.t[0]))
+    moved = np.abs([target.x - step.target.x, target.y - step.target.y])
+    return bool(np.any(moved >= setup.rules.resolution[:2]))
 
 
 def _landing(setup: GeneratorSetup, attempt: Attempt, key: int) -> Step | None:

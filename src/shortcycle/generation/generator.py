@@ -215,7 +215,7 @@ class PatternGenerator:
         """
         command = copy.deepcopy(command)
         try:
-            validate_command(command, self.setup.robot.upper_body_limits)
+            validate_command(command, self.setup.robot.upper_body_limits, self.setup.params.gait)
         except CommandError as exc:
             self._report(EventKind.REFUSED, str(exc))
             raise
@@ -244,15 +244,20 @@ class PatternGenerator:
                 (3, 2), for the foot placement adjustment only (see :class:`CycleInputs`).
 
         Raises:
-            GenerationError: The generation failed; the generator is as before the call
-                and the queued commands wait for the next cycle.
+            GenerationError: The generation failed (any other exception is a bug, raised
+                as it is); the failure is reported in :attr:`events`, the generator is
+                otherwise as before the call and the queued commands wait for the next cycle.
         """
         if com_deviation is not None:
             com_deviation = np.asarray(com_deviation, dtype=float)
             if com_deviation.shape != (3, 2):
                 raise InputError("com_deviation", f"must have shape (3, 2), got {com_deviation.shape}")
         inputs = CycleInputs(tuple(self._queue), com_deviation)
-        result = core.cycle(self.setup, self._state, inputs)
+        try:
+            result = core.cycle(self.setup, self._state, inputs)
+        except Exception as exc:  # reported, then raised again: the caller decides what follows
+            self._report(EventKind.FAILED, f"{type(exc).__name__}: {exc}")
+            raise
         self._queue.clear()
         self._advance(result.state)
         self.timings, self.attempts = result.laps, result.attempts

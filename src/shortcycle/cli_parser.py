@@ -1,0 +1,103 @@
+"""The argument parser of the ``shortcycle`` command."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from shortcycle import __version__
+from shortcycle.cli_checks import EXPERIMENT_OUTPUTS, MAX_BENCH_CYCLES, MAX_IMPULSE
+
+#: Runs one command with its parsed arguments; returns the exit status.
+Handler = Callable[[argparse.Namespace], int]
+
+
+def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
+    """The argument parser of the ``shortcycle`` command; ``handlers`` runs each command."""
+    parser = argparse.ArgumentParser(prog="shortcycle", description="Short-cycle walking pattern generation.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    _add_gains(sub, handlers["gains"])
+    _add_plan(sub, handlers["plan"])
+    _add_walk(sub, handlers["walk"])
+    _add_experiment(sub, handlers["experiment"])
+    _add_bench(sub, handlers["bench"])
+    return parser
+
+
+def _add_gains(sub: Any, handler: Handler) -> None:
+    gains = sub.add_parser("gains", help="print the preview gains for one CoM height")
+    gains.add_argument("--zh", type=float, required=True, help="CoM height above the ZMP plane [m]")
+    gains.add_argument(
+        "--preview",
+        type=float,
+        default=None,
+        help="preview length [s], whole samples of 0.01 s (default 1.6)",
+    )
+    gains.add_argument("--json", action="store_true", help="print JSON")
+    gains.set_defaults(func=handler)
+
+
+def _add_plan(sub: Any, handler: Handler) -> None:
+    plan = sub.add_parser("plan", help="run the generator alone (no physics) through a scenario")
+    plan.add_argument(
+        "scenario", nargs="?", default=None, help="built-in name or TOML file (default: forward)"
+    )
+    plan.add_argument("--out", default=None, help="output directory (default: out/plan)")
+    plan.add_argument("--list", action="store_true", help="list the built-in scenarios")
+    plan.add_argument(
+        "--cart-table", action="store_true", help="cart-table model only (no whole-body correction)"
+    )
+    plan.set_defaults(func=handler)
+
+
+def _add_walk(sub: Any, handler: Handler) -> None:
+    walk = sub.add_parser("walk", help="walk JVRC-1 in MuJoCo in closed loop (the main job)")
+    walk.add_argument(
+        "scenario", nargs="?", default="walk-tour", help="built-in name or TOML file (default: walk-tour)"
+    )
+    walk.add_argument("--out", default=None, help="output directory (default: out/walk)")
+    walk.add_argument("--no-video", action="store_true", help="do not render walk.mp4")
+    walk.add_argument(
+        "--view", action="store_true", help="replay in MuJoCo's viewer (needs a display; writes no files)"
+    )
+    walk.set_defaults(func=handler)
+
+
+def _add_experiment(sub: Any, handler: Handler) -> None:
+    experiment = sub.add_parser("experiment", help="run an experiment of the paper")
+    experiment.add_argument("name", choices=list(EXPERIMENT_OUTPUTS), help="which experiment")
+    experiment.add_argument(
+        "--impulse", type=float, default=None, help=f"push: impulse [N s], 0 to {MAX_IMPULSE:g} (default 24)"
+    )
+    experiment.add_argument(
+        "--ptor",
+        type=float,
+        default=None,
+        help="push, push-sweep: ZMP tolerance of the foot placement adjustment [m] (default 0.02)",
+    )
+    experiment.add_argument(
+        "--no-adjust", action="store_true", help="sudden-change, push: without foot placement adjustment"
+    )
+    experiment.add_argument(
+        "--no-tilt",
+        action="store_true",
+        help="push, push-sweep: adjust from the generated ZMP error only, as in the paper "
+        "(without the IMU-measured tipping)",
+    )
+    experiment.add_argument("--video", action="store_true", help="push: also render push.mp4 (offscreen)")
+    experiment.add_argument("--out", default=None, help="output directory (default: out/<name>)")
+    experiment.set_defaults(func=handler)
+
+
+def _add_bench(sub: Any, handler: Handler) -> None:
+    bench = sub.add_parser("bench", help="time the sections of the generation cycle (Table 1)")
+    bench.add_argument(
+        "scenario", nargs="?", default="forward", help="built-in name or TOML file (default: forward)"
+    )
+    bench.add_argument(
+        "--cycles", type=int, default=600, help=f"cycles to time, 1 to {MAX_BENCH_CYCLES} (default 600)"
+    )
+    bench.add_argument("--json", action="store_true", help="print JSON")
+    bench.set_defaults(func=handler)
