@@ -7,7 +7,8 @@ import numpy as np
 from hypothesis import given, seed, settings
 from hypothesis import strategies as st
 
-from shortcycle.swing.cubic import cubic_peaks, evaluate_cubic, hermite_cubic
+from shortcycle.swing.cubic import Cubic, cubic_peaks, evaluate_cubic, hermite_cubic
+from shortcycle.swing.limits import SwingLimits, component_peaks, peaks_in_support_frame, within_limits
 from shortcycle.swing.trajectory import swing_height
 
 finite = st.floats(-2.0, 2.0)
@@ -55,3 +56,36 @@ def test_swing_height_rises_and_lands_with_zero_velocity() -> None:
     assert np.all(z >= 0.0) and z.max() <= height + 1e-12
     outside = swing_height(np.array([0.5, 2.0]), t_lift, t_land, height)
     assert all(np.all(x == 0.0) for x in outside)
+
+
+coefficient = st.integers(-2000, 2000).map(lambda i: i / 100.0)
+
+
+@seed(7)
+@settings(max_examples=300, deadline=None)
+@given(
+    c=st.lists(coefficient, min_size=9, max_size=9),
+    duration=st.floats(0.0, 1.0),
+    support_yaw=st.floats(-4.0, 4.0),
+    scales=st.lists(st.floats(0.5, 2.0), min_size=6, max_size=6),
+)
+def test_within_limits_agrees_with_the_array_peaks(c, duration, support_yaw, scales) -> None:
+    """The scalar limit check (plain floats, for speed) against the array peaks it restates: the
+    same verdict for limits on either side of each peak (unless within 1e-6 of it), and the same
+    peaks component by component."""
+    coefficients = np.vstack([np.zeros(3), np.reshape(c, (3, 3))])
+    cubic = Cubic(0.5, 0.5 + duration, coefficients)
+    v, a = peaks_in_support_frame(cubic, support_yaw)
+    peaks = np.concatenate([v, a])
+    limit = np.maximum(peaks * np.array(scales), 1e-3)
+    if not np.any(np.abs(peaks - limit) <= 1e-6 * limit):
+        expected = bool(np.all(peaks <= limit))
+        assert within_limits(cubic, support_yaw, SwingLimits(limit[:3], limit[3:])) == expected
+    for k in range(3):
+        column = cubic_peaks(Cubic(0.0, duration, coefficients[:, k : k + 1]))
+        np.testing.assert_allclose(
+            component_peaks(*coefficients[1:, k], duration),
+            [column[0][0], column[1][0]],
+            rtol=1e-12,
+            atol=1e-12,
+        )

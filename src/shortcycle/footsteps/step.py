@@ -193,13 +193,13 @@ class Step:
 
             p0, v0, duration = start, np.zeros(3), self.te - self.ts
         else:
-
-            def build(candidate: Array) -> SwingPlan:
-                return self.plan.replanned(t_now, candidate)
-
             at = np.array([t_now])
             p0, v0 = self.plan.position(at)[0], self.plan.velocity(at)[0]
             duration = self.plan.cubic.t1 - t_now
+
+            def build(candidate: Array) -> SwingPlan:
+                return self.plan.replanned(t_now, candidate, (p0, v0))
+
         if limits is None:
             plan = build(wanted)
             return LimitSearch(replace(self, target=_pose(wanted), plan=plan), False, 1.0, 0)
@@ -280,8 +280,6 @@ def search_segment(
       resolution))`` evaluations; the result is feasible and within one resolution of ``s*``.
     """
     delta = wanted - feasible
-    moving = np.abs(delta) > 0.0
-    s_resolution = float(np.min(resolution[moving] / np.abs(delta[moving]))) if moving.any() else 1.0
     plans: dict[float, SwingPlan] = {}
 
     def check(s: float) -> bool:
@@ -295,22 +293,23 @@ def search_segment(
         if cubic is None:
             raise ValueError("the closed-form search needs the cubic's start state and duration")
         p0, v0, duration = cubic
-        v0_support = support_frame(v0, support_yaw)
-        w_feasible = support_frame((feasible - p0) / duration, support_yaw)
-        w_wanted = support_frame((wanted - p0) / duration, support_yaw)
-        # the wanted landing is taken if it is within the limits' slack; else the exact boundary
-        lo, hi = mean_velocity_bounds(v0_support, duration, limits, 1.0 + 0.5 * LIMIT_TOLERANCE)
-        if largest_fraction(w_feasible, w_wanted, lo, hi) >= 1.0:
-            s_star = 1.0
-        else:
-            lo, hi = mean_velocity_bounds(v0_support, duration, limits)
-            s_star = largest_fraction(w_feasible, w_wanted, lo, hi)
+        v0_support = support_frame(v0.tolist(), support_yaw)
+        w_feasible = support_frame(((feasible - p0) / duration).tolist(), support_yaw)
+        w_wanted = support_frame(((wanted - p0) / duration).tolist(), support_yaw)
+        lo, hi = mean_velocity_bounds(v0_support, duration, limits)
+        s_star = largest_fraction(w_feasible, w_wanted, lo, hi)
+        if s_star < 1.0:  # the wanted landing is still taken if within the limits' slack
+            lo, hi = mean_velocity_bounds(v0_support, duration, limits, 1.0 + 0.5 * LIMIT_TOLERANCE)
+            if largest_fraction(w_feasible, w_wanted, lo, hi) >= 1.0:
+                s_star = 1.0
         if s_star <= 0.0:
             return SegmentSearch(0.0, feasible, None, 0)
         evaluations = 1
         if check(s_star):
             s = s_star
     if s is None:
+        moving = np.abs(delta) > 0.0
+        s_resolution = float(np.min(resolution[moving] / np.abs(delta[moving]))) if moving.any() else 1.0
         s, more = bisect_fraction(check, s_resolution)
         evaluations += more
     if s <= 0.0:

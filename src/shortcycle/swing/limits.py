@@ -8,7 +8,7 @@ derivatives turned by the support yaw.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,22 +49,54 @@ def peaks_in_support_frame(cubic: Cubic, support_yaw: float) -> tuple[Array, Arr
 
 
 def within_limits(cubic: Cubic, support_yaw: float, limits: SwingLimits, tol: float = 1e-9) -> bool:
-    """True if the cubic respects the limits."""
-    v, a = peaks_in_support_frame(cubic, support_yaw)
-    return bool(np.all(v <= limits.velocity * (1 + tol)) and np.all(a <= limits.acceleration * (1 + tol)))
+    """True if the cubic respects the limits (with a relative slack ``tol``).
+
+    The peaks of :func:`peaks_in_support_frame`, component by component in plain floats: this
+    check runs for every landing the generator considers, and on three components numpy's
+    per-call overhead would cost several times the arithmetic.
+    """
+    D = max(cubic.t1 - cubic.t0, 0.0)
+    _, c1, c2, c3 = cubic.c.tolist()
+    c, s = math.cos(support_yaw), math.sin(support_yaw)
+    turned = (
+        (c * c1[0] + s * c1[1], c * c2[0] + s * c2[1], c * c3[0] + s * c3[1]),
+        (-s * c1[0] + c * c1[1], -s * c2[0] + c * c2[1], -s * c3[0] + c * c3[1]),
+        (c1[2], c2[2], c3[2]),
+    )
+    slack = 1.0 + tol
+    for (b1, b2, b3), v_max, a_max in zip(
+        turned, limits.velocity.tolist(), limits.acceleration.tolist(), strict=True
+    ):
+        v_peak, a_peak = component_peaks(b1, b2, b3, D)
+        if v_peak > v_max * slack or a_peak > a_max * slack:
+            return False
+    return True
 
 
-def support_frame(vector: Array, support_yaw: float) -> Array:
+def component_peaks(c1: float, c2: float, c3: float, duration: float) -> tuple[float, float]:
+    """Largest |velocity| and |acceleration| over [0, duration] of ``c0 + c1 τ + c2 τ² + c3 τ³``:
+    the velocity at the ends or at its vertex ``τ = -c2 / (3 c3)`` if inside; the acceleration,
+    linear, at the ends (as :func:`~shortcycle.swing.cubic.cubic_peaks`)."""
+    D = duration
+    v = max(abs(c1), abs(c1 + D * (2.0 * c2 + 3.0 * D * c3)))
+    if c3 != 0.0:
+        vertex = -c2 / (3.0 * c3)
+        if 0.0 < vertex < D:
+            v = max(v, abs(c1 + vertex * (2.0 * c2 + 3.0 * vertex * c3)))
+    return v, max(abs(2.0 * c2), abs(2.0 * c2 + 6.0 * D * c3))
+
+
+def support_frame(vector: Sequence[float], support_yaw: float) -> tuple[float, float, float]:
     """(x, y, yaw) of a world-frame vector (a difference or a derivative) in the frame of a support
     foot turned by ``support_yaw`` [rad]."""
     c, s = math.cos(support_yaw), math.sin(support_yaw)
-    x, y = float(vector[0]), float(vector[1])
-    return np.array([c * x + s * y, -s * x + c * y, float(vector[2])])
+    x, y, yaw = (float(v) for v in vector)
+    return c * x + s * y, -s * x + c * y, yaw
 
 
 def mean_velocity_bounds(
-    v0: Array, duration: float, limits: SwingLimits, scale: float = 1.0
-) -> tuple[Array, Array]:
+    v0: Sequence[float], duration: float, limits: SwingLimits, scale: float = 1.0
+) -> tuple[list[float], list[float]]:
     """Per component, the interval [lo, hi] of the mean velocity ``w = (p1 - p0) / D`` for which the
     cubic from ``p0`` with velocity ``v0`` to ``p1`` at rest ``D = duration`` later respects the
     limits (times ``scale``), all in the same (support) frame.
@@ -83,28 +115,32 @@ def mean_velocity_bounds(
     A component whose start velocity already breaks its limit has an empty interval (lo > hi).
 
     Args:
-        v0: Start velocity, shape (3,).
+        v0: Start velocity, one value per component of the limits.
         duration: D > 0 [s].
         limits: The limits.
         scale: Factor on the limits (a tolerance).
 
     Returns:
-        ``lo`` and ``hi``, each shape (3,).
+        ``lo`` and ``hi``, one value per component (plain floats: this runs every cycle on three
+        components, where numpy's per-call overhead would dominate).
     """
-    V = limits.velocity * scale
-    A = limits.acceleration * scale
-    ad = A * duration
-    hi = np.minimum(
-        (V + v0 + np.sqrt(V * np.maximum(V - v0, 0.0))) / 3.0, (np.minimum(2 * v0, 4 * v0) + ad) / 6.0
-    )
-    lo = np.maximum(
-        -(V - v0 + np.sqrt(V * np.maximum(V + v0, 0.0))) / 3.0, (np.maximum(2 * v0, 4 * v0) - ad) / 6.0
-    )
-    broken = np.abs(v0) > V
-    return np.where(broken, np.inf, lo), np.where(broken, -np.inf, hi)
+    lo: list[float] = []
+    hi: list[float] = []
+    for v, V, A in zip(v0, limits.velocity.tolist(), limits.acceleration.tolist(), strict=True):
+        v, V, A = float(v), V * scale, A * scale
+        if abs(v) > V:
+            lo.append(math.inf)
+            hi.append(-math.inf)
+            continue
+        ad = A * duration
+        hi.append(min((V + v + math.sqrt(V * (V - v))) / 3.0, (min(2.0 * v, 4.0 * v) + ad) / 6.0))
+        lo.append(max(-(V - v + math.sqrt(V * (V + v))) / 3.0, (max(2.0 * v, 4.0 * v) - ad) / 6.0))
+    return lo, hi
 
 
-def largest_fraction(w_start: Array, w_end: Array, lo: Array, hi: Array) -> float:
+def largest_fraction(
+    w_start: Sequence[float], w_end: Sequence[float], lo: Sequence[float], hi: Sequence[float]
+) -> float:
     """The largest ``s`` in [0, 1] with ``lo <= w_start + s' (w_end - w_start) <= hi`` for every
     ``s'`` in [0, s], per component, ``w_start`` being taken as feasible (0 if even a small move
     away from it breaks a bound).
@@ -112,14 +148,14 @@ def largest_fraction(w_start: Array, w_end: Array, lo: Array, hi: Array) -> floa
     Each bound of a component that moves cuts the segment once, so the feasible ``s`` form an
     interval around 0; components that do not move are not checked.
     """
-    g = w_end - w_start
     s = 1.0
-    for k in range(g.shape[0]):
-        if g[k] > 0.0:
-            s = min(s, (hi[k] - w_start[k]) / g[k])
-        elif g[k] < 0.0:
-            s = min(s, (lo[k] - w_start[k]) / g[k])
-    return float(max(s, 0.0))
+    for start, end, low, high in zip(w_start, w_end, lo, hi, strict=True):
+        g = end - start
+        if g > 0.0:
+            s = min(s, (high - start) / g)
+        elif g < 0.0:
+            s = min(s, (low - start) / g)
+    return max(s, 0.0)
 
 
 def bisect_fraction(feasible: Callable[[float], bool], resolution: float) -> tuple[float, int]:

@@ -66,10 +66,13 @@ class SwingPlan:
         """Replan at time ``t`` from the current state to ``target`` at ``te`` (spec Sec. 5)."""
         return SwingPlan(hermite_cubic(t, te, position, velocity, target))
 
-    def replanned(self, t: float, target: Array) -> SwingPlan:
-        """This plan replanned at time ``t`` [s] to ``target``, from its position and velocity at ``t``."""
-        at = np.array([t])
-        plan = SwingPlan.replan(t, self.cubic.t1, self.position(at)[0], self.velocity(at)[0], target)
+    def replanned(self, t: float, target: Array, state: tuple[Array, Array] | None = None) -> SwingPlan:
+        """This plan replanned at time ``t`` [s] to ``target``, from its position and velocity at ``t``
+        (``state``, if already evaluated)."""
+        if state is None:
+            at = np.array([t])
+            state = self.position(at)[0], self.velocity(at)[0]
+        plan = SwingPlan.replan(t, self.cubic.t1, state[0], state[1], target)
         return SwingPlan(plan.cubic, before=SwingPlan(self.cubic))
 
     @property
