@@ -211,11 +211,31 @@ def test_default_push_is_survived_with_adjustment_and_not_without(tmp_path) -> N
 
 @pytest.mark.slow
 def test_backward_push_survived_with_adjustment_is_one_and_a_half_times_that_without(table) -> None:
-    """The sweep's criterion, by bisection of the largest push survived without adjustment."""
-    from shortcycle.experiments.push import DIRECTIONS, survives
+    """The sweep's criterion, by bisection of the largest push survived without adjustment.
 
+    The bounds come from the linear inverted pendulum (LIPM) of the robot: mass m, CoM
+    height zh, ω = √(g / zh), pushed backwards by F for T = PUSH_DURATION. Its capture
+    point ξ = x + ẋ / ω obeys ξ̇ = ω (ξ - p) - F / (m ω); standing on its sole, the ZMP p
+    can go back to the heel, d = 0.099 m behind the sole centre, and the robot recovers
+    as long as ξ stays ahead of the heel. With p at the heel from the push's start, the
+    largest such impulse is m ω² d T / (1 - e^(-ωT)) = 25.6 N s; with p at the heel only
+    from the push's end, m ω² d T / (e^(ωT) - 1) = 18.1 N s. A stiff robot tips about its
+    heel within 40 ms (README), between the two.
+    """
+    import math
+
+    from shortcycle.experiments.push import DIRECTIONS, PUSH_DURATION, PUSH_LEAD, survives
+    from shortcycle.parameters import GaitParameters, LandingParameters
+    from shortcycle.robot.model import RobotModel
+
+    m, g, zh = RobotModel().mass, 9.81, GaitParameters().com_height
+    omega, d, T = math.sqrt(g / zh), JVRC1.sole_half_size[0], PUSH_DURATION
+    ankle_early = m * omega**2 * d * T / (1.0 - math.exp(-omega * T))  # 25.6 N s
+    ankle_late = m * omega**2 * d * T / (math.exp(omega * T) - 1.0)  # 18.1 N s
     back = DIRECTIONS["backward"]
     low, high = 14.0, 26.0
+    resolution = (high - low) / 2**4
+    assert high > ankle_early  # beyond any pendulum on its heel: not survived without stepping
     assert not survives(high, back, adjust=False, table=table)
     for _ in range(4):
         mid = 0.5 * (low + high)
@@ -223,8 +243,18 @@ def test_backward_push_survived_with_adjustment_is_one_and_a_half_times_that_wit
             low = mid
         else:
             high = mid
-    assert low > 14.0
-    assert survives(1.5 * low, back, adjust=True, table=table)
+    assert low >= ankle_late - resolution  # the robot uses its heel (the sweep: 19.5 N s)
+    # With adjustment the step in the air, landing τ after the push's middle, can move back
+    # by up to the landing region's radius a: that catches a capture point a e^(-ωτ) further
+    # back at the push, so one ideal step survives 1 + (a / d) e^(-ωτ) = 1.69 times the push
+    # the heel alone does. The adjustment acts only once the ZMP error passes ptor (20 mm),
+    # within the free-leg limits; 1.5 asks for 72 % of the ideal step's gain (the sweep
+    # measures 1.56).
+    tau = PUSH_LEAD - 0.5 * PUSH_DURATION
+    one_step = 1.0 + LandingParameters().radius / d * math.exp(-omega * tau)
+    ratio = 1.5
+    assert ratio < one_step
+    assert survives(ratio * low, back, adjust=True, table=table)
 
 
 @pytest.mark.slow

@@ -1,7 +1,8 @@
 """The whole-body pattern: its multibody ZMP recomputed from pattern.csv stays
-within 15 mm of the reference at every sample with an RMS of at most 3 mm, on
-the forward walk and on a walk that bends the torso and swings arms and waist;
-the uncorrected pattern is at least twice as far off."""
+within ptor = 20 mm of the reference at every sample, by the correction alone (no
+landing moved), with an RMS of at most 3 mm, on the forward walk and on a walk that
+bends the torso and swings arms and waist; the uncorrected pattern is at least twice
+as far off."""
 
 from __future__ import annotations
 
@@ -45,7 +46,16 @@ def test_correction_at_least_halves_the_multibody_zmp_error(table, robot, tmp_pa
     error = np.linalg.norm(zmp[inner] - zmp_ref[inner], axis=1)
     error_raw = np.linalg.norm(zmp_raw[inner] - zmp_ref[inner], axis=1)
     rms, rms_raw = np.sqrt(np.mean(error**2)), np.sqrt(np.mean(error_raw**2))
-    assert error.max() <= 0.015
+    # ptor of eq. (20), the paper's tolerance of the generated ZMP: beyond it the generator
+    # itself takes the motion as off target and moves a landing; the correction (g)-(i)
+    # alone must keep it within, so no landing was moved (measured 12.0 mm forward, 14.6 mm
+    # posture-walk)
+    ptor = corrected.params.landing.zmp_tolerance
+    assert ptor == 0.02
+    assert error.max() <= ptor
+    assert not any(e.kind == "adjusted" for e in corrected.events)
+    # a regression guard, not a physical bound: measured 2.6 mm forward, 2.2 mm posture-walk
+    # (README: 2.4, 1.8)
     assert rms <= 0.003
     assert rms <= 0.5 * rms_raw
     assert error.max() < error_raw.max()
