@@ -131,6 +131,10 @@ class KinematicBackend:
     def close(self) -> None:
         self.closed = True
 
+    def sole_positions(self) -> np.ndarray:
+        """Where the soles are now, from the fake's forward kinematics [m], (2, 3), left, right."""
+        return np.array([(self.base * r).translation for r in self._soles_in_base(self.joints)])
+
     # -- measurements ------------------------------------------------------------------------
 
     def _imu_rotation(self, rotation: np.ndarray, t: float) -> np.ndarray:

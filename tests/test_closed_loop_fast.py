@@ -99,8 +99,7 @@ def run(table, backend, scenario, flaky_calls=()):
 
 def final_soles(backend: KinematicBackend) -> np.ndarray:
     """Where the fake's soles are at the end, from its own forward kinematics, (2, 2)."""
-    obs = backend._observe(backend._soles_in_base(backend.joints))
-    return obs.sole_position[:, :2]
+    return backend.sole_positions()[:, :2]
 
 
 def assert_landed(backend: KinematicBackend) -> None:
