@@ -183,13 +183,6 @@ def test_failed_generations_mid_walk_are_continued_and_counted(flaky_walk) -> No
     assert_landed(backend)
 
 
-@pytest.mark.xfail(
-    reason="WholeBodyStage.continued hands on the torso with zero acceleration and a backward-"
-    "difference velocity, not the plan's: the next generation's start state (c)(d) leaves the "
-    "plan, its multibody ZMP is 31-39 mm off (> ptor) and the landing in the air is adjusted "
-    "back and forth by up to 0.11 m",
-    strict=False,
-)
 def test_a_continued_plan_goes_on_as_planned(flaky_walk) -> None:
     """On a robot that follows the plan, the previous plan going on for two cycles changes
     nothing: the generation after it starts where the plan is, sees no ZMP error beyond

@@ -98,25 +98,6 @@ def test_walk_turns_at_the_commanded_rate(vx, vy, yaw_rate, start, steps) -> Non
     assert abs(turned / (steps * T) - yaw_rate) <= abs(yaw_rate) / steps + 1e-12
 
 
-@seed(10)
-@settings(max_examples=200, deadline=None)
-@given(vx=VX, vy=VY, yaw_rate=YAW_RATE, start=START)
-def test_the_foot_on_the_side_of_the_turn_moves_at_the_commanded_velocity(vx, vy, yaw_rate, start) -> None:
-    """Turning, the planner's velocity is that of the foot on the side of the turn: every two steps
-    it moves by 2 T (vx, vy) in its own frame (the chord of its arc) and turns by 2 ω T."""
-    side = Side.LEFT if yaw_rate >= 0.0 else Side.RIGHT
-    history = walk(VelocityCommand(vx=vx, vy=vy, yaw_rate=yaw_rate), 12, start)
-    for a, b in zip(history[2::2], history[4::2], strict=False):
-        np.testing.assert_allclose(
-            in_frame(b[side], a[side]), (2 * vx * T, 2 * vy * T, 2 * yaw_rate * T), atol=1e-12
-        )
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="the turning foot turns about its own centre, so the walking frame (between the feet) "
-    "circles the inner foot: turning in place at ω it moves forwards at about spacing ω / 2",
-)
 @pytest.mark.parametrize(
     "command",
     [VelocityCommand(yaw_rate=0.2), VelocityCommand(vx=-0.1, vy=-0.05, yaw_rate=-0.2)],

@@ -271,6 +271,9 @@ def _walk(scenario: Any, out: Path, video: bool) -> int:
         f"{summary['real_time_factor']:.1f}x real time, {summary['deadline_misses']} deadline misses"
     )
     _print_wrote(out, [n for n in WALK_OUTPUTS if n != "walk.mp4" or written])
+    if summary.get("stop_reason"):
+        print(f"shortcycle: error: the run stopped early: {summary['stop_reason']}", file=sys.stderr)
+        return EXIT_FAILED
     return EXIT_FELL if summary["fell"] else EXIT_OK
 
 

@@ -172,7 +172,10 @@ class LandingParameters:
         max_yaw_in: Largest inward relative yaw [rad].
         max_velocity: Free-foot velocity limits (x, y [m/s], yaw [rad/s]) in the support frame.
         max_acceleration: Free-foot acceleration limits (x, y [m/s²], yaw [rad/s²]).
-        retreat_step: Step towards the previous feasible target (x, y [m], yaw [rad]).
+        retreat_step: Resolution (x, y [m], yaw [rad]) of the landing search along the
+            segment to the previous feasible target (the bisection stops below it; the closed
+            form is exact), and the smallest landing move the foot placement adjustment
+            generates a cycle again for.
         zmp_tolerance: ptor of eq. (20) [m].
         adjust: Adjust the landing to keep the ZMP error within ``zmp_tolerance``.
     """

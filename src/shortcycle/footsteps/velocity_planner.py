@@ -1,17 +1,21 @@
 """Turn a walking velocity into footsteps (joystick-style walking).
 
 The planner is called every cycle, so a new velocity acts within 20 ms. For a
-step of the foot on side S with the other foot as support, the landing is the
-support pose moved, in the support frame, by
+step of the foot on side S with the other foot as support, the walking frame
+is the support pose moved half the foot spacing towards S (between the feet);
+the landing is that frame moved, in its own axes, by
 
 * ``dx = vx T`` forwards,
-* ``dy = S.sign * spacing + 2 vy T`` sideways if the step opens the legs in
-  the direction of ``vy`` (only the leading foot moves sideways, so the mean
-  lateral velocity is ``vy``), else ``S.sign * spacing``,
+* ``2 vy T`` sideways if the step opens the legs in the direction of ``vy``
+  (only the leading foot moves sideways, so the mean lateral velocity is
+  ``vy``), else nothing,
 * ``dyaw = 2 ω T`` likewise only when the step turns outwards,
 
-where T is the step duration. Each of these is clamped to the gait's stride
-limits; :func:`plan_velocity_footstep` reports whether it clamped.
+then by another half spacing towards S. The robot so turns about the point
+between its feet, and the walking frame moves at the commanded velocity also
+when turning (turning in place keeps it in place). T is the step duration.
+Each of these is clamped to the gait's stride limits;
+:func:`plan_velocity_footstep` reports whether it clamped.
 """
 
 from __future__ import annotations
@@ -58,5 +62,7 @@ def plan_velocity_footstep(
     lateral_c = clamp(lateral, -gait.max_stride_lateral, gait.max_stride_lateral)
     dyaw_c = clamp(dyaw, -gait.max_turn, gait.max_turn)
     clamped = not (math.isclose(dx, dx_c) and math.isclose(lateral, lateral_c) and math.isclose(dyaw, dyaw_c))
-    pose = support.compose(dx_c, swing_side.sign * gait.foot_spacing + lateral_c, dyaw_c)
+    half = 0.5 * swing_side.sign * gait.foot_spacing
+    walking_frame = support.compose(0.0, half)  # between the feet: the robot turns about it
+    pose = walking_frame.compose(dx_c, lateral_c, dyaw_c).compose(0.0, half)
     return Footstep(swing_side, pose, T, ds), clamped

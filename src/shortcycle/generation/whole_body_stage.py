@@ -342,13 +342,16 @@ class WholeBodyStage:
         n = self.n_segment
         shift = round((t0 - t_plan) / self.dt)
         torso_plan = state.plan[0]
-        rows = np.clip(np.arange(shift, shift + n + 1), 0, torso_plan.shape[0] - 1)
-        torso = torso_plan[rows]
+        rows = np.clip(np.arange(shift, shift + n + 2), 0, torso_plan.shape[0] - 1)
+        ahead = torso_plan[rows]
+        torso = ahead[: n + 1]
         q, _ = self._configurations(torso, refs, slice(0, n + 1))
-        velocity = (torso[n] - torso[n - 1]) / self.dt
+        # the plan's torso velocity and acceleration at the next connection (central differences)
+        velocity = (ahead[n + 1] - ahead[n - 1]) / (2.0 * self.dt)
+        acceleration = (ahead[n + 1] - 2.0 * ahead[n] + ahead[n - 1]) / self.dt**2
         new_state = replace(
             state,
-            torso=TorsoState(torso[n].copy(), velocity, np.zeros(2)),
+            torso=TorsoState(torso[n].copy(), velocity, acceleration),
             q_previous=q[n - 1].copy(),
             last_sample=refs.sample(n - 1, torso[n - 1]),
         )
