@@ -213,3 +213,24 @@ def test_generator_accepts_custom_initial_feet(table) -> None:
     mid = feet[Side.LEFT].midpoint(feet[Side.RIGHT])
     np.testing.assert_allclose(segment.com[0, :2], (mid.x, mid.y))
     np.testing.assert_allclose(segment.torso_rpy[0, 2], 0.5)
+
+
+def test_steps_that_end_on_a_cycle_boundary_do_not_restart_the_walk(table) -> None:
+    """With 0.25 s steps every step ends on a 20 ms boundary; the next step must go on from
+    the double support (half of it first), not start a walk anew (1.6 s of double support)."""
+    from shortcycle.footsteps.commands import VelocityCommand
+    from shortcycle.footsteps.step import Step
+
+    gen = PatternGenerator(table=table)
+    gen.submit(VelocityCommand(vx=0.2, step_duration=0.25, double_support=0.04))
+    steps: dict[float, Step] = {}
+    while gen.t < 4.0:
+        gen.cycle()
+        steps.update({s.t_begin: s for s in gen.committed if isinstance(s, Step)})
+    ordered = [steps[t] for t in sorted(steps)]
+    assert len(ordered) >= 8  # 1.83 s for the first, then 0.25 s each
+    assert ordered[0].first_double_support == pytest.approx(gen.params.gait.start_duration)
+    for before, after in zip(ordered, ordered[1:], strict=False):
+        assert after.t_begin == pytest.approx(before.t_end)
+        assert after.first_double_support == pytest.approx(0.02)
+        assert after.swing_side is before.swing_side.other

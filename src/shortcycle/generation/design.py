@@ -35,12 +35,17 @@ Array = NDArray[np.float64]
 
 def retire(setup: GeneratorSetup, state: GeneratorState, t0: float) -> GeneratorState:
     """Drop the items that ended before ``t0`` [s]; landed feet take their targets; the
-    landing book forgets the steps that ended."""
+    landing book forgets the steps that ended.
+
+    A last step that ends just at ``t0`` stays: the walk goes on from its double support,
+    so the next step must not start a walk (with its long first double support)."""
     eps = 1e-9
     keep: list[Item] = []
     feet = state.feet
+    last = state.committed[-1] if state.committed else None
     for item in state.committed:
-        if item.t_end <= t0 + eps:
+        goes_on = item is last and isinstance(item, Step) and item.t_end > t0 - eps
+        if item.t_end <= t0 + eps and not goes_on:
             if isinstance(item, Step):
                 feet[item.swing_side] = item.target
         else:
@@ -76,7 +81,7 @@ def take_commands(
         else:
             upper = upper.accept(command)
     committed, book = state.committed, state.book
-    if committed and isinstance(committed[-1], Step):
+    if committed and isinstance(committed[-1], Step) and t0 < committed[-1].t_end - 1e-9:
         step = committed[-1]
         upper, requested, late = upper.requested_landing(step, t0)
         if late:
