@@ -3,6 +3,7 @@ and bad commands mid-walk."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -230,7 +231,7 @@ def test_steps_that_end_on_a_cycle_boundary_do_not_restart_the_walk(table) -> No
     ordered = [steps[t] for t in sorted(steps)]
     assert len(ordered) >= 8  # 1.83 s for the first, then 0.25 s each
     assert ordered[0].first_double_support == pytest.approx(gen.params.gait.start_duration)
-    for before, after in zip(ordered, ordered[1:], strict=False):
+    for before, after in itertools.pairwise(ordered):
         assert after.t_begin == pytest.approx(before.t_end)
         assert after.first_double_support == pytest.approx(0.02)
         assert after.swing_side is before.swing_side.other
