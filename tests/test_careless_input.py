@@ -505,11 +505,6 @@ def test_version(capsys) -> None:
     [
         ('[[command]]\nt = 9.0\ntype = "stop"\n', "command[1].t"),
         ('[[command]]\nt = 0.0\ntype = "stop"\n', "command[1].t"),
-        (
-            '[[command]]\nt = 1.0\ntype = "footsteps"\n'
-            'steps = [ { side = "left", x = 0.0, y = 0.1 }, { side = "left", x = 0.1, y = 0.1 } ]\n',
-            "command[1].steps[1].side",
-        ),
     ],
 )
 def test_scenario_commands_that_would_be_lost_are_refused(capsys, no_runs, commands, field) -> None:

@@ -6,6 +6,7 @@ import pytest
 
 from shortcycle.exceptions import ScenarioError
 from shortcycle.footsteps.commands import FootstepCommand, PostureCommand, StopCommand, VelocityCommand
+from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.parameters import GaitParameters
 from shortcycle.scenarios import builtin_scenarios, check_timing, cycle_taking, load_scenario
 
@@ -150,15 +151,38 @@ def test_two_postures_in_one_cycle_may_not_set_the_same_channel(tmp_path) -> Non
     assert len(_scenario(tmp_path, base + other).commands) == 4
 
 
-def test_footsteps_of_one_command_must_alternate(tmp_path) -> None:
-    text = GOOD.replace('{ side = "right", x = 0.2, y = -0.095', '{ side = "left", x = 0.4, y = 0.095')
-    assert _refused_field(tmp_path, text) == "command[0].steps[1].side"
+def test_an_empty_footstep_list_is_refused(tmp_path) -> None:
     empty = GOOD.replace(
         'steps = [ { side = "left", x = 0.2, y = 0.095 }, '
         '{ side = "right", x = 0.2, y = -0.095, duration = 1.0 } ]',
         "steps = []",
     )
     assert _refused_field(tmp_path, empty) == "command[0].steps"
+
+
+def test_two_footsteps_of_the_same_side_are_both_taken(table) -> None:
+    """Nothing is dropped: the left foot steps twice, then the right (the second left landing,
+    0.2 m beyond the first from the same support, is clamped to the region and reported)."""
+    from shortcycle.footsteps.step import Step
+    from shortcycle.generation.generator import PatternGenerator
+
+    gen = PatternGenerator(table=table)
+    gen.submit(
+        FootstepCommand(
+            (
+                Footstep(Side.LEFT, Pose2D(0.2, 0.095), 0.8, 0.1),
+                Footstep(Side.LEFT, Pose2D(0.4, 0.095), 0.8, 0.1),
+                Footstep(Side.RIGHT, Pose2D(0.4, -0.095), 0.8, 0.1),
+            )
+        )
+    )
+    steps: dict[float, Step] = {}
+    while gen.t < 6.0:
+        gen.cycle()
+        steps.update({s.t_begin: s for s in gen.committed if isinstance(s, Step)})
+    sides = [steps[t].swing_side for t in sorted(steps)]
+    assert sides[:3] == [Side.LEFT, Side.LEFT, Side.RIGHT]
+    assert any(e.kind == "clamped" for e in gen.events)
 
 
 def test_velocity_step_duration_is_checked_with_the_gait_default(tmp_path) -> None:
@@ -170,3 +194,14 @@ def test_velocity_step_duration_is_checked_with_the_gait_default(tmp_path) -> No
 
 def test_name_and_description_must_be_strings(tmp_path) -> None:
     assert _refused_field(tmp_path, GOOD.replace('name = "demo"', "name = 5")) == "scenario.name"
+
+
+def test_every_builtin_scenario_is_accepted_by_the_generator(table) -> None:
+    """No built-in command is refused (a refused first command leaves the robot standing)."""
+    from shortcycle.generation.generator import PatternGenerator
+
+    gen = PatternGenerator(table=table, whole_body=False)
+    for scenario in builtin_scenarios().values():
+        for timed in scenario.commands:
+            gen.submit(timed.command)  # raises CommandError if refused
+    assert not any(e.kind == "refused" for e in gen.events)

@@ -49,8 +49,8 @@ or the field) rather than a command silently lost when
 
 A walking command and a posture command at the same time both act (they
 drive different parts of the pattern), and so do two posture commands on
-different channels. Within a footstep command the feet must alternate
-(:func:`~shortcycle.footsteps.commands.validate_command`).
+different channels. Two consecutive footsteps of the same side are both
+taken: that foot steps twice.
 """
 
 from __future__ import annotations

@@ -142,7 +142,11 @@ def validate_footstep(prefix: str, step: Footstep) -> None:
 
 
 def validate_footsteps(command: FootstepCommand) -> None:
-    """Check a footstep list: at least one footstep, each valid, the feet alternating."""
+    """Check a footstep list: at least one footstep, each valid.
+
+    Two consecutive footsteps of the same side are taken as written: that foot steps twice
+    (``walk-tour`` does so to turn on the spot after closing the feet); nothing is dropped.
+    """
     if not isinstance(command.footsteps, tuple):
         raise CommandError("footsteps", "must be a tuple of Footstep")
     if not command.footsteps:
@@ -151,11 +155,6 @@ def validate_footsteps(command: FootstepCommand) -> None:
         if not isinstance(step, Footstep):
             raise CommandError(f"footsteps[{i}]", f"must be a Footstep, got {type(step).__name__}")
         validate_footstep(f"footsteps[{i}]", step)
-        if i > 0 and step.side == command.footsteps[i - 1].side:
-            raise CommandError(
-                f"footsteps[{i}].side",
-                f"is {step.side.value}, like the footstep before it: footsteps must alternate feet",
-            )
 
 
 def validate_velocity(command: VelocityCommand, gait: GaitParameters | None = None) -> None:
