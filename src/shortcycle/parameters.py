@@ -174,8 +174,7 @@ class LandingParameters:
         max_acceleration: Free-foot acceleration limits (x, y [m/s²], yaw [rad/s²]).
         retreat_step: Resolution (x, y [m], yaw [rad]) of the landing search along the
             segment to the previous feasible target (the bisection stops below it; the closed
-            form is exact), and the smallest landing move the foot placement adjustment
-            generates a cycle again for.
+            form is exact).
         zmp_tolerance: ptor of eq. (20) [m].
         adjust: Adjust the landing to keep the ZMP error within ``zmp_tolerance``.
     """

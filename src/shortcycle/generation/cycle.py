@@ -42,6 +42,8 @@ Array = NDArray[np.float64]
 SECTIONS = ("a", "b", "cd", "e", "f", "g", "h", "i")
 #: Foot placement adjustments tried within one cycle before the segment is kept.
 MAX_ADJUSTMENTS = 3
+#: A landing that would move less than this [m] does not move: no generation is run for it.
+NO_MOVE = 1e-6
 
 
 class Stopwatch:
@@ -159,13 +161,20 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
     attempts = [attempt]
     shifts: list[LandingShift] = []
     if setup.stage is not None and setup.params.landing.adjust:
-        for _ in range(MAX_ADJUSTMENTS):
+        for tries in range(MAX_ADJUSTMENTS):
             shift = _adjustment(setup, attempt, inputs)
             if shift is None:
                 break
             retry = _retry_state(setup, state, attempt, shift)
             if not _moves_landing(setup, attempt, retry, shift):
-                break  # the region or the limits hold the landing: generating again changes nothing
+                # the region or the limits hold the landing: each try left would generate this
+                # cycle again unchanged, asking for the same shift; it is booked for them (the
+                # landing takes it as soon as the limits let it), without the generations
+                book = attempt.state.book.with_offsets(retry.book.offsets)
+                for _ in range(MAX_ADJUSTMENTS - tries - 1):
+                    book = book.added_offset(setup.key(shift.t_begin), *map(float, shift.shift))
+                attempt = replace(attempt, state=replace(attempt.state, book=book))
+                break
             shifts.append(shift)
             attempt = generate(setup, retry, inputs)
             attempts.append(attempt)
@@ -234,15 +243,14 @@ def _retry_state(
 def _moves_landing(
     setup: GeneratorSetup, attempt: Attempt, retry: GeneratorState, shift: LandingShift
 ) -> bool:
-    """Whether ``shift`` moves the landing it is for by at least the landing resolution
-    (``LandingParameters.retreat_step``, 2.5 mm) from where ``attempt`` put it, once the
-    landing region and the free-leg limits have taken their share."""
+    """Whether ``shift`` moves the landing it is for at all (by :data:`NO_MOVE` or more) from
+    where ``attempt`` put it, once the landing region and the free-leg limits have taken their
+    share."""
     step = _landing(setup, attempt, setup.key(shift.t_begin))
     if step is None:
         return True  # a step the timeline has not designed yet: only a generation tells
     target = landing_with(setup.rules, retry.book, step, float(attempt.segment.t[0]))
-    moved = np.abs([target.x - step.target.x, target.y - step.target.y])
-    return bool(np.any(moved >= setup.rules.resolution[:2]))
+    return max(abs(target.x - step.target.x), abs(target.y - step.target.y)) >= NO_MOVE
 
 
 def _landing(setup: GeneratorSetup, attempt: Attempt, key: int) -> Step | None:
