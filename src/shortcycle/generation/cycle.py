@@ -42,8 +42,11 @@ Array = NDArray[np.float64]
 SECTIONS = ("a", "b", "cd", "e", "f", "g", "h", "i")
 #: Foot placement adjustments tried within one cycle before the segment is kept.
 MAX_ADJUSTMENTS = 3
-#: A landing that would move less than this [m] does not move: no generation is run for it.
-NO_MOVE = 1e-6
+#: A generation again that changed the worst ZMP error by less than this [m] (5 % of ptor)
+#: shows that moving the landing does not help within this cycle (e.g. 0.25 s steps whose
+#: error comes from the swing itself: 39.6, 38.7, 39.0 mm); where it helps, each try changes
+#: the error by 1.7 mm or more (sudden change: 25.8, 45.1, 15.8 mm).
+STALLED = 0.001
 
 
 class Stopwatch:
@@ -166,10 +169,12 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
             if shift is None:
                 break
             retry = _retry_state(setup, state, attempt, shift)
-            if not _moves_landing(setup, attempt, retry, shift):
-                # the region or the limits hold the landing: each try left would generate this
-                # cycle again unchanged, asking for the same shift; it is booked for them (the
-                # landing takes it as soon as the limits let it), without the generations
+            stalled = bool(shifts) and abs(shift.error - shifts[-1].error) < STALLED
+            if stalled or not _moves_landing(setup, attempt, retry, shift):
+                # generating again would change (almost) nothing: the region or the limits hold
+                # the landing, or the last generation left the error where it was; each try left
+                # would ask for the same shift, so it is booked for them (the landing takes it
+                # as soon as the limits let it), without the generations
                 book = attempt.state.book.with_offsets(retry.book.offsets)
                 for _ in range(MAX_ADJUSTMENTS - tries - 1):
                     book = book.added_offset(setup.key(shift.t_begin), *map(float, shift.shift))
@@ -243,14 +248,15 @@ def _retry_state(
 def _moves_landing(
     setup: GeneratorSetup, attempt: Attempt, retry: GeneratorState, shift: LandingShift
 ) -> bool:
-    """Whether ``shift`` moves the landing it is for at all (by :data:`NO_MOVE` or more) from
-    where ``attempt`` put it, once the landing region and the free-leg limits have taken their
-    share."""
+    """Whether ``shift`` moves the landing it is for from where ``attempt`` put it by the
+    landing resolution (``LandingParameters.retreat_step``, 2.5 mm) or more, once the landing
+    region and the free-leg limits have taken their share."""
     step = _landing(setup, attempt, setup.key(shift.t_begin))
     if step is None:
         return True  # a step the timeline has not designed yet: only a generation tells
     target = landing_with(setup.rules, retry.book, step, float(attempt.segment.t[0]))
-    return max(abs(target.x - step.target.x), abs(target.y - step.target.y)) >= NO_MOVE
+    moved = np.abs([target.x - step.target.x, target.y - step.target.y])
+    return bool(np.any(moved >= setup.rules.resolution[:2]))
 
 
 def _landing(setup: GeneratorSetup, attempt: Attempt, key: int) -> Step | None:
