@@ -6,7 +6,7 @@ adjustment, inside the landing region (Fig. 7), reached within the free-leg limi
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,6 +21,8 @@ from shortcycle.swing.limits import SwingLimits
 
 #: Called with what happened to a landing, in words.
 Report = Callable[[EventKind, str], None]
+#: Designs remembered at the most (a walk designs about ten steps ahead).
+MEMO_SIZE = 256
 
 
 @dataclass(frozen=True)
@@ -36,6 +38,11 @@ class LandingRules:
     params: Parameters
     limits: SwingLimits
     resolution: NDArray[np.float64]
+    #: Steps designed before their swing, within the limits, by their design (memoised: every
+    #: cycle designs the same steps ahead again; the result depends on the design alone).
+    designed: dict[tuple[object, ...], tuple[Step, str | None]] = field(
+        default_factory=dict, compare=False, repr=False
+    )
 
     @staticmethod
     def of(params: Parameters) -> LandingRules:
@@ -95,12 +102,34 @@ def prepare_footstep(
 def limit_designed_step(rules: LandingRules, step: Step) -> tuple[Step, str | None]:
     """A step designed before its swing, within the free-leg limits, and a message if its
     landing had to be drawn back."""
+    design = (
+        step.swing_side,
+        step.t_begin,
+        step.first_double_support,
+        step.single_support,
+        step.last_double_support,
+        step.support,
+        step.swing_start,
+        step.target,
+        step.ts,
+        step.te,
+        step.zmp_hold,
+    )
+    known = rules.designed.get(design)
+    if known is not None:
+        return known
     limited, moved = limit_design(step, rules.limits, rules.resolution)
-    if not moved:
-        return step, None
-    return limited, (
-        f"{step.swing_side.value} landing drawn back to ({limited.target.x:.3f}, "
-        f"{limited.target.y:.3f}) by the free-leg limits"
+    result = (step, None) if not moved else (limited, _drawn_back(limited))
+    if len(rules.designed) >= MEMO_SIZE:
+        rules.designed.clear()
+    rules.designed[design] = result
+    return result
+
+
+def _drawn_back(step: Step) -> str:
+    return (
+        f"{step.swing_side.value} landing drawn back to ({step.target.x:.3f}, "
+        f"{step.target.y:.3f}) by the free-leg limits"
     )
 
 
