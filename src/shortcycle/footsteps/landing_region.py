@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Pose2D, Side, wrap_angle
 from shortcycle.parameters import LandingParameters
 
@@ -67,7 +68,7 @@ def clamp_landing(
             whose minimum distance leaves the band, or a band outside the disc).
     """
     if not all(math.isfinite(v) for v in (landing.x, landing.y, landing.yaw)):
-        raise ValueError("landing is not finite")
+        raise InputError("landing", "is not finite")
     dx, e, theta = region_coordinates(landing, support, swing_side)
     theta_c = min(max(theta, -region.max_yaw_in), region.max_yaw_out)
     low = max(spacing - 0.5 * region.band, region.min_distance + region.min_distance_per_yaw * abs(theta_c))
@@ -116,8 +117,9 @@ def nearest_in_slice(
                 half = math.sqrt(radius * radius - offset * offset)
                 candidates.append((min(max(dx, -half), half), line))
     if not candidates:
-        raise ValueError(
+        raise InputError(
+            "landing",
             f"the landing region is empty: band [{low:.3f}, {high:.3f}] m outside the disc of "
-            f"{radius:.3f} m around {centre:.3f} m"
+            f"{radius:.3f} m around {centre:.3f} m",
         )
     return min(candidates, key=lambda p: (p[0] - dx) ** 2 + (p[1] - e) ** 2)

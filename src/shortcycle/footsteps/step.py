@@ -19,6 +19,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Pose2D, Side, wrap_angle
 from shortcycle.parameters import LandingParameters
 from shortcycle.swing.limits import (
@@ -291,7 +292,7 @@ def search_segment(
     s: float | None = None
     if search == "closed-form":
         if cubic is None:
-            raise ValueError("the closed-form search needs the cubic's start state and duration")
+            raise InputError("search", "the closed form needs the cubic's start state and duration")
         p0, v0, duration = cubic
         v0_support = support_frame(v0.tolist(), support_yaw)
         w_feasible = support_frame(((feasible - p0) / duration).tolist(), support_yaw)

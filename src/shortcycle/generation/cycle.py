@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from shortcycle.events import EventKind, GeneratorEvent
 from shortcycle.exceptions import GenerationError, InputError
-from shortcycle.footsteps.landings import landing_with
+from shortcycle.footsteps.landings import booked, landing_with
 from shortcycle.footsteps.step import Step
 from shortcycle.generation.adjustment import LandingShift, placement_adjustment
 from shortcycle.generation.design import (
@@ -175,10 +175,7 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
                 # the landing, or the last generation left the error where it was; each try left
                 # would ask for the same shift, so it is booked for them (the landing takes it
                 # as soon as the limits let it), without the generations
-                book = attempt.state.book.with_offsets(retry.book.offsets)
-                for _ in range(MAX_ADJUSTMENTS - tries - 1):
-                    book = book.added_offset(setup.key(shift.t_begin), *map(float, shift.shift))
-                attempt = replace(attempt, state=replace(attempt.state, book=book))
+                attempt = _booked(setup, attempt, shift, MAX_ADJUSTMENTS - tries - 1)
                 break
             shifts.append(shift)
             attempt = generate(setup, retry, inputs)
@@ -243,6 +240,19 @@ def _retry_state(
     if stage is not None and attempt.model_error_now is not None:
         stage = replace(stage, model_error=attempt.model_error_now)
     return replace(state, book=book, stage=stage)
+
+
+def _booked(setup: GeneratorSetup, attempt: Attempt, shift: LandingShift, more: int) -> Attempt:
+    """``attempt`` with ``shift`` booked, and ``more`` times again, each kept to what the landing
+    region lets the step take (anti-windup)."""
+    book = attempt.state.book
+    step = _landing(setup, attempt, setup.key(shift.t_begin))
+    for _ in range(1 + more):
+        if step is None:
+            book = book.added_offset(setup.key(shift.t_begin), float(shift.shift[0]), float(shift.shift[1]))
+        else:
+            book = booked(setup.rules, book, step, float(shift.shift[0]), float(shift.shift[1]))
+    return replace(attempt, state=replace(attempt.state, book=book))
 
 
 def _moves_landing(

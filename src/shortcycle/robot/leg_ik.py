@@ -32,6 +32,8 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
+from shortcycle.exceptions import InputError
+
 Array = NDArray[np.float64]
 
 
@@ -97,7 +99,7 @@ class LegIK:
         hip, lower, upper = self.hip, self.lower, self.upper
         if hip.ndim == 2:
             if rows_per_leg is None:
-                raise ValueError("rows_per_leg is needed when solving several legs")
+                raise InputError("rows_per_leg", "is needed when solving several legs")
             hip, lower, upper = (np.repeat(x, rows_per_leg, axis=0) for x in (hip, lower, upper))
             p_hip = p_pelvis + (R_pelvis @ hip[:, :, None])[:, :, 0]
         else:

@@ -12,6 +12,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
+from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Side
 from shortcycle.robot.leg_ik import LegIK, rotation_rpy, rotation_z
 from shortcycle.robot.model import RobotModel
@@ -71,7 +72,7 @@ class WholeBody:
             )
         left, right = self.ik[Side.LEFT], self.ik[Side.RIGHT]
         if not (np.allclose(left.d1, right.d1) and np.allclose(left.d2, right.d2)):
-            raise ValueError("the two legs must have the same knee and ankle offsets")
+            raise InputError("robot", "the two legs must have the same knee and ankle offsets")
         # both legs solved as one batch: rows 0..m-1 left, m..2m-1 right
         self._both = LegIK(
             np.stack([left.hip, right.hip]),

@@ -7,6 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from shortcycle.exceptions import InputError
+
 Array = NDArray[np.float64]
 
 
@@ -69,7 +71,7 @@ def evaluate_cubic(cubic: Cubic, t: Array, order: int) -> Array:
         return np.where(inside, c1 + tau * (2.0 * c2 + 3.0 * tau * c3), 0.0)
     if order == 2:
         return np.where(inside, 2.0 * c2 + 6.0 * tau * c3, 0.0)
-    raise ValueError(f"order must be 0, 1 or 2, got {order}")
+    raise InputError("order", f"must be 0, 1 or 2, got {order}")
 
 
 def cubic_peaks(cubic: Cubic) -> tuple[Array, Array]:

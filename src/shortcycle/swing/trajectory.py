@@ -83,16 +83,18 @@ class SwingPlan:
 
     def position(self, t: Array) -> Array:
         """(x, y, yaw) at times ``t`` -> shape (m, 3)."""
-        return self._evaluate(t, 0)
+        return self.evaluate(t, 0)
 
     def velocity(self, t: Array) -> Array:
         """Velocity of (x, y, yaw) at times ``t`` -> shape (m, 3)."""
-        return self._evaluate(t, 1)
+        return self.evaluate(t, 1)
 
-    def _evaluate(self, t: Array, order: int) -> Array:
+    def evaluate(self, t: Array, order: int) -> Array:
+        """Derivative ``order`` (0, 1, 2) of the plan at times ``t`` [s], the plan it replaced
+        before its start."""
         value = evaluate_cubic(self.cubic, t, order)
         if self.before is not None:
             earlier = t < self.cubic.t0
             if earlier.any():
-                value[earlier] = self.before._evaluate(t[earlier], order)
+                value[earlier] = self.before.evaluate(t[earlier], order)
         return value
