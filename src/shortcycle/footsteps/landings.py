@@ -159,27 +159,3 @@ def retarget(
             report,
         )
     return new, book
-
-
-def landing_with(rules: LandingRules, book: LandingBook, step: Step, t_now: float) -> Pose2D:
-    """Where ``step`` would land with the commanded landing and adjustment of ``book``: clamped
-    to its landing region and held back by the free-leg limits, replanned at ``t_now`` [s]
-    if the step is in progress, designed anew before its swing otherwise."""
-    key = rules.key(step.t_begin)
-    commanded = book.commanded_landing(key) or step.target
-    pose, _ = rules.clamp(shifted(commanded, book.offset(key)), step.support, step.swing_side)
-    if step.t_begin < t_now:
-        return step.with_target(pose, t_now, rules.limits, rules.resolution)[0].target
-    redesigned, _ = step.with_target(pose, step.t_begin)
-    return limit_design(redesigned, rules.limits, rules.resolution)[0].target
-
-
-def booked(rules: LandingRules, book: LandingBook, step: Step, dx: float, dy: float) -> LandingBook:
-    """``book`` with (dx, dy) [m] added to the adjustment of ``step``, of which it keeps only
-    what the landing region lets the step take (as :func:`prepare_footstep` and
-    :func:`retarget` do)."""
-    key = rules.key(step.t_begin)
-    book = book.added_offset(key, dx, dy)
-    commanded = book.commanded_landing(key) or step.target
-    pose, message = rules.clamp(shifted(commanded, book.offset(key)), step.support, step.swing_side)
-    return book if message is None else held_offset(book, key, commanded, pose)

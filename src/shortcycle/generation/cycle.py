@@ -16,7 +16,6 @@ from numpy.typing import NDArray
 
 from shortcycle.events import EventKind, GeneratorEvent
 from shortcycle.exceptions import GenerationError, InputError
-from shortcycle.footsteps.landings import booked, landing_with
 from shortcycle.footsteps.step import Step
 from shortcycle.generation.adjustment import LandingShift, placement_adjustment
 from shortcycle.generation.design import (
@@ -42,11 +41,6 @@ Array = NDArray[np.float64]
 SECTIONS = ("a", "b", "cd", "e", "f", "g", "h", "i")
 #: Foot placement adjustments tried within one cycle before the segment is kept.
 MAX_ADJUSTMENTS = 3
-#: A generation again that changed the worst ZMP error by less than this [m] (5 % of ptor)
-#: shows that moving the landing does not help within this cycle (e.g. 0.25 s steps whose
-#: error comes from the swing itself: 39.6, 38.7, 39.0 mm); where it helps, each try changes
-#: the error by 1.7 mm or more (sudden change: 25.8, 45.1, 15.8 mm).
-STALLED = 0.001
 
 
 class Stopwatch:
@@ -164,21 +158,12 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
     attempts = [attempt]
     shifts: list[LandingShift] = []
     if setup.stage is not None and setup.params.landing.adjust:
-        for tries in range(MAX_ADJUSTMENTS):
+        for _ in range(MAX_ADJUSTMENTS):
             shift = _adjustment(setup, attempt, inputs)
             if shift is None:
                 break
-            retry = _retry_state(setup, state, attempt, shift)
-            stalled = bool(shifts) and abs(shift.error - shifts[-1].error) < STALLED
-            if stalled or not _moves_landing(setup, attempt, retry, shift):
-                # generating again would change (almost) nothing: the region or the limits hold
-                # the landing, or the last generation left the error where it was; each try left
-                # would ask for the same shift, so it is booked for them (the landing takes it
-                # as soon as the limits let it), without the generations
-                attempt = _booked(setup, attempt, shift, MAX_ADJUSTMENTS - tries - 1)
-                break
             shifts.append(shift)
-            attempt = generate(setup, retry, inputs)
+            attempt = generate(setup, _retry_state(setup, state, attempt, shift), inputs)
             attempts.append(attempt)
     if not attempt.segment.is_finite():
         raise GenerationError(f"the pattern generated at t = {state.t:.2f} s is not finite")
@@ -240,33 +225,6 @@ def _retry_state(
     if stage is not None and attempt.model_error_now is not None:
         stage = replace(stage, model_error=attempt.model_error_now)
     return replace(state, book=book, stage=stage)
-
-
-def _booked(setup: GeneratorSetup, attempt: Attempt, shift: LandingShift, more: int) -> Attempt:
-    """``attempt`` with ``shift`` booked, and ``more`` times again, each kept to what the landing
-    region lets the step take (anti-windup)."""
-    book = attempt.state.book
-    step = _landing(setup, attempt, setup.key(shift.t_begin))
-    for _ in range(1 + more):
-        if step is None:
-            book = book.added_offset(setup.key(shift.t_begin), float(shift.shift[0]), float(shift.shift[1]))
-        else:
-            book = booked(setup.rules, book, step, float(shift.shift[0]), float(shift.shift[1]))
-    return replace(attempt, state=replace(attempt.state, book=book))
-
-
-def _moves_landing(
-    setup: GeneratorSetup, attempt: Attempt, retry: GeneratorState, shift: LandingShift
-) -> bool:
-    """Whether ``shift`` moves the landing it is for from where ``attempt`` put it by the
-    landing resolution (``LandingParameters.retreat_step``, 2.5 mm) or more, once the landing
-    region and the free-leg limits have taken their share."""
-    step = _landing(setup, attempt, setup.key(shift.t_begin))
-    if step is None:
-        return True  # a step the timeline has not designed yet: only a generation tells
-    target = landing_with(setup.rules, retry.book, step, float(attempt.segment.t[0]))
-    moved = np.abs([target.x - step.target.x, target.y - step.target.y])
-    return bool(np.any(moved >= setup.rules.resolution[:2]))
 
 
 def _landing(setup: GeneratorSetup, attempt: Attempt, key: int) -> Step | None:
