@@ -41,6 +41,11 @@ Array = NDArray[np.float64]
 SECTIONS = ("a", "b", "cd", "e", "f", "g", "h", "i")
 #: Foot placement adjustments tried within one cycle before the segment is kept.
 MAX_ADJUSTMENTS = 3
+#: A generation again that changed the worst ZMP error by less than this [m] (5 % of ptor)
+#: shows that moving the landing does not help within this cycle (0.25 s steps, whose error
+#: comes from the swing itself: 39.6, 38.7, 39.0 mm); where it helps, each try changes the
+#: error by 1.7 mm or more (the sudden change: 25.8, 45.1, 15.8 mm).
+STALLED = 0.001
 
 
 class Stopwatch:
@@ -162,6 +167,8 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
             shift = _adjustment(setup, attempt, inputs)
             if shift is None:
                 break
+            if shifts and abs(shift.error - shifts[-1].error) < STALLED:
+                break  # the last generation again left the error where it was: moving on won't help
             shifts.append(shift)
             attempt = generate(setup, _retry_state(setup, state, attempt, shift), inputs)
             attempts.append(attempt)
