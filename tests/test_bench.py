@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from shortcycle.cli import main
 from shortcycle.generation.cycle import SECTIONS
 
@@ -20,3 +22,9 @@ def test_bench_json_has_every_section(capsys) -> None:
     # the sections account for the cycle
     assert sum(f["median_ms"] for f in result["sections"].values()) <= 2.0 * cycle["median_ms"] + 0.1
     assert isinstance(result["cpu"], str) and result["cpu"]
+    # the floor is measured in the same run, and the ratios are the cycle's figures over it
+    floor = result["floor"]["rnea72_ms"]
+    assert floor > 0.0
+    assert result["ratio"]["median"] == pytest.approx(cycle["median_ms"] / floor)
+    assert result["ratio"]["p99"] == pytest.approx(cycle["p99_ms"] / floor)
+    assert result["attempts"]["total"] >= result["cycles"]

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from shortcycle.generation.cycle import SECTIONS
 from shortcycle.generation.generator import PatternGenerator
@@ -47,7 +48,8 @@ def run_bench(cycles: int = 600, warmup: int = 20, scenario: Scenario | str = "f
 
     Returns:
         ``{"scenario", "cycles", "cpu", "sections": {name: {"median_ms", "p99_ms"}},
-        "cycle": {"median_ms", "p99_ms", "max_ms"}, "attempts": {"total", "max", "mean"}}``.
+        "cycle": {"median_ms", "p99_ms", "max_ms"}, "attempts": {"total", "max", "mean"},
+        "floor": {"rnea72_ms"}, "ratio": {"median", "p99"}}`` (the cycle over the floor).
     """
     table = load_gain_table()
     if isinstance(scenario, str):
@@ -75,6 +77,7 @@ def run_bench(cycles: int = 600, warmup: int = 20, scenario: Scenario | str = "f
         for name in SECTIONS:
             laps[name].append(gen.timings.get(name, 0.0))
     total = np.array(totals)
+    floor = rnea_floor_ms(gen)
     return {
         "scenario": scenario.name,
         "cycles": len(totals),
@@ -93,7 +96,32 @@ def run_bench(cycles: int = 600, warmup: int = 20, scenario: Scenario | str = "f
             "max": int(max(attempts)),
             "mean": float(np.mean(attempts)),
         },
+        "floor": {"rnea72_ms": floor},
+        "ratio": {"median": float(np.median(total)) / floor, "p99": float(np.percentile(total, 99)) / floor},
     }
+
+
+#: RNEA calls of one cycle's multibody ZMP over s + tp2 (72 samples): the cycle's floor.
+FLOOR_CALLS = 72
+
+
+def rnea_floor_ms(gen: PatternGenerator, repetitions: int = 7) -> float:
+    """Wall time of :data:`FLOOR_CALLS` calls of pinocchio's RNEA from Python on the robot's
+    model at the generator's last configuration [ms], best of ``repetitions``: the part of a
+    cycle no implementation in Python can avoid, timed in the same run as the cycle."""
+    model = gen.robot_model.model
+    data = model.createData()
+    q = gen.last_configuration
+    assert q is not None
+    rng = np.random.default_rng(0)
+    v, a = rng.normal(0.0, 0.1, model.nv), rng.normal(0.0, 1.0, model.nv)
+    best = float("inf")
+    for _ in range(repetitions):
+        start = time.perf_counter()
+        for _ in range(FLOOR_CALLS):
+            pin.rnea(model, data, q, v, a)
+        best = min(best, time.perf_counter() - start)
+    return 1e3 * best
 
 
 def format_bench(result: dict[str, Any]) -> str:
@@ -111,8 +139,13 @@ def format_bench(result: dict[str, Any]) -> str:
             f"({name}){'':{6 - len(name)}s} {SECTION_NAMES[name]:34s} "
             f"{figures['median_ms']:10.3f} {figures['p99_ms']:8.3f}"
         )
-    c = result["cycle"]
+    c, r = result["cycle"], result["ratio"]
     lines.append(
         f"{'cycle':8s} {'whole cycle':34s} {c['median_ms']:10.3f} {c['p99_ms']:8.3f}   max {c['max_ms']:.3f}"
+    )
+    floor = f"{FLOOR_CALLS} RNEA calls (best of 7)"
+    lines.append(
+        f"{'floor':8s} {floor:34s} {result['floor']['rnea72_ms']:10.3f}"
+        f"             cycle / floor: median {r['median']:.2f}x, p99 {r['p99']:.2f}x"
     )
     return "\n".join(lines)
