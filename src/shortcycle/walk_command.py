@@ -106,6 +106,8 @@ def walk_summary(
         "simulated_s": result.sim_time,
         "wall_s": result.wall_time,
         "real_time_factor": result.sim_time / result.wall_time if result.wall_time > 0 else math.inf,
+        "step_wall_us": 1e6 * result.wall_time / max(1, len(log.t)),
+        "mj_step_us": backend.bare_step_us() if hasattr(backend, "bare_step_us") else None,
         "deadline_misses": result.deadline_misses,
         "failed_generations": result.failed_generations,
         "failure_reasons": result.failures,

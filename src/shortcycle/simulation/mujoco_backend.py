@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 
 import mujoco
@@ -72,6 +73,21 @@ class MujocoBackend:
                 for s in Side
             ]
         )
+
+    def bare_step_us(self, steps: int = 500, repetitions: int = 3) -> float:
+        """Wall time of one bare ``mj_step`` of this scene from its current state [us], best of
+        ``repetitions`` runs of ``steps`` steps on a copy of the data (the run is not disturbed):
+        the floor of a simulated millisecond."""
+        import time
+
+        best = float("inf")
+        for _ in range(repetitions):
+            data = copy.copy(self.data)
+            start = time.perf_counter()
+            for _ in range(steps):
+                mujoco.mj_step(self.model, data)
+            best = min(best, (time.perf_counter() - start) / steps)
+        return 1e6 * best
 
     def reset(self, base_position: Array, base_quaternion_wxyz: Array, joint_positions: Array) -> Observation:
         """Place the robot, at rest, and settle the sensors."""
