@@ -261,7 +261,8 @@ def _adjusted_message(
             f"to ({after.target.x:.3f}, {after.target.y:.3f})"
         )
     taken = "; ".join(parts) if parts else "no landing could move"
-    return f"ZMP error {1e3 * size:.1f} mm: {taken} ({len(shifts)} tries)"
+    tries = f"{len(shifts)} {'try' if len(shifts) == 1 else 'tries'}"
+    return f"ZMP error {1e3 * size:.1f} mm: {taken} ({tries})"
 
 
 def _main_reference(zmp_ref: Array, state: GeneratorState) -> Array:

@@ -4,7 +4,6 @@ dynamics (Fig. 3 (f), (i))."""
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,7 +56,9 @@ class WholeBody:
     Args:
         robot: The pinocchio robot model.
         threads: Threads for the batched inverse dynamics (pinocchio's rneaInParallel);
-            default: 2 where the machine has two cores or more.
+            default 1. Measured on two cores: a cycle of the forward walk takes 2.7-3.1 ms
+            median with one thread and 3.3-3.9 ms with two on an idle machine, and 2.9 against
+            16 ms when another process keeps a core busy (the threads wait for each other).
     """
 
     def __init__(self, robot: RobotModel, threads: int | None = None) -> None:
@@ -82,7 +83,7 @@ class WholeBody:
             np.stack([left.upper, right.upper]),
         )
         self.sole_offset = np.array(robot.description.sole_offset)
-        self.threads = max(1, threads if threads is not None else min(2, os.cpu_count() or 1))
+        self.threads = max(1, threads if threads is not None else 1)
         self._pool = pin.ModelPool(model, self.threads)
         self._neutral = robot.neutral()
 
