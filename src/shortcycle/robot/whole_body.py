@@ -56,9 +56,10 @@ class WholeBody:
     Args:
         robot: The pinocchio robot model.
         threads: Threads for the batched inverse dynamics (pinocchio's rneaInParallel);
-            default 1. Measured on two cores: a cycle of the forward walk takes 2.7-3.1 ms
-            median with one thread and 3.3-3.9 ms with two on an idle machine, and 2.9 against
-            16 ms when another process keeps a core busy (the threads wait for each other).
+            default 1. Measured on two cores: a cycle of the forward walk takes 2.7-4.1 ms
+            median with one thread and 3.3-3.9 ms with two on an idle machine (run-to-run
+            noise), but 2.9 against 16 ms when another process keeps a core busy (the threads
+            wait for each other): campaigns run processes side by side, a robot runs its loop.
     """
 
     def __init__(self, robot: RobotModel, threads: int | None = None) -> None:
