@@ -165,3 +165,32 @@ def test_fork_is_independent(table) -> None:
     for _ in range(20):
         other.cycle()
     assert gen.t == pytest.approx(0.6) and other.t == pytest.approx(1.0)
+
+
+def test_state_arrays_stay_read_only_after_a_round_trip_through_pickle(table) -> None:
+    gen = PatternGenerator(table=table)
+    gen.submit(BACK)
+    for _ in range(10):
+        gen.cycle()
+    state = pickle.loads(pickle.dumps(gen.state))
+    assert state.stage is not None
+    for array in (state.com.q, state.stage.q_previous, state.stage.torso.velocity, state.references.zmp_ref):
+        with pytest.raises(ValueError):
+            array[0] = 1.0
+
+
+def test_a_posture_command_with_a_read_only_mapping_is_accepted(table) -> None:
+    from types import MappingProxyType
+
+    gen = PatternGenerator(table=table)
+    gen.submit(PostureCommand(joints=MappingProxyType({"WAIST_Y": 0.2})))
+    for _ in range(60):
+        segment = gen.cycle()
+    index = gen.robot.upper_body_joints.index("WAIST_Y")
+    assert segment.upper_joints[-1, index] > 0.1  # on its way to 0.2 within the transition
+
+
+def test_a_state_of_another_kind_of_generator_is_refused(table) -> None:
+    cart_table = PatternGenerator(table=table, whole_body=False)
+    with pytest.raises(InputError, match="state"):
+        PatternGenerator(table=table).state = cart_table.state

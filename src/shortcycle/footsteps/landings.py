@@ -1,6 +1,7 @@
 """Where a step lands, paper Sec. 6: the commanded landing plus the foot placement
 adjustment, inside the landing region (Fig. 7), reached within the free-leg limits
-(Table 2), replanned mid-swing. Pure functions on a :class:`LandingBook`.
+(Table 2), replanned mid-swing. Pure functions on a :class:`LandingBook` (the rules
+remember the steps they limited: an exact memo, results never depend on it).
 """
 
 from __future__ import annotations

@@ -85,4 +85,6 @@ def placement_adjustment(
         t_begin, t_change = step.t_begin, step.t_land
     l = min(max(round((t_change - t0) / dt), 1), preview_gains.shape[0])
     shift = -delta_p / (CB * preview_gains[l - 1])  # eqs. (16)-(18), with the sign of eq. (8)
+    if not np.all(np.isfinite(shift)):
+        return None
     return LandingShift(t_begin, shift, float(np.linalg.norm(error)))

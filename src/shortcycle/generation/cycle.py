@@ -169,8 +169,11 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
                 break
             if shifts and abs(shift.error - shifts[-1].error) < STALLED:
                 break  # the last generation again left the error where it was: moving on won't help
+            retry = generate(setup, _retry_state(setup, state, attempt, shift), inputs)
+            if not retry.segment.is_finite():
+                break  # a try that diverged is dropped: the last finite one stands
             shifts.append(shift)
-            attempt = generate(setup, _retry_state(setup, state, attempt, shift), inputs)
+            attempt = retry
             attempts.append(attempt)
     if not attempt.segment.is_finite():
         raise GenerationError(f"the pattern generated at t = {state.t:.2f} s is not finite")
@@ -207,12 +210,13 @@ def _adjustment(setup: GeneratorSetup, attempt: Attempt, inputs: CycleInputs) ->
         errors = errors + setup.main.state_response(zh, deviation, errors.shape[0])
     gains = setup.main.gains(zh)
     _, B, C = cart_table_matrices(p.preview.dt, gains.zh, p.preview.gravity)
-    steps = tuple(i for i in attempt.state.committed if isinstance(i, Step))
+    t0 = float(attempt.segment.t[0])
+    steps = tuple(i for i in attempt.state.committed if isinstance(i, Step) and i.t_end > t0 + 1e-9)
     return placement_adjustment(
         errors,
         p.landing.zmp_tolerance,
         steps,
-        float(attempt.segment.t[0]),
+        t0,
         p.gait.cycle,
         p.preview.dt,
         gains.Gp,
@@ -249,7 +253,7 @@ def _adjusted_message(
 ) -> str:
     """What the adjustment of one cycle took: for each step moved, its landing before and
     after (the landing region and the free-leg limits may take less than was asked)."""
-    size = max(s.error for s in shifts)
+    size = shifts[0].error  # the error of the cycle as first generated
     parts = []
     for key in dict.fromkeys(setup.key(s.t_begin) for s in shifts):
         before, after = _landing(setup, first, key), _landing(setup, last, key)
@@ -328,7 +332,6 @@ def continuation(setup: GeneratorSetup, state: GeneratorState) -> tuple[Segment,
     q, stage = setup.stage.continued(state.stage, body, t0, float(references.t[0]))
     zmp = zmp_reference(references.items, t)
     zeros = np.zeros((n, 3))
-    assert setup.stage is not None
     segment = build_segment(
         t=t[:n],
         phase=tuple(phase_labels(references.items, t[:n])),

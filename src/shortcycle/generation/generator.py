@@ -13,7 +13,6 @@ cart-table state and (f)-(i) are skipped: the pattern of the cart-table model al
 
 from __future__ import annotations
 
-import copy
 import logging
 from dataclasses import replace
 
@@ -22,7 +21,7 @@ from numpy.typing import NDArray
 
 from shortcycle.events import EventKind, GeneratorEvent
 from shortcycle.exceptions import CommandError, InputError
-from shortcycle.footsteps.commands import Command, validate_command
+from shortcycle.footsteps.commands import Command, PostureCommand, validate_command
 from shortcycle.footsteps.footstep import Pose2D, Side
 from shortcycle.footsteps.landings import LandingRules
 from shortcycle.footsteps.step import Step
@@ -122,6 +121,8 @@ class PatternGenerator:
     def state(self, state: GeneratorState) -> None:
         if not isinstance(state, GeneratorState):
             raise InputError("state", f"must be a GeneratorState, got {type(state).__name__}")
+        if (state.stage is None) != (self.setup.stage is None):
+            raise InputError("state", "comes from a generator with a different whole_body setting")
         self._state = state
 
     @property
@@ -206,19 +207,21 @@ class PatternGenerator:
     # -- commands and feedback ------------------------------------------------------------------
 
     def submit(self, command: object) -> None:
-        """Queue a command for the next cycle after validating it (a copy is queued: the
-        caller's object may change afterwards without effect).
+        """Queue a command for the next cycle after validating it (a posture command's joints
+        are copied: the caller's dict may change afterwards without effect; the other
+        commands are immutable).
 
         Raises:
             CommandError: The command is malformed; it is refused, reported
                 in :attr:`events`, and the last good command stays in force.
         """
-        command = copy.deepcopy(command)
         try:
             validate_command(command, self.setup.robot.upper_body_limits, self.setup.params.gait)
         except CommandError as exc:
             self._report(EventKind.REFUSED, str(exc))
             raise
+        if isinstance(command, PostureCommand):  # the one command with a mutable part
+            command = replace(command, joints=dict(command.joints))
         self._queue.append(command)  # type: ignore[arg-type]
 
     def apply_torso_correction(self, delta_xy: Array, velocity_xy: Array | None = None) -> None:
@@ -244,6 +247,7 @@ class PatternGenerator:
                 (3, 2), for the foot placement adjustment only (see :class:`CycleInputs`).
 
         Raises:
+            InputError: ``com_deviation`` has not the shape (3, 2).
             GenerationError: The generation failed (any other exception is a bug, raised
                 as it is); the failure is reported in :attr:`events`, the generator is
                 otherwise as before the call and the queued commands wait for the next cycle.

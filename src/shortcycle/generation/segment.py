@@ -7,11 +7,13 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numpy.typing import NDArray
 
+from shortcycle.generation.values import Refrozen, frozen
+
 Array = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
-class CoMState:
+@dataclass(frozen=True, eq=False)
+class CoMState(Refrozen):
     """Horizontal CoM state at the start of a cycle, for x and y.
 
     Attributes:
@@ -23,8 +25,8 @@ class CoMState:
     u_prev: Array
 
     def __post_init__(self) -> None:
-        self.q.setflags(write=False)
-        self.u_prev.setflags(write=False)
+        frozen(self.q)
+        frozen(self.u_prev)
 
     @staticmethod
     def at_rest(x: float, y: float) -> CoMState:
@@ -35,7 +37,7 @@ class CoMState:
 
 
 @dataclass(frozen=True, eq=False)
-class Segment:
+class Segment(Refrozen):
     """The pattern of one cycle, sampled every T from ``t[0]`` (world frame, SI units).
 
     Attributes:

@@ -13,6 +13,7 @@ from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Pose2D, Side
 from shortcycle.footsteps.landing_book import LandingBook
 from shortcycle.footsteps.landings import LandingRules
+from shortcycle.generation.design import body_references
 from shortcycle.generation.segment import CoMState
 from shortcycle.generation.state import GeneratorState
 from shortcycle.generation.upper_layer import UpperLayer
@@ -73,8 +74,6 @@ def check_feet(feet: dict[Side, Pose2D]) -> None:
 def first_state(setup: GeneratorSetup, feet: dict[Side, Pose2D]) -> GeneratorState:
     """The robot standing on ``feet`` (world frame) at t = 0, at rest with its CoM above the
     middle of the feet."""
-    from shortcycle.generation.design import body_references
-
     check_feet(feet)
     g = setup.params.gait
     mid = feet[Side.LEFT].midpoint(feet[Side.RIGHT])

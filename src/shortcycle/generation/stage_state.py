@@ -9,18 +9,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from shortcycle.generation.segment import CoMState
+from shortcycle.generation.values import Refrozen, frozen
 
 Array = NDArray[np.float64]
 
 
-def frozen(a: Array) -> Array:
-    """``a`` made read-only (the states of the generator are values)."""
-    a.setflags(write=False)
-    return a
-
-
-@dataclass(frozen=True)
-class TorsoState:
+@dataclass(frozen=True, eq=False)
+class TorsoState(Refrozen):
     """Horizontal pelvis state, world frame: position [m], velocity [m/s], acceleration [m/s²], each (2,)."""
 
     position: Array
@@ -32,8 +27,8 @@ class TorsoState:
             frozen(a)
 
 
-@dataclass(frozen=True)
-class SampleReferences:
+@dataclass(frozen=True, eq=False)
+class SampleReferences(Refrozen):
     """References of one sample: torso (x, y) [m], pelvis roll, pitch, yaw [rad], soles
     (2, 4) [m, rad], upper-body joints [rad]."""
 
@@ -47,8 +42,8 @@ class SampleReferences:
             frozen(a)
 
 
-@dataclass(frozen=True)
-class StageState:
+@dataclass(frozen=True, eq=False)
+class StageState(Refrozen):
     """What the whole-body stage hands from one cycle to the next.
 
     Attributes:
@@ -56,7 +51,6 @@ class StageState:
         q_previous: Configuration of the last emitted sample (pinocchio order, quaternion
             x, y, z, w), the sample before the next cycle's first for finite differences.
         last_sample: References of that sample (to solve it again for a torso shift).
-        ratio: ρ = ∂Q/∂X (x, y) of the last start state.
         model_error: Multibody minus cart-table ZMP of the last cycle, shifted to the next
             [m], shape (K, 2), or None (module doc).
         plan: Torso [m] and preview CoM [m] of the last cycle over its K + 1 samples, or None.
@@ -65,13 +59,11 @@ class StageState:
     torso: TorsoState
     q_previous: Array
     last_sample: SampleReferences
-    ratio: Array
     model_error: Array | None = None
     plan: tuple[Array, Array] | None = None
 
     def __post_init__(self) -> None:
         frozen(self.q_previous)
-        frozen(self.ratio)
         if self.model_error is not None:
             frozen(self.model_error)
         if self.plan is not None:
@@ -79,9 +71,9 @@ class StageState:
             frozen(self.plan[1])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class BodyReferences:
-    """Whole-body references of one cycle, at samples k = 0..K and at t0 + Δt (last row).
+    """Whole-body references of one cycle, at samples k = 0..K and four extra rows.
 
     Attributes:
         feet: Sole (x, y, z, yaw), shape (K + 5, 2, 4); the last four rows
@@ -109,7 +101,7 @@ class BodyReferences:
         )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class WholeBodyResult:
     """What the whole-body stage hands back for the emitted samples.
 
@@ -136,7 +128,7 @@ class WholeBodyResult:
     state: StageState
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class StartState:
     """Steps (c)(d): the CoM state for preview control (its jerk memory set by the caller),
     the CoM height zh [m], and the ratio ρ measured there."""

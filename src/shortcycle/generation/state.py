@@ -18,16 +18,17 @@ from shortcycle.footsteps.commands import Command
 from shortcycle.footsteps.footstep import Pose2D, Side
 from shortcycle.footsteps.landing_book import LandingBook
 from shortcycle.generation.segment import CoMState
-from shortcycle.generation.stage_state import StageState, frozen
+from shortcycle.generation.stage_state import StageState
 from shortcycle.generation.upper_layer import UpperLayer
+from shortcycle.generation.values import Refrozen, frozen
 from shortcycle.references.posture import PostureReference
 from shortcycle.references.timeline import Item
 
 Array = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
-class CycleReferences:
+@dataclass(frozen=True, eq=False)
+class CycleReferences(Refrozen):
     """References designed in step (b) of one cycle.
 
     Attributes:
@@ -45,7 +46,7 @@ class CycleReferences:
         frozen(self.zmp_ref)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class GeneratorState:
     """Everything one cycle hands to the next.
 
@@ -84,7 +85,7 @@ class GeneratorState:
         return {Side.LEFT: self.left, Side.RIGHT: self.right}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CycleInputs:
     """What enters one cycle from outside.
 

@@ -68,7 +68,7 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import NDArray
 
-from shortcycle.exceptions import InputError
+from shortcycle.exceptions import GenerationError, InputError
 from shortcycle.generation.segment import CoMState
 from shortcycle.generation.stage_state import (
     BodyReferences,
@@ -154,7 +154,6 @@ class WholeBodyStage:
             torso=TorsoState(position.copy(), zero.copy(), zero.copy()),
             q_previous=q_rest,
             last_sample=refs.sample(0, position),
-            ratio=np.ones(2),
         )
         return state, self.body.com(q_rest)
 
@@ -254,7 +253,7 @@ class WholeBodyStage:
             state: The stage's state from the last cycle.
             start: This cycle's start state (c)(d).
             refs: Whole-body references at samples 0..K (and t0 + Δt).
-            zmp_ref: ZMP reference at samples 0..K-1 [m], shape (K, 2).
+            zmp_ref: ZMP reference over s + tp1 + tp2 [m], shape (K + N, 2).
             main: Main preview pass over K samples.
             timer: Called with the name of each section as it ends.
         """
@@ -309,7 +308,6 @@ class WholeBodyStage:
             torso=TorsoState(position=X, velocity=V, acceleration=A),
             q_previous=q_corr[n - 1].copy(),
             last_sample=refs.sample(n - 1, torso_corrected[n - 1]),
-            ratio=rho.copy(),
             model_error=model_error,
             plan=(torso.copy(), Qh.copy()),
         )
@@ -338,7 +336,7 @@ class WholeBodyStage:
             t_plan: Time of the plan's first sample [s].
         """
         if state.plan is None:
-            raise InputError("state", "no previous plan to continue")
+            raise GenerationError("no previous plan to continue")
         n = self.n_segment
         shift = round((t0 - t_plan) / self.dt)
         torso_plan = state.plan[0]
