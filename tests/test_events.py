@@ -68,3 +68,14 @@ def test_sim_csv_has_an_empty_cell_where_no_foot_is_loaded(tmp_path: Path) -> No
     assert "nan" not in (tmp_path / "sim.csv").read_text().lower()
     back = read_csv(tmp_path / "sim.csv")
     assert math.isnan(back["zmp_meas_x"][0]) and back["zmp_meas_x"][1] == 0.01
+
+
+def test_a_leg_held_out_of_reach_is_reported_once_not_every_cycle(table) -> None:
+    from shortcycle.footsteps.footstep import Pose2D, Side
+    from shortcycle.generation.generator import PatternGenerator
+
+    wide = {Side.LEFT: Pose2D(0.0, 0.5), Side.RIGHT: Pose2D(0.0, -0.5)}  # 1 m apart: out of reach
+    gen = PatternGenerator(table=table, feet=wide)
+    for _ in range(20):
+        gen.cycle()
+    assert sum(1 for e in gen.events if e.kind is EventKind.UNREACHABLE) == 1

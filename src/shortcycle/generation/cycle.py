@@ -129,7 +129,7 @@ def generate(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) 
     whole = None
     if setup.stage is not None and body is not None and start is not None and state.stage is not None:
         whole = setup.stage.run(state.stage, start, body[0], references.zmp_ref, main, lap)
-        if whole.clamped:
+        if whole.clamped and not state.leg_clamped:  # reported when it begins, not every cycle
             report(EventKind.UNREACHABLE, "a leg pose was out of reach or at a joint limit; clamped")
     n = setup.n_segment
     segment = _segment(setup, state, references, main, whole, None if body is None else body[1], zh)
@@ -143,6 +143,7 @@ def generate(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) 
         stage=state.stage if whole is None else whole.state,
         references=references,
         events=(*state.events, *events),
+        leg_clamped=state.leg_clamped if whole is None else whole.clamped,
     )
     errors = None
     if whole is not None:

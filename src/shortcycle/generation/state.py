@@ -63,6 +63,7 @@ class GeneratorState:
         stage: The whole-body stage's state, or None without the whole-body model.
         references: The last cycle's references (continuation needs them), or None.
         events: Everything reported so far, in order.
+        leg_clamped: The last cycle clamped a leg pose (a clamp is reported when it begins).
     """
 
     t: float
@@ -78,6 +79,7 @@ class GeneratorState:
     stage: StageState | None
     references: CycleReferences | None
     events: tuple[GeneratorEvent, ...] = ()
+    leg_clamped: bool = False
 
     @property
     def feet(self) -> dict[Side, Pose2D]:
