@@ -28,7 +28,7 @@ from shortcycle.generation.design import (
 )
 from shortcycle.generation.segment import CoMState, Segment, build_segment
 from shortcycle.generation.setup import GeneratorSetup
-from shortcycle.generation.stage_state import WholeBodyResult
+from shortcycle.generation.stage_state import BodyReferences, WholeBodyResult
 from shortcycle.generation.state import CycleInputs, CycleReferences, GeneratorState
 from shortcycle.preview.controller import PreviewResult
 from shortcycle.preview.model import cart_table_matrices
@@ -132,7 +132,7 @@ def generate(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) 
         if whole.clamped and not state.leg_clamped:  # reported when it begins, not every cycle
             report(EventKind.UNREACHABLE, "a leg pose was out of reach or at a joint limit; clamped")
     n = setup.n_segment
-    segment = _segment(setup, state, references, main, whole, None if body is None else body[1], zh)
+    segment = _segment(setup, state, references, main, whole, body, zh)
     state = commit(setup, state, planned, t0 + g.cycle - 0.5 * p.dt, report)
     state = replace(
         state,
@@ -286,14 +286,18 @@ def _segment(
     references: CycleReferences,
     main: PreviewResult,
     whole: WholeBodyResult | None,
-    feet_refs: FeetReference | None,
+    body: tuple[BodyReferences, FeetReference] | None,
     zh: float,
 ) -> Segment:
-    """The emitted samples of a generated cycle."""
+    """The emitted samples of a generated cycle (their feet and posture sampled with the
+    whole-body references ``body``, or here without the whole-body model)."""
     n = setup.n_segment
     t = references.t[:n]
-    feet = feet_refs or feet_reference(references.items, state.feet, t, setup.params.gait.step_height)
-    rpy, upper = posture_references(state, t, feet.pose[:n])
+    if body is None:
+        feet = feet_reference(references.items, state.feet, t, setup.params.gait.step_height)
+        rpy, upper = posture_references(state, t, feet.pose)
+    else:
+        feet, rpy, upper = body[1], body[0].rpy, body[0].upper
     zeros = np.zeros(n)
     return build_segment(
         t=t,

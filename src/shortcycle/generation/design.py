@@ -67,7 +67,6 @@ def take_commands(
     progress is aimed at the landing they ask for (Sec. 6)."""
     t0 = state.t
     posture, upper = state.posture, state.upper
-    index = {name: i for i, name in enumerate(setup.robot.upper_body_joints)}
     for command in commands:
         if isinstance(command, PostureCommand):
             targets: dict[int, float] = {}
@@ -76,7 +75,7 @@ def take_commands(
             if command.torso_pitch is not None:
                 targets[TORSO_PITCH] = float(command.torso_pitch)
             for name, value in command.joints.items():
-                targets[FIRST_JOINT + index[name]] = float(value)
+                targets[FIRST_JOINT + setup.upper_index[name]] = float(value)
             posture = posture.retarget(t0, targets, setup.params.gait.posture_transition)
         else:
             upper = upper.accept(command)

@@ -23,16 +23,13 @@ from shortcycle.events import EventKind, GeneratorEvent
 from shortcycle.exceptions import CommandError, InputError
 from shortcycle.footsteps.commands import Command, PostureCommand, validate_command
 from shortcycle.footsteps.footstep import Pose2D, Side
-from shortcycle.footsteps.landings import LandingRules
 from shortcycle.footsteps.step import Step
 from shortcycle.generation import cycle as core
 from shortcycle.generation.segment import Segment
-from shortcycle.generation.setup import GeneratorSetup, first_state
+from shortcycle.generation.setup import GeneratorSetup, build_setup, first_state
 from shortcycle.generation.state import CycleInputs, CycleReferences, GeneratorState
 from shortcycle.generation.upper_layer import UpperLayer
-from shortcycle.generation.whole_body_stage import WholeBodyStage
 from shortcycle.parameters import Parameters
-from shortcycle.preview.controller import PreviewController
 from shortcycle.preview.table import GainTable, load_gain_table
 from shortcycle.references.timeline import Item
 from shortcycle.robot.description import JVRC1, RobotDescription
@@ -69,33 +66,16 @@ class PatternGenerator:
         start_method: str = "central",
     ) -> None:
         params = params or Parameters()
-        p, g = params.preview, params.gait
-        table = table or load_gain_table(p)
-        n_segment = round(g.cycle / p.dt)
-        n_generate = n_segment + p.n_correction
-        main = PreviewController(table, n_generate, p.n_main)
-        model = stage = None
-        if whole_body:
-            model = RobotModel(robot)
-            stage = WholeBodyStage(
-                WholeBody(model), table, p.dt, n_segment, p.n_correction, correction, start_method
-            )
-        self.setup = GeneratorSetup(
-            params=params,
-            robot=robot,
-            table=table,
-            main=main,
-            rules=LandingRules.of(params),
-            model=model,
-            stage=stage,
-            n_segment=n_segment,
-            n_generate=n_generate,
-            t_samples=np.asarray(p.dt * np.arange(main.n_reference), dtype=np.float64),
+        setup = build_setup(
+            params, robot, table or load_gain_table(params.preview), whole_body, correction, start_method
         )
-        half = 0.5 * g.foot_spacing
-        self._state = first_state(
-            self.setup, dict(feet or {Side.LEFT: Pose2D(0.0, half), Side.RIGHT: Pose2D(0.0, -half)})
-        )
+        half = 0.5 * params.gait.foot_spacing
+        feet = dict(feet or {Side.LEFT: Pose2D(0.0, half), Side.RIGHT: Pose2D(0.0, -half)})
+        self._attach(setup, first_state(setup, feet))
+
+    def _attach(self, setup: GeneratorSetup, state: GeneratorState) -> None:
+        self.setup = setup
+        self._state = state
         self._queue: list[Command] = []
         #: Wall time of the sections of the last cycle, summed over its attempts [ms].
         self.timings: dict[str, float] = {}
@@ -106,8 +86,7 @@ class PatternGenerator:
     def restored(cls, setup: GeneratorSetup, state: GeneratorState) -> PatternGenerator:
         """A generator on an existing setup, continuing from ``state``."""
         gen = cls.__new__(cls)
-        gen.setup, gen._state, gen._queue = setup, state, []
-        gen.timings, gen.attempts = {}, 0
+        gen._attach(setup, state)
         return gen
 
     # -- the state ------------------------------------------------------------------------------

@@ -4,7 +4,9 @@ preview controllers, whole-body model; and the state a walk starts from."""
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
+from types import MappingProxyType
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,6 +26,7 @@ from shortcycle.preview.table import GainTable
 from shortcycle.references.posture import PostureReference
 from shortcycle.robot.description import RobotDescription
 from shortcycle.robot.model import RobotModel
+from shortcycle.robot.whole_body import WholeBody
 
 Array = NDArray[np.float64]
 
@@ -43,6 +46,7 @@ class GeneratorSetup:
         n_segment: Samples emitted per cycle, s / T.
         n_generate: Samples generated per cycle, (s + tp2) / T.
         t_samples: Sample offsets of the references from the cycle start [s], (K + N,).
+        upper_index: Index of each upper-body joint among the upper-body references.
     """
 
     params: Parameters
@@ -55,10 +59,45 @@ class GeneratorSetup:
     n_segment: int
     n_generate: int
     t_samples: Array
+    upper_index: Mapping[str, int]
 
     def key(self, t_begin: float) -> int:
         """The key of the step that begins at ``t_begin`` [s] in the landing book."""
         return self.rules.key(t_begin)
+
+
+def build_setup(
+    params: Parameters,
+    robot: RobotDescription,
+    table: GainTable,
+    whole_body: bool = True,
+    correction: bool = True,
+    start_method: str = "central",
+) -> GeneratorSetup:
+    """The setup of a generator (see :class:`PatternGenerator` for the arguments)."""
+    p, g = params.preview, params.gait
+    n_segment = round(g.cycle / p.dt)
+    n_generate = n_segment + p.n_correction
+    main = PreviewController(table, n_generate, p.n_main)
+    model = stage = None
+    if whole_body:
+        model = RobotModel(robot)
+        stage = WholeBodyStage(
+            WholeBody(model), table, p.dt, n_segment, p.n_correction, correction, start_method
+        )
+    return GeneratorSetup(
+        params=params,
+        robot=robot,
+        table=table,
+        main=main,
+        rules=LandingRules.of(params),
+        model=model,
+        stage=stage,
+        n_segment=n_segment,
+        n_generate=n_generate,
+        t_samples=np.asarray(p.dt * np.arange(main.n_reference), dtype=np.float64),
+        upper_index=MappingProxyType({name: i for i, name in enumerate(robot.upper_body_joints)}),
+    )
 
 
 def check_feet(feet: dict[Side, Pose2D]) -> None:
