@@ -8,9 +8,8 @@ import pinocchio as pin
 import pytest
 
 from shortcycle.footsteps.footstep import Side
-from shortcycle.robot.leg_ik import rotation_rpy
 from shortcycle.robot.model import RobotModel
-from shortcycle.robot.whole_body import WholeBody, quaternion_from_rpy
+from shortcycle.robot.whole_body import WholeBody
 from shortcycle.simulation.mjcf import robot_spec
 
 
@@ -163,12 +162,32 @@ def test_multibody_zmp_agrees_with_mujoco_inverse_dynamics(robot, body) -> None:
     assert np.ptp(zmp_pin[:, 0]) > 0.01  # the motion is dynamic enough to move the ZMP
 
 
-def test_quaternion_from_rpy_matches_the_rotation() -> None:
+def test_configurations_put_pelvis_and_soles_where_asked(robot, body) -> None:
+    """The configurations' base orientation is pinocchio's roll-pitch-yaw (quaternion x-y-z-w,
+    w >= 0), and pinocchio's forward kinematics puts each sole at the asked (x, y, z, yaw)."""
     rng = np.random.default_rng(11)
-    rpy = rng.uniform(-3.0, 3.0, size=(100, 3))
-    quats = quaternion_from_rpy(rpy[:, 0], rpy[:, 1], rpy[:, 2])
-    R = rotation_rpy(rpy[:, 0], rpy[:, 1], rpy[:, 2])
-    for k in range(rpy.shape[0]):
-        np.testing.assert_allclose(pin.Quaternion(quats[k]).toRotationMatrix(), R[k], atol=1e-12)
-        # the same convention as pinocchio's roll-pitch-yaw
-        np.testing.assert_allclose(pin.rpy.rpyToMatrix(*rpy[k]), R[k], atol=1e-12)
+    m = 60
+    rpy = np.column_stack([rng.uniform(-0.2, 0.2, m), rng.uniform(-0.2, 0.2, m), rng.uniform(-3.0, 3.0, m)])
+    base = np.column_stack([rng.normal(0.0, 0.3, (m, 2)), np.full(m, 0.75)])
+    feet = np.empty((m, 2, 4))
+    for k in range(m):
+        R = pin.rpy.rpyToMatrix(*rpy[k])
+        for i, y in enumerate((0.1, -0.1)):
+            sole = base[k] + R @ np.array([rng.uniform(-0.1, 0.1), y, -0.68])
+            feet[k, i] = [sole[0], sole[1], max(sole[2], 0.0), rpy[k, 2] + rng.uniform(-0.2, 0.2)]
+    result = body.configurations(base, rpy, feet, np.zeros((m, len(robot.upper_q))))
+    assert not result.clamped.any()
+    offset = np.array(robot.description.sole_offset)
+    for k, q in enumerate(result.q):
+        assert q[6] >= 0.0
+        np.testing.assert_allclose(
+            pin.Quaternion(q[3:7]).toRotationMatrix(), pin.rpy.rpyToMatrix(*rpy[k]), atol=1e-12
+        )
+        pin.framesForwardKinematics(robot.model, robot.data, q)
+        for i, side in enumerate((Side.LEFT, Side.RIGHT)):
+            ankle = robot.data.oMf[robot.model.getFrameId(robot.description.ankle_frames[side])]
+            sole = ankle.translation + ankle.rotation @ offset
+            np.testing.assert_allclose(sole, feet[k, i, :3], atol=1e-9)
+            np.testing.assert_allclose(
+                ankle.rotation, pin.rpy.rpyToMatrix(0.0, 0.0, feet[k, i, 3]), atol=1e-9
+            )

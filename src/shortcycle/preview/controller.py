@@ -8,6 +8,7 @@ eq. (8) on the unit vectors, and reused every cycle.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -77,6 +78,37 @@ def simulate_preview(
     return q, u
 
 
+#: Response matrices kept for the whole process, most recently used last (about 0.4 MB each
+#: for the main pass; a walk visits a few CoM heights, 1 mm apart).
+_RESPONSES: OrderedDict[tuple[object, ...], tuple[Array, Array, PreviewGains]] = OrderedDict()
+_RESPONSES_KEPT = 48
+
+
+def response_matrices(gains: PreviewGains, n_generate: int) -> tuple[Array, Array, PreviewGains]:
+    """The closed loop's response over ``n_generate`` samples to ``[q0 (3), u_prev, pref (K + N)]``:
+    ``M_q`` (state, shape ((K + 1) 3, 4 + K + N)) and ``M_u`` (jerk, shape (K, 4 + K + N)).
+
+    Built by running eq. (8) on the unit vectors (about 2 ms for the main pass); kept for
+    the process, keyed on the gains themselves, so new generators (and a robot that comes
+    back to a CoM height) reuse them.
+    """
+    key = (n_generate, gains.zh, gains.dt, gains.gravity, gains.Gx.tobytes(), gains.Gp.tobytes())
+    cached = _RESPONSES.get(key)
+    if cached is not None:
+        _RESPONSES.move_to_end(key)
+        return cached
+    K, N = n_generate, gains.n_preview
+    n_in = 4 + K + N  # [q0 (3), u_prev (1), pref (K + N)]
+    eye = np.eye(n_in)
+    q, u = simulate_preview(gains, eye[:3], eye[3], eye[4:], K)
+    M_q = q.reshape((K + 1) * 3, n_in)
+    cached = (np.ascontiguousarray(M_q), np.ascontiguousarray(u), gains)
+    _RESPONSES[key] = cached
+    while len(_RESPONSES) > _RESPONSES_KEPT:
+        _RESPONSES.popitem(last=False)
+    return cached
+
+
 class PreviewController:
     """Preview control over ``n_generate`` samples with ``n_preview`` samples of preview.
 
@@ -112,16 +144,20 @@ class PreviewController:
         cached = self._response.get(i)
         if cached is None:
             gains = self.table.lookup(zh, self.n_preview)
-            K, N = self.n_generate, self.n_preview
-            n_in = 4 + K + N  # [q0 (3), u_prev (1), pref (K + N)]
-            eye = np.eye(n_in)
-            q, u = simulate_preview(gains, eye[:3], eye[3], eye[4:], K)
-            M_q = q.reshape((K + 1) * 3, n_in)
-            cached = (np.ascontiguousarray(M_q), np.ascontiguousarray(u), gains)
+            cached = response_matrices(gains, self.n_generate)
             if len(self._response) >= 64:
                 self._response.clear()
             self._response[i] = cached
         return cached
+
+    def prepare(self, zh: float, span: float) -> None:
+        """Build the matrices of every grid height within ``span`` [m] of ``zh`` [m] that the
+        table has."""
+        step = self.table.params.zh_step
+        for k in range(-round(span / step), round(span / step) + 1):
+            height = zh + k * step
+            if self.table.contains(height):
+                self._matrices(height)
 
     def state_response(self, zh: float, dq0: Array, n: int) -> Array:
         """ZMP change [m] at samples 0..n-1 caused by a change ``dq0`` of the start state

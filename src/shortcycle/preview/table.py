@@ -55,6 +55,12 @@ class GainTable:
     Gx: Array
     Gp: Array
 
+    def contains(self, zh: float) -> bool:
+        """Whether ``zh`` [m] is within the table's grid (half a step beyond its ends)."""
+        p = self.params
+        half = 0.5 * p.zh_step
+        return bool(np.isfinite(zh) and p.zh_min - half <= zh <= p.zh_max + half)
+
     def index(self, zh: float) -> int:
         """Index of the grid entry nearest to ``zh`` [m].
 
@@ -62,8 +68,7 @@ class GainTable:
             GainTableRangeError: ``zh`` is outside the table (or not finite).
         """
         p = self.params
-        half = 0.5 * p.zh_step
-        if not (np.isfinite(zh) and p.zh_min - half <= zh <= p.zh_max + half):
+        if not self.contains(zh):
             raise GainTableRangeError(
                 f"CoM height zh = {zh} m is outside the gain table [{p.zh_min}, {p.zh_max}] m"
             )

@@ -4,16 +4,17 @@ dynamics (Fig. 3 (f), (i))."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
 from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Side
-from shortcycle.robot.leg_ik import LegIK, rotation_rpy, rotation_z
+from shortcycle.robot.leg_ik import LegIK, leg_angles
 from shortcycle.robot.model import RobotModel
 
 Array = NDArray[np.float64]
@@ -31,23 +32,6 @@ class Configurations:
 
     q: Array
     clamped: NDArray[np.bool_]
-
-
-def quaternion_from_rpy(roll: Array, pitch: Array, yaw: Array) -> Array:
-    """Quaternions (x, y, z, w) of ``Rz(yaw) Ry(pitch) Rx(roll)``, shape (m, 4), w >= 0."""
-    # by hand: 19 us for 73 rows; scipy from_euler('ZYX').as_quat(canonical=True) 82 us, pinocchio loop 158 us
-    cr, sr = np.cos(0.5 * roll), np.sin(0.5 * roll)
-    cp, sp = np.cos(0.5 * pitch), np.sin(0.5 * pitch)
-    cy, sy = np.cos(0.5 * yaw), np.sin(0.5 * yaw)
-    q = np.column_stack(
-        [
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-            cr * cp * cy + sr * sp * sy,
-        ]
-    )
-    return np.asarray(q * np.where(q[:, 3:4] < 0.0, -1.0, 1.0))
 
 
 class WholeBody:
@@ -87,6 +71,7 @@ class WholeBody:
         self.threads = max(1, threads if threads is not None else 1)
         self._pool = pin.ModelPool(model, self.threads)
         self._neutral = robot.neutral()
+        self._leg_q = np.array([robot.leg_q[Side.LEFT], robot.leg_q[Side.RIGHT]], dtype=np.int64)
 
     def configurations(
         self, base_position: Array, base_rpy: Array, feet: Array, upper: Array
@@ -100,24 +85,21 @@ class WholeBody:
             upper: Upper-body joint angles in the description's order [rad], shape (m, n_upper).
         """
         m = base_position.shape[0]
-        R_pelvis = rotation_rpy(base_rpy[:, 0], base_rpy[:, 1], base_rpy[:, 2])
         q = np.tile(self._neutral, (m, 1))
-        q[:, :3] = base_position
-        q[:, 3:7] = quaternion_from_rpy(base_rpy[:, 0], base_rpy[:, 1], base_rpy[:, 2])
         q[:, self.robot.upper_q] = upper
-        soles = np.concatenate([feet[:, 0], feet[:, 1]])  # left rows, then right rows
-        R_sole = rotation_z(soles[:, 3])
-        p_ankle = soles[:, :3] - R_sole @ self.sole_offset
-        solution = self._both.solve(
-            np.concatenate([base_position, base_position]),
-            np.concatenate([R_pelvis, R_pelvis]),
-            p_ankle,
-            R_sole,
-            rows_per_leg=m,
+        clamped = np.zeros(m, dtype=np.bool_)
+        _fill_configurations(
+            *(np.ascontiguousarray(x, dtype=np.float64) for x in (base_position, base_rpy, feet)),
+            self.sole_offset,
+            self._both.hip,
+            self._both.lower,
+            self._both.upper,
+            self._both.constants,
+            self._leg_q,
+            q,
+            clamped,
         )
-        q[:, self.robot.leg_q[Side.LEFT]] = solution.q[:m]
-        q[:, self.robot.leg_q[Side.RIGHT]] = solution.q[m:]
-        return Configurations(q=q, clamped=solution.clamped[:m] | solution.clamped[m:])
+        return Configurations(q=q, clamped=clamped)
 
     def com(self, q: Array) -> Array:
         """Centre of mass, world [m], of configuration ``q`` (eq. 9)."""
@@ -163,11 +145,9 @@ class WholeBody:
             np.asfortranarray(a.T),
             tau,
         )
-        local = tau[:6].T
-        R = pin_rotations(q)
-        f = np.einsum("mij,mj->mi", R, local[:, :3])
-        n = np.einsum("mij,mj->mi", R, local[:, 3:]) + np.cross(q[:, :3], f)
-        return np.column_stack([f, n])
+        wrench = np.empty((m, 6))
+        _world_wrench(np.ascontiguousarray(q), tau, wrench)
+        return wrench
 
     def zmp(self, q: Array, T: float) -> Array:
         """Multibody ZMP on the floor z = 0, world [m], at the inner samples of ``q``.
@@ -193,7 +173,77 @@ def zmp_from_wrench(wrench: Array) -> Array:
     return np.column_stack([-wrench[:, 4] / fz, wrench[:, 3] / fz])
 
 
-def pin_rotations(q: Array) -> Array:
-    """Base rotation matrices from pinocchio configurations (quaternion x, y, z, w), shape (m, 3, 3)."""
-    # scipy: 10 us for 73 rows, against 18 us for the products written out by hand
-    return np.asarray(Rotation.from_quat(q[:, 3:7]).as_matrix())
+@njit(cache=True)
+def _fill_configurations(base, rpy, feet, sole_offset, hip, lower, upper, constants, leg_q, q, clamped):
+    """The base pose and the leg angles of :meth:`WholeBody.configurations` into ``q`` (its
+    other joints already set), rows ``clamped`` where a leg was; legs 0 left, 1 right."""
+    R_pelvis, R_sole, p_ankle, angles = np.empty((3, 3)), np.zeros((3, 3)), np.empty(3), np.empty(6)
+    R_sole[2, 2] = 1.0
+    for k in range(base.shape[0]):
+        cr, sr = math.cos(rpy[k, 0]), math.sin(rpy[k, 0])
+        cp, sp = math.cos(rpy[k, 1]), math.sin(rpy[k, 1])
+        cy, sy = math.cos(rpy[k, 2]), math.sin(rpy[k, 2])
+        R_pelvis[0, 0], R_pelvis[0, 1], R_pelvis[0, 2] = (
+            cy * cp,
+            cy * sp * sr - sy * cr,
+            cy * sp * cr + sy * sr,
+        )
+        R_pelvis[1, 0], R_pelvis[1, 1], R_pelvis[1, 2] = (
+            sy * cp,
+            sy * sp * sr + cy * cr,
+            sy * sp * cr - cy * sr,
+        )
+        R_pelvis[2, 0], R_pelvis[2, 1], R_pelvis[2, 2] = -sp, cp * sr, cp * cr
+        q[k, 0:3] = base[k]
+        q[k, 3:7] = _quaternion_rpy(rpy[k, 0], rpy[k, 1], rpy[k, 2])
+        for side in range(2):
+            c, s = math.cos(feet[k, side, 3]), math.sin(feet[k, side, 3])
+            R_sole[0, 0], R_sole[0, 1], R_sole[1, 0], R_sole[1, 1] = c, -s, s, c
+            p_ankle[0] = feet[k, side, 0] - (c * sole_offset[0] - s * sole_offset[1])
+            p_ankle[1] = feet[k, side, 1] - (s * sole_offset[0] + c * sole_offset[1])
+            p_ankle[2] = feet[k, side, 2] - sole_offset[2]
+            if leg_angles(
+                base[k], R_pelvis, p_ankle, R_sole, hip[side], lower[side], upper[side], constants, angles
+            ):
+                clamped[k] = True
+            for j in range(6):
+                q[k, leg_q[side, j]] = angles[j]
+
+
+@njit(cache=True)
+def _quaternion_rpy(roll, pitch, yaw):
+    """Quaternion (x, y, z, w) of ``Rz(yaw) Ry(pitch) Rx(roll)``, w >= 0."""
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    w = cr * cp * cy + sr * sp * sy
+    sign = -1.0 if w < 0.0 else 1.0
+    return np.array(
+        [
+            sign * (sr * cp * cy - cr * sp * sy),
+            sign * (cr * sp * cy + sr * cp * sy),
+            sign * (cr * cp * sy - sr * sp * cy),
+            sign * w,
+        ]
+    )
+
+
+@njit(cache=True)
+def _world_wrench(q, tau, wrench):
+    """The free-flyer torques ``tau[:6, k]`` (base frame, at the base) as the wrench at the world
+    origin in the world frame, into ``wrench[k]``; the base quaternion (x, y, z, w) of ``q[k]``."""
+    for k in range(q.shape[0]):
+        x, y, z, w = q[k, 3], q[k, 4], q[k, 5], q[k, 6]
+        R = (
+            1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w),
+            2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w),
+            2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y),
+        )  # fmt: skip
+        for i in range(3):
+            wrench[k, i] = R[3 * i] * tau[0, k] + R[3 * i + 1] * tau[1, k] + R[3 * i + 2] * tau[2, k]
+            wrench[k, 3 + i] = R[3 * i] * tau[3, k] + R[3 * i + 1] * tau[4, k] + R[3 * i + 2] * tau[5, k]
+        fx, fy, fz = wrench[k, 0], wrench[k, 1], wrench[k, 2]
+        px, py, pz = q[k, 0], q[k, 1], q[k, 2]
+        wrench[k, 3] += py * fz - pz * fy  # + p x f: the moment moved to the origin
+        wrench[k, 4] += pz * fx - px * fz
+        wrench[k, 5] += px * fy - py * fx
