@@ -162,9 +162,11 @@ class WholeBodyStage:
     ) -> tuple[Array, bool]:
         """Whole-body configurations with the torso at ``torso_xy`` and the references of
         ``rows``, and whether a leg had to be clamped."""
-        m = torso_xy.shape[0]
-        base = np.column_stack([torso_xy, np.full(m, refs.pelvis_height)])
-        result = self.body.configurations(base, refs.rpy[rows], refs.feet[rows], refs.upper[rows])
+        if isinstance(rows, slice):
+            rows = np.arange(rows.start or 0, rows.stop)
+        result = self.body.configurations_at(
+            torso_xy, refs.pelvis_height, refs.rpy, refs.feet, refs.upper, rows
+        )
         return result.q, bool(result.clamped.any())
 
     def start_state(self, state: StageState, refs: BodyReferences) -> StartState:
@@ -214,7 +216,7 @@ class WholeBodyStage:
         X0 = state.torso.position
         if state.plan is None:
             q_held, clamped = self._configurations(np.tile(X0, (K + 1, 1)), refs, slice(0, K + 1))
-            com_held = np.array([self.body.com(q)[:2] for q in q_held])
+            com_held = self.body.coms(q_held)[:, :2]
             return np.asarray((Qh - com_held) / rho + X0), clamped
         torso_old, Qh_old = (_shift(x, n) for x in state.plan)
         guess = torso_old + (Qh - Qh_old) / rho
@@ -234,9 +236,9 @@ class WholeBodyStage:
 
     def _com_of_around(self, q: Array) -> tuple[Array, Array, Array, Array]:
         """The figures of :meth:`_com_around` from the five configurations of :func:`_around`."""
-        com = [self.body.com(qk) for qk in q]
-        ratio = np.array([com[3][0] - com[0][0], com[4][1] - com[0][1]]) / RATIO_STEP
-        return com[0], com[1][:2], com[2][:2], ratio
+        com = self.body.coms(q)
+        ratio = np.array([com[3, 0] - com[0, 0], com[4, 1] - com[0, 1]]) / RATIO_STEP
+        return com[0], com[1, :2], com[2, :2], ratio
 
     def run(
         self,
@@ -265,7 +267,7 @@ class WholeBodyStage:
         torso, clamped = self._first_guess(state, refs, Qh, rho)
         rows = slice(0, K + 1)
         q_guess, c1 = self._configurations(torso, refs, rows)
-        torso = torso + (Qh - np.array([self.body.com(q)[:2] for q in q_guess])) / rho
+        torso = torso + (Qh - self.body.coms(q_guess)[:, :2]) / rho
         torso -= torso[0] - state.torso.position  # the connection stays where it is
         q_main, c2 = self._configurations(torso, refs, rows)
         zmp_main = self.body.zmp(np.vstack([state.q_previous[None, :], q_main]), T)
@@ -296,7 +298,7 @@ class WholeBodyStage:
         timer("h")
         # (i) multibody ZMP of the corrected 20 ms
         zmp_gen = self.body.zmp(np.vstack([state.q_previous[None, :], q_corr]), T)
-        com = np.array([self.body.com(q) for q in q_corr[:n]])
+        com = self.body.coms(q_corr[:n])
         # one Newton step on the torso velocity and acceleration so that the next cycle's
         # start state (c)(d) finds the CoM velocity and acceleration this cycle planned
         h = COM_DIFFERENCE_STEP

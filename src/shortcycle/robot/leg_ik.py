@@ -17,7 +17,8 @@ shank frame (both in the sagittal plane):
   the hip angles.
 
 The solution is compiled (numba): :func:`leg_angles` solves one leg, :class:`LegIK` a
-batch of samples.
+batch of samples, :func:`fill_configurations` whole-body configurations (the base pose
+and both legs) for a batch of torso positions and references.
 
 Unreachable poses are never returned silently: a sole too far from the hip
 gets the leg stretched as far as it goes along the hip-ankle line (too close:
@@ -96,7 +97,7 @@ class LegIK:
                 rows, one block per leg.
         """
         hip, lower, upper = (
-            np.atleast_2d(np.asarray(x, dtype=np.float64)) for x in (self.hip, self.lower, self.upper)
+            np.require(np.atleast_2d(x), np.float64, ("C", "W")) for x in (self.hip, self.lower, self.upper)
         )
         if self.hip.ndim == 2 and rows_per_leg is None:
             raise InputError("rows_per_leg", "is needed when solving several legs")
@@ -104,7 +105,7 @@ class LegIK:
         q = np.empty((m, 6))
         clamped = np.zeros(m, dtype=np.bool_)
         _solve_rows(
-            *(np.ascontiguousarray(x, dtype=np.float64) for x in (p_pelvis, R_pelvis, p_ankle, R_ankle)),
+            *(np.require(x, np.float64, ("C", "W")) for x in (p_pelvis, R_pelvis, p_ankle, R_ankle)),
             hip,
             lower,
             upper,
@@ -117,12 +118,13 @@ class LegIK:
 
 
 def knee_constants(d1: Array, d2: Array) -> Array:
-    """``(a1, c1, a2, c2, ρ, φ, |d1|² + |d2|²)``: the x and z of the knee offset ``d1`` and the
+    """``(a1, c1, a2, c2, ρ, φ, |d1|² + |d2|², cos φ, sin φ)``: the x and z of the knee offset ``d1`` and the
     ankle offset ``d2`` [m], and the constants of ``|v|² = |d1|² + |d2|² + 2 ρ cos(knee - φ)``."""
     a1, c1, a2, c2 = float(d1[0]), float(d1[2]), float(d2[0]), float(d2[2])
     A, S = a1 * a2 + c1 * c2, a1 * c2 - a2 * c1
     d_sq = float(np.dot(d1, d1) + np.dot(d2, d2))
-    return np.array([a1, c1, a2, c2, math.hypot(A, S), math.atan2(S, A), d_sq])
+    phi = math.atan2(S, A)
+    return np.array([a1, c1, a2, c2, math.hypot(A, S), phi, d_sq, math.cos(phi), math.sin(phi)])
 
 
 @njit(cache=True)
@@ -156,7 +158,16 @@ def leg_angles(p_pelvis, R_pelvis, p_ankle, R_ankle, hip, lower, upper, constant
         constants: :func:`knee_constants` of the leg.
         out: Hip pitch, hip roll, hip yaw, knee, ankle roll, ankle pitch [rad], (6,), written.
     """
-    a1, c1, a2, c2, rho, phi, d_sq = constants
+    a1, c1, a2, c2, rho, phi, d_sq = (
+        constants[0],
+        constants[1],
+        constants[2],
+        constants[3],
+        constants[4],
+        constants[5],
+        constants[6],
+    )
+    cos_phi, sin_phi = constants[7], constants[8]
     # the hip seen from the ankle: r = R_aᵀ (p_hip - p_ankle), w = -r
     d0 = (
         p_pelvis[0] + R_pelvis[0, 0] * hip[0] + R_pelvis[0, 1] * hip[1] + R_pelvis[0, 2] * hip[2] - p_ankle[0]
@@ -172,8 +183,11 @@ def leg_angles(p_pelvis, R_pelvis, p_ankle, R_ankle, hip, lower, upper, constant
     w2 = -(R_ankle[0, 2] * d0 + R_ankle[1, 2] * d1 + R_ankle[2, 2] * d2)
     cos_arg = (w0 * w0 + w1 * w1 + w2 * w2 - d_sq) / (2.0 * rho)
     out_of_reach = abs(cos_arg) > 1.0
-    knee = phi + math.acos(min(max(cos_arg, -1.0), 1.0))
-    c, s = math.cos(knee), math.sin(knee)
+    x = min(max(cos_arg, -1.0), 1.0)
+    knee = phi + math.acos(x)
+    # cos and sin of the knee, the roll and the pitch from their arguments (no more trigonometry)
+    root = math.sqrt(1.0 - x * x)
+    c, s = cos_phi * x - sin_phi * root, sin_phi * x + cos_phi * root
     vx = a1 * c - c1 * s + a2
     vz = a1 * s + c1 * c + c2
     if out_of_reach:  # stretch along the hip-ankle line: w scaled to the reachable length
@@ -181,13 +195,17 @@ def leg_angles(p_pelvis, R_pelvis, p_ankle, R_ankle, hip, lower, upper, constant
         w0, w1, w2 = w0 * scale, w1 * scale, w2 * scale
     sin_roll = w1 / vz
     out_of_reach = out_of_reach or abs(sin_roll) > 1.0
-    roll = math.asin(min(max(sin_roll, -1.0), 1.0))
-    cos_roll = math.cos(roll)
+    sin_roll = min(max(sin_roll, -1.0), 1.0)
+    roll = math.asin(sin_roll)
+    cos_roll = math.sqrt(1.0 - sin_roll * sin_roll)
     ux, uz = vx, cos_roll * vz
-    pitch = math.atan2(ux * w2 - uz * w0, ux * w0 + uz * w2)
+    Y, X = ux * w2 - uz * w0, ux * w0 + uz * w2
+    pitch = math.atan2(Y, X)
+    r = math.sqrt(X * X + Y * Y)
+    cos_pitch, sin_pitch = (X / r, Y / r) if r > 0.0 else (1.0, 0.0)
     # R_thigh = R_pelvisᵀ R_ankle Ry(-pitch) Rx(-roll) Ry(-knee): the hip angles from it
-    R = _times_ry(_pelvis_ankle(R_pelvis, R_ankle), math.cos(pitch), -math.sin(pitch))
-    R = _times_ry(_times_rx(R, cos_roll, -math.sin(roll)), c, -s)
+    R = _times_ry(_pelvis_ankle(R_pelvis, R_ankle), cos_pitch, -sin_pitch)
+    R = _times_ry(_times_rx(R, cos_roll, -sin_roll), c, -s)
     out[0] = math.atan2(R[2], R[8])
     out[1] = math.asin(min(max(-R[5], -1.0), 1.0))
     out[2] = math.atan2(R[3], R[4])
@@ -235,3 +253,83 @@ def _times_rx(m, c, s):
         m[3], m[4] * c + m[5] * s, -m[4] * s + m[5] * c,
         m[6], m[7] * c + m[8] * s, -m[7] * s + m[8] * c,
     )  # fmt: skip
+
+
+@njit(cache=True)
+def fill_configurations(
+    pelvis_xy,
+    pelvis_z,
+    rpy,
+    feet,
+    upper,
+    rows,
+    neutral,
+    upper_q,
+    sole_offset,
+    hip,
+    lower_limit,
+    upper_limit,
+    constants,
+    leg_q,
+    q,
+    clamped,
+):
+    """Whole-body configurations (pinocchio order, base quaternion x-y-z-w) into ``q`` (m, nq),
+    and ``clamped[k]`` set where a leg was, for :meth:`WholeBody.configurations_at`.
+
+    Configuration ``k`` has the pelvis at ``(pelvis_xy[k], pelvis_z[k])`` [m] with the references
+    of sample ``rows[k]``: pelvis roll-pitch-yaw ``rpy`` (``Rz Ry Rx``) [rad], soles ``feet``
+    (x, y, z, yaw) per side [m, rad], upper-body angles ``upper`` at the indices ``upper_q`` of
+    q; the other joints at ``neutral``; legs 0 left, 1 right, their angles at ``leg_q[side]``
+    from :func:`leg_angles` (one leg's ``hip``, limits and the shared ``constants``); the
+    ankle is ``sole_offset`` [m] above the sole, in the sole frame. Kept in this module with
+    :func:`leg_angles`: numba's cache of a compiled function does not follow calls into
+    other files.
+    """
+    R_pelvis, R_sole, p_ankle, angles = np.empty((3, 3)), np.zeros((3, 3)), np.empty(3), np.empty(6)
+    base = np.empty(3)
+    R_sole[2, 2] = 1.0
+    for k in range(q.shape[0]):
+        r = rows[k]
+        cr, sr = math.cos(rpy[r, 0]), math.sin(rpy[r, 0])
+        cp, sp = math.cos(rpy[r, 1]), math.sin(rpy[r, 1])
+        cy, sy = math.cos(rpy[r, 2]), math.sin(rpy[r, 2])
+        R = R_pelvis  # Rz(yaw) Ry(pitch) Rx(roll)
+        R[0, 0], R[0, 1], R[0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
+        R[1, 0], R[1, 1], R[1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
+        R[2, 0], R[2, 1], R[2, 2] = -sp, cp * sr, cp * cr
+        q[k] = neutral
+        base[0], base[1], base[2] = pelvis_xy[k, 0], pelvis_xy[k, 1], pelvis_z[k]
+        q[k, 0:3] = base
+        q[k, 3:7] = _quaternion_rpy(rpy[r, 0], rpy[r, 1], rpy[r, 2])
+        for j in range(upper_q.shape[0]):
+            q[k, upper_q[j]] = upper[r, j]
+        for side in range(2):
+            c, s = math.cos(feet[r, side, 3]), math.sin(feet[r, side, 3])
+            R_sole[0, 0], R_sole[0, 1], R_sole[1, 0], R_sole[1, 1] = c, -s, s, c
+            p_ankle[0] = feet[r, side, 0] - (c * sole_offset[0] - s * sole_offset[1])
+            p_ankle[1] = feet[r, side, 1] - (s * sole_offset[0] + c * sole_offset[1])
+            p_ankle[2] = feet[r, side, 2] - sole_offset[2]
+            limits = (lower_limit[side], upper_limit[side])
+            if leg_angles(base, R_pelvis, p_ankle, R_sole, hip[side], *limits, constants, angles):
+                clamped[k] = True
+            for j in range(6):
+                q[k, leg_q[side, j]] = angles[j]
+
+
+@njit(cache=True)
+def _quaternion_rpy(roll, pitch, yaw):
+    """Quaternion (x, y, z, w) of ``Rz(yaw) Ry(pitch) Rx(roll)``, w >= 0."""
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    w = cr * cp * cy + sr * sp * sy
+    sign = -1.0 if w < 0.0 else 1.0
+    return np.array(
+        [
+            sign * (sr * cp * cy - cr * sp * sy),
+            sign * (cr * sp * cy + sr * cp * sy),
+            sign * (cr * cp * sy - sr * sp * cy),
+            sign * w,
+        ]
+    )

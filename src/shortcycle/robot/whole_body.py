@@ -4,8 +4,8 @@ dynamics (Fig. 3 (f), (i))."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 
 from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Side
-from shortcycle.robot.leg_ik import LegIK, leg_angles
+from shortcycle.robot.leg_ik import LegIK, fill_configurations
 from shortcycle.robot.model import RobotModel
 
 Array = NDArray[np.float64]
@@ -71,6 +71,7 @@ class WholeBody:
         self.threads = max(1, threads if threads is not None else 1)
         self._pool = pin.ModelPool(model, self.threads)
         self._neutral = robot.neutral()
+        self._upper_q = np.asarray(robot.upper_q, dtype=np.int64)
         self._leg_q = np.array([robot.leg_q[Side.LEFT], robot.leg_q[Side.RIGHT]], dtype=np.int64)
 
     def configurations(
@@ -85,11 +86,30 @@ class WholeBody:
             upper: Upper-body joint angles in the description's order [rad], shape (m, n_upper).
         """
         m = base_position.shape[0]
-        q = np.tile(self._neutral, (m, 1))
-        q[:, self.robot.upper_q] = upper
+        rows = np.arange(m)
+        return self.configurations_at(base_position[:, :2], base_position[:, 2], base_rpy, feet, upper, rows)
+
+    def configurations_at(
+        self,
+        pelvis_xy: Array,
+        pelvis_z: Array | float,
+        rpy: Array,
+        feet: Array,
+        upper: Array,
+        rows: NDArray[np.int_],
+    ) -> Configurations:
+        """:meth:`configurations` with the pelvis at ``pelvis_xy`` (m, 2) and height ``pelvis_z``
+        [m] (a number, or shape (m,)), and the references of sample ``rows[k]`` (rows of
+        ``rpy``, ``feet``, ``upper``, shapes as in :meth:`configurations`) for configuration k."""
+        m = pelvis_xy.shape[0]
+        q = np.empty((m, self.robot.nq))
         clamped = np.zeros(m, dtype=np.bool_)
-        _fill_configurations(
-            *(np.ascontiguousarray(x, dtype=np.float64) for x in (base_position, base_rpy, feet)),
+        heights = np.broadcast_to(np.asarray(pelvis_z, dtype=np.float64), (m,))
+        fill_configurations(
+            *(_plain(x, np.float64) for x in (pelvis_xy, heights, rpy, feet, upper)),
+            _plain(rows, np.int64),
+            self._neutral,
+            self._upper_q,
             self.sole_offset,
             self._both.hip,
             self._both.lower,
@@ -100,6 +120,14 @@ class WholeBody:
             clamped,
         )
         return Configurations(q=q, clamped=clamped)
+
+    def coms(self, q: Array) -> Array:
+        """Centre of mass, world [m], of each configuration of ``q`` (m, nq), shape (m, 3) (eq. 9)."""
+        model, data = self.robot.model, self.robot.data
+        out = np.empty((q.shape[0], 3))
+        for k in range(q.shape[0]):
+            out[k] = pin.centerOfMass(model, data, q[k], False)
+        return out
 
     def com(self, q: Array) -> Array:
         """Centre of mass, world [m], of configuration ``q`` (eq. 9)."""
@@ -146,7 +174,7 @@ class WholeBody:
             tau,
         )
         wrench = np.empty((m, 6))
-        _world_wrench(np.ascontiguousarray(q), tau, wrench)
+        _world_wrench(_plain(q, np.float64), tau, wrench)
         return wrench
 
     def zmp(self, q: Array, T: float) -> Array:
@@ -163,6 +191,12 @@ class WholeBody:
         return zmp_from_wrench(self.base_wrench(q[1:-1], v, a))
 
 
+def _plain(a: object, dtype: type) -> NDArray[Any]:
+    """``a`` as a C-contiguous, writable array of ``dtype`` (copied only if it is not one), so
+    that the compiled kernels see one array type (numba compiles read-only arrays apart)."""
+    return np.require(a, dtype=dtype, requirements=("C", "W"))
+
+
 def zmp_from_wrench(wrench: Array) -> Array:
     """ZMP on the plane z = 0 of a floor wrench given at the world origin [m], shape (m, 2).
 
@@ -171,61 +205,6 @@ def zmp_from_wrench(wrench: Array) -> Array:
     """
     fz = wrench[:, 2]
     return np.column_stack([-wrench[:, 4] / fz, wrench[:, 3] / fz])
-
-
-@njit(cache=True)
-def _fill_configurations(base, rpy, feet, sole_offset, hip, lower, upper, constants, leg_q, q, clamped):
-    """The base pose and the leg angles of :meth:`WholeBody.configurations` into ``q`` (its
-    other joints already set), rows ``clamped`` where a leg was; legs 0 left, 1 right."""
-    R_pelvis, R_sole, p_ankle, angles = np.empty((3, 3)), np.zeros((3, 3)), np.empty(3), np.empty(6)
-    R_sole[2, 2] = 1.0
-    for k in range(base.shape[0]):
-        cr, sr = math.cos(rpy[k, 0]), math.sin(rpy[k, 0])
-        cp, sp = math.cos(rpy[k, 1]), math.sin(rpy[k, 1])
-        cy, sy = math.cos(rpy[k, 2]), math.sin(rpy[k, 2])
-        R_pelvis[0, 0], R_pelvis[0, 1], R_pelvis[0, 2] = (
-            cy * cp,
-            cy * sp * sr - sy * cr,
-            cy * sp * cr + sy * sr,
-        )
-        R_pelvis[1, 0], R_pelvis[1, 1], R_pelvis[1, 2] = (
-            sy * cp,
-            sy * sp * sr + cy * cr,
-            sy * sp * cr - cy * sr,
-        )
-        R_pelvis[2, 0], R_pelvis[2, 1], R_pelvis[2, 2] = -sp, cp * sr, cp * cr
-        q[k, 0:3] = base[k]
-        q[k, 3:7] = _quaternion_rpy(rpy[k, 0], rpy[k, 1], rpy[k, 2])
-        for side in range(2):
-            c, s = math.cos(feet[k, side, 3]), math.sin(feet[k, side, 3])
-            R_sole[0, 0], R_sole[0, 1], R_sole[1, 0], R_sole[1, 1] = c, -s, s, c
-            p_ankle[0] = feet[k, side, 0] - (c * sole_offset[0] - s * sole_offset[1])
-            p_ankle[1] = feet[k, side, 1] - (s * sole_offset[0] + c * sole_offset[1])
-            p_ankle[2] = feet[k, side, 2] - sole_offset[2]
-            if leg_angles(
-                base[k], R_pelvis, p_ankle, R_sole, hip[side], lower[side], upper[side], constants, angles
-            ):
-                clamped[k] = True
-            for j in range(6):
-                q[k, leg_q[side, j]] = angles[j]
-
-
-@njit(cache=True)
-def _quaternion_rpy(roll, pitch, yaw):
-    """Quaternion (x, y, z, w) of ``Rz(yaw) Ry(pitch) Rx(roll)``, w >= 0."""
-    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
-    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
-    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
-    w = cr * cp * cy + sr * sp * sy
-    sign = -1.0 if w < 0.0 else 1.0
-    return np.array(
-        [
-            sign * (sr * cp * cy - cr * sp * sy),
-            sign * (cr * sp * cy + sr * cp * sy),
-            sign * (cr * cp * sy - sr * sp * cy),
-            sign * w,
-        ]
-    )
 
 
 @njit(cache=True)
