@@ -191,3 +191,33 @@ def test_configurations_put_pelvis_and_soles_where_asked(robot, body) -> None:
             np.testing.assert_allclose(
                 ankle.rotation, pin.rpy.rpyToMatrix(0.0, 0.0, feet[k, i, 3]), atol=1e-9
             )
+
+
+@pytest.mark.parametrize("arms_move", [False, True])
+def test_locking_still_joints_keeps_the_zmp_and_the_com(robot, body, arms_move) -> None:
+    """The ZMP and CoM of a batch (computed on the model with its still joints locked) equal
+    those of the full model: RNEA and centerOfMass on every joint, velocities by pinocchio's
+    difference."""
+    rng = np.random.default_rng(5)
+    m, T = 12, 0.01
+    q = np.tile(robot.neutral(), (m + 2, 1))
+    q[:, 2] = 0.75
+    t = T * np.arange(m + 2)
+    legs = np.concatenate([robot.leg_q[Side.LEFT], robot.leg_q[Side.RIGHT]])
+    q[:, legs] = 0.3 * np.sin(4.0 * t[:, None] + rng.uniform(0, 3, legs.shape[0]))
+    q[:, robot.upper_q] = rng.uniform(-0.3, 0.3, len(robot.upper_q))
+    if arms_move:
+        q[:, robot.upper_q[:5]] += 0.5 * t[:, None]
+    model, data = robot.model, robot.model.createData()
+    d = np.array([pin.difference(model, q[k], q[k + 1]) for k in range(m + 1)])
+    v, a = (d[:-1] + d[1:]) / (2 * T), (d[1:] - d[:-1]) / T**2
+    expected = []
+    for k in range(m):
+        tau = pin.rnea(model, data, q[k + 1], v[k], a[k])[:6]
+        R = pin.Quaternion(q[k + 1, 3:7]).toRotationMatrix()
+        f = R @ tau[:3]
+        n = R @ tau[3:] + np.cross(q[k + 1, :3], f)
+        expected.append([-n[1] / f[2], n[0] / f[2]])
+    np.testing.assert_allclose(body.zmp(q, T), expected, atol=1e-9)
+    com = [pin.centerOfMass(model, data, qk, False) for qk in q]
+    np.testing.assert_allclose(body.coms(q), com, atol=1e-12)

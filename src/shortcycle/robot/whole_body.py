@@ -16,6 +16,7 @@ from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Side
 from shortcycle.robot.leg_ik import LegIK, fill_configurations
 from shortcycle.robot.model import RobotModel
+from shortcycle.robot.still_joints import LockedModel, StillJoints
 
 Array = NDArray[np.float64]
 
@@ -70,6 +71,7 @@ class WholeBody:
         self.sole_offset = np.array(robot.description.sole_offset)
         self.threads = max(1, threads if threads is not None else 1)
         self._pool = pin.ModelPool(model, self.threads)
+        self._still = StillJoints(model, tuple(robot.description.upper_body_joints), self.threads)
         self._neutral = robot.neutral()
         self._upper_q = np.asarray(robot.upper_q, dtype=np.int64)
         self._leg_q = np.array([robot.leg_q[Side.LEFT], robot.leg_q[Side.RIGHT]], dtype=np.int64)
@@ -123,10 +125,11 @@ class WholeBody:
 
     def coms(self, q: Array) -> Array:
         """Centre of mass, world [m], of each configuration of ``q`` (m, nq), shape (m, 3) (eq. 9)."""
-        model, data = self.robot.model, self.robot.data
+        locked = self._still.for_batch(q)  # the still joints locked: the same CoM, sooner
+        model, data, q_kept = locked.model, locked.data, q[:, locked.q_index]
         out = np.empty((q.shape[0], 3))
         for k in range(q.shape[0]):
-            out[k] = pin.centerOfMass(model, data, q[k], False)
+            out[k] = pin.centerOfMass(model, data, q_kept[k], False)
         return out
 
     def com(self, q: Array) -> Array:
@@ -146,13 +149,7 @@ class WholeBody:
         Returns:
             ``v`` and ``a`` at samples 1..m, each shape (m, nv).
         """
-        model = self.robot.model
-        d = np.empty((q.shape[0] - 1, model.nv))
-        for k in range(q.shape[0] - 1):
-            d[k] = pin.difference(model, q[k], q[k + 1])
-        v = (d[:-1] + d[1:]) / (2.0 * T)
-        a = (d[1:] - d[:-1]) / (T * T)
-        return v, a
+        return _differences(self.robot.model, q, T)
 
     def base_wrench(self, q: Array, v: Array, a: Array) -> Array:
         """Wrench the floor must apply for the motion, at the world origin, world frame.
@@ -163,11 +160,16 @@ class WholeBody:
         Returns:
             (fx, fy, fz, nx, ny, nz) [N, N m] per sample, shape (m, 6).
         """
+        locked = self._still.for_batch(q, v, a)
+        return self._wrench(locked, q[:, locked.q_index], v[:, locked.v_index], a[:, locked.v_index])
+
+    def _wrench(self, locked: LockedModel, q: Array, v: Array, a: Array) -> Array:
+        """:meth:`base_wrench` on a locked model, ``q``, ``v``, ``a`` in its coordinates."""
         m = q.shape[0]
-        tau = np.zeros((self.robot.nv, m), order="F")
+        tau = np.zeros((locked.model.nv, m), order="F")
         pin.rneaInParallel(
             self.threads,
-            self._pool,
+            locked.pool,
             np.asfortranarray(q.T),
             np.asfortranarray(v.T),
             np.asfortranarray(a.T),
@@ -187,8 +189,20 @@ class WholeBody:
         Returns:
             ZMP (x, y) at samples 1..m, shape (m, 2).
         """
-        v, a = self.finite_differences(q, T)
-        return zmp_from_wrench(self.base_wrench(q[1:-1], v, a))
+        locked = self._still.for_batch(q)  # still over the whole batch: zero velocity there
+        q_kept = q[:, locked.q_index]
+        v, a = _differences(locked.model, q_kept, T)
+        return zmp_from_wrench(self._wrench(locked, q_kept[1:-1], v, a))
+
+
+def _differences(model: pin.Model, q: Array, T: float) -> tuple[Array, Array]:
+    """:meth:`WholeBody.finite_differences` on ``model``."""
+    d = np.empty((q.shape[0] - 1, model.nv))
+    for k in range(q.shape[0] - 1):
+        d[k] = pin.difference(model, q[k], q[k + 1])
+    v = (d[:-1] + d[1:]) / (2.0 * T)
+    a = (d[1:] - d[:-1]) / (T * T)
+    return v, a
 
 
 def _plain(a: object, dtype: type) -> NDArray[Any]:
