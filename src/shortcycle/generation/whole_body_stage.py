@@ -232,13 +232,7 @@ class WholeBodyStage:
             CoM (3,) at the sample, CoM (x, y) at + Δt and at - Δt, and ρ (2,).
         """
         torso, rows = _around(row, extra, X, V, A)
-        return self._com_of_around(self._configurations(torso, refs, rows)[0])
-
-    def _com_of_around(self, q: Array) -> tuple[Array, Array, Array, Array]:
-        """The figures of :meth:`_com_around` from the five configurations of :func:`_around`."""
-        com = self.body.coms(q)
-        ratio = np.array([com[3, 0] - com[0, 0], com[4, 1] - com[0, 1]]) / RATIO_STEP
-        return com[0], com[1, :2], com[2, :2], ratio
+        return _com_figures(self.body.coms(self._configurations(torso, refs, rows)[0]))
 
     def run(
         self,
@@ -298,11 +292,12 @@ class WholeBodyStage:
         timer("h")
         # (i) multibody ZMP of the corrected 20 ms
         zmp_gen = self.body.zmp(np.vstack([state.q_previous[None, :], q_corr]), T)
-        com = self.body.coms(q_corr[:n])
+        coms = self.body.coms(np.concatenate([q_corr[:n], q_all[n + 1 :]]))
+        com = coms[:n]
         # one Newton step on the torso velocity and acceleration so that the next cycle's
         # start state (c)(d) finds the CoM velocity and acceleration this cycle planned
         h = COM_DIFFERENCE_STEP
-        Q, after, before, rho_n = self._com_of_around(q_all[n + 1 :])
+        Q, after, before, rho_n = _com_figures(coms[n:])
         V = V + (main.q[n, 1, :] + delta[n, 1, :] - (after - before) / (2.0 * h)) / rho_n
         A = A + (main.q[n, 2, :] + delta[n, 2, :] - (after - 2.0 * Q[:2] + before) / (h * h)) / rho_n
         timer("i")
@@ -361,17 +356,22 @@ class WholeBodyStage:
 def _around(row: int, extra: tuple[int, int], X: Array, V: Array, A: Array) -> tuple[Array, NDArray[np.int_]]:
     """Torso positions and reference rows for the CoM at a sample, at +- Δt along (V, A),
     and with the pelvis moved by the ratio step in x and in y."""
-    h, e = COM_DIFFERENCE_STEP, RATIO_STEP
-    torso = np.stack(
-        [
-            X,
-            X + V * h + 0.5 * A * h * h,
-            X - V * h + 0.5 * A * h * h,
-            X + np.array([e, 0.0]),
-            X + np.array([0.0, e]),
-        ]
-    )
+    h = COM_DIFFERENCE_STEP
+    along, curve = V * h, 0.5 * A * (h * h)
+    torso = np.empty((5, 2))
+    torso[:] = X
+    torso[1] += along + curve
+    torso[2] += curve - along
+    torso[3, 0] += RATIO_STEP
+    torso[4, 1] += RATIO_STEP
     return torso, np.array([row, extra[0], extra[1], row, row])
+
+
+def _com_figures(com: Array) -> tuple[Array, Array, Array, Array]:
+    """The figures of :meth:`WholeBodyStage._com_around` from the CoM [m] (5, 3) of the five
+    configurations of :func:`_around`."""
+    ratio = np.array([com[3, 0] - com[0, 0], com[4, 1] - com[0, 1]]) / RATIO_STEP
+    return com[0], com[1, :2], com[2, :2], ratio
 
 
 def _shift(x: Array, n: int) -> Array:
