@@ -1,4 +1,4 @@
-"""Preview control: tracking, convergence, and the batch form against the recursion."""
+"""Preview control: tracking, convergence, and the compiled recursion against numpy's."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ def test_com_converges_to_constant_zmp_reference(table) -> None:
     np.testing.assert_allclose(q[-1, 1:], 0.0, atol=1e-6)
 
 
-def test_batch_response_equals_recursion(table) -> None:
+def test_compiled_recursion_equals_the_numpy_one(table) -> None:
     rng = np.random.default_rng(1)
     controller = PreviewController(table, 72, 160)
     for zh in (0.8, 0.62):

@@ -26,7 +26,7 @@ from shortcycle.footsteps.footstep import Pose2D, Side
 from shortcycle.footsteps.step import Step
 from shortcycle.generation import cycle as core
 from shortcycle.generation.segment import Segment
-from shortcycle.generation.setup import GeneratorSetup, build_setup, first_state, prepare_gains
+from shortcycle.generation.setup import GeneratorSetup, build_setup, first_state
 from shortcycle.generation.state import CycleInputs, CycleReferences, GeneratorState
 from shortcycle.generation.upper_layer import UpperLayer
 from shortcycle.parameters import Parameters
@@ -74,7 +74,6 @@ class PatternGenerator:
         self._attach(setup, first_state(setup, feet))
 
     def _attach(self, setup: GeneratorSetup, state: GeneratorState) -> None:
-        prepare_gains(setup, state.com_height)
         self.setup = setup
         self._state = state
         self._queue: list[Command] = []

@@ -100,20 +100,6 @@ def build_setup(
     )
 
 
-#: CoM heights around the standing one whose preview response matrices are built with the
-#: generator [m]: walking on the flat moves the CoM height by a few millimetres, and a
-#: height met for the first time otherwise costs one cycle about 2 ms more.
-PREPARED_HEIGHTS = 0.01
-
-
-def prepare_gains(setup: GeneratorSetup, zh: float) -> None:
-    """Build the preview response matrices of the grid heights within
-    :data:`PREPARED_HEIGHTS` of ``zh`` [m] (kept for the process)."""
-    for controller in (setup.main, None if setup.stage is None else setup.stage.correction):
-        if controller is not None:
-            controller.prepare(zh, PREPARED_HEIGHTS)
-
-
 def check_feet(feet: dict[Side, Pose2D]) -> None:
     """Refuse initial sole poses that are missing or not finite."""
     for side in Side:

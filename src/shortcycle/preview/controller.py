@@ -1,17 +1,11 @@
-"""Batch ZMP preview control over a short horizon (eq. 8), built once per CoM height.
-
-The closed loop of eq. (8) is linear in its start state and in the reference,
-so its response over ``K`` samples is one matrix product. The matrices are
-built once per CoM height of the gain table, by running the recursion of
-eq. (8) on the unit vectors, and reused every cycle.
-"""
+"""ZMP preview control over a short horizon (eq. 8): the recursion from a start state."""
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from shortcycle.exceptions import InputError
@@ -78,41 +72,12 @@ def simulate_preview(
     return q, u
 
 
-#: Response matrices kept for the whole process, most recently used last (about 0.4 MB each
-#: for the main pass; a walk visits a few CoM heights, 1 mm apart).
-_RESPONSES: OrderedDict[tuple[object, ...], tuple[Array, Array, PreviewGains]] = OrderedDict()
-_RESPONSES_KEPT = 48
-
-
-def response_matrices(gains: PreviewGains, n_generate: int) -> tuple[Array, Array, PreviewGains]:
-    """The closed loop's response over ``n_generate`` samples to ``[q0 (3), u_prev, pref (K + N)]``:
-    ``M_q`` (state, shape ((K + 1) 3, 4 + K + N)) and ``M_u`` (jerk, shape (K, 4 + K + N)).
-
-    Built by running eq. (8) on the unit vectors (about 2 ms for the main pass); kept for
-    the process, keyed on the gains themselves, so new generators (and a robot that comes
-    back to a CoM height) reuse them.
-    """
-    key = (n_generate, gains.zh, gains.dt, gains.gravity, gains.Gx.tobytes(), gains.Gp.tobytes())
-    cached = _RESPONSES.get(key)
-    if cached is not None:
-        _RESPONSES.move_to_end(key)
-        return cached
-    K, N = n_generate, gains.n_preview
-    n_in = 4 + K + N  # [q0 (3), u_prev (1), pref (K + N)]
-    eye = np.eye(n_in)
-    q, u = simulate_preview(gains, eye[:3], eye[3], eye[4:], K)
-    M_q = q.reshape((K + 1) * 3, n_in)
-    cached = (np.ascontiguousarray(M_q), np.ascontiguousarray(u), gains)
-    _RESPONSES[key] = cached
-    while len(_RESPONSES) > _RESPONSES_KEPT:
-        _RESPONSES.popitem(last=False)
-    return cached
-
-
 class PreviewController:
     """Preview control over ``n_generate`` samples with ``n_preview`` samples of preview.
 
-    The response matrices for each CoM height are built on first use and kept.
+    The recursion of eq. (8) runs compiled (:func:`_recursion`, the same arithmetic as
+    :func:`simulate_preview`): about 20 us for the main pass's 72 samples of 160 previewed
+    references on both axes, with nothing to build per CoM height.
 
     Args:
         table: Precomputed gain table.
@@ -128,7 +93,7 @@ class PreviewController:
         self.table = table
         self.n_generate = n_generate
         self.n_preview = n_preview
-        self._response: dict[int, tuple[Array, Array, PreviewGains]] = {}
+        self._gains: dict[int, tuple[PreviewGains, Array, Array, Array, Array]] = {}
 
     @property
     def n_reference(self) -> int:
@@ -137,35 +102,39 @@ class PreviewController:
 
     def gains(self, zh: float) -> PreviewGains:
         """Gains used for CoM height ``zh`` [m]."""
-        return self._matrices(zh)[2]
+        return self._system(zh)[0]
 
-    def _matrices(self, zh: float) -> tuple[Array, Array, PreviewGains]:
+    def _system(self, zh: float) -> tuple[PreviewGains, Array, Array, Array, Array]:
+        """The gains at ``zh`` [m], the cart-table model's A, b, c (eq. 1) at their height, and
+        A⁻¹."""
         i = self.table.index(zh)
-        cached = self._response.get(i)
+        cached = self._gains.get(i)
         if cached is None:
             gains = self.table.lookup(zh, self.n_preview)
-            cached = response_matrices(gains, self.n_generate)
-            if len(self._response) >= 64:
-                self._response.clear()
-            self._response[i] = cached
+            A, B, C = cart_table_matrices(gains.dt, gains.zh, gains.gravity)
+            cached = (gains, A, B.ravel(), C.ravel(), np.linalg.inv(A))
+            self._gains[i] = cached
         return cached
 
-    def prepare(self, zh: float, span: float) -> None:
-        """Build the matrices of every grid height within ``span`` [m] of ``zh`` [m] that the
-        table has."""
-        step = self.table.params.zh_step
-        for k in range(-round(span / step), round(span / step) + 1):
-            height = zh + k * step
-            if self.table.contains(height):
-                self._matrices(height)
+    def _simulate(self, zh: float, q0: Array, u_prev: Array, pref: Array, K: int) -> PreviewResult:
+        """K samples of eq. (8) from ``q0`` (3, n_axes) after jerk ``u_prev`` (n_axes,) on ``pref``."""
+        gains, A, b, c, A_inv = self._system(zh)
+        q_before = A_inv @ (q0 - np.outer(b, u_prev))  # q(-1) from q(0) = A q(-1) + B u(-1)
+        q = np.empty((K + 1, 3, q0.shape[1]))
+        u = np.empty((K, q0.shape[1]))
+        plain = (np.require(x, np.float64, ("C", "W")) for x in (q0, q_before, u_prev, pref))
+        _recursion(A, b, c, gains.Gx, gains.Gp, *plain, q, u)
+        p = q[:, 0, :] - (gains.zh / gains.gravity) * q[:, 2, :]
+        return PreviewResult(q=q, u=u, p=p)
 
     def state_response(self, zh: float, dq0: Array, n: int) -> Array:
         """ZMP change [m] at samples 0..n-1 caused by a change ``dq0`` of the start state
         ([q, q̇, q̈] per axis, shape (3, n_axes)), with the references and the previous
-        jerk unchanged: the first rows of the closed loop's response, shape (n, n_axes)."""
-        M_q, _, gains = self._matrices(zh)
-        q = (M_q[: 3 * n, :3] @ dq0).reshape(n, 3, -1)
-        return q[:, 0, :] - (gains.zh / gains.gravity) * q[:, 2, :]
+        jerk unchanged (the loop is linear: the loop run from ``dq0`` on a zero reference),
+        shape (n, n_axes)."""
+        axes = dq0.shape[1]
+        zero = np.zeros((n - 1 + self.n_preview, axes))
+        return self._simulate(zh, dq0, np.zeros(axes), zero, n - 1).p
 
     def run(self, zh: float, q0: Array, u_prev: Array, pref: Array) -> PreviewResult:
         """Generate the CoM over K samples.
@@ -178,10 +147,31 @@ class PreviewController:
         """
         if pref.shape[0] < self.n_reference:
             raise InputError("pref", f"needs {self.n_reference} samples (K + N), got {pref.shape[0]}")
-        M_q, M_u, gains = self._matrices(zh)
-        K = self.n_generate
-        x = np.concatenate([q0, u_prev[None, :], pref[: self.n_reference]], axis=0)
-        q = (M_q @ x).reshape(K + 1, 3, -1)
-        u = M_u @ x
-        p = q[:, 0, :] - (gains.zh / gains.gravity) * q[:, 2, :]
-        return PreviewResult(q=q, u=u, p=p)
+        return self._simulate(zh, q0, u_prev, pref[: self.n_reference], self.n_generate)
+
+
+@njit(cache=True)
+def _recursion(A, b, c, Gx, Gp, q0, q_before, u_prev, pref, q, u):
+    """Eq. (8) sample by sample, axis by axis, as :func:`simulate_preview` (into ``q``, ``u``)."""
+    K, N = u.shape[0], Gp.shape[0]
+    dpref = pref[1:] - pref[:-1]
+    for axis in range(q0.shape[1]):
+        for i in range(3):
+            q[0, i, axis] = q0[i, axis]
+        u_last = u_prev[axis]
+        for k in range(K):
+            e = c[0] * q[k, 0, axis] + c[1] * q[k, 1, axis] + c[2] * q[k, 2, axis] - pref[k, axis]
+            feedback = Gx[0] * e
+            for i in range(3):
+                before = q_before[i, axis] if k == 0 else q[k - 1, i, axis]
+                feedback += Gx[1 + i] * (q[k, i, axis] - before)
+            f = 0.0
+            for j in range(N):
+                f += Gp[j] * dpref[k + j, axis]
+            u_last = u_last - feedback - f
+            u[k, axis] = u_last
+            for i in range(3):
+                q[k + 1, i, axis] = (
+                    A[i, 0] * q[k, 0, axis] + A[i, 1] * q[k, 1, axis] + A[i, 2] * q[k, 2, axis]
+                )
+                q[k + 1, i, axis] += b[i] * u_last
