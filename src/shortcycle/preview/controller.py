@@ -108,13 +108,12 @@ class PreviewController:
         """The gains at ``zh`` [m], the cart-table model's A, b, c (eq. 1) at their height, and
         A⁻¹."""
         i = self.table.index(zh)
-        cached = self._gains.get(i)
-        if cached is None:
+        if i not in self._gains:
             gains = self.table.lookup(zh, self.n_preview)
             A, B, C = cart_table_matrices(gains.dt, gains.zh, gains.gravity)
-            cached = (gains, A, B.ravel(), C.ravel(), np.linalg.inv(A))
-            self._gains[i] = cached
-        return cached
+            A_inv = np.asarray(np.linalg.inv(A), dtype=np.float64)
+            self._gains[i] = (gains, A, np.ravel(B), np.ravel(C), A_inv)
+        return self._gains[i]
 
     def _simulate(self, zh: float, q0: Array, u_prev: Array, pref: Array, K: int) -> PreviewResult:
         """K samples of eq. (8) from ``q0`` (3, n_axes) after jerk ``u_prev`` (n_axes,) on ``pref``."""
