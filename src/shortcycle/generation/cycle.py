@@ -142,7 +142,7 @@ def generate(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) 
         com_height=zh,
         stage=state.stage if whole is None else whole.state,
         references=references,
-        events=(*state.events, *events),
+        events=tuple(events),
         leg_clamped=state.leg_clamped if whole is None else whole.clamped,
     )
     errors = None
@@ -364,7 +364,7 @@ def continuation(setup: GeneratorSetup, state: GeneratorState) -> tuple[Segment,
         t=round((t0 + g.cycle) / p.dt) * p.dt,
         cycles=state.cycles + 1,
         stage=stage,
-        events=(*state.events, event),
+        events=(event,),
     )
 
 

@@ -77,6 +77,7 @@ class PatternGenerator:
         self.setup = setup
         self._state = state
         self._queue: list[Command] = []
+        self._log: list[GeneratorEvent] = list(state.events)
         #: Wall time of the sections of the last cycle, summed over its attempts [ms].
         self.timings: dict[str, float] = {}
         #: Generations the last cycle ran (1 + the foot placement adjustments tried).
@@ -155,7 +156,7 @@ class PatternGenerator:
     @property
     def events(self) -> tuple[GeneratorEvent, ...]:
         """Everything reported so far, in order."""
-        return self._state.events
+        return tuple(self._log)
 
     @property
     def last_references(self) -> CycleReferences | None:
@@ -181,6 +182,7 @@ class PatternGenerator:
         """An independent generator for what-if planning, from the same state (the setup is shared)."""
         gen = PatternGenerator.restored(self.setup, self._state)
         gen._queue = list(self._queue)
+        gen._log = list(self._log)
         return gen
 
     # -- commands and feedback ------------------------------------------------------------------
@@ -255,11 +257,14 @@ class PatternGenerator:
         return segment
 
     def _report(self, kind: EventKind, message: str) -> None:
-        event = GeneratorEvent(self._state.t, kind, message)
-        self._advance(replace(self._state, events=(*self._state.events, event)))
+        self._record(GeneratorEvent(self._state.t, kind, message))
+
+    def _record(self, event: GeneratorEvent) -> None:
+        log.warning("t = %.2f s: %s: %s", event.t, event.kind.value, event.message)
+        self._log.append(event)
 
     def _advance(self, state: GeneratorState) -> None:
-        """Take ``state``, which extends the current one, and log its new events."""
-        for event in state.events[len(self._state.events) :]:
-            log.warning("t = %.2f s: %s: %s", event.t, event.kind.value, event.message)
+        """Take ``state``, the next one, and log the events of its cycle."""
+        for event in state.events:
+            self._record(event)
         self._state = state

@@ -62,7 +62,9 @@ class GeneratorState:
         book: Commanded landings, adjustment offsets and notes per step.
         stage: The whole-body stage's state, or None without the whole-body model.
         references: The last cycle's references (continuation needs them), or None.
-        events: Everything reported so far, in order.
+        events: What the cycle that produced this state reported, in order (the
+            generator's log keeps them all; the state stays the same size however long
+            the walk).
         leg_clamped: The last cycle clamped a leg pose (a clamp is reported when it begins).
     """
 
