@@ -27,6 +27,14 @@ def _put(pairs: Pairs[V], key: int, value: V) -> Pairs[V]:
     return (*((k, v) for k, v in pairs if k != key), (key, value))
 
 
+def _put_all(pairs: Pairs[V], new: Pairs[V]) -> Pairs[V]:
+    """``_put`` of every pair of ``new`` (distinct keys), in order."""
+    if not new:
+        return pairs
+    keys = {k for k, _ in new}
+    return (*((k, v) for k, v in pairs if k not in keys), *new)
+
+
 @dataclass(frozen=True)
 class LandingBook:
     """Per-step landing records.
@@ -61,6 +69,12 @@ class LandingBook:
     def with_offset(self, key: int, offset: tuple[float, float]) -> LandingBook:
         """The book with the adjustment of step ``key`` set to ``offset`` [m]."""
         return replace(self, offsets=_put(self.offsets, key, offset))
+
+    def with_records(self, commanded: Pairs[Pose2D], offsets: Pairs[tuple[float, float]]) -> LandingBook:
+        """The book with the landings ``commanded`` and the adjustments ``offsets`` [m] of steps
+        set, each step once: as :meth:`with_commanded` and :meth:`with_offset` one after the other."""
+        commanded, offsets = _put_all(self.commanded, commanded), _put_all(self.offsets, offsets)
+        return LandingBook(commanded, offsets, self.reported)
 
     def with_offsets(self, offsets: Pairs[tuple[float, float]]) -> LandingBook:
         """The book with the adjustments of ``offsets``."""

@@ -1,7 +1,8 @@
 """Where a step lands, paper Sec. 6: the commanded landing plus the foot placement
 adjustment, inside the landing region (Fig. 7), reached within the free-leg limits
 (Table 2), replanned mid-swing. Pure functions on a :class:`LandingBook` (the rules
-remember the steps they limited: an exact memo, results never depend on it).
+remember the steps they designed: exact memos, results never depend on them, see
+:mod:`shortcycle.footsteps.memo`).
 """
 
 from __future__ import annotations
@@ -16,14 +17,14 @@ from shortcycle.events import EventKind
 from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.footsteps.landing_book import LandingBook
 from shortcycle.footsteps.landing_region import clamp_landing
+from shortcycle.footsteps.memo import DesignMemo, PlannedStep
 from shortcycle.footsteps.step import Step, limit_design
-from shortcycle.parameters import Parameters
+from shortcycle.parameters import GaitParameters, Parameters
+from shortcycle.references.timeline import step_from_footstep
 from shortcycle.swing.limits import SwingLimits
 
 #: Called with what happened to a landing, in words.
 Report = Callable[[EventKind, str], None]
-#: Designs remembered at the most (a walk designs about ten steps ahead).
-MEMO_SIZE = 256
 
 
 @dataclass(frozen=True)
@@ -39,11 +40,9 @@ class LandingRules:
     params: Parameters
     limits: SwingLimits
     resolution: NDArray[np.float64]
-    #: Steps designed before their swing, within the limits, by their design (memoised: every
-    #: cycle designs the same steps ahead again; the result depends on the design alone).
-    designed: dict[tuple[object, ...], tuple[Step, str | None]] = field(
-        default_factory=dict, compare=False, repr=False
-    )
+    #: What the design of the timeline remembers from cycle to cycle (exact memos: every cycle
+    #: designs the same steps ahead again; a result depends on its key alone).
+    memo: DesignMemo = field(default_factory=DesignMemo, compare=False, repr=False)
 
     @staticmethod
     def of(params: Parameters) -> LandingRules:
@@ -100,6 +99,53 @@ def prepare_footstep(
     return replace(footstep, pose=pose), book, message
 
 
+def plan_footstep(
+    rules: LandingRules,
+    footstep: Footstep,
+    t_begin: float,
+    feet: dict[Side, Pose2D],
+    walking: bool,
+    offset: tuple[float, float] | None,
+    gait: GaitParameters,
+) -> PlannedStep:
+    """The step a footstep of the timeline becomes when it starts at ``t_begin`` [s] from
+    ``feet``: :func:`prepare_footstep` with the book's adjustment ``offset`` [m] of that step,
+    :func:`~shortcycle.references.timeline.step_from_footstep`, :func:`limit_designed_step`.
+
+    The result depends on its arguments alone (and is memoised on them): what the book
+    records, it returns (:class:`~shortcycle.footsteps.memo.PlannedStep`)."""
+    pose, side = footstep.pose, footstep.side
+    memo_key = (
+        side, pose.x, pose.y, pose.yaw, footstep.duration, footstep.double_support, t_begin,
+        *_pose_values(feet[Side.LEFT]), *_pose_values(feet[Side.RIGHT]), walking, offset,
+        gait.start_duration, gait.swing_xy_start, gait.swing_xy_end,
+    )  # fmt: skip
+    known = rules.memo.planned.get(memo_key)
+    if known is not None:
+        return known
+    landing, message = rules.clamp(shifted(pose, offset), feet[side.other], side)
+    held = None
+    if message is not None and offset is not None:  # as held_offset
+        held = (landing.x - pose.x, landing.y - pose.y)
+    step = step_from_footstep(
+        Footstep(side, landing, footstep.duration, footstep.double_support),
+        t_begin,
+        feet,
+        walking,
+        gait.start_duration,
+        gait.swing_xy_start,
+        gait.swing_xy_end,
+    )
+    step, limit_note = limit_designed_step(rules, step)
+    note = message if limit_note is None else limit_note if message is None else f"{message}; {limit_note}"
+    planned = PlannedStep(step, rules.key(t_begin), pose, held, note)
+    return rules.memo.planned.put(memo_key, planned)
+
+
+def _pose_values(pose: Pose2D) -> tuple[float, float, float]:
+    return pose.x, pose.y, pose.yaw
+
+
 def limit_designed_step(rules: LandingRules, step: Step) -> tuple[Step, str | None]:
     """A step designed before its swing, within the free-leg limits, and a message if its
     landing had to be drawn back."""
@@ -116,15 +162,11 @@ def limit_designed_step(rules: LandingRules, step: Step) -> tuple[Step, str | No
         step.te,
         step.zmp_hold,
     )
-    known = rules.designed.get(design)
+    known = rules.memo.limited.get(design)
     if known is not None:
         return known
     limited, moved = limit_design(step, rules.limits, rules.resolution)
-    result = (step, None) if not moved else (limited, _drawn_back(limited))
-    if len(rules.designed) >= MEMO_SIZE:
-        rules.designed.clear()
-    rules.designed[design] = result
-    return result
+    return rules.memo.limited.put(design, (step, None) if not moved else (limited, _drawn_back(limited)))
 
 
 def _drawn_back(step: Step) -> str:

@@ -124,7 +124,7 @@ class Step:
         ts = t_lift + xy_start * single_support
         te = t_lift + xy_end * single_support
         target = unwrap_target(swing_start, target)
-        plan = SwingPlan.pre_swing(ts, te, pose_vector(swing_start), pose_vector(target))
+        plan = SwingPlan.pre_swing(ts, te, pose_tuple(swing_start), pose_tuple(target))
         return Step(
             swing_side,
             t_begin,
@@ -379,6 +379,11 @@ def _pose(vector: Array) -> Pose2D:
 def pose_vector(pose: Pose2D) -> np.ndarray:
     """(x, y, yaw) of a pose as an array."""
     return np.array([pose.x, pose.y, pose.yaw])
+
+
+def pose_tuple(pose: Pose2D) -> tuple[float, float, float]:
+    """(x, y, yaw) of a pose."""
+    return pose.x, pose.y, pose.yaw
 
 
 def unwrap_target(start: Pose2D, target: Pose2D) -> Pose2D:

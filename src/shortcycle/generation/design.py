@@ -16,15 +16,16 @@ from numpy.typing import NDArray
 
 from shortcycle.events import EventKind
 from shortcycle.footsteps.commands import Command, PostureCommand
-from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
-from shortcycle.footsteps.landings import Report, limit_designed_step, prepare_footstep, report_once, retarget
+from shortcycle.footsteps.footstep import Pose2D, Side
+from shortcycle.footsteps.landings import Report, plan_footstep, report_once, retarget
+from shortcycle.footsteps.memo import Lookahead
 from shortcycle.footsteps.step import Step
 from shortcycle.generation.stage_state import BodyReferences
 from shortcycle.generation.state import CycleReferences, GeneratorState
 from shortcycle.generation.whole_body_stage import COM_DIFFERENCE_STEP
 from shortcycle.references.feet import FeetReference, feet_reference
 from shortcycle.references.posture import FIRST_JOINT, TORSO_PITCH, TORSO_ROLL
-from shortcycle.references.timeline import Item, design_timeline
+from shortcycle.references.timeline import MAX_ITEMS, Item, Resume, resume, walk_end
 from shortcycle.references.zmp import zmp_reference
 
 if TYPE_CHECKING:  # the setup module builds the first state with this one
@@ -108,50 +109,84 @@ class Design:
 
 
 def design(setup: GeneratorSetup, state: GeneratorState) -> Design:
-    """(b) The timeline and the ZMP reference over s + tp1 + tp2 from ``state.t``."""
-    p, g = setup.params.preview, setup.params.gait
+    """(b) The timeline and the ZMP reference over s + tp1 + tp2 from ``state.t``.
+
+    The timeline is :func:`~shortcycle.references.timeline.design_timeline` with the upper
+    layer's footsteps, prepared and limited by the landing rules
+    (:func:`~shortcycle.footsteps.landings.plan_footstep`); the steps after the committed
+    items are taken from the :class:`~shortcycle.footsteps.memo.Lookahead` of the commands
+    and the feet, designed once as far as a cycle needs them."""
+    p = setup.params.preview
     t0 = state.t
     t_ref = t0 + setup.t_samples
-    book = state.book
+    t_until = t_ref[-1] + p.dt
+    start = resume(t0, state.committed, state.feet)
+    ahead = _lookahead(setup, state, start)
+    items = list(start.items)
+    commanded: list[tuple[int, Pose2D]] = []
+    held: list[tuple[int, tuple[float, float]]] = []
     notes: dict[int, str] = {}
     clamped: list[bool] = []
-
-    def source(taken: int, feet: dict[Side, Pose2D], last_swing: Side | None) -> Footstep | None:
-        footstep, was_clamped = state.upper.next_footstep(taken, feet, last_swing)
-        clamped.append(was_clamped)
-        return footstep
-
-    def prepare(footstep: Footstep, t_begin: float, feet: dict[Side, Pose2D]) -> Footstep:
-        nonlocal book
-        footstep, book, note = prepare_footstep(setup.rules, book, footstep, t_begin, feet)
-        if note is not None:
-            notes[setup.key(t_begin)] = note
-        return footstep
-
-    def finish(step: Step) -> Step:
-        step, note = limit_designed_step(setup.rules, step)
-        if note is not None:
-            key = setup.key(step.t_begin)
-            notes[key] = f"{notes[key]}; {note}" if key in notes else note
-        return step
-
-    items = design_timeline(
-        t_now=t0,
-        t_until=t_ref[-1] + p.dt,
-        committed=state.committed,
-        feet=state.feet,
-        source=source,
-        start_duration=g.start_duration,
-        stop_duration=g.stop_duration,
-        xy_start=g.swing_xy_start,
-        xy_end=g.swing_xy_end,
-        prepare=prepare,
-        finish=finish,
-    )
+    t, taken = start.t, 0
+    while t < t_until and len(items) < MAX_ITEMS:
+        if taken == len(ahead.steps) and ahead.end is None:
+            _extend(setup, state, ahead)
+        if taken == len(ahead.steps):
+            assert ahead.end is not None
+            clamped.append(False)  # the source had no more
+            items += ahead.end
+            break
+        planned = ahead.steps[taken]
+        clamped.append(ahead.clamped[taken])
+        commanded.append((planned.key, planned.commanded))
+        if planned.held is not None:
+            held.append((planned.key, planned.held))
+        if planned.note is not None:
+            notes[planned.key] = planned.note
+        items.append(planned.step)
+        t = planned.step.t_end
+        taken += 1
+    book = state.book.with_records(tuple(commanded), tuple(held))
+    items_ = tuple(items)
     references = CycleReferences(
-        t=t_ref[: setup.n_generate + 1].copy(), items=items, zmp_ref=zmp_reference(items, t_ref)
+        t=t_ref[: setup.n_generate + 1].copy(), items=items_, zmp_ref=zmp_reference(items_, t_ref)
     )
     return Design(references, replace(state, book=book), notes, tuple(clamped))
+
+
+def _lookahead(setup: GeneratorSetup, state: GeneratorState, start: Resume) -> Lookahead:
+    """The steps after ``start`` for the commands of ``state``, from the memo or new.
+
+    They depend on where they start, on the upper layer's velocity, footsteps, stop and gait
+    (by identity: these are values, kept alive in the entry) and on the book's adjustments."""
+    upper = state.upper
+    left, right = start.feet[Side.LEFT], start.feet[Side.RIGHT]
+    key = (
+        start.t, left.x, left.y, left.yaw, right.x, right.y, right.yaw, start.last_swing, start.walking,
+        id(upper.velocity), id(upper.pending), upper.stopping, id(upper.gait), state.book.offsets,
+    )  # fmt: skip
+    known = setup.rules.memo.lookahead.get(key)
+    if known is not None:
+        return known
+    kept = (upper.velocity, upper.pending, upper.gait)
+    ahead = Lookahead([], [], None, start.feet, start.last_swing, start.walking, start.t, kept)
+    return setup.rules.memo.lookahead.put(key, ahead)
+
+
+def _extend(setup: GeneratorSetup, state: GeneratorState, ahead: Lookahead) -> None:
+    """One more step for ``ahead``, or its end if the upper layer has no more footsteps."""
+    g = setup.params.gait
+    footstep, was_clamped = state.upper.next_footstep(len(ahead.steps), ahead.feet, ahead.last_swing)
+    if footstep is None:
+        ahead.end = walk_end(ahead.t, ahead.feet, ahead.walking, g.stop_duration)
+        return
+    offset = state.book.offset(setup.key(ahead.t))
+    planned = plan_footstep(setup.rules, footstep, ahead.t, ahead.feet, ahead.walking, offset, g)
+    ahead.steps.append(planned)
+    ahead.clamped.append(was_clamped)
+    step = planned.step
+    ahead.feet = {**ahead.feet, step.swing_side: step.target}
+    ahead.last_swing, ahead.walking, ahead.t = step.swing_side, True, step.t_end
 
 
 def body_references(

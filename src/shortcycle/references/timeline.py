@@ -58,6 +58,9 @@ FootstepSource = Callable[[int, dict[Side, Pose2D], Side | None], Footstep | Non
 #: and the sole poses before it (landing region, adjustments).
 FootstepFilter = Callable[[Footstep, float, dict[Side, Pose2D]], Footstep]
 
+#: Items a timeline holds at the most.
+MAX_ITEMS = 64
+
 
 def item_kind(item: Item) -> str:
     """The kind of a timeline item: "step", "stop" or "stand"."""
@@ -107,7 +110,7 @@ def design_timeline(
     xy_end: float,
     prepare: FootstepFilter | None = None,
     finish: Callable[[Step], Step] | None = None,
-    max_items: int = 64,
+    max_items: int = MAX_ITEMS,
 ) -> tuple[Item, ...]:
     """Design the walk from ``t_now`` to at least ``t_until`` [s].
 
@@ -124,31 +127,14 @@ def design_timeline(
         prepare: Applied to every footstep from the source before its step is designed.
         finish: Applied to every step designed from a footstep (free-leg limits).
     """
-    items: list[Item] = []
-    feet = dict(feet)
-    last_swing: Side | None = None
-    walking = False
-    t = t_now
-    for item in committed:
-        items.append(item)
-        if isinstance(item, Step):
-            feet[item.swing_side] = item.target
-            last_swing, walking = item.swing_side, True
-        else:
-            walking = False
-        t = item.t_end
-    if items and isinstance(items[-1], Rest) and not items[-1].is_stop:
-        items.pop()  # standing still can be interrupted: design anew from now
-        t = t_now
+    start = resume(t_now, committed, feet)
+    items, feet, t = list(start.items), start.feet, start.t
+    last_swing, walking = start.last_swing, start.walking
     taken = 0
     while t < t_until and len(items) < max_items:
         footstep = source(taken, feet, last_swing)
         if footstep is None:
-            pair = (feet[Side.LEFT], feet[Side.RIGHT])
-            if walking:
-                items.append(Rest(t, t + stop_duration, pair, is_stop=True))
-                t += stop_duration
-            items.append(Rest(t, math.inf, pair, is_stop=False))
+            items += walk_end(t, feet, walking, stop_duration)
             break
         taken += 1
         if prepare is not None:
@@ -161,3 +147,50 @@ def design_timeline(
         last_swing, walking = step.swing_side, True
         t = step.t_end
     return tuple(items)
+
+
+@dataclass(frozen=True)
+class Resume:
+    """Where the design of new steps begins.
+
+    Attributes:
+        items: The committed items the timeline keeps (standing still at the end is
+            dropped: a new step may interrupt it).
+        feet: Sole poses after them, world frame (a new dict).
+        last_swing: The foot that swung last, or None.
+        walking: Whether the last item kept is a step.
+        t: The time the next item begins [s].
+    """
+
+    items: tuple[Item, ...]
+    feet: dict[Side, Pose2D]
+    last_swing: Side | None
+    walking: bool
+    t: float
+
+
+def resume(t_now: float, committed: tuple[Item, ...], feet: dict[Side, Pose2D]) -> Resume:
+    """Where new steps start after the ``committed`` items (see :func:`design_timeline`)."""
+    feet = dict(feet)
+    last_swing: Side | None = None
+    walking = False
+    t = t_now
+    for item in committed:
+        if isinstance(item, Step):
+            feet[item.swing_side] = item.target
+            last_swing, walking = item.swing_side, True
+        else:
+            walking = False
+        t = item.t_end
+    if committed and isinstance(committed[-1], Rest) and not committed[-1].is_stop:
+        return Resume(committed[:-1], feet, last_swing, walking, t_now)  # design anew from now
+    return Resume(committed, feet, last_swing, walking, t)
+
+
+def walk_end(t: float, feet: dict[Side, Pose2D], walking: bool, stop_duration: float) -> tuple[Rest, ...]:
+    """What follows the last step at ``t`` [s] when the commands give no more: a stop period
+    after a walk, then standing still (rules b-d)."""
+    pair = (feet[Side.LEFT], feet[Side.RIGHT])
+    stand = t + stop_duration if walking else t
+    rests = (Rest(t, stand, pair, is_stop=True),) if walking else ()
+    return (*rests, Rest(stand, math.inf, pair, is_stop=False))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,13 +47,31 @@ def hermite_cubic(t0: float, t1: float, p0: Array, v0: Array, p1: Array, v1: Arr
     v0 = np.atleast_1d(np.asarray(v0, dtype=float))
     p1 = np.atleast_1d(np.asarray(p1, dtype=float))
     v1 = np.zeros_like(p1) if v1 is None else np.atleast_1d(np.asarray(v1, dtype=float))
+    p0, v0, p1, v1 = np.broadcast_arrays(p0, v0, p1, v1)
+    return hermite_floats(t0, t1, p0.tolist(), v0.tolist(), p1.tolist(), v1.tolist())
+
+
+def hermite_floats(
+    t0: float, t1: float, p0: Sequence[float], v0: Sequence[float], p1: Sequence[float], v1: Sequence[float]
+) -> Cubic:
+    """:func:`hermite_cubic` of components given as plain floats, one value each (every step
+    designed ahead builds one for its three components, where numpy's per-call overhead
+    would cost several times the arithmetic).
+
+    With ``D = t1 - t0`` and ``δ = p1 - p0``: ``c2 = (3 δ - (2 v0 + v1) D) / D²`` and
+    ``c3 = (-2 δ + (v0 + v1) D) / D³``; for ``D <= 0`` the cubic holds ``p1``.
+    """
     D = t1 - t0
     if D <= 0.0:
-        return Cubic(t0, t0, np.stack([p1, np.zeros_like(p1), np.zeros_like(p1), np.zeros_like(p1)]))
-    delta = p1 - p0
-    c2 = (3.0 * delta - (2.0 * v0 + v1) * D) / D**2
-    c3 = (-2.0 * delta + (v0 + v1) * D) / D**3
-    return Cubic(t0, t1, np.stack([p0, v0, c2, c3]))
+        zeros = [0.0] * len(p1)
+        return Cubic(t0, t0, np.array([list(p1), zeros, zeros, zeros], dtype=float))
+    D2, D3 = D**2, D**3
+    c2, c3 = [], []
+    for a, va, b, vb in zip(p0, v0, p1, v1, strict=True):
+        delta = b - a
+        c2.append((3.0 * delta - (2.0 * va + vb) * D) / D2)
+        c3.append((-2.0 * delta + (va + vb) * D) / D3)
+    return Cubic(t0, t1, np.array([list(p0), list(v0), c2, c3], dtype=float))
 
 
 def evaluate_cubic(cubic: Cubic, t: Array, order: int) -> Array:

@@ -2,14 +2,25 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from shortcycle.swing.cubic import Cubic, evaluate_cubic, hermite_cubic
+from shortcycle.swing.cubic import Cubic, evaluate_cubic, hermite_floats
 
 Array = NDArray[np.float64]
+#: (x, y, yaw) or its rate, as an array or plain floats.
+Vector3 = Sequence[float] | Array
+
+#: Zero velocity of (x, y, yaw).
+_REST = (0.0, 0.0, 0.0)
+
+
+def _floats(vector: Vector3) -> list[float]:
+    """(x, y, yaw) as plain floats."""
+    return vector.tolist() if isinstance(vector, np.ndarray) else [float(v) for v in vector]
 
 
 def swing_height(t: Array, t_lift: float, t_land: float, height: float) -> tuple[Array, Array, Array]:
@@ -57,14 +68,14 @@ class SwingPlan:
     before: SwingPlan | None = None
 
     @staticmethod
-    def pre_swing(ts: float, te: float, start: Array, target: Array) -> SwingPlan:
+    def pre_swing(ts: float, te: float, start: Vector3, target: Vector3) -> SwingPlan:
         """Design before the swing: rest at ``ts`` to rest at ``te`` (x [m], y [m], yaw [rad])."""
-        return SwingPlan(hermite_cubic(ts, te, start, np.zeros(3), target))
+        return SwingPlan(hermite_floats(ts, te, _floats(start), _REST, _floats(target), _REST))
 
     @staticmethod
-    def replan(t: float, te: float, position: Array, velocity: Array, target: Array) -> SwingPlan:
+    def replan(t: float, te: float, position: Vector3, velocity: Vector3, target: Vector3) -> SwingPlan:
         """Replan at time ``t`` from the current state to ``target`` at ``te`` (spec Sec. 5)."""
-        return SwingPlan(hermite_cubic(t, te, position, velocity, target))
+        return SwingPlan(hermite_floats(t, te, _floats(position), _floats(velocity), _floats(target), _REST))
 
     def replanned(self, t: float, target: Array, state: tuple[Array, Array] | None = None) -> SwingPlan:
         """This plan replanned at time ``t`` [s] to ``target``, from its position and velocity at ``t``
