@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import bisect
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -10,7 +12,8 @@ from numpy.typing import NDArray
 from shortcycle.footsteps.footstep import Pose2D, Side
 from shortcycle.footsteps.step import Step
 from shortcycle.references.timeline import Item
-from shortcycle.swing.trajectory import swing_height
+from shortcycle.swing.cubic import Cubic
+from shortcycle.swing.trajectory import SwingPlan, swing_height
 
 Array = NDArray[np.float64]
 
@@ -41,6 +44,12 @@ def feet_reference(
 ) -> FeetReference:
     """Sample both soles at times ``t`` [s].
 
+    A sole rests where it is until its first step lifts it; a step moves it along its plan
+    (:class:`~shortcycle.swing.trajectory.SwingPlan`, :func:`~shortcycle.swing.trajectory.swing_height`)
+    strictly between lift-off and touch-down, and leaves it on its target from touch-down on.
+    The samples are split, in time order, into the stretches where each foot rests or swings
+    on one cubic; each stretch is then filled at once, all swings evaluated together.
+
     Args:
         items: The timeline.
         feet: Sole poses before the first item, world frame.
@@ -48,15 +57,130 @@ def feet_reference(
         step_height: Peak swing height [m].
     """
     m = t.shape[0]
+    if m == 0:
+        return FeetReference(pose=np.zeros((0, 2, 4)), velocity=np.zeros((0, 2, 4)))
+    order = np.argsort(t, kind="stable")
+    times = t[order]
+    ordered = times.tolist()
+    t_last = ordered[-1]
+    pose = np.zeros((m, 2, 4))  # in time order until the end
+    velocity = np.zeros((m, 2, 4))
+    swings: list[_Swing] = []
+    for j, side in enumerate(SIDES):
+        # a step that lifts off after the last sample changes no sample
+        steps = [i for i in items if isinstance(i, Step) and i.swing_side is side and i.t_lift < t_last]
+        if not _in_sequence(steps):
+            return _feet_item_by_item(items, feet, t, step_height)
+        rest, begin = feet[side], 0
+        for step in steps:
+            lift = bisect.bisect_right(ordered, step.t_lift)  # first sample after lift-off
+            land = bisect.bisect_left(ordered, step.t_land, lift)  # first sample from touch-down on
+            pose[begin:lift, j] = (rest.x, rest.y, 0.0, rest.yaw)
+            _add_swings(swings, step, step.plan, ordered, lift, land, j)
+            rest, begin = step.target, land
+        pose[begin:, j] = (rest.x, rest.y, 0.0, rest.yaw)
+    if swings:
+        swing_pose, swing_velocity = _evaluate(swings, times, step_height)
+        at = 0
+        for swing in swings:
+            n = swing.stop - swing.start
+            pose[swing.start : swing.stop, swing.side] = swing_pose[at : at + n]
+            velocity[swing.start : swing.stop, swing.side] = swing_velocity[at : at + n]
+            at += n
+    result_pose, result_velocity = np.empty_like(pose), np.empty_like(velocity)
+    result_pose[order], result_velocity[order] = pose, velocity
+    return FeetReference(pose=result_pose, velocity=result_velocity)
+
+
+#: The feet in the order of the sides of :class:`FeetReference`.
+SIDES = (Side.LEFT, Side.RIGHT)
+
+
+@dataclass(frozen=True)
+class _Swing:
+    """Samples ``start:stop`` (in time order) of foot ``side`` in the swing of ``step``, on
+    ``cubic`` of its plan."""
+
+    step: Step
+    cubic: Cubic
+    start: int
+    stop: int
+    side: int
+
+
+def _add_swings(
+    swings: list[_Swing], step: Step, plan: SwingPlan, ordered: list[float], start: int, stop: int, side: int
+) -> None:
+    """The swing samples ``start:stop`` of ``step`` split by the cubic of ``plan`` they lie on
+    (:meth:`SwingPlan.evaluate`: before a replan, the plan it replaced)."""
+    if start >= stop:
+        return
+    if plan.before is not None:
+        replanned = bisect.bisect_left(ordered, plan.cubic.t0, start, stop)  # first sample on the replan
+        _add_swings(swings, step, plan.before, ordered, start, replanned, side)
+        start = replanned
+    if start < stop:
+        swings.append(_Swing(step, plan.cubic, start, stop, side))
+
+
+def _evaluate(swings: list[_Swing], times: Array, height: float) -> tuple[Array, Array]:
+    """Sole pose and velocity (x, y, z, yaw) at the samples of ``swings``, in their order:
+    :func:`~shortcycle.swing.cubic.evaluate_cubic` and
+    :func:`~shortcycle.swing.trajectory.swing_height` of all of them at once (the same
+    arithmetic, sample by sample)."""
+    rows = [
+        [
+            *(s.cubic.t0, s.cubic.t1, max(s.cubic.t1 - s.cubic.t0, 0.0), s.step.t_lift, s.step.t_land),
+            *s.cubic.c.ravel().tolist(),
+        ]
+        for s in swings
+    ]
+    # one column per sample: t0, t1, span, t_lift, t_land, then c0, c1, c2, c3 of (x, y, yaw)
+    table = np.repeat(np.array(rows).T, [s.stop - s.start for s in swings], axis=1)
+    t = np.concatenate([times[s.start : s.stop] for s in swings])
+    t0, t1, span, t_lift, t_land = table[:5]
+    c0, c1, c2, c3 = table[5:8], table[8:11], table[11:14], table[14:17]
+    tau = np.clip(t - t0, 0.0, span)
+    position = c0 + tau * (c1 + tau * (c2 + tau * c3))
+    rate = np.where((t >= t0) & (t <= t1), c1 + tau * (2.0 * c2 + 3.0 * tau * c3), 0.0)
+    half = 0.5 * (t_land - t_lift)
+    rising = t < t_lift + half
+    s = np.clip(np.where(rising, t - t_lift, t_land - t) / half, 0.0, 1.0)
+    direction = np.where(rising, 1.0, -1.0)
+    pose = np.empty((t.shape[0], 4))
+    velocity = np.empty((t.shape[0], 4))
+    pose[:, _XY_YAW] = position.T
+    pose[:, 2] = height * s * s * (3.0 - 2.0 * s)
+    velocity[:, _XY_YAW] = rate.T
+    velocity[:, 2] = direction * height * 6.0 * s * (1.0 - s) / half
+    return pose, velocity
+
+
+#: Columns of x, y, yaw in a sole pose (x, y, z, yaw).
+_XY_YAW = [0, 1, 3]
+
+
+def _in_sequence(steps: list[Step]) -> bool:
+    """Whether each step lands after it lifts, and lifts the foot after the one before landed it."""
+    return all(s.t_lift < s.t_land for s in steps) and all(
+        a.t_land <= b.t_lift for a, b in itertools.pairwise(steps)
+    )
+
+
+def _feet_item_by_item(
+    items: tuple[Item, ...], feet: dict[Side, Pose2D], t: Array, step_height: float
+) -> FeetReference:
+    """:func:`feet_reference` of any timeline, one item after the other (the later
+    overwriting the earlier)."""
+    m = t.shape[0]
     pose = np.zeros((m, 2, 4))
     velocity = np.zeros((m, 2, 4))
     for side in Side:
         p = feet[side]
         pose[:, _side_index(side), :] = (p.x, p.y, 0.0, p.yaw)
-    t_last = float(t.max()) if t.shape[0] else -np.inf
     for item in items:
-        if not isinstance(item, Step) or item.t_lift >= t_last:
-            continue  # a step that lifts off after the last sample changes no sample
+        if not isinstance(item, Step):
+            continue
         j = _side_index(item.swing_side)
         after = t >= item.t_land
         pose[after, j, :] = (item.target.x, item.target.y, 0.0, item.target.yaw)

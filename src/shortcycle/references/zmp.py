@@ -19,19 +19,31 @@ def zmp_breakpoints(items: tuple[Item, ...]) -> tuple[Array, Array]:
         Times [s], shape (m,), and ZMP positions (x, y) in the world frame [m], shape (m, 2).
     """
     times: list[float] = []
-    points: list[tuple[float, float]] = []
+    xs: list[float] = []
+    ys: list[float] = []
     for item in items:
         if isinstance(item, Step):
-            start = item.support.midpoint(item.swing_start)
-            end = item.support.midpoint(item.target)
-            s = item.support
-            times += [item.t_begin, item.t_begin + item.zmp_hold, item.t_lift, item.t_land, item.t_end]
-            points += [(start.x, start.y), (start.x, start.y), (s.x, s.y), (s.x, s.y), (end.x, end.y)]
+            s, a, b = item.support, item.swing_start, item.target
+            start_x, start_y = 0.5 * (s.x + a.x), 0.5 * (s.y + a.y)  # the midpoints of the feet
+            end_x, end_y = 0.5 * (s.x + b.x), 0.5 * (s.y + b.y)
+            t_lift = item.t_begin + item.first_double_support
+            t_land = t_lift + item.single_support
+            times += (
+                item.t_begin,
+                item.t_begin + item.zmp_hold,
+                t_lift,
+                t_land,
+                t_land + item.last_double_support,
+            )
+            xs += (start_x, start_x, s.x, s.x, end_x)
+            ys += (start_y, start_y, s.y, s.y, end_y)
         else:
-            mid = item.feet[0].midpoint(item.feet[1])
-            times += [item.t_begin, min(item.t_end, item.t_begin + 1e6)]
-            points += [(mid.x, mid.y), (mid.x, mid.y)]
-    return np.array(times), np.array(points)
+            left, right = item.feet
+            mid_x, mid_y = 0.5 * (left.x + right.x), 0.5 * (left.y + right.y)
+            times += (item.t_begin, min(item.t_end, item.t_begin + 1e6))
+            xs += (mid_x, mid_x)
+            ys += (mid_y, mid_y)
+    return np.array(times), np.column_stack([xs, ys]) if times else np.zeros((0, 2))
 
 
 def zmp_reference(items: tuple[Item, ...], t: Array) -> Array:

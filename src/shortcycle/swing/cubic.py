@@ -80,12 +80,16 @@ def evaluate_cubic(cubic: Cubic, t: Array, order: int) -> Array:
     Before t0 the cubic holds its start; after t1 its end (position held,
     velocity and acceleration zero).
     """
-    D = cubic.t1 - cubic.t0
-    tau = np.clip(np.asarray(t, dtype=float) - cubic.t0, 0.0, max(D, 0.0))[:, None]
+    t = np.asarray(t, dtype=float)
+    span = max(cubic.t1 - cubic.t0, 0.0)
     c0, c1, c2, c3 = cubic.c
-    inside = ((np.asarray(t) >= cubic.t0) & (np.asarray(t) <= cubic.t1))[:, None]
+    if order == 0 and t.shape[0] and float(t.min()) - cubic.t0 >= span:
+        # all at or past the end (a posture long reached): the held end, computed once
+        return np.tile(c0 + span * (c1 + span * (c2 + span * c3)), (t.shape[0], 1))
+    tau = np.clip(t - cubic.t0, 0.0, span)[:, None]
     if order == 0:
         return c0 + tau * (c1 + tau * (c2 + tau * c3))
+    inside = ((t >= cubic.t0) & (t <= cubic.t1))[:, None]
     if order == 1:
         return np.where(inside, c1 + tau * (2.0 * c2 + 3.0 * tau * c3), 0.0)
     if order == 2:
