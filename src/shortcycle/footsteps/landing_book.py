@@ -64,11 +64,11 @@ class LandingBook:
 
     def with_commanded(self, key: int, pose: Pose2D) -> LandingBook:
         """The book with ``pose`` commanded for step ``key``."""
-        return replace(self, commanded=_put(self.commanded, key, pose))
+        return LandingBook(_put(self.commanded, key, pose), self.offsets, self.reported)
 
     def with_offset(self, key: int, offset: tuple[float, float]) -> LandingBook:
         """The book with the adjustment of step ``key`` set to ``offset`` [m]."""
-        return replace(self, offsets=_put(self.offsets, key, offset))
+        return LandingBook(self.commanded, _put(self.offsets, key, offset), self.reported)
 
     def with_records(self, commanded: Pairs[Pose2D], offsets: Pairs[tuple[float, float]]) -> LandingBook:
         """The book with the landings ``commanded`` and the adjustments ``offsets`` [m] of steps

@@ -192,7 +192,7 @@ def retarget(
         book = report_once(book, key, EventKind.CLAMPED, message, report)
         book = held_offset(book, key, commanded, pose)
     new, limited = step.with_target(pose, t_now, rules.limits, rules.resolution)
-    if limited:
+    if limited and not book.was_reported(key, EventKind.LIMITED):  # worded once
         book = report_once(
             book,
             key,

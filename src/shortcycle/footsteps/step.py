@@ -13,7 +13,7 @@ start duration when the step starts a walk from standing.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -30,7 +30,7 @@ from shortcycle.swing.limits import (
     support_frame,
     within_limits,
 )
-from shortcycle.swing.trajectory import SwingPlan
+from shortcycle.swing.trajectory import SwingPlan, Vector3, as_floats
 
 Array = NDArray[np.float64]
 
@@ -140,6 +140,23 @@ class Step:
             zmp_hold,
         )
 
+    def landing_at(self, target: Pose2D, plan: SwingPlan) -> Step:
+        """This step landing at ``target`` along ``plan`` (its timing unchanged)."""
+        return Step(
+            self.swing_side,
+            self.t_begin,
+            self.first_double_support,
+            self.single_support,
+            self.last_double_support,
+            self.support,
+            self.swing_start,
+            target,
+            plan,
+            self.ts,
+            self.te,
+            self.zmp_hold,
+        )
+
     def with_target(
         self,
         target: Pose2D,
@@ -182,28 +199,29 @@ class Step:
         """
         if t_now >= self.te:
             return LimitSearch(self, False, 0.0, 0)
-        wanted = pose_vector(unwrap_target(self.swing_start, target))
-        previous = pose_vector(self.target)
-        if np.abs(wanted - previous).max() < 1e-12:
+        wanted = pose_tuple(unwrap_target(self.swing_start, target))
+        previous = pose_tuple(self.target)
+        if all(abs(a - b) < 1e-12 for a, b in zip(wanted, previous, strict=True)):
             return LimitSearch(self, False, 1.0, 0)
+        p0: Vector3
+        v0: Vector3
         if t_now <= self.ts:
-            start = pose_vector(self.swing_start)
+            start = pose_tuple(self.swing_start)
 
-            def build(candidate: Array) -> SwingPlan:
+            def build(candidate: Vector3) -> SwingPlan:
                 return SwingPlan.pre_swing(self.ts, self.te, start, candidate)
 
-            p0, v0, duration = start, np.zeros(3), self.te - self.ts
+            p0, v0, duration = start, (0.0, 0.0, 0.0), self.te - self.ts
         else:
-            at = np.array([t_now])
-            p0, v0 = self.plan.position(at)[0], self.plan.velocity(at)[0]
+            p0, v0 = self.plan.state(t_now)
             duration = self.plan.cubic.t1 - t_now
 
-            def build(candidate: Array) -> SwingPlan:
+            def build(candidate: Vector3) -> SwingPlan:
                 return self.plan.replanned(t_now, candidate, (p0, v0))
 
         if limits is None:
             plan = build(wanted)
-            return LimitSearch(replace(self, target=_pose(wanted), plan=plan), False, 1.0, 0)
+            return LimitSearch(self.landing_at(_pose(wanted), plan), False, 1.0, 0)
         found = search_segment(
             previous,
             wanted,
@@ -216,7 +234,7 @@ class Step:
         )
         if found.plan is None:
             return LimitSearch(self, True, 0.0, found.evaluations)
-        step = replace(self, target=_pose(found.target), plan=found.plan)
+        step = self.landing_at(_pose(found.target), found.plan)
         return LimitSearch(step, found.fraction < 1.0, found.fraction, found.evaluations)
 
 
@@ -256,14 +274,14 @@ class SegmentSearch:
 
 
 def search_segment(
-    feasible: Array,
-    wanted: Array,
-    build: Callable[[Array], SwingPlan],
+    feasible: Vector3,
+    wanted: Vector3,
+    build: Callable[[Vector3], SwingPlan],
     support_yaw: float,
     limits: SwingLimits,
     resolution: Array,
     search: Search = "closed-form",
-    cubic: tuple[Array, Array, float] | None = None,
+    cubic: tuple[Vector3, Vector3, float] | None = None,
 ) -> SegmentSearch:
     """The farthest landing on the segment from ``feasible`` to ``wanted`` whose plan
     (``build(landing)``) is within ``limits`` in the frame of the support foot.
@@ -279,12 +297,19 @@ def search_segment(
     * ``"bisection"``: bisection on ``s`` until its step moves no component by more than
       ``resolution`` (x, y [m], yaw [rad]), i.e. ``1 + ceil(log2(max |wanted - feasible| /
       resolution))`` evaluations; the result is feasible and within one resolution of ``s*``.
+
+    The arithmetic is on plain floats (this runs every cycle on three components); ``build``
+    is given ``wanted`` itself at ``s = 1``.
     """
-    delta = wanted - feasible
+    start, end = as_floats(feasible), as_floats(wanted)
+    delta = [b - a for a, b in zip(start, end, strict=True)]
     plans: dict[float, SwingPlan] = {}
 
+    def landing(s: float) -> Vector3:
+        return wanted if s >= 1.0 else [a + s * d for a, d in zip(start, delta, strict=True)]
+
     def check(s: float) -> bool:
-        plan = build(feasible + s * delta if s < 1.0 else wanted)
+        plan = build(landing(s))
         plans[s] = plan
         return within_limits(plan.cubic, support_yaw, limits, LIMIT_TOLERANCE)
 
@@ -293,10 +318,10 @@ def search_segment(
     if search == "closed-form":
         if cubic is None:
             raise InputError("search", "the closed form needs the cubic's start state and duration")
-        p0, v0, duration = cubic
-        v0_support = support_frame(v0.tolist(), support_yaw)
-        w_feasible = support_frame(((feasible - p0) / duration).tolist(), support_yaw)
-        w_wanted = support_frame(((wanted - p0) / duration).tolist(), support_yaw)
+        p0, v0, duration = as_floats(cubic[0]), as_floats(cubic[1]), cubic[2]
+        v0_support = support_frame(v0, support_yaw)
+        w_feasible = support_frame([(a - p) / duration for a, p in zip(start, p0, strict=True)], support_yaw)
+        w_wanted = support_frame([(b - p) / duration for b, p in zip(end, p0, strict=True)], support_yaw)
         lo, hi = mean_velocity_bounds(v0_support, duration, limits)
         s_star = largest_fraction(w_feasible, w_wanted, lo, hi)
         if s_star < 1.0:  # the wanted landing is still taken if within the limits' slack
@@ -304,19 +329,19 @@ def search_segment(
             if largest_fraction(w_feasible, w_wanted, lo, hi) >= 1.0:
                 s_star = 1.0
         if s_star <= 0.0:
-            return SegmentSearch(0.0, feasible, None, 0)
+            return SegmentSearch(0.0, np.asarray(feasible, dtype=float), None, 0)
         evaluations = 1
         if check(s_star):
             s = s_star
     if s is None:
-        moving = np.abs(delta) > 0.0
-        s_resolution = float(np.min(resolution[moving] / np.abs(delta[moving]))) if moving.any() else 1.0
+        step = np.array(delta)
+        moving = np.abs(step) > 0.0
+        s_resolution = float(np.min(resolution[moving] / np.abs(step[moving]))) if moving.any() else 1.0
         s, more = bisect_fraction(check, s_resolution)
         evaluations += more
     if s <= 0.0:
-        return SegmentSearch(0.0, feasible, None, evaluations)
-    target = feasible + s * delta if s < 1.0 else wanted
-    return SegmentSearch(s, target, plans[s], evaluations)
+        return SegmentSearch(0.0, np.asarray(feasible, dtype=float), None, evaluations)
+    return SegmentSearch(s, np.asarray(landing(s), dtype=float), plans[s], evaluations)
 
 
 def limit_design(
@@ -344,7 +369,7 @@ def search_design(
     if np.abs(wanted - start).max() < 1e-12:
         return LimitSearch(step, False, 1.0, 0)
 
-    def build(candidate: Array) -> SwingPlan:
+    def build(candidate: Vector3) -> SwingPlan:
         if candidate is wanted:
             return step.plan
         return SwingPlan.pre_swing(step.ts, step.te, start, candidate)
@@ -362,7 +387,7 @@ def search_design(
     if found.fraction >= 1.0:
         return LimitSearch(step, False, 1.0, found.evaluations)
     plan = found.plan if found.plan is not None else SwingPlan.pre_swing(step.ts, step.te, start, start)
-    limited = replace(step, target=_pose(found.target), plan=plan)
+    limited = step.landing_at(_pose(found.target), plan)
     return LimitSearch(limited, True, found.fraction, found.evaluations)
 
 
@@ -372,7 +397,7 @@ def _resolution(resolution: NDArray[np.float64] | None) -> Array:
     return np.asarray(resolution, dtype=float)
 
 
-def _pose(vector: Array) -> Pose2D:
+def _pose(vector: Vector3) -> Pose2D:
     return Pose2D(float(vector[0]), float(vector[1]), float(vector[2]))
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,7 +52,7 @@ def retire(setup: GeneratorSetup, state: GeneratorState, t0: float) -> Generator
         else:
             keep.append(item)
     first = setup.key(keep[0].t_begin if keep else t0)
-    return replace(
+    return evolve(
         state,
         committed=tuple(keep),
         left=feet[Side.LEFT],
@@ -88,7 +88,7 @@ def take_commands(
             report(EventKind.LATE_LANDING_CHANGE, late)
         new, book = retarget(setup.rules, book, step, requested, t0, report)
         committed = (*committed[:-1], new)
-    return replace(state, posture=posture, upper=replace(upper, fresh=False), committed=committed, book=book)
+    return evolve(state, posture=posture, upper=upper.stale(), committed=committed, book=book)
 
 
 @dataclass(frozen=True)
@@ -151,7 +151,7 @@ def design(setup: GeneratorSetup, state: GeneratorState) -> Design:
     references = CycleReferences(
         t=t_ref[: setup.n_generate + 1].copy(), items=items_, zmp_ref=zmp_reference(items_, t_ref)
     )
-    return Design(references, replace(state, book=book), notes, tuple(clamped))
+    return Design(references, evolve(state, book=book), notes, tuple(clamped))
 
 
 def _lookahead(setup: GeneratorSetup, state: GeneratorState, start: Resume) -> Lookahead:
@@ -234,7 +234,22 @@ def commit(
                     )
             upper = upper.consume()
             source_index += 1
-    return replace(state, committed=(*kept, *new), upper=upper, book=book)
+    return evolve(state, committed=(*kept, *new), upper=upper, book=book)
+
+
+def evolve(state: GeneratorState, **changes: Any) -> GeneratorState:
+    """``dataclasses.replace(state, **changes)``. A state has no ``__post_init__``: its fields
+    are copied as they are, without the generated ``__init__`` (some µs a call, several calls
+    a cycle)."""
+    if (
+        "__post_init__" in vars(GeneratorState)
+        or not changes.keys() <= GeneratorState.__dataclass_fields__.keys()
+    ):
+        return replace(state, **changes)
+    new = object.__new__(GeneratorState)
+    new.__dict__.update(state.__dict__)
+    new.__dict__.update(changes)
+    return new
 
 
 def _is_interruptible(item: Item) -> bool:

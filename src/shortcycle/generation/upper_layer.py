@@ -69,6 +69,10 @@ class UpperLayer:
             return None
         return Footstep(side, goal, self.gait.step_duration, self.gait.double_support_duration)
 
+    def stale(self) -> UpperLayer:
+        """This upper layer with its footstep list aligned (not fresh any more)."""
+        return replace(self, fresh=False) if self.fresh else self
+
     def consume(self) -> UpperLayer:
         """The first footstep has begun: drop it from the list."""
         if self.pending:
@@ -88,7 +92,7 @@ class UpperLayer:
             The upper layer after the request, the requested landing (None: no
             request), and a message if a requested landing change came too late.
         """
-        fresh, upper = self.fresh, replace(self, fresh=False)
+        fresh, upper = self.fresh, self.stale()
         late = t_now >= step.te
         if self.velocity is not None:
             if late:

@@ -63,8 +63,7 @@ def feet_reference(
     times = t[order]
     ordered = times.tolist()
     t_last = ordered[-1]
-    pose = np.zeros((m, 2, 4))  # in time order until the end
-    velocity = np.zeros((m, 2, 4))
+    both = np.zeros((m, 2, 8))  # pose then velocity, in time order until the end
     swings: list[_Swing] = []
     for j, side in enumerate(SIDES):
         # a step that lifts off after the last sample changes no sample
@@ -75,21 +74,20 @@ def feet_reference(
         for step in steps:
             lift = bisect.bisect_right(ordered, step.t_lift)  # first sample after lift-off
             land = bisect.bisect_left(ordered, step.t_land, lift)  # first sample from touch-down on
-            pose[begin:lift, j] = (rest.x, rest.y, 0.0, rest.yaw)
+            both[begin:lift, j, :4] = (rest.x, rest.y, 0.0, rest.yaw)
             _add_swings(swings, step, step.plan, ordered, lift, land, j)
             rest, begin = step.target, land
-        pose[begin:, j] = (rest.x, rest.y, 0.0, rest.yaw)
+        both[begin:, j, :4] = (rest.x, rest.y, 0.0, rest.yaw)
     if swings:
-        swing_pose, swing_velocity = _evaluate(swings, times, step_height)
+        evaluated = _evaluate(swings, ordered, times, step_height)
         at = 0
         for swing in swings:
             n = swing.stop - swing.start
-            pose[swing.start : swing.stop, swing.side] = swing_pose[at : at + n]
-            velocity[swing.start : swing.stop, swing.side] = swing_velocity[at : at + n]
+            both[swing.start : swing.stop, swing.side] = evaluated[at : at + n]
             at += n
-    result_pose, result_velocity = np.empty_like(pose), np.empty_like(velocity)
-    result_pose[order], result_velocity[order] = pose, velocity
-    return FeetReference(pose=result_pose, velocity=result_velocity)
+    result = np.empty_like(both)
+    result[order] = both
+    return FeetReference(pose=result[:, :, :4], velocity=result[:, :, 4:])
 
 
 #: The feet in the order of the sides of :class:`FeetReference`.
@@ -123,41 +121,55 @@ def _add_swings(
         swings.append(_Swing(step, plan.cubic, start, stop, side))
 
 
-def _evaluate(swings: list[_Swing], times: Array, height: float) -> tuple[Array, Array]:
-    """Sole pose and velocity (x, y, z, yaw) at the samples of ``swings``, in their order:
+def _evaluate(swings: list[_Swing], ordered: list[float], times: Array, height: float) -> Array:
+    """Sole pose and velocity (x, y, z, yaw; then their rates) at the samples of ``swings``, in
+    their order, shape (samples, 8):
     :func:`~shortcycle.swing.cubic.evaluate_cubic` and
-    :func:`~shortcycle.swing.trajectory.swing_height` of all of them at once (the same
-    arithmetic, sample by sample)."""
-    rows = [
-        [
-            *(s.cubic.t0, s.cubic.t1, max(s.cubic.t1 - s.cubic.t0, 0.0), s.step.t_lift, s.step.t_land),
-            *s.cubic.c.ravel().tolist(),
+    :func:`~shortcycle.swing.trajectory.swing_height` of all of them at once, with the same
+    arithmetic sample by sample (what depends on the swing alone is computed once a swing:
+    its half duration, the rise or fall and its sign, ``2 c2``)."""
+    rows: list[list[float]] = []
+    counts: list[int] = []
+    for swing in swings:
+        cubic, step = swing.cubic, swing.step
+        half = 0.5 * (step.t_land - step.t_lift)
+        top = bisect.bisect_left(
+            ordered, step.t_lift + half, swing.start, swing.stop
+        )  # first sample going down
+        c0, c1, c2, c3 = cubic.c.tolist()
+        common = [
+            cubic.t0,
+            cubic.t1,
+            max(cubic.t1 - cubic.t0, 0.0),
+            half,
+            *c0,
+            *c1,
+            *(2.0 * c for c in c2),
+            *c2,
+            *c3,
         ]
-        for s in swings
-    ]
-    # one column per sample: t0, t1, span, t_lift, t_land, then c0, c1, c2, c3 of (x, y, yaw)
-    table = np.repeat(np.array(rows).T, [s.stop - s.start for s in swings], axis=1)
+        for begin, end, rising in ((swing.start, top, True), (top, swing.stop, False)):
+            if begin < end:
+                # height from the nearer end: t - t_lift going up, t_land - t = -(t - t_land) coming down
+                sign = 1.0 if rising else -1.0
+                rows.append([*common, step.t_lift if rising else step.t_land, sign, sign * height * 6.0])
+                counts.append(end - begin)
+    # one row per sample: t0, t1, span, half, c0, c1, 2 c2, c2, c3 (x, y, yaw each), end, sign, ±6 h
+    table = np.repeat(np.array(rows).T, counts, axis=1)
     t = np.concatenate([times[s.start : s.stop] for s in swings])
-    t0, t1, span, t_lift, t_land = table[:5]
-    c0, c1, c2, c3 = table[5:8], table[8:11], table[11:14], table[14:17]
-    tau = np.clip(t - t0, 0.0, span)
+    t0, t1, span, half = table[:4]
+    c0, c1, c2_twice, c2, c3 = table[4:7], table[7:10], table[10:13], table[13:16], table[16:19]
+    end, sign, slope = table[19:22]
+    tau = (t - t0).clip(0.0, span)
     position = c0 + tau * (c1 + tau * (c2 + tau * c3))
-    rate = np.where((t >= t0) & (t <= t1), c1 + tau * (2.0 * c2 + 3.0 * tau * c3), 0.0)
-    half = 0.5 * (t_land - t_lift)
-    rising = t < t_lift + half
-    s = np.clip(np.where(rising, t - t_lift, t_land - t) / half, 0.0, 1.0)
-    direction = np.where(rising, 1.0, -1.0)
-    pose = np.empty((t.shape[0], 4))
-    velocity = np.empty((t.shape[0], 4))
-    pose[:, _XY_YAW] = position.T
-    pose[:, 2] = height * s * s * (3.0 - 2.0 * s)
-    velocity[:, _XY_YAW] = rate.T
-    velocity[:, 2] = direction * height * 6.0 * s * (1.0 - s) / half
-    return pose, velocity
-
-
-#: Columns of x, y, yaw in a sole pose (x, y, z, yaw).
-_XY_YAW = [0, 1, 3]
+    rate = np.where((t >= t0) & (t <= t1), c1 + tau * (c2_twice + 3.0 * tau * c3), 0.0)
+    s = np.minimum((t - end) * sign / half, 1.0)  # > 0 inside the swing: np.clip(s, 0, 1)
+    out = np.empty((t.shape[0], 8))  # x, y, z, yaw, then their rates
+    out[:, 0:2], out[:, 3] = position[0:2].T, position[2]
+    out[:, 2] = height * s * s * (3.0 - 2.0 * s)
+    out[:, 4:6], out[:, 7] = rate[0:2].T, rate[2]
+    out[:, 6] = slope * s * (1.0 - s) / half
+    return out
 
 
 def _in_sequence(steps: list[Step]) -> bool:

@@ -48,8 +48,28 @@ def zmp_breakpoints(items: tuple[Item, ...]) -> tuple[Array, Array]:
 
 def zmp_reference(items: tuple[Item, ...], t: Array) -> Array:
     """ZMP reference in the world frame [m] at times ``t`` [s] -> shape (len(t), 2)."""
-    bt, bp = zmp_breakpoints(items)
+    bt, x, y = _corners(items)
     out = np.empty((t.shape[0], 2))
-    out[:, 0] = np.interp(t, bt, bp[:, 0])
-    out[:, 1] = np.interp(t, bt, bp[:, 1])
+    out[:, 0] = np.interp(t, bt, x)
+    out[:, 1] = np.interp(t, bt, y)
     return out
+
+
+#: Corners of the timelines sampled last, by the identities of their items (the items are
+#: kept with them, so no identity is reused): every cycle samples the timeline of the cycle
+#: before again, with the same items, mostly. An exact memo: a timeline's corners depend on
+#: its items alone.
+_CORNERS: dict[tuple[int, ...], tuple[tuple[Item, ...], Array, Array, Array]] = {}
+_CORNERS_SIZE = 8
+
+
+def _corners(items: tuple[Item, ...]) -> tuple[Array, Array, Array]:
+    """:func:`zmp_breakpoints` of ``items``: times, x and y, each shape (m,)."""
+    key = tuple(map(id, items))
+    known = _CORNERS.get(key)
+    if known is None:
+        bt, bp = zmp_breakpoints(items)
+        if len(_CORNERS) >= _CORNERS_SIZE:
+            _CORNERS.clear()
+        known = _CORNERS[key] = (items, bt, np.ascontiguousarray(bp[:, 0]), np.ascontiguousarray(bp[:, 1]))
+    return known[1], known[2], known[3]

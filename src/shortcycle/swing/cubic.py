@@ -85,7 +85,9 @@ def evaluate_cubic(cubic: Cubic, t: Array, order: int) -> Array:
     c0, c1, c2, c3 = cubic.c
     if order == 0 and t.shape[0] and float(t.min()) - cubic.t0 >= span:
         # all at or past the end (a posture long reached): the held end, computed once
-        return np.tile(c0 + span * (c1 + span * (c2 + span * c3)), (t.shape[0], 1))
+        held = np.empty((t.shape[0], *np.shape(c0)))
+        held[:] = c0 + span * (c1 + span * (c2 + span * c3))
+        return held if held.ndim == 2 else held[:, None]
     tau = np.clip(t - cubic.t0, 0.0, span)[:, None]
     if order == 0:
         return c0 + tau * (c1 + tau * (c2 + tau * c3))
@@ -95,6 +97,20 @@ def evaluate_cubic(cubic: Cubic, t: Array, order: int) -> Array:
     if order == 2:
         return np.where(inside, 2.0 * c2 + 6.0 * tau * c3, 0.0)
     raise InputError("order", f"must be 0, 1 or 2, got {order}")
+
+
+def cubic_state(cubic: Cubic, t: float) -> tuple[list[float], list[float]]:
+    """Position and velocity of ``cubic`` at one time ``t`` [s], as plain floats:
+    :func:`evaluate_cubic` of orders 0 and 1 at one sample, the same arithmetic (a replan
+    starts from this state every cycle)."""
+    tau = min(max(t - cubic.t0, 0.0), max(cubic.t1 - cubic.t0, 0.0))  # as np.clip
+    inside = cubic.t0 <= t <= cubic.t1
+    c0, c1, c2, c3 = cubic.c.tolist()
+    position = [a + tau * (b + tau * (c + tau * d)) for a, b, c, d in zip(c0, c1, c2, c3, strict=True)]
+    if not inside:
+        return position, [0.0] * len(c1)
+    velocity = [b + tau * (2.0 * c + 3.0 * tau * d) for b, c, d in zip(c1, c2, c3, strict=True)]
+    return position, velocity
 
 
 def cubic_peaks(cubic: Cubic) -> tuple[Array, Array]:

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from shortcycle.swing.cubic import Cubic, evaluate_cubic, hermite_floats
+from shortcycle.swing.cubic import Cubic, cubic_state, evaluate_cubic, hermite_floats
 
 Array = NDArray[np.float64]
 #: (x, y, yaw) or its rate, as an array or plain floats.
@@ -18,7 +18,7 @@ Vector3 = Sequence[float] | Array
 _REST = (0.0, 0.0, 0.0)
 
 
-def _floats(vector: Vector3) -> list[float]:
+def as_floats(vector: Vector3) -> list[float]:
     """(x, y, yaw) as plain floats."""
     return vector.tolist() if isinstance(vector, np.ndarray) else [float(v) for v in vector]
 
@@ -70,19 +70,20 @@ class SwingPlan:
     @staticmethod
     def pre_swing(ts: float, te: float, start: Vector3, target: Vector3) -> SwingPlan:
         """Design before the swing: rest at ``ts`` to rest at ``te`` (x [m], y [m], yaw [rad])."""
-        return SwingPlan(hermite_floats(ts, te, _floats(start), _REST, _floats(target), _REST))
+        return SwingPlan(hermite_floats(ts, te, as_floats(start), _REST, as_floats(target), _REST))
 
     @staticmethod
     def replan(t: float, te: float, position: Vector3, velocity: Vector3, target: Vector3) -> SwingPlan:
         """Replan at time ``t`` from the current state to ``target`` at ``te`` (spec Sec. 5)."""
-        return SwingPlan(hermite_floats(t, te, _floats(position), _floats(velocity), _floats(target), _REST))
+        return SwingPlan(
+            hermite_floats(t, te, as_floats(position), as_floats(velocity), as_floats(target), _REST)
+        )
 
-    def replanned(self, t: float, target: Array, state: tuple[Array, Array] | None = None) -> SwingPlan:
+    def replanned(self, t: float, target: Vector3, state: tuple[Vector3, Vector3] | None = None) -> SwingPlan:
         """This plan replanned at time ``t`` [s] to ``target``, from its position and velocity at ``t``
         (``state``, if already evaluated)."""
         if state is None:
-            at = np.array([t])
-            state = self.position(at)[0], self.velocity(at)[0]
+            state = self.state(t)
         plan = SwingPlan.replan(t, self.cubic.t1, state[0], state[1], target)
         return SwingPlan(plan.cubic, before=SwingPlan(self.cubic))
 
@@ -91,6 +92,13 @@ class SwingPlan:
         """Landing (x, y, yaw) of this plan."""
         c = self.cubic
         return np.asarray(evaluate_cubic(c, np.array([c.t1]), 0)[0])
+
+    def state(self, t: float) -> tuple[list[float], list[float]]:
+        """(x, y, yaw) and their rates at one time ``t`` [s], as plain floats (:meth:`evaluate`
+        of one sample)."""
+        if self.before is not None and t < self.cubic.t0:
+            return self.before.state(t)
+        return cubic_state(self.cubic, t)
 
     def position(self, t: Array) -> Array:
         """(x, y, yaw) at times ``t`` -> shape (m, 3)."""
