@@ -5,7 +5,9 @@ the same commands and the same feet: the steps ahead come out the same, cycle af
 cycle, until a command, a landing adjustment or the step in progress changes them.
 These memos hold what was designed, keyed on everything it depends on, so that it is
 designed once. They are exact: a result never depends on what they hold, only on its
-key (a state pickled and restored in a fresh process generates the same bits).
+key (a state pickled and restored in a fresh process generates the same bits). They belong
+to a generator's setup, which one thread at a time generates with (a lookahead is extended
+in place).
 """
 
 from __future__ import annotations

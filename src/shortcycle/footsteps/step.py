@@ -364,9 +364,9 @@ def search_design(
     """A step designed before its swing, its landing moved, if its pre-swing cubic exceeds
     ``limits``, to the farthest point of the segment from the swing start (no horizontal motion,
     always feasible) to the landing whose cubic respects them (:func:`search_segment`)."""
-    start = pose_vector(step.swing_start)
-    wanted = pose_vector(step.target)
-    if np.abs(wanted - start).max() < 1e-12:
+    start = pose_tuple(step.swing_start)
+    wanted = pose_tuple(step.target)
+    if all(abs(b - a) < 1e-12 for a, b in zip(start, wanted, strict=True)):
         return LimitSearch(step, False, 1.0, 0)
 
     def build(candidate: Vector3) -> SwingPlan:
@@ -382,7 +382,7 @@ def search_design(
         limits,
         _resolution(resolution),
         search,
-        (start, np.zeros(3), step.te - step.ts),
+        (start, (0.0, 0.0, 0.0), step.te - step.ts),
     )
     if found.fraction >= 1.0:
         return LimitSearch(step, False, 1.0, found.evaluations)
