@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import bisect
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -10,7 +12,8 @@ from numpy.typing import NDArray
 from shortcycle.footsteps.footstep import Pose2D, Side
 from shortcycle.footsteps.step import Step
 from shortcycle.references.timeline import Item
-from shortcycle.swing.trajectory import swing_height
+from shortcycle.swing.cubic import Cubic
+from shortcycle.swing.trajectory import SwingPlan, swing_height
 
 Array = NDArray[np.float64]
 
@@ -41,6 +44,12 @@ def feet_reference(
 ) -> FeetReference:
     """Sample both soles at times ``t`` [s].
 
+    A sole rests where it is until its first step lifts it; a step moves it along its plan
+    (:class:`~shortcycle.swing.trajectory.SwingPlan`, :func:`~shortcycle.swing.trajectory.swing_height`)
+    strictly between lift-off and touch-down, and leaves it on its target from touch-down on.
+    The samples are split, in time order, into the stretches where each foot rests or swings
+    on one cubic; each stretch is then filled at once, all swings evaluated together.
+
     Args:
         items: The timeline.
         feet: Sole poses before the first item, world frame.
@@ -48,15 +57,142 @@ def feet_reference(
         step_height: Peak swing height [m].
     """
     m = t.shape[0]
+    if m == 0:
+        return FeetReference(pose=np.zeros((0, 2, 4)), velocity=np.zeros((0, 2, 4)))
+    order = np.argsort(t, kind="stable")
+    times = t[order]
+    ordered = times.tolist()
+    t_last = ordered[-1]
+    both = np.zeros((m, 2, 8))  # pose then velocity, in time order until the end
+    swings: list[_Swing] = []
+    for j, side in enumerate(SIDES):
+        # a step that lifts off after the last sample changes no sample
+        steps = [i for i in items if isinstance(i, Step) and i.swing_side is side and i.t_lift < t_last]
+        if not _in_sequence(steps):
+            return _feet_item_by_item(items, feet, t, step_height)
+        rest, begin = feet[side], 0
+        for step in steps:
+            lift = bisect.bisect_right(ordered, step.t_lift)  # first sample after lift-off
+            land = bisect.bisect_left(ordered, step.t_land, lift)  # first sample from touch-down on
+            both[begin:lift, j, :4] = (rest.x, rest.y, 0.0, rest.yaw)
+            _add_swings(swings, step, step.plan, ordered, lift, land, j)
+            rest, begin = step.target, land
+        both[begin:, j, :4] = (rest.x, rest.y, 0.0, rest.yaw)
+    if swings:
+        evaluated = _evaluate(swings, ordered, times, step_height)
+        at = 0
+        for swing in swings:
+            n = swing.stop - swing.start
+            both[swing.start : swing.stop, swing.side] = evaluated[at : at + n]
+            at += n
+    result = np.empty_like(both)
+    result[order] = both
+    return FeetReference(pose=result[:, :, :4], velocity=result[:, :, 4:])
+
+
+#: The feet in the order of the sides of :class:`FeetReference`.
+SIDES = (Side.LEFT, Side.RIGHT)
+
+
+@dataclass(frozen=True)
+class _Swing:
+    """Samples ``start:stop`` (in time order) of foot ``side`` in the swing of ``step``, on
+    ``cubic`` of its plan."""
+
+    step: Step
+    cubic: Cubic
+    start: int
+    stop: int
+    side: int
+
+
+def _add_swings(
+    swings: list[_Swing], step: Step, plan: SwingPlan, ordered: list[float], start: int, stop: int, side: int
+) -> None:
+    """The swing samples ``start:stop`` of ``step`` split by the cubic of ``plan`` they lie on
+    (:meth:`SwingPlan.evaluate`: before a replan, the plan it replaced)."""
+    if start >= stop:
+        return
+    if plan.before is not None:
+        replanned = bisect.bisect_left(ordered, plan.cubic.t0, start, stop)  # first sample on the replan
+        _add_swings(swings, step, plan.before, ordered, start, replanned, side)
+        start = replanned
+    if start < stop:
+        swings.append(_Swing(step, plan.cubic, start, stop, side))
+
+
+def _evaluate(swings: list[_Swing], ordered: list[float], times: Array, height: float) -> Array:
+    """Sole pose and velocity (x, y, z, yaw; then their rates) at the samples of ``swings``, in
+    their order, shape (samples, 8):
+    :func:`~shortcycle.swing.cubic.evaluate_cubic` and
+    :func:`~shortcycle.swing.trajectory.swing_height` of all of them at once, with the same
+    arithmetic sample by sample (what depends on the swing alone is computed once a swing:
+    its half duration, the rise or fall and its sign, ``2 c2``)."""
+    rows: list[list[float]] = []
+    counts: list[int] = []
+    for swing in swings:
+        cubic, step = swing.cubic, swing.step
+        half = 0.5 * (step.t_land - step.t_lift)
+        top = bisect.bisect_left(
+            ordered, step.t_lift + half, swing.start, swing.stop
+        )  # first sample going down
+        c0, c1, c2, c3 = cubic.c.tolist()
+        common = [
+            cubic.t0,
+            cubic.t1,
+            max(cubic.t1 - cubic.t0, 0.0),
+            half,
+            *c0,
+            *c1,
+            *(2.0 * c for c in c2),
+            *c2,
+            *c3,
+        ]
+        for begin, end, rising in ((swing.start, top, True), (top, swing.stop, False)):
+            if begin < end:
+                # height from the nearer end: t - t_lift going up, t_land - t = -(t - t_land) coming down
+                sign = 1.0 if rising else -1.0
+                rows.append([*common, step.t_lift if rising else step.t_land, sign, sign * height * 6.0])
+                counts.append(end - begin)
+    # one row per sample: t0, t1, span, half, c0, c1, 2 c2, c2, c3 (x, y, yaw each), end, sign, ±6 h
+    table = np.repeat(np.array(rows).T, counts, axis=1)
+    t = np.concatenate([times[s.start : s.stop] for s in swings])
+    t0, t1, span, half = table[:4]
+    c0, c1, c2_twice, c2, c3 = table[4:7], table[7:10], table[10:13], table[13:16], table[16:19]
+    end, sign, slope = table[19:22]
+    tau = (t - t0).clip(0.0, span)
+    position = c0 + tau * (c1 + tau * (c2 + tau * c3))
+    rate = np.where((t >= t0) & (t <= t1), c1 + tau * (c2_twice + 3.0 * tau * c3), 0.0)
+    s = np.minimum((t - end) * sign / half, 1.0)  # > 0 inside the swing: np.clip(s, 0, 1)
+    out = np.empty((t.shape[0], 8))  # x, y, z, yaw, then their rates
+    out[:, 0:2], out[:, 3] = position[0:2].T, position[2]
+    out[:, 2] = height * s * s * (3.0 - 2.0 * s)
+    out[:, 4:6], out[:, 7] = rate[0:2].T, rate[2]
+    out[:, 6] = slope * s * (1.0 - s) / half
+    return out
+
+
+def _in_sequence(steps: list[Step]) -> bool:
+    """Whether each step lands after it lifts, and lifts the foot after the one before landed it."""
+    return all(s.t_lift < s.t_land for s in steps) and all(
+        a.t_land <= b.t_lift for a, b in itertools.pairwise(steps)
+    )
+
+
+def _feet_item_by_item(
+    items: tuple[Item, ...], feet: dict[Side, Pose2D], t: Array, step_height: float
+) -> FeetReference:
+    """:func:`feet_reference` of any timeline, one item after the other (the later
+    overwriting the earlier)."""
+    m = t.shape[0]
     pose = np.zeros((m, 2, 4))
     velocity = np.zeros((m, 2, 4))
     for side in Side:
         p = feet[side]
         pose[:, _side_index(side), :] = (p.x, p.y, 0.0, p.yaw)
-    t_last = float(t.max()) if t.shape[0] else -np.inf
     for item in items:
-        if not isinstance(item, Step) or item.t_lift >= t_last:
-            continue  # a step that lifts off after the last sample changes no sample
+        if not isinstance(item, Step):
+            continue
         j = _side_index(item.swing_side)
         after = t >= item.t_land
         pose[after, j, :] = (item.target.x, item.target.y, 0.0, item.target.yaw)

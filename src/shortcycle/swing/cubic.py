@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,13 +47,31 @@ def hermite_cubic(t0: float, t1: float, p0: Array, v0: Array, p1: Array, v1: Arr
     v0 = np.atleast_1d(np.asarray(v0, dtype=float))
     p1 = np.atleast_1d(np.asarray(p1, dtype=float))
     v1 = np.zeros_like(p1) if v1 is None else np.atleast_1d(np.asarray(v1, dtype=float))
+    p0, v0, p1, v1 = np.broadcast_arrays(p0, v0, p1, v1)
+    return hermite_floats(t0, t1, p0.tolist(), v0.tolist(), p1.tolist(), v1.tolist())
+
+
+def hermite_floats(
+    t0: float, t1: float, p0: Sequence[float], v0: Sequence[float], p1: Sequence[float], v1: Sequence[float]
+) -> Cubic:
+    """:func:`hermite_cubic` of components given as plain floats, one value each (every step
+    designed ahead builds one for its three components, where numpy's per-call overhead
+    would cost several times the arithmetic).
+
+    With ``D = t1 - t0`` and ``δ = p1 - p0``: ``c2 = (3 δ - (2 v0 + v1) D) / D²`` and
+    ``c3 = (-2 δ + (v0 + v1) D) / D³``; for ``D <= 0`` the cubic holds ``p1``.
+    """
     D = t1 - t0
     if D <= 0.0:
-        return Cubic(t0, t0, np.stack([p1, np.zeros_like(p1), np.zeros_like(p1), np.zeros_like(p1)]))
-    delta = p1 - p0
-    c2 = (3.0 * delta - (2.0 * v0 + v1) * D) / D**2
-    c3 = (-2.0 * delta + (v0 + v1) * D) / D**3
-    return Cubic(t0, t1, np.stack([p0, v0, c2, c3]))
+        zeros = [0.0] * len(p1)
+        return Cubic(t0, t0, np.array([list(p1), zeros, zeros, zeros], dtype=float))
+    D2, D3 = D**2, D**3
+    c2, c3 = [], []
+    for a, va, b, vb in zip(p0, v0, p1, v1, strict=True):
+        delta = b - a
+        c2.append((3.0 * delta - (2.0 * va + vb) * D) / D2)
+        c3.append((-2.0 * delta + (va + vb) * D) / D3)
+    return Cubic(t0, t1, np.array([list(p0), list(v0), c2, c3], dtype=float))
 
 
 def evaluate_cubic(cubic: Cubic, t: Array, order: int) -> Array:
@@ -61,17 +80,37 @@ def evaluate_cubic(cubic: Cubic, t: Array, order: int) -> Array:
     Before t0 the cubic holds its start; after t1 its end (position held,
     velocity and acceleration zero).
     """
-    D = cubic.t1 - cubic.t0
-    tau = np.clip(np.asarray(t, dtype=float) - cubic.t0, 0.0, max(D, 0.0))[:, None]
+    t = np.asarray(t, dtype=float)
+    span = max(cubic.t1 - cubic.t0, 0.0)
     c0, c1, c2, c3 = cubic.c
-    inside = ((np.asarray(t) >= cubic.t0) & (np.asarray(t) <= cubic.t1))[:, None]
+    if order == 0 and t.shape[0] and float(t.min()) - cubic.t0 >= span:
+        # all at or past the end (a posture long reached): the held end, computed once
+        held = np.empty((t.shape[0], *np.shape(c0)))
+        held[:] = c0 + span * (c1 + span * (c2 + span * c3))
+        return held if held.ndim == 2 else held[:, None]
+    tau = np.clip(t - cubic.t0, 0.0, span)[:, None]
     if order == 0:
         return c0 + tau * (c1 + tau * (c2 + tau * c3))
+    inside = ((t >= cubic.t0) & (t <= cubic.t1))[:, None]
     if order == 1:
         return np.where(inside, c1 + tau * (2.0 * c2 + 3.0 * tau * c3), 0.0)
     if order == 2:
         return np.where(inside, 2.0 * c2 + 6.0 * tau * c3, 0.0)
     raise InputError("order", f"must be 0, 1 or 2, got {order}")
+
+
+def cubic_state(cubic: Cubic, t: float) -> tuple[list[float], list[float]]:
+    """Position and velocity of ``cubic`` at one time ``t`` [s], as plain floats:
+    :func:`evaluate_cubic` of orders 0 and 1 at one sample, the same arithmetic (a replan
+    starts from this state every cycle)."""
+    tau = min(max(t - cubic.t0, 0.0), max(cubic.t1 - cubic.t0, 0.0))  # as np.clip
+    inside = cubic.t0 <= t <= cubic.t1
+    c0, c1, c2, c3 = cubic.c.tolist()
+    position = [a + tau * (b + tau * (c + tau * d)) for a, b, c, d in zip(c0, c1, c2, c3, strict=True)]
+    if not inside:
+        return position, [0.0] * len(c1)
+    velocity = [b + tau * (2.0 * c + 3.0 * tau * d) for b, c, d in zip(c1, c2, c3, strict=True)]
+    return position, velocity
 
 
 def cubic_peaks(cubic: Cubic) -> tuple[Array, Array]:
