@@ -209,6 +209,8 @@ def _adjustment(setup: GeneratorSetup, attempt: Attempt, inputs: CycleInputs) ->
     deviation = inputs.com_deviation
     if deviation is not None and np.all(np.isfinite(deviation)):
         errors = errors + setup.main.state_response(zh, deviation, errors.shape[0])
+    if not float(np.max(np.einsum("ij,ij->i", errors, errors))) > p.landing.zmp_tolerance**2:
+        return None  # within ptor everywhere (NaN too: the cycle is refused as not finite)
     gains = setup.main.gains(zh)
     _, B, C = cart_table_matrices(p.preview.dt, gains.zh, p.preview.gravity)
     t0 = float(attempt.segment.t[0])
