@@ -56,13 +56,13 @@ class MujocoBackend:
         self._qpos, self._qvel, self._act = joint_addresses(self.model, self.joint_names)
         gains = np.array([servo_gains(n) for n in self.joint_names])
         self._lead = gains[:, 1] / gains[:, 0]
-        self._gyro = self.model.sensor("gyro").adr[0]
-        self._accel = self.model.sensor("accel").adr[0]
+        self._gyro = int(self.model.sensor("gyro").adr[0])
+        self._accel = int(self.model.sensor("accel").adr[0])
         self._base = self.model.body(description.base_frame).id
         self._push = self.model.site(PUSH_SITE).id
         self._sole_bodies = {self.model.geom(f"{SOLE_SITE[s]}_geom").bodyid[0] for s in Side}
         # index arrays for one vectorised read per step, sides in Side order (left, right)
-        self._sole_sites = np.array([self.model.site(SOLE_SITE[s]).id for s in Side])
+        self._sole_sites = np.array([self.model.site(SOLE_SITE[s]).id for s in Side], dtype=np.intp)
         self._wrench_rows = np.array(
             [
                 [
@@ -71,8 +71,39 @@ class MujocoBackend:
                     for i in range(3)
                 ]
                 for s in Side
-            ]
+            ],
+            dtype=np.intp,
         )
+        # one gather each from qpos (base pose, then the joints), sensordata (both sole
+        # wrenches, gyro, accelerometer), site_xmat and site_xpos (the soles) per observation
+        self._pose_rows = np.concatenate([np.arange(7), self._qpos])
+        self._sensor_rows = np.concatenate(
+            [self._wrench_rows.ravel(), self._gyro + np.arange(3), self._accel + np.arange(3)]
+        )
+        self._sole_xmat_rows = (9 * self._sole_sites[:, None] + np.arange(9)).ravel()
+        self._sole_xpos_rows = (3 * self._sole_sites[:, None] + np.arange(3)).ravel()
+        # what non_sole_floor_contact watches: not the world, a sole, a body hung from the
+        # world (the free-flying pelvis) or an ankle
+        self._watched_bodies = np.array(
+            [
+                body
+                for body in range(1, self.model.nbody)
+                if body not in self._sole_bodies
+                and self.model.body_parentid[body] != 0
+                and "ANKLE" not in self.model.body(body).name
+            ],
+            dtype=int,
+        )
+        self._bind_views()
+
+    def _bind_views(self) -> None:
+        """Keep the arrays of :attr:`data` read and written every step: MuJoCo's fields are
+        views into buffers that live as long as the data, each attribute access makes a new one."""
+        d = self.data
+        self._ctrl, self._qfrc_applied, self._xfrc_applied = d.ctrl, d.qfrc_applied, d.xfrc_applied
+        self._qpos_all, self._qvel_all, self._sensordata = d.qpos, d.qvel, d.sensordata
+        self._site_xpos, self._xipos = d.site_xpos, d.xipos
+        self._site_xpos_flat, self._site_xmat_flat = d.site_xpos.reshape(-1), d.site_xmat.reshape(-1)
 
     def bare_step_us(self, steps: int = 500, repetitions: int = 3) -> float:
         """Wall time of one bare ``mj_step`` of this scene from its current state [us], best of
@@ -101,17 +132,20 @@ class MujocoBackend:
 
     def step(self, command: JointCommand, push_force: Array | None = None) -> Observation:
         """One period with the joint targets, and an optional push on the torso [N], world frame."""
-        if not math.isfinite(float(command.positions.sum() + command.velocities.sum())):
+        positions, velocities = command.positions, command.velocities
+        if not math.isfinite(float(positions.sum() + velocities.sum())):
             raise InputError("command", "non-finite joint positions or velocities refused")
-        self.data.ctrl[self._act] = command.positions + self._lead * command.velocities
-        self.data.qfrc_applied[:] = 0.0
+        self._ctrl[self._act] = positions + self._lead * velocities
+        qfrc = self._qfrc_applied
+        qfrc[:] = 0.0
         if command.torques is not None:
-            self.data.qfrc_applied[self._qvel] = command.torques
-        self.data.xfrc_applied[self._base] = 0.0
+            qfrc[self._qvel] = command.torques
+        xfrc = self._xfrc_applied
+        xfrc[self._base] = 0.0
         if push_force is not None and (push_force[0] or push_force[1] or push_force[2]):
-            lever = self.data.site_xpos[self._push] - self.data.xipos[self._base]
-            self.data.xfrc_applied[self._base, :3] = push_force
-            self.data.xfrc_applied[self._base, 3:] = np.cross(lever, push_force)
+            lever = self._site_xpos[self._push] - self._xipos[self._base]
+            xfrc[self._base, :3] = push_force
+            xfrc[self._base, 3:] = np.cross(lever, push_force)
         mujoco.mj_step(self.model, self.data)
         return self.observe()
 
@@ -121,37 +155,30 @@ class MujocoBackend:
 
     def observe(self) -> Observation:
         """Measurements of the current state (sensors from the last computation)."""
-        d = self.data
-        R = d.site_xmat[self._sole_sites].reshape(2, 3, 3)
-        local = d.sensordata[self._wrench_rows].reshape(2, 2, 3)  # (side, force/torque, xyz)
+        pose = self._qpos_all[self._pose_rows]  # base position, quaternion, joints
+        sensors = self._sensordata[self._sensor_rows]  # sole wrenches, gyro, accelerometer
+        R = self._site_xmat_flat[self._sole_xmat_rows].reshape(2, 3, 3)
+        local = sensors[:12].reshape(2, 2, 3)  # (side, force/torque, xyz)
         # the sensor reports what the ankle exerts on the sole, in the site frame:
         # minus the ground reaction, turned into the world frame
         world = -np.einsum("sij,skj->ski", R, local)
         return Observation(
-            t=float(d.time),
-            base_position=d.qpos[:3].copy(),
-            base_quaternion=d.qpos[3:7].copy(),
-            joint_positions=d.qpos[self._qpos].copy(),
-            joint_velocities=d.qvel[self._qvel].copy(),
+            t=float(self.data.time),
+            base_position=pose[:3],
+            base_quaternion=pose[3:7],
+            joint_positions=pose[7:],
+            joint_velocities=self._qvel_all[self._qvel],
             sole_force=world[:, 0],
             sole_torque=world[:, 1],
-            sole_position=d.site_xpos[self._sole_sites],
-            gyro=d.sensordata[self._gyro : self._gyro + 3].copy(),
-            accelerometer=d.sensordata[self._accel : self._accel + 3].copy(),
+            sole_position=self._site_xpos_flat[self._sole_xpos_rows].reshape(2, 3),
+            gyro=sensors[12:15],
+            accelerometer=sensors[15:18],
         )
 
     def non_sole_floor_contact(self) -> bool:
         """True if a body other than a sole is within 2 cm of the floor (the bodies have
         no collision geometry but the soles, so closeness stands for touching)."""
-        z = self.data.xpos[:, 2]
-        for body in range(1, self.model.nbody):
-            if body in self._sole_bodies or self.model.body_parentid[body] == 0:
-                continue
-            if z[body] < 0.02 and body not in self._sole_bodies:
-                name = self.model.body(body).name
-                if "ANKLE" not in name:
-                    return True
-        return False
+        return bool((self.data.xpos[self._watched_bodies, 2] < 0.02).any())
 
     def close(self) -> None:
         """Nothing to release for the simulator."""

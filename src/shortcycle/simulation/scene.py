@@ -179,8 +179,9 @@ def _body_of_joint(spec: mujoco.MjSpec, joint_name: str) -> mujoco.MjsBody:
 def joint_addresses(
     model: mujoco.MjModel, names: tuple[str, ...]
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """qpos, qvel and actuator indices of the named joints."""
-    qpos = np.array([model.joint(n).qposadr[0] for n in names])
-    qvel = np.array([model.joint(n).dofadr[0] for n in names])
-    act = np.array([model.actuator(n).id for n in names])
+    """qpos, qvel and actuator indices of the named joints (numpy's index type, the quickest
+    to index with)."""
+    qpos = np.array([model.joint(n).qposadr[0] for n in names], dtype=np.intp)
+    qvel = np.array([model.joint(n).dofadr[0] for n in names], dtype=np.intp)
+    act = np.array([model.actuator(n).id for n in names], dtype=np.intp)
     return qpos, qvel, act
