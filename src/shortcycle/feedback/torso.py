@@ -33,10 +33,12 @@ class TorsoFeedback:
 
     def update(self, zmp_measured: Array, zmp_reference: Array) -> Array:
         """One control period; a NaN measurement (no foot loaded) leaves ΔXh as it is."""
-        if math.isfinite(float(zmp_measured[0] + zmp_measured[1] + zmp_reference[0] + zmp_reference[1])):
+        (mx, my), (rx, ry) = np.asarray(zmp_measured).tolist(), np.asarray(zmp_reference).tolist()
+        if math.isfinite(mx + my + rx + ry):
             k1, limit = self.k1, self.limit
-            x = self.correction[0] + k1 * float(zmp_measured[0] - zmp_reference[0])
-            y = self.correction[1] + k1 * float(zmp_measured[1] - zmp_reference[1])
+            cx, cy = self.correction.tolist()
+            x = cx + k1 * (mx - rx)
+            y = cy + k1 * (my - ry)
             self.correction = np.array([min(max(x, -limit), limit), min(max(y, -limit), limit)])
         return self.correction
 

@@ -23,8 +23,9 @@ def measured_zmp(sole_force: Array, sole_torque: Array, sole_position: Array) ->
         (x, y), NaN when neither foot is loaded.
     """
     fz = nx = ny = 0.0
-    for j in range(2):
-        f, tau, p = sole_force[j], sole_torque[j], sole_position[j]
+    # a dozen scalars: Python floats are quicker than numpy's
+    forces, torques, positions = (np.asarray(x).tolist() for x in (sole_force, sole_torque, sole_position))
+    for f, tau, p in zip(forces, torques, positions, strict=True):
         if f[2] > LOADED:
             fz += f[2]
             nx += tau[0] + p[1] * f[2] - p[2] * f[1]  # (n + p x f)_x
