@@ -130,18 +130,21 @@ class WalkingController:
         previous_q = q0.copy()
         backend.reset(q0[:3], np.array([q0[6], q0[3], q0[4], q0[5]]), q0[7:])
         pattern = Pattern(gen.robot.joint_names)
-        log = SimLog()
         guard = GenerationGuard(gen, self.deadline, list(scenario.commands))
-        cycle, dt = gen.params.gait.cycle, gen.params.preview.dt
-        steps_per_sample = round(dt / backend.dt)
+        cycle, dt, period = gen.params.gait.cycle, gen.params.preview.dt, backend.dt
+        steps_per_sample = round(dt / period)
+        periods = round(cycle / period)  # control periods per cycle
+        cycles = round(scenario.duration / cycle)
+        log = SimLog(capacity=cycles * periods)
         current = guard.next_segment()
         absorbed = np.zeros(2)
         start_of_cycle = np.zeros(2)
+        no_push = np.zeros(3)
         wall = time.perf_counter()
         fell, fall_time, stop_reason = False, None, None
         last: JointCommand | None = None
         obs: Observation | None = None
-        for _ in range(round(scenario.duration / cycle)):
+        for _ in range(cycles):
             pattern.append(current)
             # ts: the current pattern takes over; the next one, connecting at tu, starts
             # from the predicted correction (eq. 15)
@@ -165,21 +168,21 @@ class WalkingController:
                 prediction.offset,
                 previous_q,
                 dt,
+                steps_per_sample,
+                periods,
                 self.torque_feedforward,
             )
             previous_q = playback.last_configuration.copy()
-            for i in range(round(cycle / backend.dt)):
-                s_k = i / steps_per_sample
-                k = int(s_k)
-                w = s_k - k
-                command = playback.command(k, w, self.feedback.correction, last, backend.dt) or last
+            for i in range(periods):
+                command = playback.command(i, self.feedback.correction, last, period) or last
                 assert command is not None
                 last = command
-                t_now = log.t[-1] + backend.dt if log.t else backend.dt
-                force = push(t_now) if push is not None else np.zeros(3)
+                force = no_push
+                if push is not None:  # at the end of this period
+                    force = push(obs.t + period if obs is not None else period)
                 obs = backend.step(command, force)
                 zmp = measured_zmp(obs.sole_force, obs.sole_torque, obs.sole_position)
-                reference = playback.zmp_reference(k, w)
+                reference = playback.zmp_reference(i)
                 correction = self.feedback.update(zmp, reference)
                 log.add(obs, zmp, correction, force, reference)
                 if obs.base_position[2] < FALL_HEIGHT or (i == 0 and _other_contact(backend)):
@@ -188,7 +191,7 @@ class WalkingController:
             if fell:
                 break
             if progress is not None:
-                progress(log.t[-1])
+                progress(obs.t if obs is not None else 0.0)
             current, absorbed = nxt, prediction.offset
         return WalkResult(
             pattern,
@@ -199,7 +202,7 @@ class WalkingController:
             guard.failures,
             stop_reason,
             time.perf_counter() - wall,
-            log.t[-1] if log.t else 0.0,
+            float(log.t[-1]) if len(log) else 0.0,
             guard.generation_ms,
         )
 

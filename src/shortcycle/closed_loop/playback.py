@@ -1,11 +1,17 @@
 """Playback of one cycle's pattern at the control period: the 10 ms samples interpolated
 to 1 ms, the legs solved again for the torso correction of eq. (13), and the
-inverse-dynamics torque feed-forward."""
+inverse-dynamics torque feed-forward.
+
+Everything that does not depend on the sensors is prepared once per cycle
+(:func:`prepare_playback`): the joint angles, their slopes, the feed-forward torques and the
+ZMP reference at every control period. What is left for each period is the torso
+correction of that period (:meth:`Playback.command`).
+"""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,16 +31,19 @@ IK_SLOPE_STEP = 1e-3
 
 @dataclass(frozen=True)
 class Playback:
-    """One cycle's samples, ready to be played at the control period.
+    """One cycle's pattern, ready to be played at the control period.
 
-    The three samples are those of the current segment (0, 1) and the first of the next
-    (2), in the current pattern's frame.
+    Period ``i`` of the cycle lies ``w`` of the way from sample ``k`` to ``k + 1`` of three
+    samples: those of the current segment (0, 1) and the first of the next (2), in the
+    current pattern's frame (:func:`period_weights`); the arrays below hold the samples
+    interpolated linearly to every period. They are read-only.
 
     Attributes:
-        joints: Joint angles at the samples [rad], shape (3, n).
-        slopes: Their change per metre of torso correction in x and y [rad/m], shape (3, n, 2).
-        zmp: The generated ZMP at the samples, Fig. 3 (i), the feedback's reference [m], (3, 2).
-        torques: Feed-forward joint torques at the samples [N m], shape (3, n), or None.
+        joints: Joint angles at the periods [rad], shape (periods, n).
+        slopes: Their change per metre of torso correction in x and y [rad/m],
+            shape (periods, n, 2).
+        zmp: The generated ZMP, Fig. 3 (i), the feedback's reference [m], shape (periods, 2).
+        torques: Feed-forward joint torques [N m], shape (periods, n), or None.
         last_configuration: The configuration of the last sample played this cycle
             (pinocchio order), the one before the next cycle's first.
     """
@@ -45,24 +54,40 @@ class Playback:
     torques: Array | None
     last_configuration: Array
 
-    def zmp_reference(self, k: int, w: float) -> Array:
-        """The feedback's ZMP reference at ``w`` of the way from sample ``k`` to ``k + 1`` [m]."""
-        return np.asarray((1.0 - w) * self.zmp[k] + w * self.zmp[k + 1])
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
 
-    def command(
-        self, k: int, w: float, correction: Array, last: JointCommand | None, dt: float
-    ) -> JointCommand | None:
-        """Joint targets at ``w`` of the way from sample ``k`` to ``k + 1``, with the torso moved
-        by ``correction`` [m] (the legs follow linearly), velocities by difference with
-        ``last`` over ``dt`` [s]; None if not finite (the caller keeps the last command)."""
-        nominal = (1.0 - w) * self.joints[k] + w * self.joints[k + 1]
-        slope = (1.0 - w) * self.slopes[k] + w * self.slopes[k + 1]
-        positions = nominal + slope @ correction
+    def zmp_reference(self, i: int) -> Array:
+        """The feedback's ZMP reference at period ``i`` of the cycle [m], shape (2,)."""
+        return self.zmp[i]
+
+    def command(self, i: int, correction: Array, last: JointCommand | None, dt: float) -> JointCommand | None:
+        """Joint targets at period ``i`` of the cycle, with the torso moved by ``correction``
+        [m] (the legs follow linearly), velocities by difference with ``last`` over ``dt`` [s];
+        None if not finite (the caller keeps the last command)."""
+        positions = self.joints[i] + self.slopes[i] @ correction
         velocities = np.zeros_like(positions) if last is None else (positions - last.positions) / dt
         if not math.isfinite(float(positions.sum() + velocities.sum())):
             return None
-        torques = None if self.torques is None else (1.0 - w) * self.torques[k] + w * self.torques[k + 1]
-        return JointCommand(positions, velocities, torques)
+        return JointCommand(positions, velocities, None if self.torques is None else self.torques[i])
+
+
+def period_weights(periods: int, steps_per_sample: int) -> tuple[NDArray[np.intp], Array]:
+    """Where each control period of a cycle lies between the samples: period ``i`` is ``w[i]``
+    of the way from sample ``k[i]`` to ``k[i] + 1``, with ``steps_per_sample`` periods per
+    sampling period T. Shapes (periods,)."""
+    position = [i / steps_per_sample for i in range(periods)]
+    k = [int(s) for s in position]
+    return np.array(k, dtype=np.intp), np.array([s - j for s, j in zip(position, k, strict=True)])
+
+
+def _at_periods(samples: Array, k: NDArray[np.intp], w: Array) -> Array:
+    """``(1 - w) x[k] + w x[k + 1]`` per period, for samples ``x`` along the first axis."""
+    w = w.reshape((-1,) + (1,) * (samples.ndim - 1))
+    return np.asarray((1.0 - w) * samples[k] + w * samples[k + 1])
 
 
 def prepare_playback(
@@ -73,6 +98,8 @@ def prepare_playback(
     absorbed: Array,
     previous_q: Array,
     dt: float,
+    steps_per_sample: int,
+    periods: int,
     torque_feedforward: bool = True,
 ) -> Playback:
     """The playback of ``current``, joined to the first sample of ``nxt``.
@@ -85,66 +112,87 @@ def prepare_playback(
             torso is moved back and its legs solved again to bring it into this frame.
         previous_q: The configuration played before ``current``'s first sample.
         dt: Sampling period T of the pattern [s].
+        steps_per_sample: Control periods per sampling period.
+        periods: Control periods of the cycle (at most two sampling periods).
         torque_feedforward: Compute the feed-forward torques.
     """
     assert current.base_pose is not None and nxt.base_pose is not None
     assert current.joints is not None and current.zmp_gen is not None and nxt.zmp_gen is not None
     base_next = nxt.base_pose[:2, :3].copy()
     base_next[:, :2] -= absorbed
-    q_next = body.configurations(base_next, nxt.torso_rpy[:2], nxt.feet[:2], nxt.upper_joints[:2]).q
-    q_current = np.column_stack(
-        [current.base_pose[:, :3], current.base_pose[:, 4:7], current.base_pose[:, 3:4], current.joints]
-    )
-    q = np.vstack([q_current, q_next])  # pinocchio configurations, 4 rows
     base = np.vstack([current.base_pose[:, :3], base_next[:1]])
     rpy = np.vstack([current.torso_rpy, nxt.torso_rpy[:1]])
     feet = np.concatenate([current.feet, nxt.feet[:1]])
     upper = np.vstack([current.upper_joints, nxt.upper_joints[:1]])
     zmp_ref = np.vstack([current.zmp_ref, nxt.zmp_ref[:1]])
-    joints, slopes = _joint_samples(body, base, rpy, feet, upper)
+    following = (base_next[1:2], nxt.torso_rpy[1:2], nxt.feet[1:2], nxt.upper_joints[1:2])
+    q_samples, slopes, q_following = _solve_samples(body, base, rpy, feet, upper, following)
+    q_current = np.column_stack(
+        [current.base_pose[:, :3], current.base_pose[:, 4:7], current.base_pose[:, 3:4], current.joints]
+    )
+    k, w = period_weights(periods, steps_per_sample)
     torques = None
     if torque_feedforward:
-        qs = np.vstack([previous_q[None, :], q])  # 5 rows: one before, four
+        # pinocchio configurations: the one before, the segment's two, the next segment's two
+        qs = np.vstack([previous_q[None, :], q_current, q_samples[2:3], q_following])
         v, a = body.finite_differences(qs, dt)
-        torques = np.array(
+        sample_torques = np.array(
             [
                 contact_torques(model, qs[i + 1], v[i], a[i], contact_weights(feet[i], zmp_ref[i]))
                 for i in range(3)
             ]
         )
+        torques = _at_periods(sample_torques, k, w)
     zmp = np.vstack([current.zmp_gen, nxt.zmp_gen[:1]])
-    return Playback(joints, slopes, zmp, torques, q[1].copy())
+    return Playback(
+        _at_periods(q_samples[:, 7:], k, w),
+        _at_periods(slopes, k, w),
+        _at_periods(zmp, k, w),
+        torques,
+        q_current[1].copy(),
+    )
 
 
-def _joint_samples(
-    body: WholeBody, base: Array, rpy: Array, feet: Array, upper: Array
-) -> tuple[Array, Array]:
-    """Joint angles at the three samples and their change per metre of torso correction in x
-    and y (the leg IK at the torso moved by 1 mm), shape (3, n) and (3, n, 2).
+def _solve_samples(
+    body: WholeBody,
+    base: Array,
+    rpy: Array,
+    feet: Array,
+    upper: Array,
+    following: tuple[Array, Array, Array, Array],
+) -> tuple[Array, Array, Array]:
+    """The cycle's leg IK in one batch: the configurations at the three samples, the change of
+    their joint angles per metre of torso correction in x and y (the leg IK at the torso moved
+    by 1 mm), and the configuration of the sample after them (for the feed-forward's finite
+    differences), given as one-row (base, rpy, feet, upper). Shapes (3, nq), (3, n, 2), (1, nq).
 
     Between samples, and for the small corrections of eq. (13), the legs follow by linear
     interpolation of these: one IK batch per cycle instead of one per control period.
     """
     e = IK_SLOPE_STEP
-    bases = np.vstack([base] * 3)
+    bases = np.vstack([base] * 3 + [following[0]])
     bases[3:6, 0] += e
     bases[6:9, 1] += e
     q = body.configurations(
-        bases, np.concatenate([rpy] * 3), np.concatenate([feet] * 3), np.concatenate([upper] * 3)
+        bases,
+        np.concatenate([rpy] * 3 + [following[1]]),
+        np.concatenate([feet] * 3 + [following[2]]),
+        np.concatenate([upper] * 3 + [following[3]]),
     ).q
     nominal = q[0:3, 7:]
     slopes = np.stack([(q[3:6, 7:] - nominal) / e, (q[6:9, 7:] - nominal) / e], axis=2)
-    return nominal, slopes
+    return q[0:3], slopes, q[9:10]
 
 
 def contact_weights(feet: Array, zmp: Array) -> dict[Side, float]:
     """Share of the floor wrench per foot at a sample (soles (2, 4), reference ZMP (2,) [m]):
     a foot in the air carries none; in double support the shares follow where the reference
     ZMP lies between the soles."""
-    down = feet[:, 2] <= 1e-6
-    if down.all():
+    left_down, right_down = bool(feet[0, 2] <= 1e-6), bool(feet[1, 2] <= 1e-6)
+    if left_down and right_down:
         left, right = feet[0, :2], feet[1, :2]
         axis = left - right
-        s = float(np.clip(np.dot(zmp - right, axis) / max(float(np.dot(axis, axis)), 1e-9), 0.05, 0.95))
+        s = float(np.dot(zmp - right, axis) / max(float(np.dot(axis, axis)), 1e-9))
+        s = min(max(s, 0.05), 0.95)
         return {Side.LEFT: s, Side.RIGHT: 1.0 - s}
-    return {Side.LEFT: 1.0 if down[0] else 0.0, Side.RIGHT: 1.0 if down[1] else 0.0}
+    return {Side.LEFT: 1.0 if left_down else 0.0, Side.RIGHT: 1.0 if right_down else 0.0}
