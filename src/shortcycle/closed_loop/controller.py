@@ -177,10 +177,12 @@ class WalkingController:
                 command = playback.command(i, self.feedback.correction, last, period) or last
                 assert command is not None
                 last = command
-                force = no_push
-                if push is not None:  # at the end of this period
+                if push is None:
+                    force = no_push
+                    obs = backend.step(command)
+                else:  # at the end of this period
                     force = push(obs.t + period if obs is not None else period)
-                obs = backend.step(command, force)
+                    obs = backend.step(command, force)
                 zmp = measured_zmp(obs.sole_force, obs.sole_torque, obs.sole_position)
                 reference = playback.zmp_reference(i)
                 correction = self.feedback.update(zmp, reference)

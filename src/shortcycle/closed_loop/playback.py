@@ -10,6 +10,7 @@ correction of that period (:meth:`Playback.command`).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, fields
 
@@ -27,6 +28,9 @@ Array = NDArray[np.float64]
 
 #: Torso displacement used to linearise the leg IK in the correction [m].
 IK_SLOPE_STEP = 1e-3
+
+#: ``ndarray.sum`` without its Python wrapper (the same summation).
+_sum = np.add.reduce
 
 
 @dataclass(frozen=True)
@@ -70,24 +74,22 @@ class Playback:
         None if not finite (the caller keeps the last command)."""
         positions = self.joints[i] + self.slopes[i] @ correction
         velocities = np.zeros_like(positions) if last is None else (positions - last.positions) / dt
-        if not math.isfinite(float(positions.sum() + velocities.sum())):
+        if not math.isfinite(float(_sum(positions)) + float(_sum(velocities))):
             return None
         return JointCommand(positions, velocities, None if self.torques is None else self.torques[i])
 
 
+@functools.cache
 def period_weights(periods: int, steps_per_sample: int) -> tuple[NDArray[np.intp], Array]:
     """Where each control period of a cycle lies between the samples: period ``i`` is ``w[i]``
     of the way from sample ``k[i]`` to ``k[i] + 1``, with ``steps_per_sample`` periods per
-    sampling period T. Shapes (periods,)."""
+    sampling period T. Shapes (periods,), read-only."""
     position = [i / steps_per_sample for i in range(periods)]
-    k = [int(s) for s in position]
-    return np.array(k, dtype=np.intp), np.array([s - j for s, j in zip(position, k, strict=True)])
-
-
-def _at_periods(samples: Array, k: NDArray[np.intp], w: Array) -> Array:
-    """``(1 - w) x[k] + w x[k + 1]`` per period, for samples ``x`` along the first axis."""
-    w = w.reshape((-1,) + (1,) * (samples.ndim - 1))
-    return np.asarray((1.0 - w) * samples[k] + w * samples[k + 1])
+    k = np.array([int(s) for s in position], dtype=np.intp)
+    w = np.array([s - j for s, j in zip(position, k.tolist(), strict=True)])
+    k.setflags(write=False)
+    w.setflags(write=False)
+    return k, w
 
 
 def prepare_playback(
@@ -130,26 +132,31 @@ def prepare_playback(
     q_current = np.column_stack(
         [current.base_pose[:, :3], current.base_pose[:, 4:7], current.base_pose[:, 3:4], current.joints]
     )
-    k, w = period_weights(periods, steps_per_sample)
-    torques = None
+    n = current.joints.shape[1]
+    zmp = np.vstack([current.zmp_gen, nxt.zmp_gen[:1]])
+    columns = [q_samples[:, 7:], slopes.reshape(3, 2 * n), zmp]
     if torque_feedforward:
         # pinocchio configurations: the one before, the segment's two, the next segment's two
         qs = np.vstack([previous_q[None, :], q_current, q_samples[2:3], q_following])
         v, a = body.finite_differences(qs, dt)
-        sample_torques = np.array(
-            [
-                contact_torques(model, qs[i + 1], v[i], a[i], contact_weights(feet[i], zmp_ref[i]))
-                for i in range(3)
-            ]
+        columns.append(
+            np.array(
+                [
+                    contact_torques(model, qs[i + 1], v[i], a[i], contact_weights(feet[i], zmp_ref[i]))
+                    for i in range(3)
+                ]
+            )
         )
-        torques = _at_periods(sample_torques, k, w)
-    zmp = np.vstack([current.zmp_gen, nxt.zmp_gen[:1]])
+    # the samples side by side, interpolated in one go: (1 - w) x[k] + w x[k + 1] per period
+    samples = np.hstack(columns)
+    k, w = period_weights(periods, steps_per_sample)
+    table = (1.0 - w[:, None]) * samples[k] + w[:, None] * samples[k + 1]
     return Playback(
-        _at_periods(q_samples[:, 7:], k, w),
-        _at_periods(slopes, k, w),
-        _at_periods(zmp, k, w),
-        torques,
-        q_current[1].copy(),
+        joints=table[:, :n],
+        slopes=table[:, n : 3 * n].reshape(periods, n, 2),
+        zmp=table[:, 3 * n : 3 * n + 2],
+        torques=table[:, 3 * n + 2 :] if torque_feedforward else None,
+        last_configuration=q_current[1].copy(),
     )
 
 

@@ -24,6 +24,9 @@ from shortcycle.simulation.scene import (
 
 Array = NDArray[np.float64]
 
+#: ``ndarray.sum`` without its Python wrapper (the same summation).
+_sum = np.add.reduce
+
 
 class MujocoBackend:
     """Position servos with velocity feed-forward on every joint of a simulated robot.
@@ -133,7 +136,7 @@ class MujocoBackend:
     def step(self, command: JointCommand, push_force: Array | None = None) -> Observation:
         """One period with the joint targets, and an optional push on the torso [N], world frame."""
         positions, velocities = command.positions, command.velocities
-        if not math.isfinite(float(positions.sum() + velocities.sum())):
+        if not math.isfinite(float(_sum(positions)) + float(_sum(velocities))):
             raise InputError("command", "non-finite joint positions or velocities refused")
         self._ctrl[self._act] = positions + self._lead * velocities
         qfrc = self._qfrc_applied
