@@ -1,0 +1,65 @@
+"""The playback's period weights and the closed loop's log, without a robot."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from shortcycle.closed_loop.log import SimLog
+from shortcycle.closed_loop.playback import period_weights
+from shortcycle.simulation.backend import Observation
+
+
+def test_period_weights_place_each_period_between_two_samples() -> None:
+    k, w = period_weights(20, 10)
+    assert k.tolist() == [0] * 10 + [1] * 10
+    for i in range(20):  # the same floats as i / 10 split into whole and fraction
+        assert w[i] == i / 10 - int(i / 10)
+    assert not k.flags.writeable and not w.flags.writeable  # cached: shared by every cycle
+
+
+def _observation(t: float, n: int) -> Observation:
+    force = np.array([[0.0, 0.0, 100.0 * t], [0.0, 0.0, 200.0 * t]])
+    return Observation(
+        t,
+        np.array([t, 2 * t, 0.8]),
+        np.array([1.0, 0.0, 0.0, t]),
+        np.full(n, t),
+        np.zeros(n),
+        force,
+        np.zeros((2, 3)),
+        np.zeros((2, 3)),
+        np.zeros(3),
+        np.zeros(3),
+    )
+
+
+def test_the_log_grows_past_its_first_capacity_and_keeps_every_row() -> None:
+    log = SimLog(capacity=3)
+    rows = 10
+    for i in range(rows):
+        t = 0.001 * (i + 1)
+        log.add(
+            _observation(t, 4),
+            np.array([t, -t]),
+            np.array([2 * t, 0.0]),
+            np.array([0.0, 0.0, t]),
+            np.zeros(2),
+        )
+    assert len(log) == rows and log.t.shape == (rows,) and log.joints.shape == (rows, 4)
+    t = 0.001 * np.arange(1, rows + 1)
+    np.testing.assert_array_equal(log.t, t)
+    np.testing.assert_array_equal(log.base[:, 0], t)
+    np.testing.assert_array_equal(log.base[:, 6], t)  # quaternion z, w first
+    np.testing.assert_array_equal(log.fz, np.column_stack([100.0 * t, 200.0 * t]))
+    np.testing.assert_array_equal(log.zmp[:, 1], -t)
+    np.testing.assert_array_equal(log.correction[:, 0], 2 * t)
+    np.testing.assert_array_equal(log.push[:, 2], t)
+    columns = log.columns(("A", "B", "C", "D"))
+    np.testing.assert_array_equal(columns["q_D"], t)
+    np.testing.assert_array_equal(columns["fz_right"], 200.0 * t)
+    assert all(len(c) == rows for c in columns.values())
+
+
+def test_an_empty_log_has_no_rows() -> None:
+    log = SimLog()
+    assert len(log) == 0 and log.t.shape == (0,) and log.base.shape == (0, 7)
