@@ -40,6 +40,9 @@ Array = NDArray[np.float64]
 PushProfile = Callable[[float], Array]
 #: The robot has fallen when its pelvis is below this height [m].
 FALL_HEIGHT = 0.5
+#: Rows of the log allocated before the run, at most (4.4 simulated minutes at 1 ms; a longer
+#: run's log grows as it goes).
+LOG_ROWS_AT_FIRST = 1 << 18
 
 
 @dataclass
@@ -135,7 +138,7 @@ class WalkingController:
         steps_per_sample = round(dt / period)
         periods = round(cycle / period)  # control periods per cycle
         cycles = round(scenario.duration / cycle)
-        log = SimLog(capacity=cycles * periods)
+        log = SimLog(capacity=min(cycles * periods, LOG_ROWS_AT_FIRST))
         current = guard.next_segment()
         absorbed = np.zeros(2)
         start_of_cycle = np.zeros(2)
