@@ -97,11 +97,8 @@ class MujocoBackend:
             ],
             dtype=int,
         )
-        self._bind_views()
-
-    def _bind_views(self) -> None:
-        """Keep the arrays of :attr:`data` read and written every step: MuJoCo's fields are
-        views into buffers that live as long as the data, each attribute access makes a new one."""
+        # the arrays of the data read and written every step, kept: MuJoCo's fields are views
+        # of buffers that live as long as the data, and each attribute access makes a new view
         d = self.data
         self._ctrl, self._qfrc_applied, self._xfrc_applied = d.ctrl, d.qfrc_applied, d.xfrc_applied
         self._qpos_all, self._qvel_all, self._sensordata = d.qpos, d.qvel, d.sensordata
