@@ -6,8 +6,7 @@ robot can stand in for the simulator by implementing :class:`Backend`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -15,9 +14,9 @@ from numpy.typing import NDArray
 Array = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
-class Observation:
-    """What the robot measures, SI units, world frame unless stated.
+class Observation(NamedTuple):
+    """What the robot measures, SI units, world frame unless stated (immutable; a named tuple,
+    the lightest to make once per control period).
 
     Attributes:
         t: Time [s].
@@ -46,9 +45,8 @@ class Observation:
     accelerometer: Array
 
 
-@dataclass(frozen=True)
-class JointCommand:
-    """Targets for the joint servos, in the robot model's joint order.
+class JointCommand(NamedTuple):
+    """Targets for the joint servos, in the robot model's joint order (immutable, a named tuple).
 
     Attributes:
         positions: Target angles [rad], shape (n,).
