@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
@@ -44,6 +45,20 @@ class LockedModel:
     v_index: NDArray[np.int_]
 
 
+@njit(cache=True)
+def _still(q, columns, out):
+    """``out[j]``: whether column ``columns[j]`` of ``q`` is the same in every row."""
+    for j in range(columns.shape[0]):
+        c = columns[j]
+        first = q[0, c]
+        same = True
+        for k in range(1, q.shape[0]):
+            if q[k, c] != first:
+                same = False
+                break
+        out[j] = same
+
+
 class StillJoints:
     """Locked models of ``model`` for batches of configurations.
 
@@ -66,12 +81,12 @@ class StillJoints:
     def for_batch(self, q: Array, v: Array | None = None, a: Array | None = None) -> LockedModel:
         """The model with the joints locked that are still over the configurations ``q``
         (m, nq) and, if given, have zero velocity ``v`` and acceleration ``a`` (m, nv)."""
-        angles = q[:, self._q]
-        still = np.all(angles == angles[0], axis=0)
+        still = np.empty(self._q.shape[0], dtype=np.bool_)
+        _still(np.require(q, np.float64, ("C", "W")), self._q, still)
         for rates in (v, a):
             if rates is not None:
                 still &= np.all(rates[:, self._v] == 0.0, axis=0)
-        key = (still.tobytes(), angles[0, still].tobytes())
+        key = (still.tobytes(), q[0, self._q[still]].tobytes())
         locked = self._models.get(key)
         if locked is None:
             locked = self._build(still, q[0])
