@@ -164,9 +164,8 @@ class WholeBodyStage:
         ``rows``, and whether a leg had to be clamped."""
         if isinstance(rows, slice):
             rows = np.arange(rows.start or 0, rows.stop)
-        result = self.body.configurations_at(
-            torso_xy, refs.pelvis_height, refs.rpy, refs.feet, refs.upper, rows
-        )
+        heights = np.full(torso_xy.shape[0], refs.pelvis_height)
+        result = self.body.configurations_at(torso_xy, heights, refs.rpy, refs.feet, refs.upper, rows)
         return result.q, bool(result.clamped.any())
 
     def start_state(self, state: StageState, refs: BodyReferences) -> StartState:

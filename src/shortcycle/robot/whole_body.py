@@ -88,28 +88,34 @@ class WholeBody:
             upper: Upper-body joint angles in the description's order [rad], shape (m, n_upper).
         """
         m = base_position.shape[0]
-        rows = np.arange(m)
-        return self.configurations_at(base_position[:, :2], base_position[:, 2], base_rpy, feet, upper, rows)
+        position = np.ascontiguousarray(base_position, dtype=np.float64)
+        rpy, soles, angles = (np.ascontiguousarray(x, dtype=np.float64) for x in (base_rpy, feet, upper))
+        heights = position[:, 2].copy()
+        return self.configurations_at(position[:, :2], heights, rpy, soles, angles, np.arange(m))
 
     def configurations_at(
         self,
         pelvis_xy: Array,
-        pelvis_z: Array | float,
+        pelvis_z: Array,
         rpy: Array,
         feet: Array,
         upper: Array,
         rows: NDArray[np.int_],
     ) -> Configurations:
-        """:meth:`configurations` with the pelvis at ``pelvis_xy`` (m, 2) and height ``pelvis_z``
-        [m] (a number, or shape (m,)), and the references of sample ``rows[k]`` (rows of
-        ``rpy``, ``feet``, ``upper``, shapes as in :meth:`configurations`) for configuration k."""
+        """:meth:`configurations` with the pelvis at ``pelvis_xy`` (m, 2) and heights ``pelvis_z``
+        (m,) [m], and the references of sample ``rows[k]`` (rows of ``rpy``, ``feet``,
+        ``upper``, shapes as in :meth:`configurations`) for configuration k. The arrays go to
+        the compiled kernel as they are (float64; read-only and strided ones are fine)."""
         m = pelvis_xy.shape[0]
         q = np.empty((m, self.robot.nq))
         clamped = np.zeros(m, dtype=np.bool_)
-        heights = np.broadcast_to(np.asarray(pelvis_z, dtype=np.float64), (m,))
         fill_configurations(
-            *(_plain(x, np.float64) for x in (pelvis_xy, heights, rpy, feet, upper)),
-            _plain(rows, np.int64),
+            pelvis_xy,
+            pelvis_z,
+            rpy,
+            feet,
+            upper,
+            rows,
             self._neutral,
             self._upper_q,
             self.sole_offset,
