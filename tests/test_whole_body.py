@@ -221,3 +221,22 @@ def test_locking_still_joints_keeps_the_zmp_and_the_com(robot, body, arms_move) 
     np.testing.assert_allclose(body.zmp(q, T), expected, atol=1e-9)
     com = [pin.centerOfMass(model, data, qk, False) for qk in q]
     np.testing.assert_allclose(body.coms(q), com, atol=1e-12)
+
+
+def test_the_model_locked_over_references_serves_every_batch_of_them(robot, body) -> None:
+    """:meth:`WholeBody.still_model` locks what holds over all the upper-body references; any
+    batch of configurations built from rows of them gets the full model's CoM."""
+    rng = np.random.default_rng(9)
+    m = 20
+    upper = np.tile(rng.uniform(-0.3, 0.3, len(robot.upper_q)), (m, 1))
+    upper[:, 3] += np.linspace(0.0, 0.4, m)  # one joint moves
+    q = np.tile(robot.neutral(), (m, 1))
+    q[:, robot.upper_q] = upper
+    legs = np.concatenate([robot.leg_q[Side.LEFT], robot.leg_q[Side.RIGHT]])
+    q[:, legs] = rng.uniform(-0.3, 0.3, (m, legs.shape[0]))
+    locked = body.still_model(upper, q[0])
+    assert locked.model.nq == robot.model.nq - len(robot.upper_q) + 1  # all but the moving one
+    data = robot.model.createData()
+    for rows in ([0], [3, 4], list(range(m))):  # single rows are still everywhere, yet valid
+        expected = [pin.centerOfMass(robot.model, data, qk, False) for qk in q[rows]]
+        np.testing.assert_allclose(body.coms(q[rows], locked), expected, atol=1e-12)

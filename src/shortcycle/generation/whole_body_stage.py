@@ -79,6 +79,7 @@ from shortcycle.generation.stage_state import (
 )
 from shortcycle.preview.controller import PreviewController, PreviewResult
 from shortcycle.preview.table import GainTable
+from shortcycle.robot.still_joints import LockedModel
 from shortcycle.robot.whole_body import WholeBody
 
 Array = NDArray[np.float64]
@@ -168,11 +169,18 @@ class WholeBodyStage:
         result = self.body.configurations_at(torso_xy, heights, refs.rpy, refs.feet, refs.upper, rows)
         return result.q, bool(result.clamped.any())
 
+    def _locked(self, state: StageState, refs: BodyReferences) -> LockedModel:
+        """The model for every batch of this cycle: the upper-body joints locked that hold
+        their angle over the references and the last configuration (robot/still_joints.py)."""
+        upper = np.vstack([state.q_previous[self.body.robot.upper_q][None, :], refs.upper])
+        return self.body.still_model(upper, state.q_previous)
+
     def start_state(self, state: StageState, refs: BodyReferences) -> StartState:
         """(c)(d): CoM position, velocity, acceleration at t0 from the whole body, eqs. (9)-(11)."""
         X, V, A = state.torso.position, state.torso.velocity, state.torso.acceleration
         h = COM_DIFFERENCE_STEP
-        Q0, Q_after, Q_before, ratio = self._com_around(refs, 0, refs.extra_rows(False), X, V, A)
+        locked = self._locked(state, refs)
+        Q0, Q_after, Q_before, ratio = self._com_around(refs, 0, refs.extra_rows(False), X, V, A, locked)
         if self.start_method == "paper":
             Qd = (Q_after - Q0[:2]) / h  # eq. (10)
             r = np.divide(Qd, V, out=ratio.copy(), where=np.abs(V) > TORSO_SPEED_FLOOR)
@@ -222,7 +230,14 @@ class WholeBodyStage:
         return np.asarray(guess - (guess[0] - X0)), False
 
     def _com_around(
-        self, refs: BodyReferences, row: int, extra: tuple[int, int], X: Array, V: Array, A: Array
+        self,
+        refs: BodyReferences,
+        row: int,
+        extra: tuple[int, int],
+        X: Array,
+        V: Array,
+        A: Array,
+        locked: LockedModel,
     ) -> tuple[Array, Array, Array, Array]:
         """Whole-body CoM at a sample with the torso at X, and at +- Δt with the torso moved
         along V, A and the limbs along their references; and ρ = ∂Q/∂X there.
@@ -231,7 +246,7 @@ class WholeBodyStage:
             CoM (3,) at the sample, CoM (x, y) at + Δt and at - Δt, and ρ (2,).
         """
         torso, rows = _around(row, extra, X, V, A)
-        return _com_figures(self.body.coms(self._configurations(torso, refs, rows)[0]))
+        return _com_figures(self.body.coms(self._configurations(torso, refs, rows)[0], locked))
 
     def run(
         self,
@@ -260,10 +275,11 @@ class WholeBodyStage:
         torso, clamped = self._first_guess(state, refs, Qh, rho)
         rows = slice(0, K + 1)
         q_guess, c1 = self._configurations(torso, refs, rows)
-        torso = torso + (Qh - self.body.coms(q_guess)[:, :2]) / rho
+        locked = self._locked(state, refs)
+        torso = torso + (Qh - self.body.coms(q_guess, locked)[:, :2]) / rho
         torso -= torso[0] - state.torso.position  # the connection stays where it is
         q_main, c2 = self._configurations(torso, refs, rows)
-        zmp_main = self.body.zmp(np.vstack([state.q_previous[None, :], q_main]), T)
+        zmp_main = self.body.zmp(np.vstack([state.q_previous[None, :], q_main]), T, locked)
         timer("f")
         model_error_now, model_error = None, state.model_error
         if self.enabled and self.feedforward:
@@ -290,8 +306,8 @@ class WholeBodyStage:
         q_corr = q_all[: n + 1]
         timer("h")
         # (i) multibody ZMP of the corrected 20 ms
-        zmp_gen = self.body.zmp(np.vstack([state.q_previous[None, :], q_corr]), T)
-        coms = self.body.coms(np.concatenate([q_corr[:n], q_all[n + 1 :]]))
+        zmp_gen = self.body.zmp(np.vstack([state.q_previous[None, :], q_corr]), T, locked)
+        coms = self.body.coms(np.concatenate([q_corr[:n], q_all[n + 1 :]]), locked)
         com = coms[:n]
         # one Newton step on the torso velocity and acceleration so that the next cycle's
         # start state (c)(d) finds the CoM velocity and acceleration this cycle planned

@@ -71,8 +71,14 @@ class StillJoints:
     def __init__(self, model: pin.Model, candidates: tuple[str, ...], threads: int = 1) -> None:
         self.model = model
         self.threads = threads
-        ids = [model.getJointId(name) for name in candidates]
-        ids = [j for j in ids if j < model.njoints and model.joints[j].nq == 1 and model.joints[j].nv == 1]
+        all_ids = [model.getJointId(name) for name in candidates]
+        kept = [
+            i
+            for i, j in enumerate(all_ids)
+            if j < model.njoints and model.joints[j].nq == 1 and model.joints[j].nv == 1
+        ]
+        ids = [all_ids[i] for i in kept]
+        self._kept = np.array(kept, dtype=np.int64)
         self._ids = np.array(ids, dtype=np.int64)
         self._q = np.array([model.joints[j].idx_q for j in ids], dtype=np.int64)
         self._v = np.array([model.joints[j].idx_v for j in ids], dtype=np.int64)
@@ -86,10 +92,24 @@ class StillJoints:
         for rates in (v, a):
             if rates is not None:
                 still &= np.all(rates[:, self._v] == 0.0, axis=0)
-        key = (still.tobytes(), q[0, self._q[still]].tobytes())
+        return self._get(still, q[0, self._q[still]], q[0])
+
+    def for_angles(self, angles: Array, q_reference: Array) -> LockedModel:
+        """The model with the joints locked whose angles are the same in every row of
+        ``angles`` (m, n_candidates: the candidates' angles, in the order given to the
+        constructor) — valid for any configuration batch whose candidate angles are rows of
+        ``angles``; ``q_reference`` (nq,) has those of the first row."""
+        angles = np.require(angles, np.float64, ("C", "W"))[:, self._kept]
+        still = np.empty(self._q.shape[0], dtype=np.bool_)
+        _still(angles, np.arange(self._q.shape[0]), still)
+        return self._get(still, angles[0, still], q_reference)
+
+    def _get(self, still: NDArray[np.bool_], values: Array, q_reference: Array) -> LockedModel:
+        """The locked model of the candidates ``still`` at ``values``, built if new."""
+        key = (still.tobytes(), values.tobytes())
         locked = self._models.get(key)
         if locked is None:
-            locked = self._build(still, q[0])
+            locked = self._build(still, q_reference)
             self._models[key] = locked
             while len(self._models) > KEPT_MODELS:
                 self._models.popitem(last=False)

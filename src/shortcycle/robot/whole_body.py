@@ -129,9 +129,18 @@ class WholeBody:
         )
         return Configurations(q=q, clamped=clamped)
 
-    def coms(self, q: Array) -> Array:
-        """Centre of mass, world [m], of each configuration of ``q`` (m, nq), shape (m, 3) (eq. 9)."""
-        locked = self._still.for_batch(q)  # the still joints locked: the same CoM, sooner
+    def still_model(self, upper: Array, q_reference: Array) -> LockedModel:
+        """The model with the upper-body joints locked that hold their angle over ``upper``
+        (m, n_upper; description order), for the batches of configurations whose upper-body
+        angles are rows of ``upper``; ``q_reference`` (nq,) has those of its first row."""
+        return self._still.for_angles(upper, q_reference)
+
+    def coms(self, q: Array, locked: LockedModel | None = None) -> Array:
+        """Centre of mass, world [m], of each configuration of ``q`` (m, nq), shape (m, 3) (eq. 9);
+        on ``locked`` if given (:meth:`still_model`), else on the model with the joints still
+        over ``q`` locked (the same CoM, sooner)."""
+        if locked is None:
+            locked = self._still.for_batch(q)
         model, data, q_kept = locked.model, locked.data, q[:, locked.q_index]
         out = np.empty((q.shape[0], 3))
         for k in range(q.shape[0]):
@@ -185,17 +194,20 @@ class WholeBody:
         _world_wrench(_plain(q, np.float64), tau, wrench)
         return wrench
 
-    def zmp(self, q: Array, T: float) -> Array:
+    def zmp(self, q: Array, T: float, locked: LockedModel | None = None) -> Array:
         """Multibody ZMP on the floor z = 0, world [m], at the inner samples of ``q``.
 
         Args:
             q: Configurations at samples 0..m+1, every T [s], shape (m + 2, nq).
             T: Sampling period [s].
+            locked: The model to use (:meth:`still_model`); by default the one with the joints
+                still over ``q`` locked.
 
         Returns:
             ZMP (x, y) at samples 1..m, shape (m, 2).
         """
-        locked = self._still.for_batch(q)  # still over the whole batch: zero velocity there
+        if locked is None:  # the joints still over the batch: zero velocity there
+            locked = self._still.for_batch(q)
         q_kept = q[:, locked.q_index]
         v, a = _differences(locked.model, q_kept, T)
         return zmp_from_wrench(self._wrench(locked, q_kept[1:-1], v, a))
