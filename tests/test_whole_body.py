@@ -7,10 +7,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Side
 from shortcycle.robot.model import RobotModel
 from shortcycle.robot.whole_body import WholeBody
 from shortcycle.simulation.mjcf import robot_spec
+from talos_like import write_talos_like
 
 
 @pytest.fixture(scope="module")
@@ -23,14 +25,27 @@ def body(robot) -> WholeBody:
     return WholeBody(robot)
 
 
-def random_leg_configurations(robot: RobotModel, side: Side, rng, m: int):
-    """Random configurations with the leg inside its limits and the knee bent past
-    its longest-leg angle (the branch the IK takes)."""
+#: Sampling bounds of the leg angles, hip to ankle, per axis order (hip, ankle), inside the
+#: limits of both robots and with the knee bent past its longest-leg angle (the branch the
+#: IK takes).
+LEG_SAMPLING = {
+    (0, 0): ([-1.5, -0.3, -0.4, 0.2, -0.5, -1.0], [0.6, 0.3, 0.4, 2.2, 0.5, 0.8]),
+    (1, 1): ([-0.3, -0.3, -1.5, 0.2, -1.0, -0.4], [0.3, 0.3, 0.5, 2.2, 0.6, 0.4]),
+}
+
+
+@pytest.fixture(scope="module")
+def talos_like(tmp_path_factory) -> tuple[RobotModel, WholeBody]:
+    robot = RobotModel(write_talos_like(tmp_path_factory.mktemp("talos")))
+    return robot, WholeBody(robot)
+
+
+def random_leg_configurations(robot: RobotModel, body: WholeBody, side: Side, rng, m: int):
+    """Random configurations with the leg inside its limits and the sampling bounds."""
     index = robot.leg_q[side]
-    lower = robot.model.lowerPositionLimit[index]
-    upper = robot.model.upperPositionLimit[index]
-    lower = np.maximum(lower, [-1.5, -0.3, -0.4, 0.2, -0.5, -1.0])
-    upper = np.minimum(upper, [0.6, 0.3, 0.4, 2.2, 0.5, 0.8])
+    low, high = LEG_SAMPLING[body.ik[side].orders]
+    lower = np.maximum(robot.model.lowerPositionLimit[index], low)
+    upper = np.minimum(robot.model.upperPositionLimit[index], high)
     qs = []
     for _ in range(m):
         q = robot.neutral()
@@ -41,10 +56,15 @@ def random_leg_configurations(robot: RobotModel, side: Side, rng, m: int):
     return np.array(qs)
 
 
+@pytest.mark.parametrize("which", ["jvrc1", "talos-like"])
 @pytest.mark.parametrize("side", list(Side))
-def test_leg_ik_round_trip_through_pinocchio_forward_kinematics(robot, body, side) -> None:
+def test_leg_ik_round_trip_through_pinocchio_forward_kinematics(robot, body, talos_like, which, side) -> None:
+    """JVRC-1 (hip pitch-roll-yaw, ankle roll-pitch) and a leg built like TALOS's (hip
+    yaw-roll-pitch, ankle pitch-roll): the structure is read from the URDF's axes."""
+    if which == "talos-like":
+        robot, body = talos_like
     rng = np.random.default_rng(7 if side is Side.LEFT else 8)
-    qs = random_leg_configurations(robot, side, rng, 300)
+    qs = random_leg_configurations(robot, body, side, rng, 300)
     frame = robot.model.getFrameId(robot.description.ankle_frames[side])
     p_pelvis, R_pelvis, p_ankle, R_ankle = [], [], [], []
     for q in qs:
@@ -64,6 +84,12 @@ def test_leg_ik_round_trip_through_pinocchio_forward_kinematics(robot, body, sid
         assert np.abs(placement.translation - p_ankle[k]).max() < 1e-9
         assert np.abs(pin.log3(placement.rotation.T @ R_ankle[k])).max() < 1e-9
     np.testing.assert_allclose(solution.q, qs[:, robot.leg_q[side]], atol=1e-9)
+
+
+def test_a_leg_the_ik_cannot_solve_is_refused_with_what_was_found(tmp_path) -> None:
+    axes = ("1 0 0", "0 1 0", "0 0 1", "0 1 0", "0 1 0", "1 0 0")  # hip roll-pitch-yaw
+    with pytest.raises(InputError, match="X-Y-Z-Y-Y-X"):
+        RobotModel(write_talos_like(tmp_path, axes)).leg_geometry(Side.LEFT)
 
 
 def test_leg_ik_reports_unreachable_and_limits(robot, body) -> None:

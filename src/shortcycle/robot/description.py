@@ -1,8 +1,9 @@
 """Everything robot-specific, in one place.
 
-Another humanoid with 6-DoF legs (hip yaw/roll/pitch in any order with
-intersecting axes, knee pitch, ankle roll and pitch with intersecting axes) is
-added by writing a :class:`RobotDescription`, not by editing the generator.
+Another humanoid with 6-DoF legs (a spherical hip, pitch-roll-yaw or
+yaw-roll-pitch from the pelvis, a knee pitch, an ankle roll-pitch or pitch-roll
+with intersecting axes: the leg IK reads which from the URDF) is added by
+writing a :class:`RobotDescription`, not by editing the generator.
 """
 
 from __future__ import annotations

@@ -1,5 +1,7 @@
-"""Analytic inverse kinematics of a 6-DoF leg: hip pitch-roll-yaw, knee pitch,
-ankle roll-pitch (JVRC-1), with offsets at the knee and the ankle.
+"""Analytic inverse kinematics of a 6-DoF leg: a spherical hip, pitch-roll-yaw from the
+pelvis (JVRC-1) or yaw-roll-pitch (TALOS), a knee pitch, an ankle roll-pitch (JVRC-1)
+or pitch-roll (TALOS), with offsets at the knee and the ankle. The structure is read
+from the URDF's joint axes (:meth:`RobotModel.leg_geometry`).
 
 Derivation, with ``R_a`` the ankle (sole) orientation and ``R_t`` the thigh's,
 ``d1`` the knee offset in the thigh frame and ``d2`` the ankle offset in the
@@ -13,8 +15,11 @@ shank frame (both in the sagittal plane):
   ``knee >= φ`` (knee bent forwards) is taken. ``φ`` is the knee angle of the
   longest leg (0.163 rad on JVRC-1, because of the offsets).
 * The y component of ``-r`` gives the ankle roll, the x-z plane the ankle pitch.
-* ``R_t = R_a Ry(-pitch) Rx(-roll) Ry(-knee) = Ry(hp) Rx(hr) Rz(hy)`` gives
-  the hip angles.
+  With the ankle pitch first, ``R_a = R_t Ry(knee) Ry(pitch) Rx(roll)`` and
+  ``-r = Rx(-roll) Ry(-pitch) v``: the roll turns (y, z) of ``-r`` into the
+  sagittal plane, where the pitch turns ``v`` onto it.
+* ``R_t = R_a (the ankle's rotations)ᵀ Ry(-knee)`` gives the hip angles, as
+  ``Ry(hp) Rx(hr) Rz(hy)`` (pitch first) or ``Rz(hy) Rx(hr) Ry(hp)`` (yaw first).
 
 The solution is compiled (numba): :func:`leg_angles` solves one leg, :class:`LegIK` a
 batch of samples, :func:`fill_configurations` whole-body configurations (the base pose
@@ -65,6 +70,8 @@ class LegIK:
         d2: Ankle joint in the shank (knee) frame [m].
         lower: Lower joint limits [rad], shape (6,) or (L, 6).
         upper: Upper joint limits [rad], shape (6,) or (L, 6).
+        orders: The hip's and the ankle's axis orders (indices in ``HIP_ORDERS`` and
+            ``ANKLE_ORDERS`` of :mod:`shortcycle.robot.model`); JVRC-1's (0, 0) by default.
     """
 
     hip: Array
@@ -72,6 +79,12 @@ class LegIK:
     d2: Array
     lower: Array
     upper: Array
+    orders: tuple[int, int] = (0, 0)
+
+    @cached_property
+    def order_codes(self) -> NDArray[np.int64]:
+        """:attr:`orders` as the kernels take them."""
+        return np.array(self.orders, dtype=np.int64)
 
     @cached_property
     def constants(self) -> Array:
@@ -111,6 +124,7 @@ class LegIK:
             upper,
             m if rows_per_leg is None else rows_per_leg,
             self.constants,
+            self.order_codes,
             q,
             clamped,
         )
@@ -128,7 +142,9 @@ def knee_constants(d1: Array, d2: Array) -> Array:
 
 
 @njit(cache=True)
-def _solve_rows(p_pelvis, R_pelvis, p_ankle, R_ankle, hip, lower, upper, rows_per_leg, constants, q, clamped):
+def _solve_rows(
+    p_pelvis, R_pelvis, p_ankle, R_ankle, hip, lower, upper, rows_per_leg, constants, orders, q, clamped
+):
     """:func:`leg_angles` for every row; row ``i`` is of leg ``i // rows_per_leg``."""
     for i in range(p_pelvis.shape[0]):
         leg = i // rows_per_leg
@@ -141,12 +157,13 @@ def _solve_rows(p_pelvis, R_pelvis, p_ankle, R_ankle, hip, lower, upper, rows_pe
             lower[leg],
             upper[leg],
             constants,
+            orders,
             q[i],
         )
 
 
 @njit(cache=True)
-def leg_angles(p_pelvis, R_pelvis, p_ankle, R_ankle, hip, lower, upper, constants, out):
+def leg_angles(p_pelvis, R_pelvis, p_ankle, R_ankle, hip, lower, upper, constants, orders, out):
     """The six angles of one leg (module doc) into ``out``; True if the pose was out of reach
     or beyond a joint limit (then clamped).
 
@@ -156,7 +173,9 @@ def leg_angles(p_pelvis, R_pelvis, p_ankle, R_ankle, hip, lower, upper, constant
         hip: Hip centre in the pelvis frame [m], (3,).
         lower, upper: Joint limits [rad], (6,).
         constants: :func:`knee_constants` of the leg.
-        out: Hip pitch, hip roll, hip yaw, knee, ankle roll, ankle pitch [rad], (6,), written.
+        orders: The hip's and the ankle's axis orders, (2,) (:class:`LegIK`).
+        out: The six angles from hip to ankle [rad], (6,), written: hip pitch, roll, yaw
+            (order 0) or yaw, roll, pitch (1); knee; ankle roll, pitch (0) or pitch, roll (1).
     """
     a1, c1, a2, c2, rho, phi, d_sq = (
         constants[0],
@@ -193,23 +212,38 @@ def leg_angles(p_pelvis, R_pelvis, p_ankle, R_ankle, hip, lower, upper, constant
     if out_of_reach:  # stretch along the hip-ankle line: w scaled to the reachable length
         scale = math.sqrt(vx * vx + vz * vz) / math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
         w0, w1, w2 = w0 * scale, w1 * scale, w2 * scale
-    sin_roll = w1 / vz
-    out_of_reach = out_of_reach or abs(sin_roll) > 1.0
-    sin_roll = min(max(sin_roll, -1.0), 1.0)
-    roll = math.asin(sin_roll)
-    cos_roll = math.sqrt(1.0 - sin_roll * sin_roll)
-    ux, uz = vx, cos_roll * vz
-    Y, X = ux * w2 - uz * w0, ux * w0 + uz * w2
+    if orders[1] == 0:  # ankle roll then pitch (JVRC-1): w = Ry(-pitch) Rx(-roll) v
+        sin_roll = w1 / vz
+        out_of_reach = out_of_reach or abs(sin_roll) > 1.0
+        sin_roll = min(max(sin_roll, -1.0), 1.0)
+        cos_roll = math.sqrt(1.0 - sin_roll * sin_roll)
+        ux, uz = vx, cos_roll * vz
+        Y, X = ux * w2 - uz * w0, ux * w0 + uz * w2  # Ry(-pitch) takes (ux, uz) to (w0, w2)
+    else:  # ankle pitch then roll (TALOS): w = Rx(-roll) Ry(-pitch) v
+        uz = math.copysign(math.sqrt(w1 * w1 + w2 * w2), w2)
+        sin_roll, cos_roll = (w1 / uz, w2 / uz) if uz != 0.0 else (0.0, 1.0)
+        Y, X = vx * uz - vz * w0, vx * w0 + vz * uz  # Ry(-pitch) takes (vx, vz) to (w0, uz)
+    roll = math.atan2(sin_roll, cos_roll)
     pitch = math.atan2(Y, X)
     r = math.sqrt(X * X + Y * Y)
     cos_pitch, sin_pitch = (X / r, Y / r) if r > 0.0 else (1.0, 0.0)
-    # R_thigh = R_pelvisᵀ R_ankle Ry(-pitch) Rx(-roll) Ry(-knee): the hip angles from it
-    R = _times_ry(_pelvis_ankle(R_pelvis, R_ankle), cos_pitch, -sin_pitch)
-    R = _times_ry(_times_rx(R, cos_roll, -sin_roll), c, -s)
-    out[0] = math.atan2(R[2], R[8])
-    out[1] = math.asin(min(max(-R[5], -1.0), 1.0))
-    out[2] = math.atan2(R[3], R[4])
-    out[3], out[4], out[5] = knee, roll, pitch
+    # the thigh in the pelvis frame, R_pelvisᵀ R_ankle (ankle rotations)ᵀ Ry(-knee)
+    R = _pelvis_ankle(R_pelvis, R_ankle)
+    if orders[1] == 0:
+        R = _times_rx(_times_ry(R, cos_pitch, -sin_pitch), cos_roll, -sin_roll)
+    else:
+        R = _times_ry(_times_rx(R, cos_roll, -sin_roll), cos_pitch, -sin_pitch)
+    R = _times_ry(R, c, -s)
+    if orders[0] == 0:  # Ry(pitch) Rx(roll) Rz(yaw) (JVRC-1)
+        out[0] = math.atan2(R[2], R[8])
+        out[1] = math.asin(min(max(-R[5], -1.0), 1.0))
+        out[2] = math.atan2(R[3], R[4])
+    else:  # Rz(yaw) Rx(roll) Ry(pitch) (TALOS)
+        out[0] = math.atan2(-R[1], R[4])
+        out[1] = math.asin(min(max(R[7], -1.0), 1.0))
+        out[2] = math.atan2(-R[6], R[8])
+    out[3] = knee
+    out[4], out[5] = (roll, pitch) if orders[1] == 0 else (pitch, roll)
     clipped = False
     for j in range(6):
         limited = min(max(out[j], lower[j]), upper[j])
@@ -270,6 +304,7 @@ def fill_configurations(
     lower_limit,
     upper_limit,
     constants,
+    orders,
     leg_q,
     q,
     clamped,
@@ -311,7 +346,7 @@ def fill_configurations(
             p_ankle[1] = feet[r, side, 1] - (s * sole_offset[0] + c * sole_offset[1])
             p_ankle[2] = feet[r, side, 2] - sole_offset[2]
             limits = (lower_limit[side], upper_limit[side])
-            if leg_angles(base, R_pelvis, p_ankle, R_sole, hip[side], *limits, constants, angles):
+            if leg_angles(base, R_pelvis, p_ankle, R_sole, hip[side], *limits, constants, orders, angles):
                 clamped[k] = True
             for j in range(6):
                 q[k, leg_q[side, j]] = angles[j]

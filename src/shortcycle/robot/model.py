@@ -8,6 +8,8 @@ frame), joint rates]``.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
@@ -20,6 +22,33 @@ Array = NDArray[np.float64]
 
 #: Name of the sole frame added for each side.
 SOLE_FRAMES = {Side.LEFT: "l_sole", Side.RIGHT: "r_sole"}
+
+
+#: Axis of pinocchio's revolute joint models.
+_AXES = {"JointModelRX": "X", "JointModelRY": "Y", "JointModelRZ": "Z"}
+#: Hip axis orders from the pelvis the IK solves (JVRC-1: pitch-roll-yaw; TALOS: yaw-roll-pitch).
+HIP_ORDERS = ("YXZ", "ZXY")
+#: Ankle axis orders from the knee (JVRC-1: roll-pitch; TALOS: pitch-roll).
+ANKLE_ORDERS = ("XY", "YX")
+
+
+@dataclass(frozen=True)
+class LegGeometry:
+    """A leg's structure, as the analytic IK takes it.
+
+    Attributes:
+        hip: Hip centre in the pelvis frame [m], shape (3,).
+        knee: Knee joint in the thigh frame [m] (x-z plane), shape (3,).
+        ankle: Ankle centre in the shank frame [m] (x-z plane), shape (3,).
+        hip_order: Index in :data:`HIP_ORDERS` of the hip's axes, pelvis first.
+        ankle_order: Index in :data:`ANKLE_ORDERS` of the ankle's axes, knee first.
+    """
+
+    hip: Array
+    knee: Array
+    ankle: Array
+    hip_order: int
+    ankle_order: int
 
 
 class RobotModel:
@@ -72,28 +101,25 @@ class RobotModel:
         """Indices in q of the named joints."""
         return np.array([self.model.idx_qs[self.model.getJointId(n)] for n in names], dtype=int)
 
-    def leg_geometry(self, side: Side) -> tuple[Array, Array, Array]:
-        """Hip centre in the pelvis frame, knee in the thigh frame, ankle in the shank frame [m].
+    def leg_geometry(self, side: Side) -> LegGeometry:
+        """The leg's structure and offsets, read from the URDF's joint axes.
 
         Raises:
-            ValueError: the leg is not a hip (3 intersecting axes) - knee - ankle
-                (2 intersecting axes) chain as the analytic IK expects.
+            InputError: the leg is not a spherical hip (three intersecting axes, pitch-roll-yaw
+                or yaw-roll-pitch from the pelvis) - knee pitch - ankle (two intersecting
+                axes, roll-pitch or pitch-roll) chain with its joint frames aligned with the
+                pelvis at q = 0, as the analytic IK solves; the message names what was found.
         """
         names = self.description.leg_joints[side]
         ids = [self.model.getJointId(n) for n in names]
         placements = [self.model.jointPlacements[i] for i in ids]
-        kinds = [self.model.joints[i].shortname() for i in ids]
-        if kinds != [
-            "JointModelRY",
-            "JointModelRX",
-            "JointModelRZ",
-            "JointModelRY",
-            "JointModelRX",
-            "JointModelRY",
-        ]:
+        axes = "".join(_AXES.get(self.model.joints[i].shortname(), "?") for i in ids)
+        hip, knee, ankle = axes[:3], axes[3], axes[4:]
+        if hip not in HIP_ORDERS or knee != "Y" or ankle not in ANKLE_ORDERS:
             raise InputError(
                 f"robot.{side.value}_leg",
-                f"joints {kinds}: the analytic IK needs hip P-R-Y, knee P, ankle R-P",
+                f"joint axes {'-'.join(axes)} (x roll, y pitch, z yaw, ? not a revolute about x, y "
+                "or z): the analytic IK needs a hip Y-X-Z or Z-X-Y, a knee Y, an ankle X-Y or Y-X",
             )
         for index in (1, 2, 5):
             if np.abs(placements[index].translation).max() > 1e-9:
@@ -106,14 +132,19 @@ class RobotModel:
                     f"robot.{side.value}_leg",
                     "joint frames must be aligned with the pelvis at q = 0",
                 )
-        hip = placements[0].translation.copy()
-        knee = placements[3].translation.copy()
-        ankle = placements[4].translation.copy()
-        if abs(knee[1]) > 1e-9 or abs(ankle[1]) > 1e-9:
+        knee_offset = placements[3].translation.copy()
+        ankle_offset = placements[4].translation.copy()
+        if abs(knee_offset[1]) > 1e-9 or abs(ankle_offset[1]) > 1e-9:
             raise InputError(
                 f"robot.{side.value}_leg", "knee and ankle offsets must lie in the sagittal plane"
             )
-        return hip, knee, ankle
+        return LegGeometry(
+            placements[0].translation.copy(),
+            knee_offset,
+            ankle_offset,
+            HIP_ORDERS.index(hip),
+            ANKLE_ORDERS.index(ankle),
+        )
 
     def neutral(self) -> Array:
         """Neutral configuration (pinocchio's)."""

@@ -52,14 +52,17 @@ class WholeBody:
         model = robot.model
         self.ik: dict[Side, LegIK] = {}
         for side in Side:
-            hip, d1, d2 = robot.leg_geometry(side)
+            leg = robot.leg_geometry(side)
             index = robot.leg_q[side]
+            lower, upper = model.lowerPositionLimit[index].copy(), model.upperPositionLimit[index].copy()
             self.ik[side] = LegIK(
-                hip, d1, d2, model.lowerPositionLimit[index].copy(), model.upperPositionLimit[index].copy()
+                leg.hip, leg.knee, leg.ankle, lower, upper, (leg.hip_order, leg.ankle_order)
             )
         left, right = self.ik[Side.LEFT], self.ik[Side.RIGHT]
         if not (np.allclose(left.d1, right.d1) and np.allclose(left.d2, right.d2)):
             raise InputError("robot", "the two legs must have the same knee and ankle offsets")
+        if left.orders != right.orders:
+            raise InputError("robot", "the two legs must have their joints in the same order")
         # both legs solved as one batch: rows 0..m-1 left, m..2m-1 right
         self._both = LegIK(
             np.stack([left.hip, right.hip]),
@@ -67,6 +70,7 @@ class WholeBody:
             left.d2,
             np.stack([left.lower, right.lower]),
             np.stack([left.upper, right.upper]),
+            left.orders,
         )
         self.sole_offset = np.array(robot.description.sole_offset)
         self.threads = max(1, threads if threads is not None else 1)
@@ -123,6 +127,7 @@ class WholeBody:
             self._both.lower,
             self._both.upper,
             self._both.constants,
+            self._both.order_codes,
             self._leg_q,
             q,
             clamped,
