@@ -14,6 +14,7 @@ from shortcycle.generation.cycle import SECTIONS
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.planning import submit_due
 from shortcycle.preview.table import load_gain_table
+from shortcycle.robot.description import JVRC1, RobotDescription
 from shortcycle.scenarios import Scenario, TimedCommand, load_scenario
 
 #: What each section of Fig. 3 covers, for the printed table.
@@ -39,16 +40,20 @@ def cpu_name() -> str:
     return platform.processor() or platform.machine()
 
 
-def run_bench(cycles: int = 600, warmup: int = 20, scenario: Scenario | str = "forward") -> dict[str, Any]:
-    """Time ``cycles`` cycles of ``scenario`` on JVRC-1, walking it again from the start as
+def run_bench(
+    cycles: int = 600, warmup: int = 20, scenario: Scenario | str = "forward", robot: RobotDescription = JVRC1
+) -> dict[str, Any]:
+    """Time ``cycles`` cycles of ``scenario`` on ``robot``, walking it again from the start as
     needed (the first ``warmup`` cycles of each walk are not timed: caches fill there).
+
+    ``robot`` walks with its gait parameters (:attr:`RobotDescription.gait`).
 
     Every generation of a cycle is counted: the sections are summed over the foot placement
     adjustment's retries, and ``attempts`` says how many there were.
 
     Returns:
         ``{"scenario", "cycles", "cpu", "sections": {name: {"median_ms", "p99_ms"}},
-        "cycle": {"median_ms", "p99_ms", "max_ms"}, "attempts": {"total", "max", "mean"},
+        "robot", "cycle": {"median_ms", "p99_ms", "max_ms"}, "attempts": {"total", "max", "mean"},
         "floor": {"rnea72_ms"}, "ratio": {"median", "p99"}}`` (the cycle over the floor).
     """
     table = load_gain_table()
@@ -58,12 +63,12 @@ def run_bench(cycles: int = 600, warmup: int = 20, scenario: Scenario | str = "f
     laps: dict[str, list[float]] = {s: [] for s in SECTIONS}
     totals: list[float] = []
     attempts: list[int] = []
-    gen = PatternGenerator(table=table)
+    gen = PatternGenerator(robot=robot, table=table)
     pending: list[TimedCommand] = []
     k = 0
     while len(totals) < cycles:
         if k % per_walk == 0:
-            gen = PatternGenerator(table=table)
+            gen = PatternGenerator(robot=robot, table=table)
             pending = list(scenario.commands)
         submit_due(gen, pending)
         start = time.perf_counter()
@@ -80,6 +85,7 @@ def run_bench(cycles: int = 600, warmup: int = 20, scenario: Scenario | str = "f
     floor = rnea_floor_ms(gen)
     return {
         "scenario": scenario.name,
+        "robot": robot.name,
         "cycles": len(totals),
         "cpu": cpu_name(),
         "sections": {
@@ -128,7 +134,7 @@ def format_bench(result: dict[str, Any]) -> str:
     """The benchmark as a table."""
     a = result["attempts"]
     lines = [
-        f"{result['cycles']} cycles of {result['scenario']} on JVRC-1, {result['cpu']}",
+        f"{result['cycles']} cycles of {result['scenario']} on {result['robot']}, {result['cpu']}",
         f"{a['total']} generations ({a['mean']:.2f} per cycle, at most {a['max']}: "
         "foot placement adjustments included)",
         "",

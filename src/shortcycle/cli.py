@@ -26,7 +26,7 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -45,6 +45,10 @@ from shortcycle.cli_checks import (
 )
 from shortcycle.exceptions import GainTableRangeError, InputError, ShortcycleError
 from shortcycle.output import prepare_output, remove_stale
+
+if TYPE_CHECKING:
+    from shortcycle.parameters import Parameters
+    from shortcycle.robot.description import RobotDescription
 
 EXIT_OK = 0
 EXIT_FELL = 1
@@ -88,6 +92,7 @@ def _cmd_gains(args: argparse.Namespace) -> int:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
+    from shortcycle.parameters import robot_parameters
     from shortcycle.scenarios import builtin_scenarios, load_scenario
 
     if args.list:
@@ -95,9 +100,11 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         for name, scenario in builtin_scenarios().items():
             print(f"{name:15s} {scenario.description}")
         return EXIT_OK
-    scenario = load_scenario(args.scenario or "forward")
+    robot = _robot(args.robot)
+    params = robot_parameters(robot.gait)
+    scenario = load_scenario(args.scenario or "forward", params.gait, robot)
     out = prepare_output(Path(args.out or "out/plan"), PLAN_OUTPUTS, PLAN_OUTPUTS)
-    summary = _run_plan(scenario, whole_body=not args.cart_table, out=out)
+    summary = _run_plan(scenario, robot, params, whole_body=not args.cart_table, out=out)
     if "multibody_zmp_error_m" in summary:
         err, raw = summary["multibody_zmp_error_m"], summary["uncorrected_multibody_zmp_error_m"]
         zmp = (
@@ -119,28 +126,58 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 def _refuse_with_list(args: argparse.Namespace) -> None:
     """``plan --list`` takes no scenario, --out or --cart-table."""
-    for given, flag in ((args.scenario, "scenario"), (args.out, "--out"), (args.cart_table, "--cart-table")):
+    given_flags = (
+        (args.scenario, "scenario"),
+        (args.out, "--out"),
+        (args.cart_table, "--cart-table"),
+        (args.robot, "--robot"),
+    )
+    for given, flag in given_flags:
         if given:
             raise InputError(flag, "does not go with --list, which only lists the built-in scenarios")
 
 
-def _run_plan(scenario: Any, whole_body: bool, out: Path) -> dict[str, Any]:
+def _run_plan(
+    scenario: Any, robot: RobotDescription, params: Parameters, whole_body: bool, out: Path
+) -> dict[str, Any]:
     """Generate ``scenario`` (and, with the whole body, its uncorrected twin) and write it."""
     from dataclasses import replace
 
     from shortcycle.generation.generator import PatternGenerator
-    from shortcycle.parameters import Parameters
     from shortcycle.planning import run_plan, write_plan
     from shortcycle.preview.table import load_gain_table
 
     table = load_gain_table()
-    run = run_plan(scenario, progress=True, generator=PatternGenerator(table=table, whole_body=whole_body))
+    generator = PatternGenerator(params, robot, table=table, whole_body=whole_body)
+    run = run_plan(scenario, progress=True, generator=generator)
     uncorrected = None
     if whole_body:
-        plain = Parameters()
-        plain = replace(plain, landing=replace(plain.landing, adjust=False))
-        uncorrected = run_plan(scenario, generator=PatternGenerator(plain, table=table, correction=False))
+        plain = replace(params, landing=replace(params.landing, adjust=False))
+        twin = PatternGenerator(plain, robot, table=table, correction=False)
+        uncorrected = run_plan(scenario, generator=twin)
     return write_plan(run, out, uncorrected)
+
+
+def _robot(spec: str | None) -> RobotDescription:
+    """The robot of ``--robot`` (JVRC-1 by default), its URDF found before any long run."""
+    from shortcycle.robot.description import JVRC1, load_robot
+
+    robot = JVRC1 if spec is None else load_robot(spec)
+    robot.urdf_path  # noqa: B018 -- a missing package is said now, not after a computation
+    return robot
+
+
+def _cmd_robot(args: argparse.Namespace) -> int:
+    from shortcycle.robot.description import BUILTIN_ROBOTS, load_robot
+
+    for name in BUILTIN_ROBOTS:
+        robot = load_robot(name)
+        try:
+            where = robot.urdf_path
+        except InputError as exc:
+            where = f"not installed ({exc.problem})"
+        print(f"{name:8s} {robot.name:8s} {where}")
+    return EXIT_OK
 
 
 def experiment_out(args: argparse.Namespace) -> Path:
@@ -318,11 +355,14 @@ def _view(scenario: Any) -> int:
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     from shortcycle.bench import format_bench, run_bench
+    from shortcycle.parameters import robot_parameters
     from shortcycle.scenarios import load_scenario
 
     if not 1 <= args.cycles <= MAX_BENCH_CYCLES:
         raise InputError("--cycles", f"must be in [1, {MAX_BENCH_CYCLES}], got {args.cycles}")
-    result = run_bench(args.cycles, scenario=load_scenario(args.scenario))
+    robot = _robot(args.robot)
+    params = robot_parameters(robot.gait)
+    result = run_bench(args.cycles, scenario=load_scenario(args.scenario, params.gait, robot), robot=robot)
     print(json.dumps(result, indent=2) if args.json else format_bench(result))
     return EXIT_OK
 
@@ -343,6 +383,7 @@ def build_parser() -> argparse.ArgumentParser:
             "walk": _cmd_walk,
             "experiment": _cmd_experiment,
             "bench": _cmd_bench,
+            "robot": _cmd_robot,
         }
     )
 

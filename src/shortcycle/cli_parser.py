@@ -23,7 +23,12 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
     _add_walk(sub, handlers["walk"])
     _add_experiment(sub, handlers["experiment"])
     _add_bench(sub, handlers["bench"])
+    _add_robot(sub, handlers["robot"])
     return parser
+
+
+#: Help of ``--robot``.
+ROBOT_HELP = "built-in robot (shortcycle robot list) or robot TOML file (default: jvrc1)"
 
 
 def _add_gains(sub: Any, handler: Handler) -> None:
@@ -49,6 +54,7 @@ def _add_plan(sub: Any, handler: Handler) -> None:
     plan.add_argument(
         "--cart-table", action="store_true", help="cart-table model only (no whole-body correction)"
     )
+    plan.add_argument("--robot", default=None, help=ROBOT_HELP)
     plan.set_defaults(func=handler)
 
 
@@ -100,4 +106,11 @@ def _add_bench(sub: Any, handler: Handler) -> None:
         "--cycles", type=int, default=600, help=f"cycles to time, 1 to {MAX_BENCH_CYCLES} (default 600)"
     )
     bench.add_argument("--json", action="store_true", help="print JSON")
+    bench.add_argument("--robot", default=None, help=ROBOT_HELP)
     bench.set_defaults(func=handler)
+
+
+def _add_robot(sub: Any, handler: Handler) -> None:
+    robot = sub.add_parser("robot", help="the robots: list the built-in ones")
+    robot.add_argument("action", choices=["list"], help="list: the built-in robots and their files")
+    robot.set_defaults(func=handler)

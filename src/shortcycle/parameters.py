@@ -7,7 +7,8 @@ values chosen for JVRC-1 where it does not (documented per field).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
 from typing import ClassVar
 
 from shortcycle.exceptions import InputError
@@ -271,3 +272,19 @@ def _check_whole_samples(
         raise InputError(
             name, f"must be a whole number of samples of {sample_name} = {sample:g} {unit}, got {got}"
         )
+
+
+def robot_parameters(gait: Mapping[str, float], base: Parameters | None = None) -> Parameters:
+    """``base`` (by default, the defaults) with the gait fields a robot file sets
+    (:attr:`RobotDescription.gait`)."""
+    base = base or Parameters()
+    check_gait_fields(gait)
+    return replace(base, gait=replace(base.gait, **gait))
+
+
+def check_gait_fields(gait: Mapping[str, float]) -> None:
+    """Refuse names that are not fields of :class:`GaitParameters`, naming the first."""
+    known = [f.name for f in fields(GaitParameters)]
+    for name in gait:
+        if name not in known:
+            raise InputError(f"robot.gait.{name}", f"is not a gait parameter (known: {', '.join(known)})")

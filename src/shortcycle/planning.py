@@ -53,7 +53,7 @@ def run_plan(
     """Run ``scenario``: send each command at its time and generate until its end."""
     gen = generator or PatternGenerator(params, robot)
     params = gen.params
-    pattern = Pattern(robot.joint_names)
+    pattern = Pattern(gen.robot.joint_names)
     n_cycles = round(scenario.duration / params.gait.cycle)
     pending = list(scenario.commands)
     cycle_ms = np.empty(n_cycles)

@@ -51,6 +51,20 @@ class LegGeometry:
     ankle_order: int
 
 
+def _check_names(model: pin.Model, description: RobotDescription) -> None:
+    """Refuse a description naming a joint or frame the URDF does not have."""
+    for side in Side:
+        for i, name in enumerate(description.leg_joints[side]):
+            if not model.existJointName(name):
+                raise InputError(f"robot.legs.{side.value}[{i}]", f"no joint {name!r} in the URDF")
+        frame = description.ankle_frames[side]
+        if not model.existFrame(frame):
+            raise InputError(f"robot.ankle_frames.{side.value}", f"no frame {frame!r} in the URDF")
+    for name in description.nominal_joints:
+        if not model.existJointName(name):
+            raise InputError(f"robot.nominal_joints.{name}", "no such joint in the URDF")
+
+
 class RobotModel:
     """Pinocchio model and data of a robot description, with sole frames.
 
@@ -67,6 +81,7 @@ class RobotModel:
     def __init__(self, description: RobotDescription = JVRC1) -> None:
         self.description = description
         model = pin.buildModelFromUrdf(description.urdf_path, pin.JointModelFreeFlyer())
+        _check_names(model, description)
         self.sole_frame: dict[Side, int] = {}
         for side, ankle in description.ankle_frames.items():
             ankle_id = model.getFrameId(ankle)
