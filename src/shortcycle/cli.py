@@ -277,6 +277,7 @@ def _push_sweep(args: argparse.Namespace, out: Path) -> int:
 
 
 def _cmd_walk(args: argparse.Namespace) -> int:
+    from shortcycle.parameters import robot_parameters
     from shortcycle.scenarios import load_scenario
 
     if args.view:
@@ -284,19 +285,21 @@ def _cmd_walk(args: argparse.Namespace) -> int:
             if given:
                 raise InputError(flag, "does not go with --view, which replays the run and writes no files")
     _check_mujoco_environment(view=args.view)
-    scenario = load_scenario(args.scenario)
+    robot = _robot(args.robot)
+    scenario = load_scenario(args.scenario, robot_parameters(robot.gait).gait, robot)
     if args.view:
-        return _view(scenario)
+        return _view(scenario, robot)
     writes = tuple(name for name in WALK_OUTPUTS if name != "walk.mp4" or not args.no_video)
     out = prepare_output(Path(args.out or "out/walk"), writes, WALK_OUTPUTS)
-    return _walk(scenario, out, video=not args.no_video)
+    return _walk(scenario, out, video=not args.no_video, robot=robot)
 
 
-def _walk(scenario: Any, out: Path, video: bool) -> int:
+def _walk(scenario: Any, out: Path, video: bool, robot: RobotDescription | None = None) -> int:
     """Simulate ``scenario``, write its files in ``out`` and report; EXIT_FELL if it fell."""
+    from shortcycle.robot.description import JVRC1
     from shortcycle.walk_command import simulate, write_walk
 
-    result, gen, backend = simulate(scenario, progress=True)
+    result, gen, backend = simulate(scenario, progress=True, robot=robot or JVRC1)
     summary = write_walk(result, gen, backend, scenario, out, video=video)
     written = _video_written(summary, "walk.mp4", out)
     zmp = summary["zmp_tracking_m"]
@@ -331,14 +334,14 @@ def _check_mujoco_environment(view: bool) -> None:
         check_display()
 
 
-def _view(scenario: Any) -> int:
+def _view(scenario: Any, robot: RobotDescription) -> int:
     import mujoco.viewer
 
     from shortcycle.simulation.environment import keep_log_off_disk
     from shortcycle.walk_command import simulate
 
     print("shortcycle: simulating, then replaying in the viewer", file=sys.stderr)
-    result, gen, backend = simulate(scenario, progress=True)
+    result, gen, backend = simulate(scenario, progress=True, robot=robot)
     keep_log_off_disk()
     with mujoco.viewer.launch_passive(backend.model, backend.data) as viewer:
         names = gen.robot.joint_names

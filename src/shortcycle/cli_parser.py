@@ -59,7 +59,7 @@ def _add_plan(sub: Any, handler: Handler) -> None:
 
 
 def _add_walk(sub: Any, handler: Handler) -> None:
-    walk = sub.add_parser("walk", help="walk JVRC-1 in MuJoCo in closed loop (the main job)")
+    walk = sub.add_parser("walk", help="walk a robot (default JVRC-1) in MuJoCo, closed loop (the main job)")
     walk.add_argument(
         "scenario", nargs="?", default="walk-tour", help="built-in name or TOML file (default: walk-tour)"
     )
@@ -68,6 +68,7 @@ def _add_walk(sub: Any, handler: Handler) -> None:
     walk.add_argument(
         "--view", action="store_true", help="replay in MuJoCo's viewer (needs a display; writes no files)"
     )
+    walk.add_argument("--robot", default=None, help=ROBOT_HELP)
     walk.set_defaults(func=handler)
 
 

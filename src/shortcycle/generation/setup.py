@@ -85,7 +85,7 @@ def build_setup(
         stage = WholeBodyStage(
             WholeBody(model), table, p.dt, n_segment, p.n_correction, correction, start_method
         )
-    return GeneratorSetup(
+    setup = GeneratorSetup(
         params=params,
         robot=robot,
         table=table,
@@ -98,6 +98,19 @@ def build_setup(
         t_samples=np.asarray(p.dt * np.arange(main.n_reference), dtype=np.float64),
         upper_index=MappingProxyType({name: i for i, name in enumerate(robot.upper_body_joints)}),
     )
+    _load_kernels(setup)
+    return setup
+
+
+def _load_kernels(setup: GeneratorSetup) -> None:
+    """Call the compiled kernels once: their first call loads them from numba's cache (a
+    few tenths of a second), which the first cycle would otherwise pay against its 20 ms."""
+    p = setup.params
+    setup.main.run(p.gait.com_height, np.zeros((3, 2)), np.zeros(2), np.zeros((setup.main.n_reference, 2)))
+    if setup.stage is not None:
+        q = np.tile(setup.stage.body.robot.neutral(), (3, 1))
+        q[:, 2] = 1.0
+        setup.stage.body.zmp(q, p.preview.dt)
 
 
 def check_feet(feet: dict[Side, Pose2D]) -> None:

@@ -8,6 +8,7 @@ writing a :class:`RobotDescription`, not by editing the generator.
 
 from __future__ import annotations
 
+import fnmatch
 import importlib.metadata
 import math
 import tomllib
@@ -44,6 +45,10 @@ class RobotDescription:
             joints not named are at zero.
         gait: Gait parameters of this robot (fields of :class:`GaitParameters`, e.g.
             ``com_height``, ``foot_spacing``), over the defaults.
+        servo: Position servos of the simulated robot: (pattern, kp [N m/rad],
+            kv [N m s/rad]), the first whose shell-style pattern matches a joint's name.
+        meshes: Where the URDF's ``package://NAME/...`` mesh files are: a callable giving
+            the folder that stands for ``package://NAME``, a path, or None (no video meshes).
     """
 
     name: str
@@ -57,6 +62,8 @@ class RobotDescription:
     pelvis_height: float
     nominal_joints: Mapping[str, float] = field(default_factory=dict)
     gait: Mapping[str, float] = field(default_factory=dict)
+    servo: tuple[tuple[str, float, float], ...] = (("*", 500.0, 25.0),)
+    meshes: object = None
 
     def __post_init__(self) -> None:
         for side in Side:
@@ -109,6 +116,20 @@ class RobotDescription:
         limits = self.joint_limits
         return MappingProxyType({name: limits[name] for name in self.upper_body_joints})
 
+    @property
+    def meshes_root(self) -> str | None:
+        """The folder of the visual meshes, or None."""
+        if self.meshes is None:
+            return None
+        return self.meshes() if callable(self.meshes) else str(self.meshes)
+
+    def servo_gains(self, joint: str) -> tuple[float, float]:
+        """(kp [N m/rad], kv [N m s/rad]) of the servo of ``joint``."""
+        for pattern, kp, kv in self.servo:
+            if fnmatch.fnmatchcase(joint, pattern):
+                return kp, kv
+        raise InputError("robot.servo", f"no entry matches the joint {joint!r}")
+
     def nominal_upper_body(self) -> np.ndarray:
         """Nominal angles of :attr:`upper_body_joints` [rad]."""
         return np.array([self.nominal_joints.get(name, 0.0) for name in self.upper_body_joints])
@@ -145,7 +166,7 @@ class InstalledFile:
         except importlib.metadata.PackageNotFoundError:
             hint = f": {self.install}" if self.install else ""
             raise InputError("robot.urdf", f"needs the package {self.distribution}{hint}") from None
-        if not Path(str(path)).is_file():
+        if not Path(str(path)).exists():
             raise InputError("robot.urdf", f"{self.file} is not in the installed {self.distribution}")
         return str(path)
 
@@ -164,6 +185,8 @@ _TOP_KEYS = {
     "sole",
     "nominal_joints",
     "gait",
+    "servo",
+    "meshes",
 }
 
 
@@ -225,7 +248,35 @@ def robot_from_data(data: Mapping[str, Any], folder: Path) -> RobotDescription:
         pelvis_height=_number(data, "pelvis_height"),
         nominal_joints=MappingProxyType({str(k): _number(nominal, k, "nominal_joints.") for k in nominal}),
         gait=MappingProxyType({str(k): _number(gait, k, "gait.") for k in gait}),
+        servo=_servo(data.get("servo")),
+        meshes=_meshes(data.get("meshes"), folder),
     )
+
+
+def _meshes(entry: object, folder: Path) -> object:
+    """The ``meshes`` field: a folder relative to the file, or {distribution, folder}."""
+    if entry is None:
+        return None
+    if isinstance(entry, str):
+        return str((folder / entry).resolve())
+    if not isinstance(entry, dict) or set(entry) != {"distribution", "folder"}:
+        raise InputError("robot.meshes", f"must be a folder or {{distribution, folder}}, got {entry!r}")
+    return InstalledFile(_text(entry, "meshes.distribution"), _text(entry, "meshes.folder"))
+
+
+def _servo(entries: object) -> tuple[tuple[str, float, float], ...]:
+    """The ``[[servo]]`` tables: pattern, kp, kv each, kp and kv positive."""
+    if not isinstance(entries, list) or not entries:
+        raise InputError("robot.servo", "needs [[servo]] tables with match, kp and kv")
+    servo = []
+    for i, entry in enumerate(entries):
+        if not isinstance(entry, dict) or set(entry) != {"match", "kp", "kv"}:
+            raise InputError(f"robot.servo[{i}]", f"must have match, kp and kv, got {entry!r}")
+        gains = (_number(entry, "kp", f"servo[{i}]."), _number(entry, "kv", f"servo[{i}]."))
+        if min(gains) <= 0.0:
+            raise InputError(f"robot.servo[{i}]", f"kp and kv must be positive, got {gains}")
+        servo.append((_text(entry, f"servo[{i}].match"), *gains))
+    return tuple(servo)
 
 
 def _table(data: Mapping[str, Any], key: str, required: bool = True) -> Mapping[str, Any]:

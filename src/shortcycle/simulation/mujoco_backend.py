@@ -19,7 +19,6 @@ from shortcycle.simulation.scene import (
     SceneParameters,
     build_scene,
     joint_addresses,
-    servo_gains,
 )
 
 Array = NDArray[np.float64]
@@ -57,7 +56,7 @@ class MujocoBackend:
         names = joint_names or description.joint_names
         self.joint_names = tuple(names)
         self._qpos, self._qvel, self._act = joint_addresses(self.model, self.joint_names)
-        gains = np.array([servo_gains(n) for n in self.joint_names])
+        gains = np.array([description.servo_gains(n) for n in self.joint_names])
         self._lead = gains[:, 1] / gains[:, 0]
         self._gyro = int(self.model.sensor("gyro").adr[0])
         self._accel = int(self.model.sensor("accel").adr[0])
@@ -86,14 +85,18 @@ class MujocoBackend:
         self._sole_xmat_rows = (9 * self._sole_sites[:, None] + np.arange(9)).ravel()
         self._sole_xpos_rows = (3 * self._sole_sites[:, None] + np.arange(3)).ravel()
         # what non_sole_floor_contact watches: not the world, a sole, a body hung from the
-        # world (the free-flying pelvis) or an ankle
+        # world (the free-flying pelvis) or a foot (the bodies the two ankle joints move, and
+        # what hangs from them)
+        ankles = [name for side in Side for name in description.leg_joints[side][4:]]
+        feet = {int(self.model.joint(name).bodyid[0]) for name in ankles}
+        for body in range(1, self.model.nbody):  # parents come before their children
+            if int(self.model.body_parentid[body]) in feet:
+                feet.add(body)
         self._watched_bodies = np.array(
             [
                 body
                 for body in range(1, self.model.nbody)
-                if body not in self._sole_bodies
-                and self.model.body_parentid[body] != 0
-                and "ANKLE" not in self.model.body(body).name
+                if self.model.body_parentid[body] != 0 and body not in feet
             ],
             dtype=int,
         )

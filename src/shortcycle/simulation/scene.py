@@ -4,7 +4,7 @@ force/torque sensors, a pelvis IMU, a floor at z = 0 and position servos.
 Values from ``shared/notes``-style measurements on this model: 1 ms step,
 ``implicitfast`` integrator, elliptic friction cones, stiff contact
 (time constant 5 ms on soles and floor), leg armature 0.1 kg m², servo gains
-per joint group.
+the robot file's servo gains per joint.
 """
 
 from __future__ import annotations
@@ -19,19 +19,6 @@ from shortcycle.footsteps.footstep import Side
 from shortcycle.robot.description import RobotDescription
 from shortcycle.simulation.environment import keep_log_off_disk
 from shortcycle.simulation.mjcf import robot_spec
-
-#: Servo gains (kp [N m/rad], kv [N m s/rad]) by joint-name fragment, first match wins.
-SERVO_GAINS = (
-    ("HIP", 15000.0, 90.0),
-    ("KNEE", 18000.0, 150.0),
-    ("ANKLE", 9000.0, 60.0),
-    ("WAIST", 5000.0, 32.0),
-    ("NECK", 1000.0, 21.0),
-    ("SHOULDER", 1100.0, 70.0),
-    ("ELBOW", 1200.0, 80.0),
-    ("WRIST", 500.0, 24.0),
-    ("", 500.0, 25.0),  # fingers
-)
 
 SOLE_BODY = {Side.LEFT: "l_sole_body", Side.RIGHT: "r_sole_body"}
 SOLE_SITE = {Side.LEFT: "l_sole", Side.RIGHT: "r_sole"}
@@ -55,14 +42,6 @@ class SceneParameters:
     friction: float = 1.0
     leg_armature: float = 0.1
     push_height: float = 0.22
-
-
-def servo_gains(joint: str) -> tuple[float, float]:
-    """(kp, kv) of a joint by its name."""
-    for fragment, kp, kv in SERVO_GAINS:
-        if fragment in joint:
-            return kp, kv
-    raise InputError("joint", f"{joint!r} matches no entry of SERVO_GAINS")
 
 
 def build_scene(
@@ -159,7 +138,7 @@ def build_scene(
             joint.armature = params.leg_armature
         else:
             joint.armature = 0.01
-        kp, kv = servo_gains(joint.name)
+        kp, kv = description.servo_gains(joint.name)
         actuator = spec.add_actuator()
         actuator.name = joint.name
         actuator.target = joint.name

@@ -28,6 +28,16 @@ def _rpy_quaternion(rpy: list[float]) -> list[float]:
     ]  # w, x, y, z
 
 
+def _mesh_path(filename: str, root: str) -> str | None:
+    """Where a URDF mesh ``package://NAME/rest`` is: ``root/rest`` (``root`` stands for the
+    package), else ``root/<file name>``; None if neither exists."""
+    rest = filename.split("://", 1)[1].split("/", 1)[-1] if "://" in filename else filename
+    for path in (os.path.join(root, rest), os.path.join(root, os.path.basename(filename))):
+        if os.path.isfile(path):
+            return path
+    return None
+
+
 def add_visual_meshes(spec: mujoco.MjSpec, description: RobotDescription, meshes_path: str) -> int:
     """Add the URDF's visual meshes to the bodies of ``spec``; returns how many were added."""
     import trimesh
@@ -42,9 +52,8 @@ def add_visual_meshes(spec: mujoco.MjSpec, description: RobotDescription, meshes
             mesh_element = visual.find("geometry/mesh")
             if mesh_element is None:
                 continue
-            filename = os.path.basename(mesh_element.get("filename", ""))
-            path = os.path.join(meshes_path, filename)
-            if not os.path.exists(path):
+            path = _mesh_path(mesh_element.get("filename", ""), meshes_path)
+            if path is None:
                 continue
             loaded: Any = trimesh.load(path, force="mesh")
             name = f"visual_{link.get('name')}_{count}"
