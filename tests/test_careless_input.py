@@ -179,7 +179,9 @@ def _fake_walk(monkeypatch, fell: bool, video: str | None) -> None:
         "deadline_misses": 0,
         "video": video,
     }
-    monkeypatch.setattr(shortcycle.walk_command, "simulate", lambda scenario, progress: (None, None, None))
+    monkeypatch.setattr(
+        shortcycle.walk_command, "simulate", lambda scenario, progress, robot: (None, None, None)
+    )
     monkeypatch.setattr(shortcycle.walk_command, "write_walk", lambda *args, **kwargs: summary)
 
 
