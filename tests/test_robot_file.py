@@ -134,3 +134,26 @@ def test_talos_walks_the_walk_tour_in_mujoco(tmp_path) -> None:
     x, y = sim["base_x"] - sim["base_x"][0], sim["base_y"] - sim["base_y"][0]
     assert np.hypot(x, y).max() > 3.0
     assert sim["base_z"].min() > 0.8  # the pelvis stays up (0.98 m walking)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not _installed("example-robot-data"), reason='needs pip install "shortcycle[talos]"')
+def test_talos_survives_its_default_push_with_adjustment_and_falls_without(tmp_path) -> None:
+    from shortcycle.cli import EXIT_FELL, EXIT_OK, main
+
+    base = ["experiment", "push", "--robot", "talos"]
+    assert main([*base, "--out", str(tmp_path / "with")]) == EXIT_OK
+    assert main([*base, "--no-adjust", "--out", str(tmp_path / "without")]) == EXIT_FELL
+
+
+@pytest.mark.skipif(not _installed("example-robot-data"), reason='needs pip install "shortcycle[talos]"')
+def test_talos_sudden_change_keeps_the_zmp_error_within_20_mm(tmp_path) -> None:
+    """The issue's bound; recomputed from pattern.csv with an independent inverse dynamics."""
+    from shortcycle.experiments.sudden_change import CHANGE_TIME, write_sudden_change
+
+    talos = load_robot("talos")
+    write_sudden_change(tmp_path, adjust=True, robot=talos)
+    columns = read_csv(tmp_path / "pattern.csv")
+    zmp = zmp_from_csv(tmp_path / "pattern.csv", RobotModel(talos))
+    after = (columns["t"] > CHANGE_TIME) & np.isfinite(zmp[:, 0])
+    assert np.abs(zmp[after, 0] - columns["zmp_ref_x"][after]).max() <= 0.020  # measured 10.0 mm

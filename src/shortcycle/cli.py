@@ -221,7 +221,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 def _sudden_change(args: argparse.Namespace, out: Path) -> int:
     from shortcycle.experiments.sudden_change import write_sudden_change
 
-    summary = write_sudden_change(out, adjust=not args.no_adjust)
+    summary = write_sudden_change(out, adjust=not args.no_adjust, robot=_robot(args.robot))
     err = summary["zmp_error_after_change_m"]
     print(
         f"sudden-change ({'without' if args.no_adjust else 'with'} adjustment): "
@@ -235,7 +235,7 @@ def _sudden_change(args: argparse.Namespace, out: Path) -> int:
 def _stepping(args: argparse.Namespace, out: Path) -> int:
     from shortcycle.experiments.stepping import run_stepping
 
-    summary = run_stepping(out)
+    summary = run_stepping(out, _robot(args.robot))
     zmp = summary["zmp_tracking_m"]
     print(
         f"stepping: {'FELL' if summary['fell'] else 'no fall'}, ZMP tracking RMS "
@@ -246,9 +246,10 @@ def _stepping(args: argparse.Namespace, out: Path) -> int:
 
 
 def _push(args: argparse.Namespace, out: Path) -> int:
-    from shortcycle.experiments.push import DEFAULT_IMPULSE, run_push
+    from shortcycle.experiments.push import run_push
 
-    impulse = DEFAULT_IMPULSE if args.impulse is None else args.impulse
+    robot = _robot(args.robot)
+    impulse = robot.push_impulse if args.impulse is None else args.impulse
     summary = run_push(
         out,
         impulse=impulse,
@@ -256,6 +257,7 @@ def _push(args: argparse.Namespace, out: Path) -> int:
         ptor=args.ptor,
         tilt_term=not args.no_tilt,
         video=args.video,
+        robot=robot,
     )
     video = _video_written(summary, "push.mp4", out)
     outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "survived"
@@ -270,7 +272,8 @@ def _push(args: argparse.Namespace, out: Path) -> int:
 def _push_sweep(args: argparse.Namespace, out: Path) -> int:
     from shortcycle.experiments.push import run_sweep
 
-    run_sweep(out, ptor=args.ptor, tilt_term=not args.no_tilt)
+    _robot(args.robot)  # refused now if malformed or not installed
+    run_sweep(out, ptor=args.ptor, tilt_term=not args.no_tilt, robot=args.robot or "jvrc1")
     print((out / "sweep.md").read_text(), end="")
     _print_wrote(out, EXPERIMENT_OUTPUTS["push-sweep"])
     return EXIT_OK

@@ -76,7 +76,10 @@ def _add_experiment(sub: Any, handler: Handler) -> None:
     experiment = sub.add_parser("experiment", help="run an experiment of the paper")
     experiment.add_argument("name", choices=list(EXPERIMENT_OUTPUTS), help="which experiment")
     experiment.add_argument(
-        "--impulse", type=float, default=None, help=f"push: impulse [N s], 0 to {MAX_IMPULSE:g} (default 24)"
+        "--impulse",
+        type=float,
+        default=None,
+        help=f"push: impulse [N s], 0 to {MAX_IMPULSE:g} (default: the robot's push_impulse, 24 on JVRC-1)",
     )
     experiment.add_argument(
         "--ptor",
@@ -95,6 +98,7 @@ def _add_experiment(sub: Any, handler: Handler) -> None:
     )
     experiment.add_argument("--video", action="store_true", help="push: also render push.mp4 (offscreen)")
     experiment.add_argument("--out", default=None, help="output directory (default: out/<name>)")
+    experiment.add_argument("--robot", default=None, help=ROBOT_HELP)
     experiment.set_defaults(func=handler)
 
 

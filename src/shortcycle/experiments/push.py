@@ -28,8 +28,9 @@ from numpy.typing import NDArray
 
 from shortcycle.footsteps.commands import FootstepCommand
 from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
-from shortcycle.parameters import GaitParameters
+from shortcycle.parameters import robot_parameters
 from shortcycle.preview.table import GainTable, load_gain_table
+from shortcycle.robot.description import JVRC1, RobotDescription, load_robot
 from shortcycle.scenarios import Scenario, TimedCommand
 from shortcycle.walk_command import simulate, write_logs, write_video
 
@@ -54,9 +55,9 @@ DEFAULT_IMPULSE = 24.0
 SWEEP_HIGH = 64.0
 
 
-def stepping_scenario(duration: float = DURATION) -> Scenario:
-    """Stepping in place for the whole run."""
-    gait = GaitParameters()
+def stepping_scenario(duration: float = DURATION, robot: RobotDescription = JVRC1) -> Scenario:
+    """Stepping in place for the whole run, with ``robot``'s gait."""
+    gait = robot_parameters(robot.gait).gait
     n = int((duration - gait.start_duration) / gait.step_duration) + 2
     half = 0.5 * gait.foot_spacing
     steps = tuple(
@@ -88,15 +89,17 @@ def survives(
     table: GainTable | None = None,
     ptor: float | None = None,
     tilt_term: bool = True,
+    robot: RobotDescription = JVRC1,
 ) -> bool:
     """Whether the robot survives the push (no fall until the end of the run)."""
     result, _, _ = simulate(
-        stepping_scenario(),
+        stepping_scenario(robot=robot),
         push=push_profile(impulse, direction),
         adjust=adjust,
         table=table,
         zmp_tolerance=ptor,
         tilt_term=tilt_term,
+        robot=robot,
     )
     return not result.fell
 
@@ -108,12 +111,13 @@ def run_push(
     ptor: float | None = None,
     tilt_term: bool = True,
     video: bool = False,
+    robot: RobotDescription = JVRC1,
 ) -> dict[str, Any]:
-    """Run the Fig. 11 experiment and write its logs, summary and figure (and ``push.mp4``
-    if ``video``)."""
+    """Run the Fig. 11 experiment on ``robot`` and write its logs, summary and figure (and
+    ``push.mp4`` if ``video``)."""
     from shortcycle.plotting import plot_push
 
-    scenario = stepping_scenario()
+    scenario = stepping_scenario(robot=robot)
     direction = DIRECTIONS["backward"]
     result, gen, backend = simulate(
         scenario,
@@ -122,6 +126,7 @@ def run_push(
         progress=True,
         zmp_tolerance=ptor,
         tilt_term=tilt_term,
+        robot=robot,
     )
     pattern, sim, summary = write_logs(result, gen, backend, scenario, out)
     summary["push"] = {
@@ -158,25 +163,27 @@ def largest_survived(
     table: GainTable | None = None,
     ptor: float | None = None,
     tilt_term: bool = True,
+    robot: RobotDescription = JVRC1,
 ) -> float:
     """The largest impulse survived [N s], by bisection between 0 and ``high``
     (resolution ``high / 2**iterations``)."""
     table = table or load_gain_table()
     low = 0.0
-    if survives(high, direction, adjust, table, ptor, tilt_term):
+    if survives(high, direction, adjust, table, ptor, tilt_term, robot):
         return high
     for _ in range(iterations):
         mid = 0.5 * (low + high)
-        if survives(mid, direction, adjust, table, ptor, tilt_term):
+        if survives(mid, direction, adjust, table, ptor, tilt_term, robot):
             low = mid
         else:
             high = mid
     return low
 
 
-def _sweep_task(task: tuple[str, bool, int, float | None, bool]) -> tuple[str, bool, float]:
-    name, adjust, iterations, ptor, tilt_term = task
-    value = largest_survived(DIRECTIONS[name], adjust, iterations=iterations, ptor=ptor, tilt_term=tilt_term)
+def _sweep_task(task: tuple[str, bool, int, float | None, bool, str]) -> tuple[str, bool, float]:
+    name, adjust, iterations, ptor, tilt_term, robot = task  # the robot by name or file: it crosses processes
+    direction, model = DIRECTIONS[name], load_robot(robot)
+    value = largest_survived(direction, adjust, SWEEP_HIGH, iterations, None, ptor, tilt_term, model)
     return name, adjust, value
 
 
@@ -187,8 +194,10 @@ def run_sweep(
     ptor: float | None = None,
     tilt_term: bool = True,
     jobs: int | None = None,
+    robot: str = "jvrc1",
 ) -> dict[str, Any]:
-    """The largest impulses survived with and without adjustment, as a table and a plot.
+    """The largest impulses survived with and without adjustment, as a table and a plot,
+    for ``robot`` (a built-in name or a robot file).
 
     The bisections (one per direction and setting) run in ``jobs`` processes
     (default: one per core).
@@ -198,7 +207,8 @@ def run_sweep(
     from shortcycle.plotting import plot_sweep
 
     load_gain_table()  # build the cache once, before the workers read it
-    tasks = [(name, adjust, iterations, ptor, tilt_term) for name in directions for adjust in (True, False)]
+    settings = (iterations, ptor, tilt_term, robot)
+    tasks = [(name, adjust, *settings) for name in directions for adjust in (True, False)]
     workers = max(1, min(len(tasks), jobs or os.cpu_count() or 1))
     if workers == 1:
         results = [_sweep_task(task) for task in tasks]
@@ -216,6 +226,7 @@ def run_sweep(
         }
     out.mkdir(parents=True, exist_ok=True)
     summary = {
+        "robot": load_robot(robot).name,
         "push_time_s": PUSH_TIME,
         "push_duration_s": PUSH_DURATION,
         "resolution_Ns": SWEEP_HIGH / 2**iterations,

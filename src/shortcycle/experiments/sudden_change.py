@@ -23,9 +23,10 @@ from shortcycle.footsteps.commands import VelocityCommand
 from shortcycle.footsteps.step import Step
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import Pattern, write_csv
-from shortcycle.parameters import Parameters
+from shortcycle.parameters import robot_parameters
 from shortcycle.planning import error_figures
 from shortcycle.preview.table import GainTable, load_gain_table
+from shortcycle.robot.description import JVRC1, RobotDescription
 
 Array = NDArray[np.float64]
 
@@ -35,12 +36,14 @@ CHANGE_TIME = 4.05
 DURATION = 9.0
 
 
-def run_sudden_change(adjust: bool = True, table: GainTable | None = None) -> dict[str, Any]:
-    """Run the experiment; returns the pattern columns (with the landings) and figures."""
-    base = Parameters()
+def run_sudden_change(
+    adjust: bool = True, table: GainTable | None = None, robot: RobotDescription = JVRC1
+) -> dict[str, Any]:
+    """Run the experiment on ``robot``; returns the pattern columns (with the landings) and figures."""
+    base = robot_parameters(robot.gait)
     params = replace(base, landing=replace(base.landing, adjust=adjust))
     T = base.gait.step_duration
-    gen = PatternGenerator(params, table=table or load_gain_table())
+    gen = PatternGenerator(params, robot, table=table or load_gain_table())
     gen.submit(VelocityCommand(vx=-0.05 / T))
     pattern = Pattern(gen.robot.joint_names)
     commanded, target = [], []
@@ -84,11 +87,11 @@ def _swinging(gen: PatternGenerator) -> Step | None:
     return steps[-1] if steps else None
 
 
-def write_sudden_change(out: Path, adjust: bool = True) -> dict[str, Any]:
+def write_sudden_change(out: Path, adjust: bool = True, robot: RobotDescription = JVRC1) -> dict[str, Any]:
     """Run the experiment and write ``pattern.csv``, ``summary.json`` and ``sudden_change.png``."""
     from shortcycle.plotting import plot_sudden_change
 
-    result = run_sudden_change(adjust)
+    result = run_sudden_change(adjust, robot=robot)
     out.mkdir(parents=True, exist_ok=True)
     write_csv(out / "pattern.csv", result["columns"])
     (out / "summary.json").write_text(json.dumps(result["summary"], indent=2) + "\n")

@@ -47,6 +47,9 @@ class RobotDescription:
             ``com_height``, ``foot_spacing``), over the defaults.
         servo: Position servos of the simulated robot: (pattern, kp [N m/rad],
             kv [N m s/rad]), the first whose shell-style pattern matches a joint's name.
+        push_impulse: The backward push of ``shortcycle experiment push`` [N s]: one the
+            robot survives with the foot placement adjustment and not without
+            (``experiment push-sweep`` finds the two thresholds).
         meshes: Where the URDF's ``package://NAME/...`` mesh files are: a callable giving
             the folder that stands for ``package://NAME``, a path, or None (no video meshes).
     """
@@ -64,6 +67,7 @@ class RobotDescription:
     gait: Mapping[str, float] = field(default_factory=dict)
     servo: tuple[tuple[str, float, float], ...] = (("*", 500.0, 25.0),)
     meshes: object = None
+    push_impulse: float = 24.0
 
     def __post_init__(self) -> None:
         for side in Side:
@@ -76,6 +80,7 @@ class RobotDescription:
         _check_numbers("robot.sole_half_size", self.sole_half_size, 2, positive=True)
         _check_numbers("robot.hip_width", (self.hip_width,), 1, positive=True)
         _check_numbers("robot.pelvis_height", (self.pelvis_height,), 1, positive=True)
+        _check_numbers("robot.push_impulse", (self.push_impulse,), 1, positive=True)
         for name, angle in self.nominal_joints.items():
             _check_numbers(f"robot.nominal_joints.{name}", (angle,), 1, positive=False)
 
@@ -187,6 +192,7 @@ _TOP_KEYS = {
     "gait",
     "servo",
     "meshes",
+    "push_impulse",
 }
 
 
@@ -250,6 +256,7 @@ def robot_from_data(data: Mapping[str, Any], folder: Path) -> RobotDescription:
         gait=MappingProxyType({str(k): _number(gait, k, "gait.") for k in gait}),
         servo=_servo(data.get("servo")),
         meshes=_meshes(data.get("meshes"), folder),
+        push_impulse=_number(data, "push_impulse") if "push_impulse" in data else 24.0,
     )
 
 
