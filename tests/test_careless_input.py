@@ -436,7 +436,7 @@ def test_a_fall_exits_1_in_every_command(capsys, monkeypatch, tmp_path) -> None:
         "zmp_tracking_m": {"rms_x": 0.01, "rms_y": 0.01},
     }
     monkeypatch.setattr(shortcycle.experiments.push, "run_push", lambda out, **kwargs: fell)
-    monkeypatch.setattr(shortcycle.experiments.stepping, "run_stepping", lambda out: fell)
+    monkeypatch.setattr(shortcycle.experiments.stepping, "run_stepping", lambda out, robot: fell)
     _fake_walk(monkeypatch, fell=True, video=None)
     assert main(["experiment", "push"]) == 1
     assert main(["experiment", "stepping"]) == 1
@@ -467,7 +467,7 @@ def test_a_sweep_exits_0_although_pushes_fell(capsys, monkeypatch, tmp_path) -> 
 def test_a_run_that_fails_otherwise_says_so_in_one_line(capsys, monkeypatch, tmp_path, error, status, line):
     import shortcycle.experiments.sudden_change
 
-    def fail(out, adjust):
+    def fail(out, adjust, robot):
         raise error
 
     monkeypatch.chdir(tmp_path)
