@@ -13,7 +13,6 @@ from helpers import zmp_from_csv
 from shortcycle.exceptions import InputError
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import read_csv
-from shortcycle.parameters import robot_parameters
 from shortcycle.planning import run_plan, write_plan
 from shortcycle.robot.description import BUILTIN_ROBOTS, JVRC1, load_robot
 from shortcycle.robot.model import RobotModel
@@ -79,6 +78,21 @@ def test_a_name_the_urdf_has_not_is_refused(tmp_path, old, new, field) -> None:
     assert info.value.field == field
 
 
+def test_the_gait_and_landing_tables_set_the_parameters(tmp_path) -> None:
+    text = JVRC1_FILE.read_text() + "\n[landing]\nradius = 0.3\nmax_velocity = [1.0, 0.4, 2.0]\n"
+    path = tmp_path / "robot.toml"
+    path.write_text(text)
+    params = load_robot(path).parameters()
+    assert params.landing.radius == 0.3 and params.landing.max_velocity == (1.0, 0.4, 2.0)
+    assert params.gait.foot_spacing == 0.19 and params.gait.com_height == 0.8  # from [gait]
+    path.write_text(text.replace("[1.0, 0.4, 2.0]", "[1.0, 0.4]"))
+    with pytest.raises(InputError, match=r"robot\.landing\.max_velocity"):
+        load_robot(path)
+    path.write_text(text.replace("radius = 0.3", "reach = 0.3"))
+    with pytest.raises(InputError, match=r"robot\.landing\.reach"):
+        load_robot(path)
+
+
 def test_servo_gains_are_taken_from_the_first_matching_pattern() -> None:
     assert JVRC1.servo_gains("L_KNEE") == (18000.0, 150.0)
     assert JVRC1.servo_gains("WAIST_Y") == (5000.0, 32.0)
@@ -110,7 +124,7 @@ def test_not_a_robot_and_not_toml_are_refused(tmp_path) -> None:
 @pytest.mark.skipif(not _installed("example-robot-data"), reason='needs pip install "shortcycle[talos]"')
 def test_talos_plans_a_forward_walk_whose_multibody_zmp_follows_the_reference(tmp_path) -> None:
     talos = load_robot("talos")
-    params = robot_parameters(talos.gait)
+    params = talos.parameters()
     run = run_plan(load_scenario("forward", params.gait, talos), generator=PatternGenerator(params, talos))
     write_plan(run, tmp_path)
     columns = read_csv(tmp_path / "pattern.csv")

@@ -92,7 +92,6 @@ def _cmd_gains(args: argparse.Namespace) -> int:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
-    from shortcycle.parameters import robot_parameters
     from shortcycle.scenarios import builtin_scenarios, load_scenario
 
     if args.list:
@@ -101,7 +100,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             print(f"{name:15s} {scenario.description}")
         return EXIT_OK
     robot = _robot(args.robot)
-    params = robot_parameters(robot.gait)
+    params = robot.parameters()
     scenario = load_scenario(args.scenario or "forward", params.gait, robot)
     out = prepare_output(Path(args.out or "out/plan"), PLAN_OUTPUTS, PLAN_OUTPUTS)
     summary = _run_plan(scenario, robot, params, whole_body=not args.cart_table, out=out)
@@ -280,7 +279,6 @@ def _push_sweep(args: argparse.Namespace, out: Path) -> int:
 
 
 def _cmd_walk(args: argparse.Namespace) -> int:
-    from shortcycle.parameters import robot_parameters
     from shortcycle.scenarios import load_scenario
 
     if args.view:
@@ -289,7 +287,7 @@ def _cmd_walk(args: argparse.Namespace) -> int:
                 raise InputError(flag, "does not go with --view, which replays the run and writes no files")
     _check_mujoco_environment(view=args.view)
     robot = _robot(args.robot)
-    scenario = load_scenario(args.scenario, robot_parameters(robot.gait).gait, robot)
+    scenario = load_scenario(args.scenario, robot.parameters().gait, robot)
     if args.view:
         return _view(scenario, robot)
     writes = tuple(name for name in WALK_OUTPUTS if name != "walk.mp4" or not args.no_video)
@@ -361,13 +359,12 @@ def _view(scenario: Any, robot: RobotDescription) -> int:
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     from shortcycle.bench import format_bench, run_bench
-    from shortcycle.parameters import robot_parameters
     from shortcycle.scenarios import load_scenario
 
     if not 1 <= args.cycles <= MAX_BENCH_CYCLES:
         raise InputError("--cycles", f"must be in [1, {MAX_BENCH_CYCLES}], got {args.cycles}")
     robot = _robot(args.robot)
-    params = robot_parameters(robot.gait)
+    params = robot.parameters()
     result = run_bench(args.cycles, scenario=load_scenario(args.scenario, params.gait, robot), robot=robot)
     print(json.dumps(result, indent=2) if args.json else format_bench(result))
     return EXIT_OK

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from shortcycle.exceptions import InputError
 
@@ -274,17 +274,24 @@ def _check_whole_samples(
         )
 
 
-def robot_parameters(gait: Mapping[str, float], base: Parameters | None = None) -> Parameters:
-    """``base`` (by default, the defaults) with the gait fields a robot file sets
-    (:attr:`RobotDescription.gait`)."""
+def robot_parameters(
+    gait: Mapping[str, float], base: Parameters | None = None, landing: Mapping[str, Any] | None = None
+) -> Parameters:
+    """``base`` (by default, the defaults) with the gait and landing fields a robot file sets
+    (:attr:`RobotDescription.gait`, :attr:`RobotDescription.landing`)."""
     base = base or Parameters()
-    check_gait_fields(gait)
-    return replace(base, gait=replace(base.gait, **gait))
+    landing = landing or {}
+    check_fields("gait", GaitParameters, gait)
+    check_fields("landing", LandingParameters, landing)
+    return replace(base, gait=replace(base.gait, **gait), landing=replace(base.landing, **landing))
 
 
-def check_gait_fields(gait: Mapping[str, float]) -> None:
-    """Refuse names that are not fields of :class:`GaitParameters`, naming the first."""
-    known = [f.name for f in fields(GaitParameters)]
-    for name in gait:
+def check_fields(table: str, kind: type, values: Mapping[str, object]) -> None:
+    """Refuse names that are not fields of the dataclass ``kind``, naming the first as
+    ``robot.<table>.<name>``."""
+    known = [f.name for f in fields(kind)]
+    for name in values:
         if name not in known:
-            raise InputError(f"robot.gait.{name}", f"is not a gait parameter (known: {', '.join(known)})")
+            raise InputError(
+                f"robot.{table}.{name}", f"is not a {table} parameter (known: {', '.join(known)})"
+            )

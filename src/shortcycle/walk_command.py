@@ -49,10 +49,9 @@ def simulate(
 
     from tqdm import tqdm
 
-    from shortcycle.parameters import robot_parameters
     from shortcycle.simulation.mujoco_backend import MujocoBackend
 
-    base = robot_parameters(robot.gait)
+    base = robot.parameters()
     tolerance = base.landing.zmp_tolerance if zmp_tolerance is None else zmp_tolerance
     params = replace(base, landing=replace(base.landing, adjust=adjust, zmp_tolerance=tolerance))
     gen = PatternGenerator(params, robot, table=table or load_gain_table())

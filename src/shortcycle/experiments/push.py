@@ -28,7 +28,6 @@ from numpy.typing import NDArray
 
 from shortcycle.footsteps.commands import FootstepCommand
 from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
-from shortcycle.parameters import robot_parameters
 from shortcycle.preview.table import GainTable, load_gain_table
 from shortcycle.robot.description import JVRC1, RobotDescription, load_robot
 from shortcycle.scenarios import Scenario, TimedCommand
@@ -57,7 +56,7 @@ SWEEP_HIGH = 64.0
 
 def stepping_scenario(duration: float = DURATION, robot: RobotDescription = JVRC1) -> Scenario:
     """Stepping in place for the whole run, with ``robot``'s gait."""
-    gait = robot_parameters(robot.gait).gait
+    gait = robot.parameters().gait
     n = int((duration - gait.start_duration) / gait.step_duration) + 2
     half = 0.5 * gait.foot_spacing
     steps = tuple(

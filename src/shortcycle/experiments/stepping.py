@@ -14,7 +14,6 @@ from typing import Any
 
 import numpy as np
 
-from shortcycle.parameters import robot_parameters
 from shortcycle.robot.description import JVRC1, RobotDescription
 from shortcycle.scenarios import builtin_scenarios
 from shortcycle.walk_command import simulate, write_logs
@@ -25,7 +24,7 @@ def run_stepping(out: Path, robot: RobotDescription = JVRC1) -> dict[str, Any]:
     ``summary.json``, ``fig5_zmp_torso.png`` and ``fig6_torso_correction.png``."""
     from shortcycle.plotting import plot_stepping
 
-    scenario = builtin_scenarios(robot_parameters(robot.gait).gait)["in-place"]
+    scenario = builtin_scenarios(robot.parameters().gait)["in-place"]
     result, gen, backend = simulate(scenario, progress=True, robot=robot)
     pattern, sim, summary = write_logs(result, gen, backend, scenario, out)
     corr = np.array(result.log.correction)

@@ -23,7 +23,6 @@ from shortcycle.footsteps.commands import VelocityCommand
 from shortcycle.footsteps.step import Step
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import Pattern, write_csv
-from shortcycle.parameters import robot_parameters
 from shortcycle.planning import error_figures
 from shortcycle.preview.table import GainTable, load_gain_table
 from shortcycle.robot.description import JVRC1, RobotDescription
@@ -40,7 +39,7 @@ def run_sudden_change(
     adjust: bool = True, table: GainTable | None = None, robot: RobotDescription = JVRC1
 ) -> dict[str, Any]:
     """Run the experiment on ``robot``; returns the pattern columns (with the landings) and figures."""
-    base = robot_parameters(robot.gait)
+    base = robot.parameters()
     params = replace(base, landing=replace(base.landing, adjust=adjust))
     T = base.gait.step_duration
     gen = PatternGenerator(params, robot, table=table or load_gain_table())

@@ -29,7 +29,7 @@ from shortcycle.generation.segment import Segment
 from shortcycle.generation.setup import GeneratorSetup, build_setup, first_state
 from shortcycle.generation.state import CycleInputs, CycleReferences, GeneratorState
 from shortcycle.generation.upper_layer import UpperLayer
-from shortcycle.parameters import Parameters, robot_parameters
+from shortcycle.parameters import Parameters
 from shortcycle.preview.table import GainTable, load_gain_table
 from shortcycle.references.timeline import Item
 from shortcycle.robot.description import JVRC1, RobotDescription
@@ -65,7 +65,7 @@ class PatternGenerator:
         correction: bool = True,
         start_method: str = "central",
     ) -> None:
-        params = params or robot_parameters(robot.gait)
+        params = params or robot.parameters()
         setup = build_setup(
             params, robot, table or load_gain_table(params.preview), whole_body, correction, start_method
         )

@@ -23,7 +23,13 @@ import numpy as np
 
 from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Side
-from shortcycle.parameters import check_gait_fields
+from shortcycle.parameters import (
+    GaitParameters,
+    LandingParameters,
+    Parameters,
+    check_fields,
+    robot_parameters,
+)
 
 
 @dataclass(frozen=True)
@@ -45,6 +51,8 @@ class RobotDescription:
             joints not named are at zero.
         gait: Gait parameters of this robot (fields of :class:`GaitParameters`, e.g.
             ``com_height``, ``foot_spacing``), over the defaults.
+        landing: Landing region and free-leg limits of this robot (fields of
+            :class:`LandingParameters`: numbers, or (x, y, yaw) triples), over the defaults.
         servo: Position servos of the simulated robot: (pattern, kp [N m/rad],
             kv [N m s/rad]), the first whose shell-style pattern matches a joint's name.
         push_impulse: The backward push of ``shortcycle experiment push`` [N s]: one the
@@ -65,6 +73,7 @@ class RobotDescription:
     pelvis_height: float
     nominal_joints: Mapping[str, float] = field(default_factory=dict)
     gait: Mapping[str, float] = field(default_factory=dict)
+    landing: Mapping[str, object] = field(default_factory=dict)
     servo: tuple[tuple[str, float, float], ...] = (("*", 500.0, 25.0),)
     meshes: object = None
     push_impulse: float = 24.0
@@ -120,6 +129,10 @@ class RobotDescription:
         """Limits of the upper-body joints [rad]."""
         limits = self.joint_limits
         return MappingProxyType({name: limits[name] for name in self.upper_body_joints})
+
+    def parameters(self, base: Parameters | None = None) -> Parameters:
+        """``base`` (by default, the defaults) with this robot's gait and landing fields."""
+        return robot_parameters(self.gait, base, self.landing)
 
     @property
     def meshes_root(self) -> str | None:
@@ -193,6 +206,7 @@ _TOP_KEYS = {
     "servo",
     "meshes",
     "push_impulse",
+    "landing",
 }
 
 
@@ -241,7 +255,9 @@ def robot_from_data(data: Mapping[str, Any], folder: Path) -> RobotDescription:
     nominal = _table(data, "nominal_joints", required=False)
     gait = _table(data, "gait", required=False)
     offset, half = _numbers(sole, "sole.offset", 3), _numbers(sole, "sole.half_size", 2)
-    check_gait_fields(gait)
+    check_fields("gait", GaitParameters, gait)
+    landing = _table(data, "landing", required=False)
+    check_fields("landing", LandingParameters, landing)
     return RobotDescription(
         name=_text(data, "name"),
         urdf=location,
@@ -254,6 +270,7 @@ def robot_from_data(data: Mapping[str, Any], folder: Path) -> RobotDescription:
         pelvis_height=_number(data, "pelvis_height"),
         nominal_joints=MappingProxyType({str(k): _number(nominal, k, "nominal_joints.") for k in nominal}),
         gait=MappingProxyType({str(k): _number(gait, k, "gait.") for k in gait}),
+        landing=MappingProxyType({str(k): _landing_value(landing[k], f"robot.landing.{k}") for k in landing}),
         servo=_servo(data.get("servo")),
         meshes=_meshes(data.get("meshes"), folder),
         push_impulse=_number(data, "push_impulse") if "push_impulse" in data else 24.0,
@@ -269,6 +286,15 @@ def _meshes(entry: object, folder: Path) -> object:
     if not isinstance(entry, dict) or set(entry) != {"distribution", "folder"}:
         raise InputError("robot.meshes", f"must be a folder or {{distribution, folder}}, got {entry!r}")
     return InstalledFile(_text(entry, "meshes.distribution"), _text(entry, "meshes.folder"))
+
+
+def _landing_value(value: object, name: str) -> object:
+    """A number, or a list of three numbers as a tuple (x, y, yaw)."""
+    if isinstance(value, list):
+        if len(value) != 3:
+            raise InputError(name, f"must be a number or three numbers (x, y, yaw), got {value!r}")
+        return tuple(_as_number(v, f"{name}[{i}]") for i, v in enumerate(value))
+    return _as_number(value, name)
 
 
 def _servo(entries: object) -> tuple[tuple[str, float, float], ...]:
