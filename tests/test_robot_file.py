@@ -68,6 +68,7 @@ def test_a_malformed_robot_file_is_refused_naming_the_field(tmp_path, old, new, 
         ('"L_HIP_R"', '"L_HIP_ROLL"', "robot.legs.left[1]"),
         ('left = "l_ankle"', 'left = "l_ankel"', "robot.ankle_frames.left"),
         ("L_ELBOW_P = -0.5", "L_ELBOW = -0.5", "robot.nominal_joints.L_ELBOW"),
+        ("L_ELBOW_P = -0.5", "L_ELBOW_P = -5.0", "robot.nominal_joints.L_ELBOW_P"),  # beyond its limits
     ],
 )
 def test_a_name_the_urdf_has_not_is_refused(tmp_path, old, new, field) -> None:
@@ -171,3 +172,26 @@ def test_talos_sudden_change_keeps_the_zmp_error_within_20_mm(tmp_path) -> None:
     zmp = zmp_from_csv(tmp_path / "pattern.csv", RobotModel(talos))
     after = (columns["t"] > CHANGE_TIME) & np.isfinite(zmp[:, 0])
     assert np.abs(zmp[after, 0] - columns["zmp_ref_x"][after]).max() <= 0.020  # measured 10.0 mm
+
+
+def test_robot_check_passes_jvrc1_and_fails_a_robot_that_cannot_stand(tmp_path, capsys) -> None:
+    from shortcycle.cli import EXIT_FELL, EXIT_OK, main
+
+    assert main(["robot", "check", "jvrc1"]) == EXIT_OK
+    assert "every check passed" in capsys.readouterr().out
+    # servos far too weak to hold the robot: it sinks
+    weak = JVRC1_FILE.read_text().replace("kp = 15000.0", "kp = 50.0").replace("kp = 18000.0", "kp = 50.0")
+    path = tmp_path / "weak.toml"
+    path.write_text(weak)
+    assert main(["robot", "check", str(path)]) == EXIT_FELL
+    captured = capsys.readouterr()
+    assert "FAIL stands in MuJoCo" in captured.out and "failed: stands in MuJoCo" in captured.err
+
+
+def test_robot_check_refuses_a_five_joint_leg(tmp_path, capsys) -> None:
+    from shortcycle.cli import main
+
+    path = tmp_path / "five.toml"
+    path.write_text(JVRC1_FILE.read_text().replace('"L_HIP_P", ', "", 1))
+    assert main(["robot", "check", str(path)]) == 2
+    assert "robot.leg_joints.left: must name 6 joints" in capsys.readouterr().err

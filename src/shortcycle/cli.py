@@ -169,6 +169,10 @@ def _robot(spec: str | None) -> RobotDescription:
 def _cmd_robot(args: argparse.Namespace) -> int:
     from shortcycle.robot.description import BUILTIN_ROBOTS, load_robot
 
+    if args.action == "check":
+        return _check_robot(args.name)
+    if args.name is not None:
+        raise InputError("robot list", f"takes no robot, got {args.name!r}")
     for name in BUILTIN_ROBOTS:
         robot = load_robot(name)
         try:
@@ -354,6 +358,25 @@ def _view(scenario: Any, robot: RobotDescription) -> int:
             viewer.sync()
             if not viewer.is_running():
                 break
+    return EXIT_OK
+
+
+def _check_robot(spec: str | None) -> int:
+    """``robot check``: one line per check; exits 1 if one failed, naming it."""
+    from shortcycle.robot.check import Check, check_robot
+
+    if spec is None:
+        raise InputError("robot check", "needs a robot: a built-in name (shortcycle robot list) or a file")
+    robot = _robot(spec)
+
+    def report(check: Check) -> None:
+        print(f"{'ok  ' if check.passed else 'FAIL'} {check.name}: {check.found}")
+
+    failed = [c.name for c in check_robot(robot, report) if not c.passed]
+    if failed:
+        print(f"shortcycle: error: {robot.name} failed: {', '.join(failed)}", file=sys.stderr)
+        return EXIT_FELL
+    print(f"{robot.name}: every check passed")
     return EXIT_OK
 
 

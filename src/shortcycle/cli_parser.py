@@ -116,6 +116,9 @@ def _add_bench(sub: Any, handler: Handler) -> None:
 
 
 def _add_robot(sub: Any, handler: Handler) -> None:
-    robot = sub.add_parser("robot", help="the robots: list the built-in ones")
-    robot.add_argument("action", choices=["list"], help="list: the built-in robots and their files")
+    robot = sub.add_parser("robot", help="the robots: list the built-in ones, check one")
+    robot.add_argument(
+        "action", choices=["list", "check"], help="list: the built-in robots; check: run the porting checks"
+    )
+    robot.add_argument("name", nargs="?", default=None, help="check: built-in robot or robot TOML file")
     robot.set_defaults(func=handler)

@@ -60,9 +60,14 @@ def _check_names(model: pin.Model, description: RobotDescription) -> None:
         frame = description.ankle_frames[side]
         if not model.existFrame(frame):
             raise InputError(f"robot.ankle_frames.{side.value}", f"no frame {frame!r} in the URDF")
-    for name in description.nominal_joints:
+    for name, angle in description.nominal_joints.items():
         if not model.existJointName(name):
             raise InputError(f"robot.nominal_joints.{name}", "no such joint in the URDF")
+        i = model.idx_qs[model.getJointId(name)]
+        low, high = float(model.lowerPositionLimit[i]), float(model.upperPositionLimit[i])
+        if not low <= angle <= high:
+            limits = f"[{low:g}, {high:g}]"
+            raise InputError(f"robot.nominal_joints.{name}", f"{angle:g} rad is outside its limits {limits}")
 
 
 class RobotModel:
