@@ -43,6 +43,7 @@ from shortcycle.cli_checks import (
     check_zh,
     preview_samples,
 )
+from shortcycle.cli_robot import robot_command, robot_of
 from shortcycle.exceptions import GainTableRangeError, InputError, ShortcycleError
 from shortcycle.output import prepare_output, remove_stale
 
@@ -99,7 +100,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         for name, scenario in builtin_scenarios().items():
             print(f"{name:15s} {scenario.description}")
         return EXIT_OK
-    robot = _robot(args.robot)
+    robot = robot_of(args.robot)
     params = robot.parameters()
     scenario = load_scenario(args.scenario or "forward", params.gait, robot)
     out = prepare_output(Path(args.out or "out/plan"), PLAN_OUTPUTS, PLAN_OUTPUTS)
@@ -157,32 +158,6 @@ def _run_plan(
     return write_plan(run, out, uncorrected)
 
 
-def _robot(spec: str | None) -> RobotDescription:
-    """The robot of ``--robot`` (JVRC-1 by default), its URDF found before any long run."""
-    from shortcycle.robot.description import JVRC1, load_robot
-
-    robot = JVRC1 if spec is None else load_robot(spec)
-    robot.urdf_path  # noqa: B018 -- a missing package is said now, not after a computation
-    return robot
-
-
-def _cmd_robot(args: argparse.Namespace) -> int:
-    from shortcycle.robot.description import BUILTIN_ROBOTS, load_robot
-
-    if args.action == "check":
-        return _check_robot(args.name)
-    if args.name is not None:
-        raise InputError("robot list", f"takes no robot, got {args.name!r}")
-    for name in BUILTIN_ROBOTS:
-        robot = load_robot(name)
-        try:
-            where = robot.urdf_path
-        except InputError as exc:
-            where = f"not installed ({exc.problem})"
-        print(f"{name:8s} {robot.name:8s} {where}")
-    return EXIT_OK
-
-
 def experiment_out(args: argparse.Namespace) -> Path:
     """The output folder of an experiment: ``--out``, or ``out/<experiment name>``."""
     return Path(args.out) if args.out is not None else Path("out") / args.name
@@ -224,7 +199,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 def _sudden_change(args: argparse.Namespace, out: Path) -> int:
     from shortcycle.experiments.sudden_change import write_sudden_change
 
-    summary = write_sudden_change(out, adjust=not args.no_adjust, robot=_robot(args.robot))
+    summary = write_sudden_change(out, adjust=not args.no_adjust, robot=robot_of(args.robot))
     err = summary["zmp_error_after_change_m"]
     print(
         f"sudden-change ({'without' if args.no_adjust else 'with'} adjustment): "
@@ -238,7 +213,7 @@ def _sudden_change(args: argparse.Namespace, out: Path) -> int:
 def _stepping(args: argparse.Namespace, out: Path) -> int:
     from shortcycle.experiments.stepping import run_stepping
 
-    summary = run_stepping(out, _robot(args.robot))
+    summary = run_stepping(out, robot_of(args.robot))
     zmp = summary["zmp_tracking_m"]
     print(
         f"stepping: {'FELL' if summary['fell'] else 'no fall'}, ZMP tracking RMS "
@@ -251,7 +226,7 @@ def _stepping(args: argparse.Namespace, out: Path) -> int:
 def _push(args: argparse.Namespace, out: Path) -> int:
     from shortcycle.experiments.push import run_push
 
-    robot = _robot(args.robot)
+    robot = robot_of(args.robot)
     impulse = robot.push_impulse if args.impulse is None else args.impulse
     summary = run_push(
         out,
@@ -275,7 +250,7 @@ def _push(args: argparse.Namespace, out: Path) -> int:
 def _push_sweep(args: argparse.Namespace, out: Path) -> int:
     from shortcycle.experiments.push import run_sweep
 
-    _robot(args.robot)  # refused now if malformed or not installed
+    robot_of(args.robot)  # refused now if malformed or not installed
     run_sweep(out, ptor=args.ptor, tilt_term=not args.no_tilt, robot=args.robot or "jvrc1")
     print((out / "sweep.md").read_text(), end="")
     _print_wrote(out, EXPERIMENT_OUTPUTS["push-sweep"])
@@ -290,7 +265,7 @@ def _cmd_walk(args: argparse.Namespace) -> int:
             if given:
                 raise InputError(flag, "does not go with --view, which replays the run and writes no files")
     _check_mujoco_environment(view=args.view)
-    robot = _robot(args.robot)
+    robot = robot_of(args.robot)
     scenario = load_scenario(args.scenario, robot.parameters().gait, robot)
     if args.view:
         return _view(scenario, robot)
@@ -361,32 +336,13 @@ def _view(scenario: Any, robot: RobotDescription) -> int:
     return EXIT_OK
 
 
-def _check_robot(spec: str | None) -> int:
-    """``robot check``: one line per check; exits 1 if one failed, naming it."""
-    from shortcycle.robot.check import Check, check_robot
-
-    if spec is None:
-        raise InputError("robot check", "needs a robot: a built-in name (shortcycle robot list) or a file")
-    robot = _robot(spec)
-
-    def report(check: Check) -> None:
-        print(f"{'ok  ' if check.passed else 'FAIL'} {check.name}: {check.found}")
-
-    failed = [c.name for c in check_robot(robot, report) if not c.passed]
-    if failed:
-        print(f"shortcycle: error: {robot.name} failed: {', '.join(failed)}", file=sys.stderr)
-        return EXIT_FELL
-    print(f"{robot.name}: every check passed")
-    return EXIT_OK
-
-
 def _cmd_bench(args: argparse.Namespace) -> int:
     from shortcycle.bench import format_bench, run_bench
     from shortcycle.scenarios import load_scenario
 
     if not 1 <= args.cycles <= MAX_BENCH_CYCLES:
         raise InputError("--cycles", f"must be in [1, {MAX_BENCH_CYCLES}], got {args.cycles}")
-    robot = _robot(args.robot)
+    robot = robot_of(args.robot)
     params = robot.parameters()
     result = run_bench(args.cycles, scenario=load_scenario(args.scenario, params.gait, robot), robot=robot)
     print(json.dumps(result, indent=2) if args.json else format_bench(result))
@@ -409,7 +365,7 @@ def build_parser() -> argparse.ArgumentParser:
             "walk": _cmd_walk,
             "experiment": _cmd_experiment,
             "bench": _cmd_bench,
-            "robot": _cmd_robot,
+            "robot": robot_command,
         }
     )
 
