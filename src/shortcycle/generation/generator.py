@@ -155,7 +155,8 @@ class PatternGenerator:
 
     @property
     def events(self) -> tuple[GeneratorEvent, ...]:
-        """Everything reported so far, in order."""
+        """Everything this generator object reported so far, in order (the log belongs to the
+        object: a state set or restored brings only its own cycle's events)."""
         return tuple(self._log)
 
     @property

@@ -75,8 +75,8 @@ def simulate_preview(
 class PreviewController:
     """Preview control over ``n_generate`` samples with ``n_preview`` samples of preview.
 
-    The recursion of eq. (8) runs compiled (:func:`_recursion`, the same arithmetic as
-    :func:`simulate_preview`): about 20 us for the main pass's 72 samples of 160 previewed
+    The recursion of eq. (8) runs compiled (:func:`_recursion`, the same recursion as
+    :func:`simulate_preview`, equal to rounding): about 20 us for the main pass's 72 samples of 160 previewed
     references on both axes, with nothing to build per CoM height.
 
     Args:
@@ -131,6 +131,8 @@ class PreviewController:
         ([q, q̇, q̈] per axis, shape (3, n_axes)), with the references and the previous
         jerk unchanged (the loop is linear: the loop run from ``dq0`` on a zero reference),
         shape (n, n_axes)."""
+        if n < 1:
+            raise InputError("n", f"must be at least 1 sample, got {n}")
         axes = dq0.shape[1]
         zero = np.zeros((n - 1 + self.n_preview, axes))
         return self._simulate(zh, dq0, np.zeros(axes), zero, n - 1).p

@@ -81,10 +81,18 @@ class RobotDescription:
     def __post_init__(self) -> None:
         for side in Side:
             joints = self.leg_joints.get(side, ())
-            if len(joints) != 6:
-                raise InputError(f"robot.leg_joints.{side.value}", f"must name 6 joints, got {joints!r}")
+            if len(joints) != 6 or len(set(joints)) != 6:
+                raise InputError(f"robot.legs.{side.value}", f"must name 6 different joints, got {joints!r}")
             if not self.ankle_frames.get(side):
                 raise InputError(f"robot.ankle_frames.{side.value}", "is missing")
+        if set(self.leg_joints[Side.LEFT]) & set(self.leg_joints[Side.RIGHT]):
+            raise InputError("robot.legs", "the two legs must not share a joint")
+        if self.ankle_frames[Side.LEFT] == self.ankle_frames[Side.RIGHT]:
+            raise InputError("robot.ankle_frames", "the two ankles must be different frames")
+        legs = set(self.leg_joints[Side.LEFT]) | set(self.leg_joints[Side.RIGHT])
+        for name in self.nominal_joints:
+            if name in legs:
+                raise InputError(f"robot.nominal_joints.{name}", "is a leg joint: the pattern sets the legs")
         _check_numbers("robot.sole_offset", self.sole_offset, 3, positive=False)
         _check_numbers("robot.sole_half_size", self.sole_half_size, 2, positive=True)
         _check_numbers("robot.hip_width", (self.hip_width,), 1, positive=True)
@@ -238,14 +246,22 @@ def robot_from_data(data: Mapping[str, Any], folder: Path) -> RobotDescription:
         )
     urdf = _table(data, "urdf", required=False)
     if isinstance(data.get("urdf"), str):
-        location: object = str((folder / data["urdf"]).resolve())
+        path = (folder / data["urdf"]).resolve()
+        if not path.is_file():
+            raise InputError("robot.urdf", f"no file {path}")
+        location: object = str(path)
     elif urdf:
-        location = InstalledFile(
-            _text(urdf, "urdf.distribution"), _text(urdf, "urdf.file"), str(urdf.get("install", ""))
-        )
+        _only_keys(urdf, "urdf", {"distribution", "file", "install"})
+        install = urdf.get("install", "")
+        if not isinstance(install, str):
+            raise InputError("robot.urdf.install", f"must be a command, got {install!r}")
+        location = InstalledFile(_text(urdf, "urdf.distribution"), _text(urdf, "urdf.file"), install)
     else:
         raise InputError("robot.urdf", "is missing: a path, or {distribution = ..., file = ...}")
     legs, ankles, sole = _table(data, "legs"), _table(data, "ankle_frames"), _table(data, "sole")
+    _only_keys(legs, "legs", SIDES)
+    _only_keys(ankles, "ankle_frames", SIDES)
+    _only_keys(sole, "sole", SOLE_KEYS)
     leg_joints = {}
     for side in Side:
         joints = legs.get(side.value)
@@ -306,10 +322,23 @@ def _servo(entries: object) -> tuple[tuple[str, float, float], ...]:
         if not isinstance(entry, dict) or set(entry) != {"match", "kp", "kv"}:
             raise InputError(f"robot.servo[{i}]", f"must have match, kp and kv, got {entry!r}")
         gains = (_number(entry, "kp", f"servo[{i}]."), _number(entry, "kv", f"servo[{i}]."))
-        if min(gains) <= 0.0:
-            raise InputError(f"robot.servo[{i}]", f"kp and kv must be positive, got {gains}")
+        if not all(math.isfinite(g) and g > 0.0 for g in gains):
+            raise InputError(f"robot.servo[{i}]", f"kp and kv must be positive finite numbers, got {gains}")
         servo.append((_text(entry, f"servo[{i}].match"), *gains))
     return tuple(servo)
+
+
+#: Keys of the tables of a robot file that name one thing per side, and of ``[sole]``.
+SIDES = {side.value for side in Side}
+SOLE_KEYS = {"offset", "half_size"}
+
+
+def _only_keys(table: Mapping[str, Any], name: str, keys: set[str]) -> None:
+    """Refuse a key of ``table`` (``robot.<name>``) that is not one of ``keys``."""
+    for key in table:
+        if key not in keys:
+            known = ", ".join(sorted(keys))
+            raise InputError(f"robot.{name}.{key}", f"is not a field of [{name}] (known: {known})")
 
 
 def _table(data: Mapping[str, Any], key: str, required: bool = True) -> Mapping[str, Any]:

@@ -26,8 +26,10 @@ batch of samples, :func:`fill_configurations` whole-body configurations (the bas
 and both legs) for a batch of torso positions and references.
 
 Unreachable poses are never returned silently: a sole too far from the hip
-gets the leg stretched as far as it goes along the hip-ankle line (too close:
-bent to the knee limit), angles beyond the joint limits are clipped to them,
+gets the leg stretched as far as it goes along the hip-ankle line (too close: the knee
+folded as far as the geometry allows, then clipped to its limit, the other joints not
+solved again for it: the pose is then far from the one asked), angles beyond the joint
+limits are clipped to them,
 and either case sets the sample's flag in :class:`LegSolution.clamped`.
 """
 
@@ -51,7 +53,8 @@ class LegSolution:
     """Joint angles of one leg for a batch of samples.
 
     Attributes:
-        q: Hip pitch, hip roll, hip yaw, knee, ankle roll, ankle pitch [rad], shape (m, 6).
+        q: The six angles from hip to ankle in the leg's joint order (as ``leg_q``) [rad],
+            shape (m, 6).
         clamped: True where the pose was out of reach or beyond a joint limit, shape (m,).
     """
 

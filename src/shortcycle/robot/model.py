@@ -85,7 +85,11 @@ class RobotModel:
 
     def __init__(self, description: RobotDescription = JVRC1) -> None:
         self.description = description
-        model = pin.buildModelFromUrdf(description.urdf_path, pin.JointModelFreeFlyer())
+        try:
+            model = pin.buildModelFromUrdf(description.urdf_path, pin.JointModelFreeFlyer())
+        except ValueError as exc:  # pinocchio's word for a file it cannot read as a URDF
+            path = description.urdf_path
+            raise InputError("robot.urdf", f"{path} is not a URDF pinocchio reads: {exc}") from None
         _check_names(model, description)
         self.sole_frame: dict[Side, int] = {}
         for side, ankle in description.ankle_frames.items():

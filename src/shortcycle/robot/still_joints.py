@@ -7,7 +7,8 @@ each locked body into its parent): the same dynamics to rounding, for much less 
 JVRC-1, with the 32 upper-body joints locked, one RNEA takes 1.8 us instead of 6.7 us and
 one CoM 0.74 us instead of 1.75 us). A joint counts as still if its angle is the same in
 every configuration of the batch, and its velocity and acceleration are zero where given.
-The locked models are built on first use (about 1 ms) and the last few are kept.
+The locked models are built on first use (about 1 ms) and the last few are kept; the cache
+and each model's data are not guarded by a lock: one thread per setup (processes are fine).
 """
 
 from __future__ import annotations
