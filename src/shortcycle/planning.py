@@ -34,6 +34,7 @@ class PlanRun:
         pattern: The executed pattern.
         cycle_ms: Wall time of each generation cycle [ms].
         events: What the generator reported (refused commands, clamps).
+        robot: The robot's name.
     """
 
     scenario: Scenario
@@ -41,6 +42,7 @@ class PlanRun:
     pattern: Pattern
     cycle_ms: Array
     events: list[GeneratorEvent]
+    robot: str = "JVRC-1"
 
 
 def run_plan(
@@ -63,7 +65,7 @@ def run_plan(
         segment = gen.cycle()
         cycle_ms[k] = 1e3 * (time.perf_counter() - start)
         pattern.append(segment)
-    return PlanRun(scenario, params, pattern, cycle_ms, list(gen.events))
+    return PlanRun(scenario, params, pattern, cycle_ms, list(gen.events), gen.robot.name)
 
 
 def submit_due(gen: PatternGenerator, pending: list[TimedCommand]) -> None:
@@ -100,6 +102,7 @@ def plan_summary(run: PlanRun, uncorrected: PlanRun | None = None) -> dict[str, 
     phases = [p for s in pattern.segments for p in s.phase]
     n_single = sum(1 for a, b in itertools.pairwise(phases) if a != b and b in ("LS", "RS"))
     summary: dict[str, Any] = {
+        "robot": run.robot,
         "scenario": {
             "name": run.scenario.name,
             "description": run.scenario.description,

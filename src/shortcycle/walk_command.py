@@ -98,6 +98,7 @@ def walk_summary(
             "description": scenario.description,
             "duration_s": scenario.duration,
         },
+        "robot": gen.robot.name,
         "fell": result.fell,
         "fall_time_s": result.fall_time,
         "distance_walked_m": float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
