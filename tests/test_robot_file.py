@@ -197,6 +197,16 @@ def test_robot_check_passes_jvrc1_and_fails_a_robot_that_cannot_stand(tmp_path, 
     assert "FAIL stands in MuJoCo" in captured.out and "failed: stands in MuJoCo" in captured.err
 
 
+def test_robot_check_finds_a_sole_that_misses_the_foot(tmp_path, capsys) -> None:
+    from shortcycle.cli import EXIT_FELL, main
+
+    path = tmp_path / "off.toml"
+    moved = JVRC1_FILE.read_text().replace("offset = [0.038, 0.0, -0.1077]", "offset = [0.2, 0.0, -0.1077]")
+    path.write_text(moved)
+    assert main(["robot", "check", str(path)]) == EXIT_FELL
+    assert "FAIL sole on the foot" in capsys.readouterr().out
+
+
 def test_robot_check_refuses_a_five_joint_leg(tmp_path, capsys) -> None:
     from shortcycle.cli import main
 

@@ -3,7 +3,8 @@
 Each check gives one line; a failed one says why. The checks, in order: the file and the
 URDF load (names, leg structure); mass and leg lengths; the leg IK's round trip through
 pinocchio's forward kinematics over random poses of the leg; the CoM height standing and
-whether the gain table covers it; the robot standing for 2 s in MuJoCo under its servos,
+whether the gain table covers it; the sole plate on the foot of the collision meshes; the
+robot standing for 2 s in MuJoCo under its servos,
 without MuJoCo warnings.
 """
 
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -23,6 +25,10 @@ from shortcycle.robot.model import ANKLE_ORDERS, HIP_ORDERS, RobotModel
 IK_TOLERANCE = 1e-9
 #: Random poses per leg for the IK round trip.
 IK_SAMPLES = 300
+#: How far the sole's face may be from the foot mesh's lowest point [m], and its rectangle
+#: beyond the foot's footprint [m].
+SOLE_HEIGHT = 0.005
+SOLE_MARGIN = 0.01
 #: How long the robot must stand in MuJoCo [s], and the least share of its standing pelvis
 #: height it may sink to.
 STAND_TIME = 2.0
@@ -70,10 +76,80 @@ def check_robot(robot: RobotDescription, report: Callable[[Check], None] | None 
     covered = p.zh_min <= zh <= p.zh_max
     found = f"{zh:.3f} m standing; the gain table covers [{p.zh_min}, {p.zh_max}] m"
     add(Check("CoM height", covered, found))
+    add(_sole_on_foot(robot, model))
     q0 = gen.last_configuration
     assert q0 is not None
     add(_stands(robot, model, q0))
     return checks
+
+
+def _sole_on_foot(robot: RobotDescription, model: RobotModel) -> Check:
+    """Whether the sole plate of the file lies on the foot of the URDF's collision meshes (the
+    left foot, in the ankle frame): its face within :data:`SOLE_HEIGHT` of the mesh's lowest
+    point, its rectangle within :data:`SOLE_MARGIN` of the footprint (the vertices less than
+    1 cm above that point)."""
+    footprint = foot_footprint(robot, model, Side.LEFT)
+    if footprint is None:
+        return Check("sole on the foot", True, "no collision mesh of the foot to compare with")
+    (x0, x1, y0, y1), z = footprint
+    (ox, oy, oz), (hx, hy) = robot.sole_offset, robot.sole_half_size
+    inside = ox - hx >= x0 - SOLE_MARGIN and ox + hx <= x1 + SOLE_MARGIN
+    inside = inside and oy - hy >= y0 - SOLE_MARGIN and oy + hy <= y1 + SOLE_MARGIN
+    level = abs(oz - z) <= SOLE_HEIGHT
+    found = (
+        f"sole x [{ox - hx:.3f}, {ox + hx:.3f}] y [{oy - hy:.3f}, {oy + hy:.3f}] z {oz:.4f} m; the foot's "
+        f"collision mesh x [{x0:.3f}, {x1:.3f}] y [{y0:.3f}, {y1:.3f}], lowest z {z:.4f} m (ankle frame)"
+    )
+    return Check("sole on the foot", inside and level, found)
+
+
+def foot_footprint(
+    robot: RobotDescription, model: RobotModel, side: Side
+) -> tuple[tuple[float, float, float, float], float] | None:
+    """The x and y extents [m] of the foot's collision meshes within 1 cm of their lowest
+    point, and that point's z [m], in the ankle frame at q = 0; None without meshes."""
+    import xml.etree.ElementTree as ET
+
+    import trimesh
+
+    from shortcycle.simulation.visuals import _mesh_path
+
+    root_folder = robot.meshes_root
+    if root_folder is None:
+        return None
+    last = model.model.getJointId(robot.leg_joints[side][-1])
+    data = model.model.createData()
+    pin.framesForwardKinematics(model.model, data, model.neutral())
+    ankle = data.oMf[model.model.getFrameId(robot.ankle_frames[side])]
+    links = {
+        frame.name: data.oMf[i]
+        for i, frame in enumerate(model.model.frames)
+        if frame.parentJoint == last and frame.type == pin.FrameType.BODY
+    }
+    points = []
+    for link in ET.parse(robot.urdf_path).getroot().findall("link"):
+        placement = links.get(link.get("name", ""))
+        if placement is None:
+            continue
+        for collision in link.findall("collision"):
+            mesh = collision.find("geometry/mesh")
+            path = None if mesh is None else _mesh_path(mesh.get("filename", ""), root_folder)
+            if path is None:
+                continue
+            origin = collision.find("origin")
+            xyz = [float(v) for v in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()]
+            rpy = [float(v) for v in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()]
+            in_ankle = ankle.actInv(placement) * pin.SE3(pin.rpy.rpyToMatrix(*rpy), np.array(xyz))
+            loaded: Any = trimesh.load(path, force="mesh")
+            vertices = np.asarray(loaded.vertices)
+            points.append(vertices @ in_ankle.rotation.T + in_ankle.translation)
+    if not points:
+        return None
+    cloud = np.vstack(points)
+    lowest = float(cloud[:, 2].min())
+    bottom = cloud[cloud[:, 2] < lowest + 0.01]
+    x, y = bottom[:, 0], bottom[:, 1]
+    return (float(x.min()), float(x.max()), float(y.min()), float(y.max())), lowest
 
 
 def _ik_round_trip(model: RobotModel, side: Side) -> float:
