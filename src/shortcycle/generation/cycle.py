@@ -31,7 +31,6 @@ from shortcycle.generation.setup import GeneratorSetup
 from shortcycle.generation.stage_state import BodyReferences, WholeBodyResult
 from shortcycle.generation.state import CycleInputs, CycleReferences, GeneratorState
 from shortcycle.preview.controller import PreviewResult
-from shortcycle.preview.model import cart_table_matrices
 from shortcycle.references.feet import FeetReference, feet_reference, phase_labels
 from shortcycle.references.zmp import zmp_reference
 
@@ -212,7 +211,7 @@ def _adjustment(setup: GeneratorSetup, attempt: Attempt, inputs: CycleInputs) ->
     if not float(np.max(np.einsum("ij,ij->i", errors, errors))) > p.landing.zmp_tolerance**2:
         return None  # within ptor everywhere (NaN too: the cycle is refused as not finite)
     gains = setup.main.gains(zh)
-    _, B, C = cart_table_matrices(p.preview.dt, gains.zh, p.preview.gravity)
+    _, b, c = setup.main.cart_table(zh)
     t0 = float(attempt.segment.t[0])
     steps = tuple(i for i in attempt.state.committed if isinstance(i, Step) and i.t_end > t0 + 1e-9)
     return placement_adjustment(
@@ -223,7 +222,7 @@ def _adjustment(setup: GeneratorSetup, attempt: Attempt, inputs: CycleInputs) ->
         p.gait.cycle,
         p.preview.dt,
         gains.Gp,
-        float((C @ B)[0, 0]),
+        float(c @ b),
     )
 
 

@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 
 from shortcycle.generation.segment import CoMState
 from shortcycle.generation.values import Refrozen, frozen
+from shortcycle.robot.still_joints import LockedModel
 
 Array = NDArray[np.float64]
 
@@ -131,8 +132,10 @@ class WholeBodyResult:
 @dataclass(frozen=True, eq=False)
 class StartState:
     """Steps (c)(d): the CoM state for preview control (its jerk memory set by the caller),
-    the CoM height zh [m], and the ratio ρ measured there."""
+    the CoM height zh [m], the ratio ρ measured there, and the model every whole-body batch
+    of the cycle uses (the upper-body joints still over its references locked)."""
 
     com: CoMState
     zh: float
     ratio: Array
+    locked: LockedModel

@@ -190,7 +190,7 @@ class WholeBodyStage:
             Qd = (Q_after - Q_before) / (2.0 * h)
             Qdd = (Q_after - 2.0 * Q0[:2] + Q_before) / (h * h)
         com = CoMState(q=np.stack([Q0[:2], Qd, Qdd]), u_prev=np.zeros(2))
-        return StartState(com, float(Q0[2]), ratio)
+        return StartState(com, float(Q0[2]), ratio, locked)
 
     def shifted(self, state: StageState, delta: Array, velocity: Array | None = None) -> StageState:
         """``state`` with the torso (and what follows from it) moved horizontally by ``delta`` [m]
@@ -275,7 +275,7 @@ class WholeBodyStage:
         torso, clamped = self._first_guess(state, refs, Qh, rho)
         rows = slice(0, K + 1)
         q_guess, c1 = self._configurations(torso, refs, rows)
-        locked = self._locked(state, refs)
+        locked = start.locked
         torso = torso + (Qh - self.body.coms(q_guess, locked)[:, :2]) / rho
         torso -= torso[0] - state.torso.position  # the connection stays where it is
         q_main, c2 = self._configurations(torso, refs, rows)

@@ -104,6 +104,11 @@ class PreviewController:
         """Gains used for CoM height ``zh`` [m]."""
         return self._system(zh)[0]
 
+    def cart_table(self, zh: float) -> tuple[Array, Array, Array]:
+        """A, b, c of the cart-table model (eq. 1) at the gains' height for ``zh`` [m]."""
+        _, A, b, c, _ = self._system(zh)
+        return A, b, c
+
     def _system(self, zh: float) -> tuple[PreviewGains, Array, Array, Array, Array]:
         """The gains at ``zh`` [m], the cart-table model's A, b, c (eq. 1) at their height, and
         A⁻¹."""

@@ -43,8 +43,6 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from shortcycle.exceptions import InputError
-
 Array = NDArray[np.float64]
 
 
@@ -67,12 +65,11 @@ class LegIK:
     """Analytic IK of one leg.
 
     Attributes:
-        hip: Hip centre in the pelvis frame [m], shape (3,); or (L, 3) for L legs
-            with the same knee and ankle offsets solved as one batch.
+        hip: Hip centre in the pelvis frame [m], shape (3,).
         d1: Knee joint in the thigh (hip) frame [m].
         d2: Ankle joint in the shank (knee) frame [m].
-        lower: Lower joint limits [rad], shape (6,) or (L, 6).
-        upper: Upper joint limits [rad], shape (6,) or (L, 6).
+        lower: Lower joint limits [rad], shape (6,).
+        upper: Upper joint limits [rad], shape (6,).
         orders: The hip's and the ankle's axis orders (indices in ``HIP_ORDERS`` and
             ``ANKLE_ORDERS`` of :mod:`shortcycle.robot.model`); JVRC-1's (0, 0) by default.
     """
@@ -94,14 +91,7 @@ class LegIK:
         """The leg's offsets and knee constants as :func:`leg_angles` takes them."""
         return knee_constants(self.d1, self.d2)
 
-    def solve(
-        self,
-        p_pelvis: Array,
-        R_pelvis: Array,
-        p_ankle: Array,
-        R_ankle: Array,
-        rows_per_leg: int | None = None,
-    ) -> LegSolution:
+    def solve(self, p_pelvis: Array, R_pelvis: Array, p_ankle: Array, R_ankle: Array) -> LegSolution:
         """Leg angles that put the ankle at ``(p_ankle, R_ankle)`` for the pelvis at ``(p_pelvis, R_pelvis)``.
 
         Args:
@@ -109,28 +99,13 @@ class LegIK:
             R_pelvis: Pelvis orientations, world, shape (m, 3, 3).
             p_ankle: Ankle joint positions, world [m], shape (m, 3).
             R_ankle: Ankle (sole) orientations, world, shape (m, 3, 3).
-            rows_per_leg: With L legs, the rows come as L blocks of this many
-                rows, one block per leg.
         """
-        hip, lower, upper = (
-            np.require(np.atleast_2d(x), np.float64, ("C", "W")) for x in (self.hip, self.lower, self.upper)
-        )
-        if self.hip.ndim == 2 and rows_per_leg is None:
-            raise InputError("rows_per_leg", "is needed when solving several legs")
         m = p_pelvis.shape[0]
         q = np.empty((m, 6))
         clamped = np.zeros(m, dtype=np.bool_)
-        _solve_rows(
-            *(np.require(x, np.float64, ("C", "W")) for x in (p_pelvis, R_pelvis, p_ankle, R_ankle)),
-            hip,
-            lower,
-            upper,
-            m if rows_per_leg is None else rows_per_leg,
-            self.constants,
-            self.order_codes,
-            q,
-            clamped,
-        )
+        poses = (np.require(x, np.float64, ("C", "W")) for x in (p_pelvis, R_pelvis, p_ankle, R_ankle))
+        leg = (np.require(x, np.float64, ("C", "W")) for x in (self.hip, self.lower, self.upper))
+        _solve_rows(*poses, *leg, self.constants, self.order_codes, q, clamped)
         return LegSolution(q=q, clamped=clamped)
 
 
@@ -145,24 +120,11 @@ def knee_constants(d1: Array, d2: Array) -> Array:
 
 
 @njit(cache=True)
-def _solve_rows(
-    p_pelvis, R_pelvis, p_ankle, R_ankle, hip, lower, upper, rows_per_leg, constants, orders, q, clamped
-):
-    """:func:`leg_angles` for every row; row ``i`` is of leg ``i // rows_per_leg``."""
+def _solve_rows(p_pelvis, R_pelvis, p_ankle, R_ankle, hip, lower, upper, constants, orders, q, clamped):
+    """:func:`leg_angles` for every row."""
     for i in range(p_pelvis.shape[0]):
-        leg = i // rows_per_leg
-        clamped[i] = leg_angles(
-            p_pelvis[i],
-            R_pelvis[i],
-            p_ankle[i],
-            R_ankle[i],
-            hip[leg],
-            lower[leg],
-            upper[leg],
-            constants,
-            orders,
-            q[i],
-        )
+        pelvis, ankle = (p_pelvis[i], R_pelvis[i]), (p_ankle[i], R_ankle[i])
+        clamped[i] = leg_angles(*pelvis, *ankle, hip, lower, upper, constants, orders, q[i])
 
 
 @njit(cache=True)

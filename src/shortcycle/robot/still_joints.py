@@ -122,27 +122,9 @@ class StillJoints:
         """The model with the candidates ``still`` locked at their angles in ``q_reference``."""
         locked_ids = set(int(j) for j in self._ids[still])
         reduced = pin.buildReducedModel(self.model, sorted(locked_ids), q_reference)
-        kept = [j for j in range(1, self.model.njoints) if j not in locked_ids]
-        q_index = np.array(
-            [
-                i
-                for j in kept
-                for i in range(
-                    self.model.joints[j].idx_q, self.model.joints[j].idx_q + self.model.joints[j].nq
-                )
-            ],
-            dtype=np.int64,
-        )
-        v_index = np.array(
-            [
-                i
-                for j in kept
-                for i in range(
-                    self.model.joints[j].idx_v, self.model.joints[j].idx_v + self.model.joints[j].nv
-                )
-            ],
-            dtype=np.int64,
-        )
+        kept = [self.model.joints[j] for j in range(1, self.model.njoints) if j not in locked_ids]
+        q_index = np.array([i for j in kept for i in range(j.idx_q, j.idx_q + j.nq)], dtype=np.int64)
+        v_index = np.array([i for j in kept for i in range(j.idx_v, j.idx_v + j.nv)], dtype=np.int64)
         assert q_index.shape[0] == reduced.nq and v_index.shape[0] == reduced.nv
         return LockedModel(
             reduced, reduced.createData(), pin.ModelPool(reduced, self.threads), q_index, v_index

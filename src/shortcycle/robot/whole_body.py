@@ -63,18 +63,13 @@ class WholeBody:
             raise InputError("robot", "the two legs must have the same knee and ankle offsets")
         if left.orders != right.orders:
             raise InputError("robot", "the two legs must have their joints in the same order")
-        # both legs solved as one batch: rows 0..m-1 left, m..2m-1 right
-        self._both = LegIK(
-            np.stack([left.hip, right.hip]),
-            left.d1,
-            left.d2,
-            np.stack([left.lower, right.lower]),
-            np.stack([left.upper, right.upper]),
-            left.orders,
-        )
+        # both legs in the configuration kernel: rows 0 left, 1 right (their offsets and joint
+        # orders, checked equal above, from the left leg)
+        self._hips = np.stack([left.hip, right.hip])
+        self._lower = np.stack([left.lower, right.lower])
+        self._upper = np.stack([left.upper, right.upper])
         self.sole_offset = np.array(robot.description.sole_offset)
         self.threads = max(1, threads if threads is not None else 1)
-        self._pool = pin.ModelPool(model, self.threads)
         self._still = StillJoints(model, tuple(robot.description.upper_body_joints), self.threads)
         self._neutral = robot.neutral()
         self._upper_q = np.asarray(robot.upper_q, dtype=np.int64)
@@ -123,11 +118,11 @@ class WholeBody:
             self._neutral,
             self._upper_q,
             self.sole_offset,
-            self._both.hip,
-            self._both.lower,
-            self._both.upper,
-            self._both.constants,
-            self._both.order_codes,
+            self._hips,
+            self._lower,
+            self._upper,
+            self.ik[Side.LEFT].constants,
+            self.ik[Side.LEFT].order_codes,
             self._leg_q,
             q,
             clamped,
