@@ -228,3 +228,16 @@ def test_a_urdf_path_that_is_missing_or_not_a_urdf_is_refused(tmp_path) -> None:
     with pytest.raises(InputError) as info:
         RobotModel(load_robot(path))
     assert info.value.field == "robot.urdf"
+
+
+def test_robot_check_fails_knees_too_weak_to_stand(tmp_path, capsys) -> None:
+    """JVRC-1 standing needs about a third of its knees' 100 N m; limited to 20 N m they
+    cannot hold it, in the inverse dynamics and in MuJoCo."""
+    from shortcycle.cli import EXIT_FELL, main
+
+    path = tmp_path / "weak-knees.toml"
+    path.write_text(JVRC1_FILE.read_text() + '\n[[torque_limit]]\nmatch = "*KNEE"\nlimit = 20.0\n')
+    assert main(["robot", "check", str(path)]) == EXIT_FELL
+    out = capsys.readouterr().out
+    assert "FAIL torque limits" in out and "KNEE" in out
+    assert "FAIL stands in MuJoCo" in out

@@ -82,9 +82,11 @@ def tipping_robot(open_loop) -> KinematicBackend:
 
 
 def first_landing(backend: KinematicBackend) -> np.ndarray:
-    """Where the first step (left) landed: its pose when it took over the support."""
+    """Where the first step (left) landed: its pose when it took over the support. The
+    support goes right (the first step lifts), left (it landed), right (the second landed);
+    the closing step may hand it over once more before the end."""
     sides = [side for _, side, _ in backend.handovers]
-    assert sides == [Side.RIGHT, Side.LEFT, Side.RIGHT]
+    assert sides[:3] == [Side.RIGHT, Side.LEFT, Side.RIGHT] and len(sides) <= 4
     return backend.handovers[1][2].translation[:2]
 
 

@@ -56,7 +56,7 @@ def run_bench(
         "robot", "cycle": {"median_ms", "p99_ms", "max_ms"}, "attempts": {"total", "max", "mean"},
         "floor": {"rnea72_ms"}, "ratio": {"median", "p99"}}`` (the cycle over the floor).
     """
-    table = load_gain_table()
+    table = load_gain_table(robot.parameters().preview)
     if isinstance(scenario, str):
         scenario = load_scenario(scenario)
     per_walk = max(1, round(scenario.duration / 0.02))

@@ -147,7 +147,7 @@ def _run_plan(
     from shortcycle.planning import run_plan, write_plan
     from shortcycle.preview.table import load_gain_table
 
-    table = load_gain_table()
+    table = load_gain_table(params.preview)
     generator = PatternGenerator(params, robot, table=table, whole_body=whole_body)
     run = run_plan(scenario, progress=True, generator=generator)
     uncorrected = None

@@ -275,15 +275,24 @@ def _check_whole_samples(
 
 
 def robot_parameters(
-    gait: Mapping[str, float], base: Parameters | None = None, landing: Mapping[str, Any] | None = None
+    gait: Mapping[str, float],
+    base: Parameters | None = None,
+    landing: Mapping[str, Any] | None = None,
+    com_height_range: tuple[float, float] | None = None,
 ) -> Parameters:
     """``base`` (by default, the defaults) with the gait and landing fields a robot file sets
-    (:attr:`RobotDescription.gait`, :attr:`RobotDescription.landing`)."""
+    (:attr:`RobotDescription.gait`, :attr:`RobotDescription.landing`) and the CoM heights
+    [m] its gain table covers (``zh_min``, ``zh_max`` of the preview parameters)."""
     base = base or Parameters()
     landing = landing or {}
     check_fields("gait", GaitParameters, gait)
     check_fields("landing", LandingParameters, landing)
-    return replace(base, gait=replace(base.gait, **gait), landing=replace(base.landing, **landing))
+    preview = base.preview
+    if com_height_range is not None:
+        preview = replace(preview, zh_min=com_height_range[0], zh_max=com_height_range[1])
+    return replace(
+        base, gait=replace(base.gait, **gait), landing=replace(base.landing, **landing), preview=preview
+    )
 
 
 def check_fields(table: str, kind: type, values: Mapping[str, object]) -> None:

@@ -136,8 +136,9 @@ def footstep_scenario(
 
 
 def tour_footsteps(gait: GaitParameters) -> tuple[Footstep, ...]:
-    """3.2 m forward in 16 steps of 0.2 m, a 90 degree turn on the spot in five pairs of
-    steps, 0.4 m to the left in four side steps, then the feet together."""
+    """3.2 m forward in 16 steps of 0.2 m, a 90 degree turn to the left on the spot in five
+    pairs of steps, 0.4 m to the right in four side steps (further from the start: the tour
+    ends about 3.6 m from it), then the feet together."""
     half = 0.5 * gait.foot_spacing
     T, ds = gait.step_duration, gait.double_support_duration
     feet = {Side.LEFT: Pose2D(0.0, half), Side.RIGHT: Pose2D(0.0, -half)}
@@ -155,9 +156,9 @@ def tour_footsteps(gait: GaitParameters) -> tuple[Footstep, ...]:
     for _ in range(5):  # turn left on the spot, pi/10 a pair
         step(Side.LEFT, feet[Side.RIGHT].compose(0.0, gait.foot_spacing, math.pi / 10))
         step(Side.RIGHT, feet[Side.LEFT].compose(0.0, -gait.foot_spacing))
-    for _ in range(4):  # side steps to the left
-        step(Side.LEFT, feet[Side.RIGHT].compose(0.0, gait.foot_spacing + 0.1))
-        step(Side.RIGHT, feet[Side.LEFT].compose(0.0, -gait.foot_spacing))
+    for _ in range(4):  # side steps to the right: away from the start, now behind the robot
+        step(Side.RIGHT, feet[Side.LEFT].compose(0.0, -gait.foot_spacing - 0.1))
+        step(Side.LEFT, feet[Side.RIGHT].compose(0.0, gait.foot_spacing))
     return tuple(steps)
 
 
@@ -211,7 +212,8 @@ def builtin_scenarios(gait: GaitParameters | None = None) -> dict[str, Scenario]
     scenarios.append(
         footstep_scenario(
             "walk-tour",
-            "3.2 m forward, a 90 degree turn on the spot, 0.4 m of side steps, stop (the walk's default)",
+            "3.2 m forward, a 90 degree turn on the spot, 0.4 m of side steps away from the start, "
+            "stop (the walk's default)",
             tour_footsteps(gait),
             gait,
         )

@@ -54,7 +54,7 @@ def simulate(
     base = robot.parameters()
     tolerance = base.landing.zmp_tolerance if zmp_tolerance is None else zmp_tolerance
     params = replace(base, landing=replace(base.landing, adjust=adjust, zmp_tolerance=tolerance))
-    gen = PatternGenerator(params, robot, table=table or load_gain_table())
+    gen = PatternGenerator(params, robot, table=table or load_gain_table(params.preview))
     backend = MujocoBackend(robot, joint_names=gen.robot.joint_names, visual_meshes=visual_meshes)
     controller = WalkingController(gen, backend, k1=k1, tilt_term=tilt_term)
     bar = tqdm(
@@ -133,6 +133,7 @@ def walk_summary(
             "mean_abs": float(np.abs(corr).mean()) if corr.size else 0.0,
         },
         "mujoco_warnings": backend.warning_counts(),
+        "torque_limits": backend.torque_limit_report() if hasattr(backend, "torque_limit_report") else None,
         "events": [asdict(e) for e in gen.events],
     }
 

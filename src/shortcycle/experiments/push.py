@@ -166,7 +166,7 @@ def largest_survived(
 ) -> float:
     """The largest impulse survived [N s], by bisection between 0 and ``high``
     (resolution ``high / 2**iterations``)."""
-    table = table or load_gain_table()
+    table = table or load_gain_table(robot.parameters().preview)
     low = 0.0
     if survives(high, direction, adjust, table, ptor, tilt_term, robot):
         return high
@@ -205,7 +205,8 @@ def run_sweep(
 
     from shortcycle.plotting import plot_sweep
 
-    load_gain_table()  # build the cache once, before the workers read it
+    # the cache built once, before the workers read it
+    load_gain_table(load_robot(robot).parameters().preview)
     settings = (iterations, ptor, tilt_term, robot)
     tasks = [(name, adjust, *settings) for name in directions for adjust in (True, False)]
     workers = max(1, min(len(tasks), jobs or os.cpu_count() or 1))

@@ -42,7 +42,7 @@ def run_sudden_change(
     base = robot.parameters()
     params = replace(base, landing=replace(base.landing, adjust=adjust))
     T = base.gait.step_duration
-    gen = PatternGenerator(params, robot, table=table or load_gain_table())
+    gen = PatternGenerator(params, robot, table=table or load_gain_table(params.preview))
     gen.submit(VelocityCommand(vx=-0.05 / T))
     pattern = Pattern(gen.robot.joint_names)
     commanded, target = [], []

@@ -3,9 +3,9 @@
 Each check gives one line; a failed one says why. The checks, in order: the file and the
 URDF load (names, leg structure); mass and leg lengths; the leg IK's round trip through
 pinocchio's forward kinematics over random poses of the leg; the CoM height standing and
-whether the gain table covers it; the sole plate on the foot of the collision meshes; the
-robot standing for 2 s in MuJoCo under its servos,
-without MuJoCo warnings.
+whether the gain table covers it; the joint torques of standing within the torque limits;
+the sole plate on the foot of the collision meshes; the robot standing for 2 s in MuJoCo
+under its servos (within the torque limits), without MuJoCo warnings.
 """
 
 from __future__ import annotations
@@ -76,11 +76,29 @@ def check_robot(robot: RobotDescription, report: Callable[[Check], None] | None 
     covered = p.zh_min <= zh <= p.zh_max
     found = f"{zh:.3f} m standing; the gain table covers [{p.zh_min}, {p.zh_max}] m"
     add(Check("CoM height", covered, found))
-    add(_sole_on_foot(robot, model))
     q0 = gen.last_configuration
     assert q0 is not None
+    add(_standing_torques(robot, model, q0))
+    add(_sole_on_foot(robot, model))
     add(_stands(robot, model, q0))
     return checks
+
+
+def _standing_torques(robot: RobotDescription, model: RobotModel, q0: np.ndarray) -> Check:
+    """Whether the joint torques that hold ``q0`` still on both feet (inverse dynamics, the
+    weight shared equally) are within the torque limits; the most loaded joint's share."""
+    from shortcycle.robot.feedforward import contact_torques
+
+    zero = np.zeros(model.model.nv)
+    torques = np.abs(contact_torques(model, q0, zero, zero, {Side.LEFT: 0.5, Side.RIGHT: 0.5}))
+    limits = np.array([robot.torque_limits[name] for name in model.joint_names])
+    share = torques / limits
+    worst = int(np.argmax(share))
+    found = (
+        f"standing needs {torques[worst]:.1f} of {limits[worst]:.0f} N m at {model.joint_names[worst]} "
+        f"({100 * share[worst]:.0f} % of its limit, the most of any joint)"
+    )
+    return Check("torque limits", bool(share[worst] <= 1.0), found)
 
 
 def _sole_on_foot(robot: RobotDescription, model: RobotModel) -> Check:

@@ -55,6 +55,11 @@ class RobotDescription:
             :class:`LandingParameters`: numbers, or (x, y, yaw) triples), over the defaults.
         servo: Position servos of the simulated robot: (pattern, kp [N m/rad],
             kv [N m s/rad]), the first whose shell-style pattern matches a joint's name.
+        torque_limit: Torque limits [N m] over the URDF's ``effort``: (pattern, limit), the
+            first whose pattern matches a joint's name; joints no pattern matches keep the
+            URDF's effort (:attr:`torque_limits`).
+        com_height_range: CoM heights the gain table must cover [m] (the preview gains are
+            looked up by the CoM height of every cycle): (lowest, highest).
         push_impulse: The backward push of ``shortcycle experiment push`` [N s]: one the
             robot survives with the foot placement adjustment and not without
             (``experiment push-sweep`` finds the two thresholds).
@@ -75,6 +80,8 @@ class RobotDescription:
     gait: Mapping[str, float] = field(default_factory=dict)
     landing: Mapping[str, object] = field(default_factory=dict)
     servo: tuple[tuple[str, float, float], ...] = (("*", 500.0, 25.0),)
+    torque_limit: tuple[tuple[str, float], ...] = ()
+    com_height_range: tuple[float, float] = (0.001, 1.0)
     meshes: object = None
     push_impulse: float = 24.0
 
@@ -100,6 +107,12 @@ class RobotDescription:
         _check_numbers("robot.push_impulse", (self.push_impulse,), 1, positive=True)
         for name, angle in self.nominal_joints.items():
             _check_numbers(f"robot.nominal_joints.{name}", (angle,), 1, positive=False)
+        _check_numbers("robot.com_height_range", self.com_height_range, 2, positive=True)
+        if self.com_height_range[1] <= self.com_height_range[0]:
+            lowest_highest = self.com_height_range
+            raise InputError("robot.com_height_range", f"must be (lowest, highest), got {lowest_highest}")
+        for i, (_, limit) in enumerate(self.torque_limit):
+            _check_numbers(f"robot.torque_limit[{i}].limit", (limit,), 1, positive=True)
 
     @property
     def urdf_path(self) -> str:
@@ -121,6 +134,33 @@ class RobotDescription:
             )
         return MappingProxyType(limits)
 
+    @cached_property
+    def torque_limits(self) -> Mapping[str, float]:
+        """Largest torque of each revolute joint [N m], by URDF name, in model order: the first
+        :attr:`torque_limit` pattern that matches, else the URDF's ``effort``.
+
+        Raises:
+            InputError: A joint has neither (no effort, or zero, in the URDF).
+        """
+        import pinocchio as pin
+
+        model = pin.buildModelFromUrdf(self.urdf_path)
+        limits = {}
+        for jid in range(1, model.njoints):
+            name = model.names[jid]
+            named = (lim for pattern, lim in self.torque_limit if fnmatch.fnmatchcase(name, pattern))
+            limit = next(named, None)
+            if limit is None:
+                limit = float(model.effortLimit[model.idx_vs[jid]])
+                if not (math.isfinite(limit) and limit > 0.0):
+                    raise InputError(
+                        "robot.torque_limit",
+                        f"the URDF gives the joint {name!r} no effort limit ({limit}); name one "
+                        "with [[torque_limit]] match and limit [N m]",
+                    )
+            limits[name] = limit
+        return MappingProxyType(limits)
+
     @property
     def joint_names(self) -> tuple[str, ...]:
         """All joint names of the URDF, in model order."""
@@ -139,8 +179,9 @@ class RobotDescription:
         return MappingProxyType({name: limits[name] for name in self.upper_body_joints})
 
     def parameters(self, base: Parameters | None = None) -> Parameters:
-        """``base`` (by default, the defaults) with this robot's gait and landing fields."""
-        return robot_parameters(self.gait, base, self.landing)
+        """``base`` (by default, the defaults) with this robot's gait and landing fields and
+        the CoM height range of its gain table."""
+        return robot_parameters(self.gait, base, self.landing, self.com_height_range)
 
     @property
     def meshes_root(self) -> str | None:
@@ -215,6 +256,8 @@ _TOP_KEYS = {
     "meshes",
     "push_impulse",
     "landing",
+    "torque_limit",
+    "com_height_range",
 }
 
 
@@ -288,6 +331,8 @@ def robot_from_data(data: Mapping[str, Any], folder: Path) -> RobotDescription:
         gait=MappingProxyType({str(k): _number(gait, k, "gait.") for k in gait}),
         landing=MappingProxyType({str(k): _landing_value(landing[k], f"robot.landing.{k}") for k in landing}),
         servo=_servo(data.get("servo")),
+        torque_limit=_torque_limit(data.get("torque_limit")),
+        com_height_range=_pair(data, "com_height_range") if "com_height_range" in data else (0.001, 1.0),
         meshes=_meshes(data.get("meshes"), folder),
         push_impulse=_number(data, "push_impulse") if "push_impulse" in data else 24.0,
     )
@@ -326,6 +371,28 @@ def _servo(entries: object) -> tuple[tuple[str, float, float], ...]:
             raise InputError(f"robot.servo[{i}]", f"kp and kv must be positive finite numbers, got {gains}")
         servo.append((_text(entry, f"servo[{i}].match"), *gains))
     return tuple(servo)
+
+
+def _torque_limit(entries: object) -> tuple[tuple[str, float], ...]:
+    """The optional ``[[torque_limit]]`` tables: pattern and limit [N m] each."""
+    if entries is None:
+        return ()
+    if not isinstance(entries, list):
+        raise InputError("robot.torque_limit", "must be [[torque_limit]] tables with match and limit")
+    limits = []
+    for i, entry in enumerate(entries):
+        if not isinstance(entry, dict) or set(entry) != {"match", "limit"}:
+            raise InputError(f"robot.torque_limit[{i}]", f"must have match and limit, got {entry!r}")
+        limit = _number(entry, "limit", f"torque_limit[{i}].")
+        if not (math.isfinite(limit) and limit > 0.0):
+            raise InputError(f"robot.torque_limit[{i}].limit", f"must be a positive torque, not {limit} N m")
+        limits.append((_text(entry, f"torque_limit[{i}].match"), limit))
+    return tuple(limits)
+
+
+def _pair(data: Mapping[str, Any], key: str) -> tuple[float, float]:
+    low, high = _numbers(data, key, 2)
+    return low, high
 
 
 #: Keys of the tables of a robot file that name one thing per side, and of ``[sole]``.

@@ -1,4 +1,4 @@
-"""The MuJoCo backend: JVRC-1 simulated at 1 ms."""
+"""The MuJoCo backend: a robot simulated at 1 ms."""
 
 from __future__ import annotations
 
@@ -28,12 +28,16 @@ _sum = np.add.reduce
 
 
 class MujocoBackend:
-    """Position servos with velocity feed-forward on every joint of a simulated robot.
+    """Position servos with velocity and torque feed-forward on every joint of a simulated
+    robot, within its torque limits.
 
-    A position actuator with damping lags a moving target by ``(kv / kp) q̇``, so
-    the command sent is ``q_des + (kv / kp) q̇_des``. Sensor readings are those
-    MuJoCo computed during the last step (at the state before it): a 1 ms delay,
-    as on a real robot.
+    A position actuator exerts ``kp (ctrl - q) - kv q̇``. The command sent is
+    ``ctrl = q_des + (kv / kp) q̇_des + τ_ff / kp``, so the actuator exerts
+    ``kp (q_des - q) + kv (q̇_des - q̇) + τ_ff``: the servo and the feed-forward torque in one
+    force, which MuJoCo clamps to the joint's torque limit (the damping stays implicit in
+    the integrator). The periods an actuator spent at its limit are counted
+    (:meth:`torque_limit_report`). Sensor readings are those MuJoCo computed during the last
+    step (at the state before it): a 1 ms delay, as on a real robot.
 
     Args:
         description: The robot.
@@ -58,6 +62,12 @@ class MujocoBackend:
         self._qpos, self._qvel, self._act = joint_addresses(self.model, self.joint_names)
         gains = np.array([description.servo_gains(n) for n in self.joint_names])
         self._lead = gains[:, 1] / gains[:, 0]
+        self._compliance = 1.0 / gains[:, 0]  # [rad/(N m)]: a torque as a target offset
+        self._limits = np.array([description.torque_limits[n] for n in self.joint_names])
+        # at the limit: within a part in 1e9 of it (MuJoCo clamps to the limit exactly)
+        self._at_limit = self._limits * (1.0 - 1e-9)
+        self._periods_at_limit = np.zeros(len(self.joint_names), dtype=np.int64)
+        self._peak_torque = np.zeros(len(self.joint_names))
         self._gyro = int(self.model.sensor("gyro").adr[0])
         self._accel = int(self.model.sensor("accel").adr[0])
         self._base = self.model.body(description.base_frame).id
@@ -103,7 +113,7 @@ class MujocoBackend:
         # the arrays of the data read and written every step, kept: MuJoCo's fields are views
         # of buffers that live as long as the data, and each attribute access makes a new view
         d = self.data
-        self._ctrl, self._qfrc_applied, self._xfrc_applied = d.ctrl, d.qfrc_applied, d.xfrc_applied
+        self._ctrl, self._xfrc_applied, self._actuator_force = d.ctrl, d.xfrc_applied, d.actuator_force
         self._qpos_all, self._qvel_all, self._sensordata = d.qpos, d.qvel, d.sensordata
         self._site_xpos, self._xipos = d.site_xpos, d.xipos
         self._site_xpos_flat, self._site_xmat_flat = d.site_xpos.reshape(-1), d.site_xmat.reshape(-1)
@@ -130,6 +140,8 @@ class MujocoBackend:
         self.data.qpos[3:7] = base_quaternion_wxyz
         self.data.qpos[self._qpos] = joint_positions
         self.data.ctrl[self._act] = joint_positions
+        self._periods_at_limit[:] = 0
+        self._peak_torque[:] = 0.0
         mujoco.mj_forward(self.model, self.data)
         return self.observe()
 
@@ -138,11 +150,10 @@ class MujocoBackend:
         positions, velocities = command.positions, command.velocities
         if not math.isfinite(float(_sum(positions)) + float(_sum(velocities))):
             raise InputError("command", "non-finite joint positions or velocities refused")
-        self._ctrl[self._act] = positions + self._lead * velocities
-        qfrc = self._qfrc_applied
-        qfrc[:] = 0.0
-        if command.torques is not None:
-            qfrc[self._qvel] = command.torques
+        if command.torques is None:
+            self._ctrl[self._act] = positions + self._lead * velocities
+        else:
+            self._ctrl[self._act] = positions + self._lead * velocities + self._compliance * command.torques
         xfrc = self._xfrc_applied
         xfrc[self._base] = 0.0
         if push_force is not None and (push_force[0] or push_force[1] or push_force[2]):
@@ -150,7 +161,26 @@ class MujocoBackend:
             xfrc[self._base, :3] = push_force
             xfrc[self._base, 3:] = np.cross(lever, push_force)
         mujoco.mj_step(self.model, self.data)
+        torque = np.abs(self._actuator_force[self._act])
+        self._periods_at_limit += torque >= self._at_limit
+        np.maximum(self._peak_torque, torque, out=self._peak_torque)
         return self.observe()
+
+    def torque_limit_report(self) -> dict[str, object]:
+        """The torque limits over the run so far: ``seconds_at_limit`` per joint that reached
+        its limit [s], ``peak_fraction`` of the limit the most loaded joint reached (1: at the
+        limit), and the ``peak_nm`` torque and ``limit_nm`` of every leg joint [N m]."""
+        joints, dt = self.joint_names, self.dt
+        peak = self._peak_torque / self._limits
+        legs = {name for side in Side for name in self.description.leg_joints[side]}
+        return {
+            "seconds_at_limit": {
+                joints[i]: round(float(n) * dt, 6) for i, n in enumerate(self._periods_at_limit) if n
+            },
+            "peak_fraction": float(peak.max()) if peak.size else 0.0,
+            "peak_nm": {n: float(self._peak_torque[i]) for i, n in enumerate(joints) if n in legs},
+            "limit_nm": {n: float(self._limits[i]) for i, n in enumerate(joints) if n in legs},
+        }
 
     def warning_counts(self) -> dict[str, int]:
         """MuJoCo's warnings so far, by kind (empty when there were none)."""

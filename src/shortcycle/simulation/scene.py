@@ -1,10 +1,11 @@
-"""The simulated JVRC-1 scene: robot from the URDF, primitive soles with 6-axis
+"""The simulated scene of a robot: the robot from its URDF, primitive soles with 6-axis
 force/torque sensors, a pelvis IMU, a floor at z = 0 and position servos.
 
-Values from ``shared/notes``-style measurements on this model: 1 ms step,
-``implicitfast`` integrator, elliptic friction cones, stiff contact
-(time constant 5 ms on soles and floor), leg armature 0.1 kg m², servo gains
-the robot file's servo gains per joint.
+1 ms step, ``implicitfast`` integrator, elliptic friction cones, stiff contact (time
+constant 5 ms on soles and floor), leg armature 0.1 kg m². Each joint is driven by one
+position actuator with the robot file's servo gains whose force, the servo's and the
+feed-forward's together, is clamped by MuJoCo to the joint's torque limit
+(:attr:`RobotDescription.torque_limits`): the simulated robot never exceeds it.
 """
 
 from __future__ import annotations
@@ -139,11 +140,14 @@ def build_scene(
         else:
             joint.armature = 0.01
         kp, kv = description.servo_gains(joint.name)
+        limit = description.torque_limits[joint.name]
         actuator = spec.add_actuator()
         actuator.name = joint.name
         actuator.target = joint.name
         actuator.trntype = mujoco.mjtTrn.mjTRN_JOINT
         actuator.set_to_position(kp=kp, kv=kv)
+        actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        actuator.forcerange = [-limit, limit]
     return spec.compile()
 
 
