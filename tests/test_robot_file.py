@@ -150,13 +150,14 @@ def test_talos_plans_a_forward_walk_whose_multibody_zmp_follows_the_reference(tm
 @pytest.mark.skipif(not _installed("example-robot-data"), reason='needs pip install "shortcycle[talos]"')
 def test_talos_walks_the_walk_tour_in_mujoco(tmp_path) -> None:
     """``shortcycle walk --robot talos``: no fall, and (from sim.csv) more than 3 m from the
-    start at its farthest (the tour goes 3.2 m forward, then turns and side-steps)."""
+    start at the end (the tour goes 3.2 m forward, turns left, side-steps 0.4 m to the right,
+    away from the start: 3.6 m as planned)."""
     from shortcycle.cli import main
 
     assert main(["walk", "--robot", "talos", "--no-video", "--out", str(tmp_path)]) == 0
     sim = read_csv(tmp_path / "sim.csv")
     x, y = sim["base_x"] - sim["base_x"][0], sim["base_y"] - sim["base_y"][0]
-    assert np.hypot(x, y).max() > 3.0
+    assert np.hypot(x[-1], y[-1]) > 3.0
     assert sim["base_z"].min() > 0.8  # the pelvis stays up (0.98 m walking)
 
 

@@ -103,8 +103,9 @@ def test_walk_tour_walks_3_m_without_falling(tmp_path, capsys) -> None:
     summary = json.loads((out / "summary.json").read_text())
     assert not summary["fell"]
     sim = read_csv(out / "sim.csv")
-    x = sim["base_x"]
-    assert x.max() - x[0] >= 3.0  # the straight part alone, recomputed from sim.csv
+    x, y = sim["base_x"] - sim["base_x"][0], sim["base_y"] - sim["base_y"][0]
+    assert x.max() >= 3.0  # the straight part alone, recomputed from sim.csv
+    assert np.hypot(x[-1], y[-1]) > 3.0  # the side steps go on away from the start (3.6 m planned)
     for name in ("t", "base_qw", "q_R_UTHUMB", "zmp_meas_x", "fz_left", "fz_right", "corr_x", "push_fx"):
         assert name in sim
     assert summary["real_time_factor"] > 0 and summary["mujoco_warnings"] == {}
