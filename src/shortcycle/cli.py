@@ -166,9 +166,15 @@ def experiment_out(args: argparse.Namespace) -> Path:
 def check_experiment_flags(args: argparse.Namespace) -> None:
     """Refuse flags the experiment does not read, and out-of-range numbers."""
     allowed = EXPERIMENT_FLAGS[args.name]
-    for flag in ("impulse", "ptor", "no_adjust", "no_tilt", "video"):
+    for flag in ("impulse", "ptor", "no_adjust", "no_tilt", "video", "realtime", "worker"):
         value = getattr(args, flag)
         if value not in (None, False) and flag not in allowed:
+            if flag in ("realtime", "worker"):
+                raise InputError(
+                    "--" + flag,
+                    f"does not apply to experiment {args.name}: it runs the "
+                    "generator alone, there is no control loop to pace",
+                )
             users = [name for name, flags in EXPERIMENT_FLAGS.items() if flag in flags]
             raise InputError(
                 "--" + flag.replace("_", "-"),
@@ -178,6 +184,17 @@ def check_experiment_flags(args: argparse.Namespace) -> None:
         check_range("--impulse", args.impulse, 0.0, MAX_IMPULSE, "N s")
     if args.ptor is not None:
         check_range("--ptor", args.ptor, 0.0, MAX_PTOR, "m", low_open=True)
+
+
+def realtime_of(args: argparse.Namespace) -> Any:
+    """The real-time options of ``--realtime`` and ``--worker`` (None: lock-step)."""
+    if args.worker is not None and not args.realtime:
+        raise InputError("--worker", "goes with --realtime")
+    if not args.realtime:
+        return None
+    from shortcycle.closed_loop.realtime import RealtimeOptions
+
+    return RealtimeOptions(worker=args.worker or "process")
 
 
 def _cmd_experiment(args: argparse.Namespace) -> int:
@@ -213,7 +230,7 @@ def _sudden_change(args: argparse.Namespace, out: Path) -> int:
 def _stepping(args: argparse.Namespace, out: Path) -> int:
     from shortcycle.experiments.stepping import run_stepping
 
-    summary = run_stepping(out, robot_of(args.robot))
+    summary = run_stepping(out, robot_of(args.robot), realtime=realtime_of(args))
     zmp = summary["zmp_tracking_m"]
     print(
         f"stepping: {'FELL' if summary['fell'] else 'no fall'}, ZMP tracking RMS "
@@ -236,6 +253,7 @@ def _push(args: argparse.Namespace, out: Path) -> int:
         tilt_term=not args.no_tilt,
         video=args.video,
         robot=robot,
+        realtime=realtime_of(args),
     )
     video = _video_written(summary, "push.mp4", out)
     outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "survived"
@@ -251,7 +269,15 @@ def _push_sweep(args: argparse.Namespace, out: Path) -> int:
     from shortcycle.experiments.push import run_sweep
 
     robot_of(args.robot)  # refused now if malformed or not installed
-    run_sweep(out, ptor=args.ptor, tilt_term=not args.no_tilt, robot=args.robot or "jvrc1")
+    realtime = realtime_of(args)
+    run_sweep(
+        out,
+        ptor=args.ptor,
+        tilt_term=not args.no_tilt,
+        robot=args.robot or "jvrc1",
+        realtime=realtime,
+        jobs=1 if realtime is not None else None,  # one run at a time: each paces a loop and a generator
+    )
     print((out / "sweep.md").read_text(), end="")
     _print_wrote(out, EXPERIMENT_OUTPUTS["push-sweep"])
     return EXIT_OK
@@ -269,17 +295,23 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, robot.parameters().gait, robot)
     if args.view:
         return _view(scenario, robot)
-    writes = tuple(name for name in WALK_OUTPUTS if name != "walk.mp4" or not args.no_video)
+    realtime = realtime_of(args)
+    skipped = {"walk.mp4"} if args.no_video else set()
+    if realtime is None:
+        skipped.add("realtime.png")
+    writes = tuple(name for name in WALK_OUTPUTS if name not in skipped)
     out = prepare_output(Path(args.out or "out/walk"), writes, WALK_OUTPUTS)
-    return _walk(scenario, out, video=not args.no_video, robot=robot)
+    return _walk(scenario, out, video=not args.no_video, robot=robot, realtime=realtime)
 
 
-def _walk(scenario: Any, out: Path, video: bool, robot: RobotDescription | None = None) -> int:
+def _walk(
+    scenario: Any, out: Path, video: bool, robot: RobotDescription | None = None, realtime: Any = None
+) -> int:
     """Simulate ``scenario``, write its files in ``out`` and report; EXIT_FELL if it fell."""
     from shortcycle.robot.description import JVRC1
     from shortcycle.walk_command import simulate, write_walk
 
-    result, gen, backend = simulate(scenario, progress=True, robot=robot or JVRC1)
+    result, gen, backend = simulate(scenario, progress=True, robot=robot or JVRC1, realtime=realtime)
     summary = write_walk(result, gen, backend, scenario, out, video=video)
     written = _video_written(summary, "walk.mp4", out)
     zmp = summary["zmp_tracking_m"]
@@ -288,13 +320,31 @@ def _walk(scenario: Any, out: Path, video: bool, robot: RobotDescription | None 
         f"{scenario.name}: {outcome}, "
         f"{summary['distance_walked_m']:.2f} m walked, ZMP tracking RMS "
         f"{1e3 * (zmp['rms_x'] or 0):.1f} / {1e3 * (zmp['rms_y'] or 0):.1f} mm, "
-        f"{summary['real_time_factor']:.1f}x real time, {summary['deadline_misses']} deadline misses"
+        + (
+            _realtime_line(summary["realtime"])
+            if summary.get("realtime")
+            else f"{summary['real_time_factor']:.1f}x real time, {summary['deadline_misses']} deadline misses"
+        )
     )
-    _print_wrote(out, [n for n in WALK_OUTPUTS if n != "walk.mp4" or written])
+    skipped = set() if written else {"walk.mp4"}
+    if realtime is None:
+        skipped.add("realtime.png")
+    _print_wrote(out, [n for n in WALK_OUTPUTS if n not in skipped])
     if summary.get("stop_reason"):
         print(f"shortcycle: error: the run stopped early: {summary['stop_reason']}", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_FELL if summary["fell"] else EXIT_OK
+
+
+def _realtime_line(figures: dict[str, Any]) -> str:
+    """The real-time figures of a run, in one line."""
+    period, latency = figures["loop_period_ms"], figures["command_latency_ms"]["median"]
+    command = "" if latency is None else f", command latency median {latency:.0f} ms"
+    return (
+        f"in real time (wall / simulated {figures.get('wall_over_simulated', 0.0):.3f}): control period p99 "
+        f"{period['p99']:.2f} ms, {figures['late_generations']} of {figures['cycles']} generations late"
+        f"{command}"
+    )
 
 
 def _video_written(summary: dict[str, Any], name: str, out: Path) -> bool:

@@ -8,7 +8,16 @@ from shortcycle.exceptions import InputError
 
 #: Files each command may write in its output folder.
 PLAN_OUTPUTS = ("pattern.csv", "summary.json", "pattern.png")
-WALK_OUTPUTS = ("pattern.csv", "sim.csv", "summary.json", "zmp.png", "torso.png", "feet.png", "walk.mp4")
+WALK_OUTPUTS = (
+    "pattern.csv",
+    "sim.csv",
+    "summary.json",
+    "zmp.png",
+    "torso.png",
+    "feet.png",
+    "realtime.png",
+    "walk.mp4",
+)
 EXPERIMENT_OUTPUTS = {
     "sudden-change": ("pattern.csv", "summary.json", "sudden_change.png"),
     "stepping": ("pattern.csv", "sim.csv", "summary.json", "fig5_zmp_torso.png", "fig6_torso_correction.png"),
@@ -18,9 +27,9 @@ EXPERIMENT_OUTPUTS = {
 #: Optional flags of ``experiment`` (argparse destinations) that each experiment reads.
 EXPERIMENT_FLAGS = {
     "sudden-change": ("no_adjust",),
-    "stepping": (),
-    "push": ("impulse", "ptor", "no_adjust", "no_tilt", "video"),
-    "push-sweep": ("ptor", "no_tilt"),
+    "stepping": ("realtime", "worker"),
+    "push": ("impulse", "ptor", "no_adjust", "no_tilt", "video", "realtime", "worker"),
+    "push-sweep": ("ptor", "no_tilt", "realtime", "worker"),
 }
 #: Largest push impulse accepted [N s] (1000 N s would throw the 62.4 kg robot at 16 m/s).
 MAX_IMPULSE = 1000.0

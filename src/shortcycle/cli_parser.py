@@ -58,6 +58,22 @@ def _add_plan(sub: Any, handler: Handler) -> None:
     plan.set_defaults(func=handler)
 
 
+def add_realtime_flags(parser: Any, which: str = "") -> None:
+    """``--realtime`` and ``--worker``."""
+    parser.add_argument(
+        "--realtime",
+        action="store_true",
+        help=f"{which}run in real time: the 1 ms loop paced by the wall clock, the generation "
+        "beside it, a late generation dropped for the continuation (default: lock-step, reproducible)",
+    )
+    parser.add_argument(
+        "--worker",
+        choices=("process", "thread"),
+        default=None,
+        help="with --realtime: where the generation runs (default: process, the smaller loop jitter)",
+    )
+
+
 def _add_walk(sub: Any, handler: Handler) -> None:
     walk = sub.add_parser("walk", help="walk a robot (default JVRC-1) in MuJoCo, closed loop (the main job)")
     walk.add_argument(
@@ -69,6 +85,7 @@ def _add_walk(sub: Any, handler: Handler) -> None:
         "--view", action="store_true", help="replay in MuJoCo's viewer (needs a display; writes no files)"
     )
     walk.add_argument("--robot", default=None, help=ROBOT_HELP)
+    add_realtime_flags(walk)
     walk.set_defaults(func=handler)
 
 
@@ -99,6 +116,7 @@ def _add_experiment(sub: Any, handler: Handler) -> None:
     experiment.add_argument("--video", action="store_true", help="push: also render push.mp4 (offscreen)")
     experiment.add_argument("--out", default=None, help="output directory (default: out/<name>)")
     experiment.add_argument("--robot", default=None, help=ROBOT_HELP)
+    add_realtime_flags(experiment, "stepping, push, push-sweep: ")
     experiment.set_defaults(func=handler)
 
 

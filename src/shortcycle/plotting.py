@@ -8,6 +8,8 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
+from typing import Any
+
 import matplotlib.pyplot as plt
 import numpy as np
 from numpy.typing import NDArray
@@ -242,5 +244,44 @@ def plot_sweep(rows: Mapping[str, Mapping[str, float]], path: Path) -> None:
     ax.set_ylabel("largest impulse survived [N s]")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, axis="y")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_realtime(figures: dict[str, Any], path: Path) -> None:
+    """``realtime.png`` of a real-time run: the duration of every control period, and each
+    generation's latency from ``ts`` against the 20 ms it has until ``tu``."""
+    periods = np.asarray(figures["period_ms"])
+    latency = np.asarray(figures["generation_latency_per_cycle_ms"])
+    fig, axes = plt.subplots(2, 1, figsize=(11, 6), constrained_layout=True)
+    axes[0].plot(np.arange(periods.size) * 1e-3, periods, lw=0.5, color="tab:blue")
+    axes[0].axhline(1.0, color="k", lw=0.8, ls="--", label="1 ms period")
+    axes[0].axhline(1.5, color="tab:red", lw=0.8, ls=":", label="1.5 ms")
+    p = figures["loop_period_ms"]
+    axes[0].set_title(
+        f"control period: median {p['median']:.3f} ms, p99 {p['p99']:.3f} ms, max {p['max']:.2f} ms, "
+        f"{figures['overruns']} overruns",
+        fontsize=10,
+    )
+    axes[0].set_xlabel("simulated time [s]")
+    axes[0].set_ylabel("period [ms]")
+    axes[0].set_ylim(0.0, max(3.0, min(float(periods.max(initial=1.0)) * 1.05, 25.0)))
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[0].grid(alpha=0.3)
+    axes[1].plot(latency, ".", ms=2, color="tab:green")
+    axes[1].axhline(20.0, color="tab:red", lw=0.8, ls="--", label="deadline tu (20 ms)")
+    g = figures["generation_latency_ms"]
+    median = "-" if g["median"] is None else f"{g['median']:.2f}"
+    axes[1].set_title(
+        f"generation latency from ts: median {median} ms; {figures['late_generations']} of "
+        f"{figures['cycles']} late (the continuation played)",
+        fontsize=10,
+    )
+    axes[1].set_xlabel("cycle")
+    axes[1].set_ylabel("latency [ms]")
+    axes[1].set_ylim(0.0, 25.0)
+    axes[1].legend(loc="upper right", fontsize=8)
+    axes[1].grid(alpha=0.3)
+    fig.suptitle(f"Real time ({figures['worker']} worker)")
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from shortcycle.closed_loop import PushProfile, WalkingController, WalkResult
+from shortcycle.closed_loop.realtime import RealtimeOptions
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import write_csv
 from shortcycle.preview.table import GainTable, load_gain_table
@@ -34,6 +35,7 @@ def simulate(
     zmp_tolerance: float | None = None,
     tilt_term: bool = True,
     robot: RobotDescription = JVRC1,
+    realtime: RealtimeOptions | None = None,
 ) -> tuple[WalkResult, PatternGenerator, Any]:
     """Run a scenario in closed loop on the simulated ``robot`` (with its gait parameters).
 
@@ -41,6 +43,7 @@ def simulate(
         zmp_tolerance: ptor of the foot placement adjustment [m] (default: the generator's, 0.02).
         tilt_term: Let the adjustment see the IMU-measured tipping of the robot
             (:class:`WalkingController`); False for the paper's adjustment alone.
+        realtime: Run in real time (:mod:`shortcycle.closed_loop.realtime`); None: lock-step.
 
     Returns:
         The result, the generator (for its events) and the backend.
@@ -72,7 +75,7 @@ def simulate(
         bar.update(t - last[0])
         last[0] = t
 
-    result = controller.run(scenario, push=push, progress=advance)
+    result = controller.run(scenario, push=push, progress=advance, realtime=realtime)
     bar.close()
     return result, gen, backend
 
@@ -132,10 +135,24 @@ def walk_summary(
             else 0.0,
             "mean_abs": float(np.abs(corr).mean()) if corr.size else 0.0,
         },
+        "realtime": _realtime_summary(
+            result, log.t.shape[0] * backend.dt if hasattr(backend, "dt") else None
+        ),
         "mujoco_warnings": backend.warning_counts(),
         "torque_limits": backend.torque_limit_report() if hasattr(backend, "torque_limit_report") else None,
         "events": [asdict(e) for e in gen.events],
     }
+
+
+def _realtime_summary(result: WalkResult, simulated: float | None) -> dict[str, Any] | None:
+    """The real-time figures for ``summary.json`` (without the per-period lists), or None for
+    a lock-step run."""
+    if result.realtime is None:
+        return None
+    figures = {k: v for k, v in result.realtime.items() if not isinstance(v, list)}
+    if simulated:
+        figures["wall_over_simulated"] = result.wall_time / simulated
+    return figures
 
 
 def write_logs(
@@ -159,6 +176,10 @@ def write_walk(
 
     pattern, sim_columns, summary = write_logs(result, gen, backend, scenario, out)
     plot_walk(pattern, sim_columns, out)
+    if result.realtime is not None:
+        from shortcycle.plotting import plot_realtime
+
+        plot_realtime(result.realtime, out / "realtime.png")
     summary["video"] = None
     if video:
         summary["video"] = write_video(result, gen, out)

@@ -17,22 +17,27 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from shortcycle.closed_loop.guard import GenerationGuard
 from shortcycle.closed_loop.log import SimLog
-from shortcycle.closed_loop.playback import prepare_playback
+from shortcycle.closed_loop.playback import Playback, prepare_playback
 from shortcycle.closed_loop.timing import METHODS, connect, measured_deviation
 from shortcycle.exceptions import GenerationError, InputError
 from shortcycle.feedback.torso import TorsoFeedback
 from shortcycle.feedback.zmp import measured_zmp
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import Pattern
+from shortcycle.generation.segment import Segment
 from shortcycle.scenarios import Scenario
 from shortcycle.simulation.backend import Backend, JointCommand, Observation
+
+if TYPE_CHECKING:
+    from shortcycle.closed_loop.realtime import RealtimeOptions
 
 Array = NDArray[np.float64]
 
@@ -58,6 +63,7 @@ class WalkResult:
         stop_reason: Why the run ended early without a fall, or None.
         wall_time, sim_time: Wall and simulated time of the run [s].
         generation_ms: Wall time of each generation [ms].
+        realtime: Figures of a real-time run (:meth:`WalkingController.run`), or None.
     """
 
     pattern: Pattern
@@ -70,6 +76,7 @@ class WalkResult:
     wall_time: float
     sim_time: float
     generation_ms: list[float]
+    realtime: dict[str, Any] | None = None
 
     @property
     def failed_generations(self) -> int:
@@ -124,42 +131,38 @@ class WalkingController:
         scenario: Scenario,
         push: PushProfile | None = None,
         progress: Callable[[float], None] | None = None,
+        realtime: RealtimeOptions | None = None,
     ) -> WalkResult:
         """Walk through ``scenario``; stops early if the robot falls or the generation
-        cannot go on (the reason is in the result)."""
-        gen, backend = self.gen, self.backend
-        q0 = gen.last_configuration
-        assert q0 is not None
-        previous_q = q0.copy()
-        backend.reset(q0[:3], np.array([q0[6], q0[3], q0[4], q0[5]]), q0[7:])
-        pattern = Pattern(gen.robot.joint_names)
+        cannot go on (the reason is in the result).
+
+        Args:
+            realtime: Run in real time (:mod:`.realtime`): the loop paced by the wall
+                clock, the generation beside it, a result used only if it arrived by
+                ``tu``. None (the default): lock-step, the simulation waits for each
+                generation (reproducible).
+        """
+        if realtime is not None:
+            from shortcycle.closed_loop.realtime import run_realtime
+
+            return run_realtime(self, scenario, realtime, push, progress)
+        gen = self.gen
+        run = self.start(scenario)
         guard = GenerationGuard(gen, self.deadline, list(scenario.commands))
-        cycle, dt, period = gen.params.gait.cycle, gen.params.preview.dt, backend.dt
-        steps_per_sample = round(dt / period)
-        periods = round(cycle / period)  # control periods per cycle
-        cycles = round(scenario.duration / cycle)
-        log = SimLog(capacity=min(cycles * periods, LOG_ROWS_AT_FIRST))
         current = guard.next_segment()
         absorbed = np.zeros(2)
         start_of_cycle = np.zeros(2)
-        no_push = np.zeros(3)
-        wall = time.perf_counter()
-        fell, fall_time, stop_reason = False, None, None
-        last: JointCommand | None = None
-        obs: Observation | None = None
-        for _ in range(cycles):
-            pattern.append(current)
+        stop_reason = None
+        for _ in range(run.cycles):
+            run.pattern.append(current)
             # ts: the current pattern takes over; the next one, connecting at tu, starts
             # from the predicted correction (eq. 15)
-            prediction = connect(self.feedback, absorbed, start_of_cycle, self.method, cycle)
-            previous_q[:2] += absorbed  # the last sample played, in this pattern's frame
+            prediction = connect(self.feedback, absorbed, start_of_cycle, self.method, run.cycle)
+            run.previous_q[:2] += absorbed  # the last sample played, in this pattern's frame
             gen.apply_torso_correction(prediction.offset, prediction.velocity)
             start_of_cycle = self.feedback.correction.copy()
-            deviation = None
-            if self.tilt_term and obs is not None:
-                deviation = measured_deviation(obs, current.torso_rpy[0], gen.com_height, cycle)
             try:
-                nxt = guard.next_segment(deviation)
+                nxt = guard.next_segment(self.deviation(run, current))
             except GenerationError as exc:
                 stop_reason = str(exc)
                 break
@@ -169,46 +172,128 @@ class WalkingController:
                 current,
                 nxt,
                 prediction.offset,
-                previous_q,
-                dt,
-                steps_per_sample,
-                periods,
+                run.previous_q,
+                run.dt,
+                run.steps_per_sample,
+                run.periods,
                 self.torque_feedforward,
             )
-            previous_q = playback.last_configuration.copy()
-            for i in range(periods):
-                command = playback.command(i, self.feedback.correction, last, period) or last
-                assert command is not None
-                last = command
-                if push is None:
-                    force = no_push
-                    obs = backend.step(command)
-                else:  # at the end of this period
-                    force = push(obs.t + period if obs is not None else period)
-                    obs = backend.step(command, force)
-                zmp = measured_zmp(obs.sole_force, obs.sole_torque, obs.sole_position)
-                reference = playback.zmp_reference(i)
-                correction = self.feedback.update(zmp, reference)
-                log.add(obs, zmp, correction, force, reference)
-                if obs.base_position[2] < FALL_HEIGHT or (i == 0 and _other_contact(backend)):
-                    fell, fall_time = True, obs.t
-                    break
-            if fell:
+            run.previous_q = playback.last_configuration.copy()
+            if self.play(run, playback, push):
                 break
             if progress is not None:
-                progress(obs.t if obs is not None else 0.0)
+                progress(run.obs.t if run.obs is not None else 0.0)
             current, absorbed = nxt, prediction.offset
+        return run.result(guard, stop_reason)
+
+    def start(self, scenario: Scenario) -> LoopRun:
+        """Put the robot at the generator's first configuration and set up a run."""
+        gen = self.gen
+        q0 = gen.last_configuration
+        assert q0 is not None
+        self.backend.reset(q0[:3], np.array([q0[6], q0[3], q0[4], q0[5]]), q0[7:])
+        cycle, dt, period = gen.params.gait.cycle, gen.params.preview.dt, self.backend.dt
+        periods = round(cycle / period)  # control periods per cycle
+        cycles = round(scenario.duration / cycle)
+        return LoopRun(
+            pattern=Pattern(gen.robot.joint_names),
+            log=SimLog(capacity=min(cycles * periods, LOG_ROWS_AT_FIRST)),
+            cycle=cycle,
+            dt=dt,
+            period=period,
+            steps_per_sample=round(dt / period),
+            periods=periods,
+            cycles=cycles,
+            previous_q=q0.copy(),
+        )
+
+    def deviation(self, run: LoopRun, current: Segment) -> Array | None:
+        """The measured tipping handed to the generator at ts (None without the tilt term)."""
+        if not self.tilt_term or run.obs is None:
+            return None
+        return measured_deviation(run.obs, current.torso_rpy[0], self.gen.com_height, run.cycle)
+
+    def play(
+        self,
+        run: LoopRun,
+        playback: Playback,
+        push: PushProfile | None,
+        after_period: Callable[[float], None] | None = None,
+    ) -> bool:
+        """Play one cycle, period by period: command, step, measured ZMP, feedback, log;
+        ``after_period`` (with the simulated time [s]) ends each period. True if the robot fell."""
+        backend, period, log = self.backend, run.period, run.log
+        for i in range(run.periods):
+            command = playback.command(i, self.feedback.correction, run.last, period) or run.last
+            assert command is not None
+            run.last = command
+            obs = run.obs
+            if push is None:
+                force = run.no_push
+                obs = backend.step(command)
+            else:  # at the end of this period
+                force = push(obs.t + period if obs is not None else period)
+                obs = backend.step(command, force)
+            run.obs = obs
+            zmp = measured_zmp(obs.sole_force, obs.sole_torque, obs.sole_position)
+            reference = playback.zmp_reference(i)
+            correction = self.feedback.update(zmp, reference)
+            log.add(obs, zmp, correction, force, reference)
+            if obs.base_position[2] < FALL_HEIGHT or (i == 0 and _other_contact(backend)):
+                run.fall_time = obs.t
+                return True
+            if after_period is not None:
+                after_period(obs.t)
+        return False
+
+
+@dataclass
+class LoopRun:
+    """What one closed-loop run carries from period to period.
+
+    Attributes:
+        pattern: The pattern played so far.
+        log: The 1 ms log.
+        cycle, dt, period: Cycle, sampling period and control period [s].
+        steps_per_sample, periods, cycles: Control periods per sample and per cycle, and
+            the cycles of the run.
+        previous_q: The last configuration played (pinocchio order).
+        last: The last joint command, obs: the last observation.
+        fall_time: When the robot fell [s], or None.
+    """
+
+    pattern: Pattern
+    log: SimLog
+    cycle: float
+    dt: float
+    period: float
+    steps_per_sample: int
+    periods: int
+    cycles: int
+    previous_q: Array
+    last: JointCommand | None = None
+    obs: Observation | None = None
+    fall_time: float | None = None
+    no_push: Array = field(default_factory=lambda: np.zeros(3))
+    wall: float = field(default_factory=time.perf_counter)
+
+    def result(
+        self, guard: GenerationGuard, stop_reason: str | None, realtime: dict[str, Any] | None = None
+    ) -> WalkResult:
+        """The run's outcome."""
+        log = self.log
         return WalkResult(
-            pattern,
+            self.pattern,
             log,
-            fell,
-            fall_time,
+            self.fall_time is not None,
+            self.fall_time,
             guard.misses,
             guard.failures,
             stop_reason,
-            time.perf_counter() - wall,
+            time.perf_counter() - self.wall,
             float(log.t[-1]) if len(log) else 0.0,
             guard.generation_ms,
+            realtime,
         )
 
 

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from shortcycle.closed_loop.realtime import RealtimeOptions
 from shortcycle.footsteps.commands import FootstepCommand
 from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.preview.table import GainTable, load_gain_table
@@ -89,6 +90,7 @@ def survives(
     ptor: float | None = None,
     tilt_term: bool = True,
     robot: RobotDescription = JVRC1,
+    realtime: RealtimeOptions | None = None,
 ) -> bool:
     """Whether the robot survives the push (no fall until the end of the run)."""
     result, _, _ = simulate(
@@ -99,6 +101,7 @@ def survives(
         zmp_tolerance=ptor,
         tilt_term=tilt_term,
         robot=robot,
+        realtime=realtime,
     )
     return not result.fell
 
@@ -111,6 +114,7 @@ def run_push(
     tilt_term: bool = True,
     video: bool = False,
     robot: RobotDescription = JVRC1,
+    realtime: RealtimeOptions | None = None,
 ) -> dict[str, Any]:
     """Run the Fig. 11 experiment on ``robot`` and write its logs, summary and figure (and
     ``push.mp4`` if ``video``)."""
@@ -126,6 +130,7 @@ def run_push(
         zmp_tolerance=ptor,
         tilt_term=tilt_term,
         robot=robot,
+        realtime=realtime,
     )
     pattern, sim, summary = write_logs(result, gen, backend, scenario, out)
     summary["push"] = {
@@ -163,26 +168,31 @@ def largest_survived(
     ptor: float | None = None,
     tilt_term: bool = True,
     robot: RobotDescription = JVRC1,
+    realtime: RealtimeOptions | None = None,
 ) -> float:
     """The largest impulse survived [N s], by bisection between 0 and ``high``
     (resolution ``high / 2**iterations``)."""
     table = table or load_gain_table(robot.parameters().preview)
     low = 0.0
-    if survives(high, direction, adjust, table, ptor, tilt_term, robot):
+    if survives(high, direction, adjust, table, ptor, tilt_term, robot, realtime):
         return high
     for _ in range(iterations):
         mid = 0.5 * (low + high)
-        if survives(mid, direction, adjust, table, ptor, tilt_term, robot):
+        if survives(mid, direction, adjust, table, ptor, tilt_term, robot, realtime):
             low = mid
         else:
             high = mid
     return low
 
 
-def _sweep_task(task: tuple[str, bool, int, float | None, bool, str]) -> tuple[str, bool, float]:
-    name, adjust, iterations, ptor, tilt_term, robot = task  # the robot by name or file: it crosses processes
+def _sweep_task(
+    task: tuple[str, bool, int, float | None, bool, str, RealtimeOptions | None],
+) -> tuple[str, bool, float]:
+    name, adjust, iterations, ptor, tilt_term, robot, realtime = task  # the robot by name or file
     direction, model = DIRECTIONS[name], load_robot(robot)
-    value = largest_survived(direction, adjust, SWEEP_HIGH, iterations, None, ptor, tilt_term, model)
+    value = largest_survived(
+        direction, adjust, SWEEP_HIGH, iterations, None, ptor, tilt_term, model, realtime
+    )
     return name, adjust, value
 
 
@@ -194,6 +204,7 @@ def run_sweep(
     tilt_term: bool = True,
     jobs: int | None = None,
     robot: str = "jvrc1",
+    realtime: RealtimeOptions | None = None,
 ) -> dict[str, Any]:
     """The largest impulses survived with and without adjustment, as a table and a plot,
     for ``robot`` (a built-in name or a robot file).
@@ -207,7 +218,7 @@ def run_sweep(
 
     # the cache built once, before the workers read it
     load_gain_table(load_robot(robot).parameters().preview)
-    settings = (iterations, ptor, tilt_term, robot)
+    settings = (iterations, ptor, tilt_term, robot, realtime)
     tasks = [(name, adjust, *settings) for name in directions for adjust in (True, False)]
     workers = max(1, min(len(tasks), jobs or os.cpu_count() or 1))
     if workers == 1:

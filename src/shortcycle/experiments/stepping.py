@@ -14,18 +14,21 @@ from typing import Any
 
 import numpy as np
 
+from shortcycle.closed_loop.realtime import RealtimeOptions
 from shortcycle.robot.description import JVRC1, RobotDescription
 from shortcycle.scenarios import builtin_scenarios
 from shortcycle.walk_command import simulate, write_logs
 
 
-def run_stepping(out: Path, robot: RobotDescription = JVRC1) -> dict[str, Any]:
+def run_stepping(
+    out: Path, robot: RobotDescription = JVRC1, realtime: RealtimeOptions | None = None
+) -> dict[str, Any]:
     """Run the experiment on ``robot`` and write ``pattern.csv``, ``sim.csv``,
     ``summary.json``, ``fig5_zmp_torso.png`` and ``fig6_torso_correction.png``."""
     from shortcycle.plotting import plot_stepping
 
     scenario = builtin_scenarios(robot.parameters().gait)["in-place"]
-    result, gen, backend = simulate(scenario, progress=True, robot=robot)
+    result, gen, backend = simulate(scenario, progress=True, robot=robot, realtime=realtime)
     pattern, sim, summary = write_logs(result, gen, backend, scenario, out)
     corr = np.array(result.log.correction)
     t = np.array(result.log.t)

@@ -234,26 +234,65 @@ class PatternGenerator:
                 as it is); the failure is reported in :attr:`events`, the generator is
                 otherwise as before the call and the queued commands wait for the next cycle.
         """
+        inputs = self.inputs(com_deviation)
+        try:
+            result = core.cycle(self.setup, self._state, inputs)
+        except Exception as exc:  # reported, then raised again: the caller decides what follows
+            self.report_failure(exc)
+            raise
+        return self.accept(result, inputs)
+
+    def inputs(self, com_deviation: Array | None = None) -> CycleInputs:
+        """The inputs of the next cycle: the commands queued so far and ``com_deviation``
+        (see :meth:`cycle`). The commands stay queued until a result computed with them is
+        accepted (:meth:`accept`), so a generation that is dropped loses none.
+
+        Raises:
+            InputError: ``com_deviation`` has not the shape (3, 2).
+        """
         if com_deviation is not None:
             com_deviation = np.asarray(com_deviation, dtype=float)
             if com_deviation.shape != (3, 2):
                 raise InputError("com_deviation", f"must have shape (3, 2), got {com_deviation.shape}")
-        inputs = CycleInputs(tuple(self._queue), com_deviation)
-        try:
-            result = core.cycle(self.setup, self._state, inputs)
-        except Exception as exc:  # reported, then raised again: the caller decides what follows
-            self._report(EventKind.FAILED, f"{type(exc).__name__}: {exc}")
-            raise
-        self._queue.clear()
+        return CycleInputs(tuple(self._queue), com_deviation)
+
+    def accept(self, result: core.CycleResult, inputs: CycleInputs) -> Segment:
+        """Take a cycle computed elsewhere (another thread or process) by
+        :func:`shortcycle.generation.cycle.cycle` from :attr:`state` and ``inputs`` (made by
+        :meth:`inputs`): its commands leave the queue, its state becomes the state.
+
+        Raises:
+            InputError: ``result`` is not the cycle after the current state.
+        """
+        if result.state.cycles != self._state.cycles + 1:
+            raise InputError(
+                "result", f"is cycle {result.state.cycles}, not the next one ({self._state.cycles + 1})"
+            )
+        del self._queue[: len(inputs.commands)]
         self._advance(result.state)
         self.timings, self.attempts = result.laps, result.attempts
         return result.segment
+
+    def report_failure(self, exc: BaseException) -> None:
+        """Report a generation that raised ``exc`` in :attr:`events`."""
+        self._report(EventKind.FAILED, f"{type(exc).__name__}: {exc}")
 
     def continuation(self) -> Segment:
         """The next cycle from the previous cycle's plan, for when a generation fails or is
         late (see :func:`shortcycle.generation.cycle.continuation`); advances by one cycle
         like :meth:`cycle`; the queued commands wait for the next cycle."""
-        segment, state = core.continuation(self.setup, self._state)
+        return self.accept_continuation(*core.continuation(self.setup, self._state))
+
+    def accept_continuation(self, segment: Segment, state: GeneratorState) -> Segment:
+        """Take the continuation ``(segment, state)`` that
+        :func:`shortcycle.generation.cycle.continuation` computed from :attr:`state`
+        (beforehand, for when the generation is late); the queued commands wait.
+
+        Raises:
+            InputError: ``state`` is not the cycle after the current state.
+        """
+        if state.cycles != self._state.cycles + 1:
+            raise InputError("state", f"is cycle {state.cycles}, not the next one ({self._state.cycles + 1})")
         self._advance(state)
         return segment
 

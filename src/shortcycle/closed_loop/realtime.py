@@ -1,0 +1,528 @@
+"""Real-time mode: the 1 ms loop paced by the wall clock, the generation running beside it.
+
+The paper's timing (Sec. 5) for real: at ``ts`` the loop hands the generator its inputs
+and goes on playing the current pattern; the new pattern is used at ``tu = ts + 20 ms``
+only if it has arrived by then; otherwise the previous plan goes on (the continuation,
+computed at ``ts`` from the same state) and the late result is dropped when it comes.
+
+Two pieces live here:
+
+- :class:`WallClock` paces the loop: period ``k`` may not end before ``t0 + (k + 1) dt``
+  of the monotonic clock. It sleeps when ahead (the last :data:`SPIN` seconds spinning,
+  since a sleep wakes up to about 0.1 ms late), and counts the periods that ended after
+  their deadline (overruns); a late loop does not sleep until it has caught up.
+- A generation worker (:class:`ProcessWorker`, :class:`ThreadWorker`) runs
+  :func:`shortcycle.generation.cycle.cycle` on ``(state, inputs)`` and hands back the
+  result with the monotonic time it was done. The process worker is forked once with the
+  generator's setup (gain table, models) and receives only the state and the inputs each
+  cycle (about 14 kB pickled, 0.2 ms there and back); the thread worker shares the
+  interpreter, and so the GIL, with the loop.
+
+A real robot whose ``Backend.step`` blocks until its own next control period needs no
+:class:`WallClock` (pass ``pace=False``): the robot's clock paces the loop.
+"""
+
+from __future__ import annotations
+
+import gc
+import logging
+import multiprocessing
+import os
+import queue
+import threading
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from shortcycle.closed_loop.guard import GenerationGuard
+from shortcycle.closed_loop.playback import Playback, prepare_playback
+from shortcycle.closed_loop.timing import connect
+from shortcycle.exceptions import CommandError, GenerationError, InputError
+from shortcycle.generation import cycle as core
+from shortcycle.generation.segment import Segment
+from shortcycle.generation.setup import GeneratorSetup
+from shortcycle.generation.state import CycleInputs, GeneratorState
+
+if TYPE_CHECKING:
+    from shortcycle.closed_loop.controller import PushProfile, WalkingController, WalkResult
+    from shortcycle.scenarios import Scenario
+
+Array = NDArray[np.float64]
+log = logging.getLogger("shortcycle")
+
+#: Seconds before a deadline that the pacer spins instead of sleeping.
+SPIN = 3e-4
+#: Kinds of generation worker.
+WORKERS = ("process", "thread")
+
+
+@dataclass(frozen=True)
+class RealtimeOptions:
+    """How the closed loop runs in real time.
+
+    Attributes:
+        worker: "process" (the generator in a forked process, the default: measured the
+            smaller jitter of the loop) or "thread" (a thread of this process).
+        pace: Pace the loop by the wall clock (False for a backend whose ``step`` blocks
+            until the robot's next period).
+    """
+
+    worker: str = "process"
+    pace: bool = True
+
+    def __post_init__(self) -> None:
+        if self.worker not in WORKERS:
+            raise InputError("worker", f"must be one of {', '.join(WORKERS)}, got {self.worker!r}")
+
+
+class WallClock:
+    """Paces periods of ``dt`` [s] on the monotonic clock and records when each ended.
+
+    Args:
+        dt: The control period [s].
+        pace: Sleep until each deadline (False: only record, the backend paces).
+    """
+
+    def __init__(self, dt: float, pace: bool = True) -> None:
+        self.dt = dt
+        self.pace = pace
+        self.t0 = time.monotonic()
+        self.ends: list[float] = []  # monotonic time at which each period ended [s]
+        self.overruns = 0
+
+    def start(self) -> None:
+        """Period 0 starts now."""
+        self.t0 = time.monotonic()
+        self.ends.clear()
+        self.overruns = 0
+
+    def wait(self) -> float:
+        """End the current period: wait for its deadline (when pacing); returns the monotonic
+        time it ended [s]."""
+        deadline = self.t0 + (len(self.ends) + 1) * self.dt
+        now = time.monotonic()
+        if self.pace:
+            if now > deadline:
+                self.overruns += 1
+            else:
+                if deadline - now > SPIN:
+                    time.sleep(deadline - now - SPIN)
+                while True:
+                    now = time.monotonic()
+                    if now >= deadline:
+                        break
+        self.ends.append(now)
+        return now
+
+    def periods_ms(self) -> np.ndarray:
+        """Duration of each period [ms]: from the end of the one before (the start for the
+        first) to its own end."""
+        ends = np.asarray(self.ends)
+        return 1e3 * np.diff(np.concatenate([[self.t0], ends]))
+
+
+@dataclass(frozen=True)
+class PlaybackSettings:
+    """What preparing a playback needs besides the segments (see :func:`prepare_playback`).
+
+    Attributes:
+        dt: Sampling period T of the pattern [s].
+        steps_per_sample: Control periods per sample.
+        periods: Control periods per cycle.
+        torque_feedforward: Compute the feed-forward torques.
+    """
+
+    dt: float
+    steps_per_sample: int
+    periods: int
+    torque_feedforward: bool
+
+
+@dataclass(frozen=True)
+class Request:
+    """What the loop hands the generation at ``ts``.
+
+    Attributes:
+        ticket: The request's number.
+        base: The state to start from: a :class:`GeneratorState`, or "result" / "fallback"
+            for the one the worker made for the previous request (it keeps both, so they
+            need not be sent back).
+        offset, velocity: The torso correction predicted for ``tu`` (eq. 15) [m], [m/s],
+            world frame, shape (2,) each.
+        inputs: The commands received and the measured tipping.
+        previous_q: The configuration played last before the new cycle, in its frame
+            (pinocchio order).
+    """
+
+    ticket: int
+    base: str | GeneratorState
+    offset: Array
+    velocity: Array
+    inputs: CycleInputs
+    previous_q: Array
+
+
+@dataclass(frozen=True)
+class Planned:
+    """A cycle ready to play: its segment, the state after it, its playback (joined to the
+    cycle's own continuation, as the paper's pattern goes on beyond the cycle), and the
+    generation's result (None for a continuation)."""
+
+    segment: Segment
+    state: GeneratorState
+    playback: Playback
+    result: core.CycleResult | None
+
+
+@dataclass(frozen=True)
+class Arrival:
+    """What the worker hands back for a request: first the continuation of the plan (the
+    fallback), then the generation's result, or why it failed.
+
+    Attributes:
+        ticket: The request's number.
+        kind: "fallback", "result" or "failed".
+        planned: The cycle (None when failed).
+        error: Why the generation failed ("ExceptionType: message"), or None.
+        done: Monotonic time at which the worker finished it [s].
+    """
+
+    ticket: int
+    kind: str
+    planned: Planned | None
+    error: str | None
+    done: float
+
+
+class Planner:
+    """Serves requests: the torso correction applied, the continuation and the generation of
+    the next cycle, each with its playback. Keeps the two states of its last request.
+
+    Args:
+        setup: The generator's setup.
+        settings: How the playbacks are prepared.
+    """
+
+    def __init__(self, setup: GeneratorSetup, settings: PlaybackSettings) -> None:
+        if setup.stage is None or setup.model is None:
+            raise InputError("generator", "real time needs the whole-body generator")
+        self.setup, self.settings = setup, settings
+        self.body, self.model = setup.stage.body, setup.model
+        self.kept: dict[str, GeneratorState] = {}
+
+    def serve(self, request: Request) -> Iterator[Arrival]:
+        """The fallback as soon as it is ready, then the result."""
+        setup, ticket = self.setup, request.ticket
+        base = request.base if isinstance(request.base, GeneratorState) else self.kept[request.base]
+        state = core.shift_torso(setup, base, request.offset, request.velocity)
+        fallback = self.continued(state, request.previous_q)
+        self.kept = {"fallback": fallback.state}
+        yield Arrival(ticket, "fallback", fallback, None, time.monotonic())
+        try:
+            result = core.cycle(setup, state, request.inputs)
+        except Exception as exc:  # reported to the loop, which plays the fallback
+            yield Arrival(ticket, "failed", None, f"{type(exc).__name__}: {exc}", time.monotonic())
+            return
+        planned = Planned(
+            result.segment,
+            result.state,
+            self.playback(result.segment, result.state, request.previous_q),
+            result,
+        )
+        self.kept["result"] = result.state
+        yield Arrival(ticket, "result", planned, None, time.monotonic())
+
+    def continued(self, state: GeneratorState, previous_q: Array) -> Planned:
+        """The cycle after ``state`` continued from its plan, with its playback."""
+        segment, after = core.continuation(self.setup, state)
+        return Planned(segment, after, self.playback(segment, after, previous_q), None)
+
+    def playback(self, segment: Segment, after: GeneratorState, previous_q: Array) -> Playback:
+        """The playback of ``segment``, joined to the continuation of ``after`` (the state
+        the segment leads to, not yet corrected: nothing absorbed)."""
+        ahead, _ = core.continuation(self.setup, after)
+        s = self.settings
+        return prepare_playback(
+            self.body,
+            self.model,
+            segment,
+            ahead,
+            np.zeros(2),
+            previous_q,
+            s.dt,
+            s.steps_per_sample,
+            s.periods,
+            s.torque_feedforward,
+        )
+
+
+class GenerationWorker(Protocol):
+    """Serves requests beside the loop, one at a time, in order."""
+
+    def submit(self, request: Request) -> None:
+        """Hand over a request; returns at once."""
+        ...
+
+    def poll(self) -> Arrival | None:
+        """The next arrival if there is one (never waits), else None."""
+        ...
+
+    def close(self) -> None:
+        """Stop the worker."""
+        ...
+
+
+class ThreadWorker:
+    """Requests served in a thread of this process (it shares the GIL with the loop)."""
+
+    def __init__(self, planner: Planner) -> None:
+        self._planner = planner
+        self._requests: queue.Queue[Request | None] = queue.Queue()
+        self._arrivals: queue.Queue[Arrival] = queue.Queue()
+        self._thread = threading.Thread(target=self._serve, name="shortcycle-generator", daemon=True)
+        self._thread.start()
+
+    def _serve(self) -> None:
+        while (request := self._requests.get()) is not None:
+            for arrival in self._planner.serve(request):
+                self._arrivals.put(arrival)
+
+    def submit(self, request: Request) -> None:
+        self._requests.put(request)
+
+    def poll(self) -> Arrival | None:
+        try:
+            return self._arrivals.get_nowait()
+        except queue.Empty:
+            return None
+
+    def close(self) -> None:
+        self._requests.put(None)
+        self._thread.join(timeout=5.0)
+
+
+def _serve_process(planner: Planner, connection: Any, cpus: set[int] | None) -> None:
+    """The worker process: serves requests until ``None``."""
+    if cpus:
+        os.sched_setaffinity(0, cpus)
+    while (request := connection.recv()) is not None:
+        for arrival in planner.serve(request):
+            connection.send(arrival)
+
+
+class ProcessWorker:
+    """Requests served by a process forked with the planner (the generator's setup is
+    inherited, not sent)."""
+
+    def __init__(self, planner: Planner) -> None:
+        context = multiprocessing.get_context("fork")
+        self._connection, child = context.Pipe()
+        # the loop and the generator on CPUs of their own where there are two: woken by a
+        # message, the generator would otherwise often preempt the loop on its CPU
+        self._cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+        split = len(self._cpus) >= 2
+        worker_cpus = set(self._cpus[1:]) if split else None
+        self._process = context.Process(
+            target=_serve_process,
+            args=(planner, child, worker_cpus),
+            name="shortcycle-generator",
+            daemon=True,
+        )
+        self._process.start()
+        child.close()
+        if split:
+            os.sched_setaffinity(0, {self._cpus[0]})
+
+    def submit(self, request: Request) -> None:
+        self._connection.send(request)
+
+    def poll(self) -> Arrival | None:
+        if not self._connection.poll():
+            return None
+        arrival: Arrival = self._connection.recv()
+        return arrival
+
+    def close(self) -> None:
+        try:
+            self._connection.send(None)
+        except (BrokenPipeError, OSError):
+            pass
+        self._process.join(timeout=5.0)
+        if self._process.is_alive():
+            self._process.kill()
+        self._connection.close()
+        if len(self._cpus) >= 2:
+            os.sched_setaffinity(0, set(self._cpus))
+
+
+def start_worker(kind: str, planner: Planner) -> GenerationWorker:
+    """A worker of ``kind`` (:data:`WORKERS`) serving with ``planner``."""
+    if kind == "thread":
+        return ThreadWorker(planner)
+    return ProcessWorker(planner)
+
+
+def figures(values: list[float] | np.ndarray) -> dict[str, float | None]:
+    """Median, p99 and max of ``values`` (None when empty)."""
+    array = np.asarray(values, dtype=float)
+    if not array.size:
+        return {"median": None, "p99": None, "max": None}
+    return {
+        "median": float(np.median(array)),
+        "p99": float(np.percentile(array, 99)),
+        "max": float(array.max()),
+    }
+
+
+@dataclass
+class CommandRecord:
+    """One command's way to the robot: its index in the scenario, its time [s], the wall
+    (monotonic) time it was received [s] and that of the end of the first period played from
+    a pattern generated with it [s] (None until then)."""
+
+    index: int
+    t: float
+    received: float
+    executed: float | None = None
+
+    def latency_ms(self) -> float | None:
+        return None if self.executed is None else 1e3 * (self.executed - self.received)
+
+
+def run_realtime(
+    controller: WalkingController,
+    scenario: Scenario,
+    options: RealtimeOptions,
+    push: PushProfile | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> WalkResult:
+    """:meth:`WalkingController.run` in real time (see the module's docstring).
+
+    At ``ts`` the loop sends the request and plays the cycle's playback, which the worker
+    prepared with the cycle itself (joined to the cycle's own continuation). Each period it
+    waits for the wall clock, receives the commands due by the simulated time, and takes
+    what the worker sent. At ``tu`` the generated cycle takes over if it arrived; otherwise
+    the fallback (the continuation of the plan) does and the cycle counts as late; if not
+    even that arrived, the loop continues the plan itself.
+    """
+    gen, feedback = controller.gen, controller.feedback
+    run = controller.start(scenario)
+    guard = GenerationGuard(gen, controller.deadline, list(scenario.commands))
+    current = guard.next_segment()  # the first cycle, before the clock starts
+    settings = PlaybackSettings(run.dt, run.steps_per_sample, run.periods, controller.torque_feedforward)
+    planner = Planner(gen.setup, settings)
+    playback = planner.playback(current, gen.state, run.previous_q)
+    worker = start_worker(options.worker, planner)
+    clock = WallClock(run.period, options.pace)
+    base: str | GeneratorState = gen.state
+    absorbed, start_of_cycle = np.zeros(2), np.zeros(2)
+    latency_ms: list[float] = []
+    records: list[CommandRecord] = []
+    waiting: list[CommandRecord] = []  # received, queued, not yet in a cycle that took over
+    carried: list[CommandRecord] = []  # in the cycle that just took over
+    late = cycles = 0
+    stop_reason = None
+    arrived: dict[str, Arrival] = {}
+    ticket = 0
+    submitted: dict[int, float] = {}  # monotonic time each request was sent [s]
+
+    def after_period(t: float) -> None:
+        nonlocal carried
+        now = clock.wait()
+        for record in carried:
+            record.executed = now
+        carried = []
+        pending = guard.pending
+        while pending and pending[0].t <= t + 1e-9:
+            timed = pending.pop(0)
+            record = CommandRecord(len(records), timed.t, now)
+            records.append(record)
+            try:
+                gen.submit(timed.command)
+                waiting.append(record)
+            except CommandError:
+                pass  # refused and reported in the generator's events
+        while (arrival := worker.poll()) is not None:
+            if arrival.kind != "fallback":  # late ones too: the latency is from ts to the arrival
+                latency_ms.append(1e3 * (arrival.done - submitted.pop(arrival.ticket)))
+            if arrival.ticket == ticket:  # an older ticket's is late: dropped
+                arrived[arrival.kind] = arrival
+
+    # what exists now (models, tables, the first cycle) lives as long as the run: out of the
+    # collector's sight, so that its full collections are short (28 ms over everything)
+    gc.collect()
+    gc.freeze()
+    clock.start()
+    try:
+        for _ in range(run.cycles):
+            run.pattern.append(current)
+            prediction = connect(feedback, absorbed, start_of_cycle, controller.method, run.cycle)
+            start_of_cycle = feedback.correction.copy()
+            previous_q = playback.last_configuration.copy()
+            previous_q[:2] += prediction.offset  # in the next cycle's frame
+            inputs = gen.inputs(controller.deviation(run, current))
+            ticket += 1
+            arrived.clear()
+            velocity = np.zeros(2) if prediction.velocity is None else prediction.velocity
+            worker.submit(Request(ticket, base, prediction.offset, velocity, inputs, previous_q))
+            submitted[ticket] = time.monotonic()
+            if controller.play(run, playback, push, after_period):
+                break
+            if progress is not None:
+                progress(run.obs.t if run.obs is not None else 0.0)
+            # tu
+            cycles += 1
+            result, fallback = arrived.get("result"), arrived.get("fallback")
+            if result is not None and result.planned is not None and result.planned.result is not None:
+                used = len(inputs.commands)
+                carried, waiting[:] = waiting[:used], waiting[used:]
+                current = gen.accept(result.planned.result, inputs)
+                playback, base = result.planned.playback, "result"
+            else:
+                if "failed" in arrived:
+                    reason = f"t = {gen.t:.2f} s: {arrived['failed'].error}"
+                    log.error("generation failed, the previous plan goes on: %s", reason)
+                    guard.failures.append(reason)
+                else:
+                    late += 1
+                if fallback is None or fallback.planned is None:  # not even that came: continue here
+                    try:
+                        shifted = core.shift_torso(
+                            gen.setup, gen.state, prediction.offset, prediction.velocity
+                        )
+                        planned = planner.continued(shifted, previous_q)
+                    except GenerationError as exc:
+                        stop_reason = str(exc)
+                        break
+                    base = planned.state
+                else:
+                    planned, base = fallback.planned, "fallback"
+                current = gen.accept_continuation(planned.segment, planned.state)
+                playback = planned.playback
+            absorbed = prediction.offset
+    finally:
+        worker.close()
+        gc.unfreeze()
+    guard.misses += late
+    latencies = {f"{r.index}@{r.t:g}s": r.latency_ms() for r in records}
+    known = [v for v in latencies.values() if v is not None]
+    periods = clock.periods_ms()
+    figures_of_run = {
+        "worker": options.worker,
+        "loop_period_ms": figures(periods),
+        "overruns": clock.overruns,
+        "generation_latency_ms": figures(latency_ms),
+        "late_generations": late,
+        "cycles": cycles,
+        "command_latency_ms": {
+            "per_command": latencies,
+            "median": float(np.median(known)) if known else None,
+        },
+        "period_ms": periods.tolist(),
+        "generation_latency_per_cycle_ms": latency_ms,
+    }
+    return run.result(guard, stop_reason, figures_of_run)
