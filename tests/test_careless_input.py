@@ -180,7 +180,9 @@ def _fake_walk(monkeypatch, fell: bool, video: str | None) -> None:
         "video": video,
     }
     monkeypatch.setattr(
-        shortcycle.walk_command, "simulate", lambda scenario, progress, robot: (None, None, None)
+        shortcycle.walk_command,
+        "simulate",
+        lambda scenario, progress, robot, realtime=None: (None, None, None),
     )
     monkeypatch.setattr(shortcycle.walk_command, "write_walk", lambda *args, **kwargs: summary)
 
@@ -436,7 +438,9 @@ def test_a_fall_exits_1_in_every_command(capsys, monkeypatch, tmp_path) -> None:
         "zmp_tracking_m": {"rms_x": 0.01, "rms_y": 0.01},
     }
     monkeypatch.setattr(shortcycle.experiments.push, "run_push", lambda out, **kwargs: fell)
-    monkeypatch.setattr(shortcycle.experiments.stepping, "run_stepping", lambda out, robot: fell)
+    monkeypatch.setattr(
+        shortcycle.experiments.stepping, "run_stepping", lambda out, robot, realtime=None: fell
+    )
     _fake_walk(monkeypatch, fell=True, video=None)
     assert main(["experiment", "push"]) == 1
     assert main(["experiment", "stepping"]) == 1

@@ -218,10 +218,11 @@ class WalkingController:
         run: LoopRun,
         playback: Playback,
         push: PushProfile | None,
-        after_period: Callable[[float], None] | None = None,
+        after_period: Callable[[float], Playback | None] | None = None,
     ) -> bool:
         """Play one cycle, period by period: command, step, measured ZMP, feedback, log;
-        ``after_period`` (with the simulated time [s]) ends each period. True if the robot fell."""
+        ``after_period`` (with the simulated time [s]) ends each period, and may hand back
+        the playback for the periods still to come. True if the robot fell."""
         backend, period, log = self.backend, run.period, run.log
         for i in range(run.periods):
             command = playback.command(i, self.feedback.correction, run.last, period) or run.last
@@ -243,7 +244,7 @@ class WalkingController:
                 run.fall_time = obs.t
                 return True
             if after_period is not None:
-                after_period(obs.t)
+                playback = after_period(obs.t) or playback
         return False
 
 

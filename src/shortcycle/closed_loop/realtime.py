@@ -32,7 +32,7 @@ import queue
 import threading
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
@@ -148,9 +148,9 @@ class Request:
 
     Attributes:
         ticket: The request's number.
-        base: The state to start from: a :class:`GeneratorState`, or "result" / "fallback"
-            for the one the worker made for the previous request (it keeps both, so they
-            need not be sent back).
+        base: The cycle playing now, whose end state the new one starts from: a
+            :class:`Planned`, or "result" / "fallback" for the one the worker made for the
+            previous request (it keeps both, so they need not be sent back).
         offset, velocity: The torso correction predicted for ``tu`` (eq. 15) [m], [m/s],
             world frame, shape (2,) each.
         inputs: The commands received and the measured tipping.
@@ -159,7 +159,7 @@ class Request:
     """
 
     ticket: int
-    base: str | GeneratorState
+    base: str | Planned
     offset: Array
     velocity: Array
     inputs: CycleInputs
@@ -169,13 +169,15 @@ class Request:
 @dataclass(frozen=True)
 class Planned:
     """A cycle ready to play: its segment, the state after it, its playback (joined to the
-    cycle's own continuation, as the paper's pattern goes on beyond the cycle), and the
-    generation's result (None for a continuation)."""
+    cycle's own continuation, as the paper's pattern goes on beyond the cycle), the
+    generation's result (None for a continuation), and the configuration played before it
+    (pinocchio order)."""
 
     segment: Segment
     state: GeneratorState
     playback: Playback
     result: core.CycleResult | None
+    previous_q: Array
 
 
 @dataclass(frozen=True)
@@ -189,6 +191,9 @@ class Arrival:
         planned: The cycle (None when failed).
         error: Why the generation failed ("ExceptionType: message"), or None.
         done: Monotonic time at which the worker finished it [s].
+        joined: With a result: the playback of the cycle playing now joined to the new
+            cycle's first sample, as the lock-step loop plays it; the loop takes it for the
+            periods still to come (None when the worker did not have that cycle).
     """
 
     ticket: int
@@ -196,6 +201,7 @@ class Arrival:
     planned: Planned | None
     error: str | None
     done: float
+    joined: Playback | None = None
 
 
 class Planner:
@@ -212,46 +218,56 @@ class Planner:
             raise InputError("generator", "real time needs the whole-body generator")
         self.setup, self.settings = setup, settings
         self.body, self.model = setup.stage.body, setup.model
-        self.kept: dict[str, GeneratorState] = {}
+        self.kept: dict[str, Planned] = {}
 
     def serve(self, request: Request) -> Iterator[Arrival]:
         """The fallback as soon as it is ready, then the result."""
         setup, ticket = self.setup, request.ticket
-        base = request.base if isinstance(request.base, GeneratorState) else self.kept[request.base]
-        state = core.shift_torso(setup, base, request.offset, request.velocity)
+        playing = request.base if isinstance(request.base, Planned) else self.kept[request.base]
+        state = core.shift_torso(setup, playing.state, request.offset, request.velocity)
         fallback = self.continued(state, request.previous_q)
-        self.kept = {"fallback": fallback.state}
+        self.kept = {"fallback": fallback}
         yield Arrival(ticket, "fallback", fallback, None, time.monotonic())
         try:
             result = core.cycle(setup, state, request.inputs)
         except Exception as exc:  # reported to the loop, which plays the fallback
             yield Arrival(ticket, "failed", None, f"{type(exc).__name__}: {exc}", time.monotonic())
             return
-        planned = Planned(
-            result.segment,
-            result.state,
-            self.playback(result.segment, result.state, request.previous_q),
-            result,
-        )
-        self.kept["result"] = result.state
-        yield Arrival(ticket, "result", planned, None, time.monotonic())
+        playback = self.playback(result.segment, result.state, request.previous_q)
+        planned = Planned(result.segment, result.state, playback, result, request.previous_q)
+        self.kept["result"] = planned
+        joined = self.prepare(playing.segment, result.segment, request.offset, playing.previous_q)
+        yield Arrival(ticket, "result", planned, None, time.monotonic(), joined)
 
     def continued(self, state: GeneratorState, previous_q: Array) -> Planned:
         """The cycle after ``state`` continued from its plan, with its playback."""
         segment, after = core.continuation(self.setup, state)
-        return Planned(segment, after, self.playback(segment, after, previous_q), None)
+        return Planned(segment, after, self.playback(segment, after, previous_q), None, previous_q)
 
     def playback(self, segment: Segment, after: GeneratorState, previous_q: Array) -> Playback:
         """The playback of ``segment``, joined to the continuation of ``after`` (the state
-        the segment leads to, not yet corrected: nothing absorbed)."""
+        the segment leads to, not yet corrected: nothing absorbed).
+
+        The multibody ZMP of the next generation at ``tu`` is not known yet; the feedback's
+        reference goes towards the ZMP reference there plus the error the segment's last
+        sample had (the corrected multibody ZMP minus the reference changes little in 10 ms;
+        a continuation has no error: its reference stands in for its ZMP)."""
         ahead, _ = core.continuation(self.setup, after)
+        if segment.zmp_gen is not None:
+            error = segment.zmp_gen[-1] - segment.zmp_ref[-1]
+            ahead = replace(ahead, zmp_gen=ahead.zmp_ref + error)
+        return self.prepare(segment, ahead, np.zeros(2), previous_q)
+
+    def prepare(self, segment: Segment, ahead: Segment, absorbed: Array, previous_q: Array) -> Playback:
+        """:func:`prepare_playback` of ``segment`` joined to ``ahead``, which absorbed
+        ``absorbed`` [m] of torso correction."""
         s = self.settings
         return prepare_playback(
             self.body,
             self.model,
             segment,
             ahead,
-            np.zeros(2),
+            absorbed,
             previous_q,
             s.dt,
             s.steps_per_sample,
@@ -380,17 +396,25 @@ def figures(values: list[float] | np.ndarray) -> dict[str, float | None]:
 
 @dataclass
 class CommandRecord:
-    """One command's way to the robot: its index in the scenario, its time [s], the wall
-    (monotonic) time it was received [s] and that of the end of the first period played from
-    a pattern generated with it [s] (None until then)."""
+    """One command's way to the robot: its index among the commands received and its time
+    [s]; when it was received (the end of the period that reached its time) and when the
+    first period played from a pattern generated with it ended, in wall (monotonic) time
+    [s] and in simulated time [s] (None until then)."""
 
     index: int
     t: float
     received: float
+    received_t: float
     executed: float | None = None
+    executed_t: float | None = None
 
     def latency_ms(self) -> float | None:
+        """Wall time from its reception to its first period [ms]."""
         return None if self.executed is None else 1e3 * (self.executed - self.received)
+
+    def simulated_latency_ms(self) -> float | None:
+        """The same in simulated time [ms]."""
+        return None if self.executed_t is None else 1e3 * (self.executed_t - self.received_t)
 
 
 def run_realtime(
@@ -405,9 +429,10 @@ def run_realtime(
     At ``ts`` the loop sends the request and plays the cycle's playback, which the worker
     prepared with the cycle itself (joined to the cycle's own continuation). Each period it
     waits for the wall clock, receives the commands due by the simulated time, and takes
-    what the worker sent. At ``tu`` the generated cycle takes over if it arrived; otherwise
-    the fallback (the continuation of the plan) does and the cycle counts as late; if not
-    even that arrived, the loop continues the plan itself.
+    what the worker sent; when the new cycle arrives, the rest of the current one is played
+    joined to it, as in lock-step. At ``tu`` the generated cycle takes over if it arrived;
+    otherwise the fallback (the continuation of the plan) does and the cycle counts as late;
+    if not even that arrived, the loop continues the plan itself.
     """
     gen, feedback = controller.gen, controller.feedback
     run = controller.start(scenario)
@@ -418,7 +443,7 @@ def run_realtime(
     playback = planner.playback(current, gen.state, run.previous_q)
     worker = start_worker(options.worker, planner)
     clock = WallClock(run.period, options.pace)
-    base: str | GeneratorState = gen.state
+    base: str | Planned = Planned(current, gen.state, playback, None, run.previous_q)
     absorbed, start_of_cycle = np.zeros(2), np.zeros(2)
     latency_ms: list[float] = []
     records: list[CommandRecord] = []
@@ -430,27 +455,30 @@ def run_realtime(
     ticket = 0
     submitted: dict[int, float] = {}  # monotonic time each request was sent [s]
 
-    def after_period(t: float) -> None:
+    def after_period(t: float) -> Playback | None:
         nonlocal carried
         now = clock.wait()
         for record in carried:
-            record.executed = now
+            record.executed, record.executed_t = now, t
         carried = []
         pending = guard.pending
         while pending and pending[0].t <= t + 1e-9:
             timed = pending.pop(0)
-            record = CommandRecord(len(records), timed.t, now)
+            record = CommandRecord(len(records), timed.t, now, t)
             records.append(record)
             try:
                 gen.submit(timed.command)
                 waiting.append(record)
             except CommandError:
                 pass  # refused and reported in the generator's events
+        joined = None
         while (arrival := worker.poll()) is not None:
             if arrival.kind != "fallback":  # late ones too: the latency is from ts to the arrival
                 latency_ms.append(1e3 * (arrival.done - submitted.pop(arrival.ticket)))
             if arrival.ticket == ticket:  # an older ticket's is late: dropped
                 arrived[arrival.kind] = arrival
+                joined = arrival.joined or joined
+        return joined
 
     # what exists now (models, tables, the first cycle) lives as long as the run: out of the
     # collector's sight, so that its full collections are short (28 ms over everything)
@@ -468,8 +496,8 @@ def run_realtime(
             ticket += 1
             arrived.clear()
             velocity = np.zeros(2) if prediction.velocity is None else prediction.velocity
-            worker.submit(Request(ticket, base, prediction.offset, velocity, inputs, previous_q))
             submitted[ticket] = time.monotonic()
+            worker.submit(Request(ticket, base, prediction.offset, velocity, inputs, previous_q))
             if controller.play(run, playback, push, after_period):
                 break
             if progress is not None:
@@ -498,7 +526,7 @@ def run_realtime(
                     except GenerationError as exc:
                         stop_reason = str(exc)
                         break
-                    base = planned.state
+                    base = planned
                 else:
                     planned, base = fallback.planned, "fallback"
                 current = gen.accept_continuation(planned.segment, planned.state)
@@ -509,6 +537,7 @@ def run_realtime(
         gc.unfreeze()
     guard.misses += late
     latencies = {f"{r.index}@{r.t:g}s": r.latency_ms() for r in records}
+    simulated = {f"{r.index}@{r.t:g}s": r.simulated_latency_ms() for r in records}
     known = [v for v in latencies.values() if v is not None]
     periods = clock.periods_ms()
     figures_of_run = {
@@ -521,6 +550,7 @@ def run_realtime(
         "command_latency_ms": {
             "per_command": latencies,
             "median": float(np.median(known)) if known else None,
+            "simulated_per_command": simulated,
         },
         "period_ms": periods.tolist(),
         "generation_latency_per_cycle_ms": latency_ms,

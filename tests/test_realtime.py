@@ -1,0 +1,159 @@
+"""Real-time mode (closed_loop/realtime.py) on the fake robot of fake_backend.py.
+
+Most tests replace the worker by one that serves each request at once, in the loop's
+thread (``SyncWorker``), so that what arrives by ``tu`` is decided by the test, not by the
+machine's load: the logic of the real-time loop is then checked exactly. On the perfect
+fake the real-time loop must reproduce the open-loop pattern (the generator alone), as
+the lock-step loop does (test_closed_loop_fast.py): the end of each cycle is played
+towards the cycle's own continuation instead of the next generation's first sample, and
+nothing may show of it. A result held back past ``tu`` must be dropped and the
+continuation played. A command's latency is the wait for the next ``ts`` plus one cycle.
+One test runs the real process worker, paced by the wall clock.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fake_backend import KinematicBackend
+from helpers import forward_command
+from shortcycle.closed_loop import WalkingController
+from shortcycle.closed_loop import realtime as rt
+from shortcycle.footsteps.commands import VelocityCommand
+from shortcycle.generation.generator import PatternGenerator
+from shortcycle.scenarios import Scenario, TimedCommand
+
+DURATION = 5.0  # start (1.6 s), two steps of 0.8 s, the closing step, standing [s]
+CYCLES = round(DURATION / 0.02)
+#: Agreement with the open-loop pattern on the perfect fake [m]: test_closed_loop_fast.py
+#: measures 2e-12 m between the patterns; a 1 ms misalignment gives 2e-4 m.
+SAME_PATTERN = 1e-6
+
+
+class SyncWorker:
+    """Serves each request when it is submitted; the results of the tickets in ``hold``
+    arrive only with the next request (after their ``tu``: late)."""
+
+    def __init__(self, planner: rt.Planner, hold: tuple[int, ...] = ()) -> None:
+        self.planner, self.hold = planner, set(hold)
+        self.arrivals: list[rt.Arrival] = []
+        self.held: list[rt.Arrival] = []
+
+    def submit(self, request: rt.Request) -> None:
+        self.arrivals.extend(self.held)
+        self.held = []
+        for arrival in self.planner.serve(request):
+            late = arrival.kind == "result" and request.ticket in self.hold
+            (self.held if late else self.arrivals).append(arrival)
+
+    def poll(self) -> rt.Arrival | None:
+        return self.arrivals.pop(0) if self.arrivals else None
+
+    def close(self) -> None:
+        pass
+
+
+@pytest.fixture(scope="module")
+def open_loop(table):
+    gen = PatternGenerator(table=table)
+    gen.submit(forward_command(2))
+    segments = [gen.cycle() for _ in range(CYCLES)]
+    return {
+        "t": np.concatenate([s.t for s in segments]),
+        "zmp": np.vstack([s.zmp_gen for s in segments]),
+        "base": np.vstack([s.base_pose for s in segments]),
+        "joints": np.vstack([s.joints for s in segments]),
+    }
+
+
+def perfect_robot(open_loop) -> KinematicBackend:
+    """The fake measuring the open-loop ZMP, one period late as an observation is."""
+
+    def zmp(t, soles, loaded):
+        return np.array([np.interp(t - 0.001, open_loop["t"], open_loop["zmp"][:, i]) for i in range(2)])
+
+    return KinematicBackend(zmp=zmp)
+
+
+def scenario(*extra: TimedCommand) -> Scenario:
+    commands = (TimedCommand(0.0, forward_command(2)), *extra)
+    return Scenario("fake-walk", "two steps", tuple(sorted(commands, key=lambda c: c.t)), DURATION)
+
+
+def run_sync(monkeypatch, table, backend, walk, hold=(), pace=False):
+    monkeypatch.setattr(rt, "start_worker", lambda kind, planner: SyncWorker(planner, hold))
+    gen = PatternGenerator(table=table)
+    result = WalkingController(gen, backend).run(walk, realtime=rt.RealtimeOptions(pace=pace))
+    return gen, result
+
+
+def test_in_real_time_a_perfect_robot_walks_the_open_loop_pattern(monkeypatch, table, open_loop) -> None:
+    backend = perfect_robot(open_loop)
+    gen, result = run_sync(monkeypatch, table, backend, scenario())
+    figures = result.realtime
+    assert figures is not None and figures["late_generations"] == 0 and figures["cycles"] == CYCLES
+    assert not result.fell and result.sim_time == pytest.approx(DURATION, abs=1e-9)
+    assert not any(e.kind in ("adjusted", "continued") for e in gen.events)
+    np.testing.assert_allclose(result.pattern.stack("joints"), open_loop["joints"], rtol=0, atol=SAME_PATTERN)
+    # what was played: the base the commanded legs carried, at every sample, where the
+    # lock-step loop puts it (test_closed_loop_fast.py), so the cycles' ends joined up
+    base = np.array(result.log.base)
+    mid = 20 * np.arange(CYCLES) + 10
+    np.testing.assert_allclose(base[mid, :3], open_loop["base"][1::2, :3], rtol=0, atol=1e-4)
+    assert np.abs(np.array(result.log.correction)).max() <= SAME_PATTERN
+
+
+def test_a_late_generation_is_dropped_and_the_continuation_plays(monkeypatch, table, open_loop) -> None:
+    """The result of request 96 (the cycle from t = 1.92 s, mid-swing) comes after its tu."""
+    backend = perfect_robot(open_loop)
+    gen, result = run_sync(monkeypatch, table, backend, scenario(), hold=(96,))
+    assert result.realtime is not None and result.realtime["late_generations"] == 1
+    assert result.deadline_misses == 1 and not result.fell
+    continued = [e.t for e in gen.events if e.kind == "continued"]
+    assert continued == pytest.approx([1.92])
+    t = result.pattern.stack("t")
+    late = np.isclose(t, 1.92) | np.isclose(t, 1.93)
+    zmp_gen, zmp_ref = result.pattern.stack("zmp_gen"), result.pattern.stack("zmp_ref")
+    # the continuation does not recompute the multibody ZMP: the reference stands in for it,
+    # which no generated cycle of this walk matches exactly
+    np.testing.assert_array_equal(zmp_gen[late], zmp_ref[late])
+    assert np.abs(zmp_gen[~late] - zmp_ref[~late]).max(axis=1).min() > 0.0
+    # the plan went on: the feet landed where commanded, as in the lock-step loop's test of
+    # continued cycles (test_closed_loop_fast.py), within the fake's 1e-4 m (KINEMATIC there)
+    soles = backend.sole_positions()[:, :2]
+    np.testing.assert_allclose(soles, [(0.4, 0.095), (0.4, -0.095)], rtol=0, atol=1e-4)
+    base = np.array(result.log.base)
+    assert np.abs(np.diff(base[:, :3], axis=0)).max() <= 4e-4  # no jump (0.37 mm per ms open loop)
+
+
+def test_a_command_reaches_the_robot_at_the_next_ts_plus_one_cycle(monkeypatch, table, open_loop) -> None:
+    """Received in the period that ends at 3.005 s, sent with the request at ts = 3.02 s,
+    its cycle takes over at tu = 3.04 s: its first period ends at 3.041 s, 36 ms later."""
+    backend = perfect_robot(open_loop)
+    walk = scenario(TimedCommand(3.005, VelocityCommand(0.1, 0.0, 0.0)))
+    _, result = run_sync(monkeypatch, table, backend, walk, pace=True)
+    latency = result.realtime["command_latency_ms"]
+    assert list(latency["simulated_per_command"].values()) == [pytest.approx(36.0, abs=1e-6)]
+    (wall,) = latency["per_command"].values()
+    assert wall > 0.0 and latency["median"] == wall
+
+
+@pytest.mark.slow
+def test_the_process_worker_keeps_a_paced_loop(table, open_loop) -> None:
+    """The real worker process on the perfect fake, paced by the wall clock: the pattern of
+    every cycle that arrived in time is the open loop's, and each late one (if the machine
+    made any late) was played by the continuation and counted."""
+    backend = perfect_robot(open_loop)
+    gen = PatternGenerator(table=table)
+    result = WalkingController(gen, backend).run(scenario(), realtime=rt.RealtimeOptions(worker="process"))
+    figures = result.realtime
+    assert figures is not None and not result.fell
+    continued = [e for e in gen.events if e.kind == "continued"]
+    assert figures["late_generations"] == len(continued)
+    assert figures["cycles"] == CYCLES and len(figures["period_ms"]) == round(DURATION / backend.dt)
+    assert figures["generation_latency_ms"]["median"] > 0.0
+    if not continued:
+        np.testing.assert_allclose(
+            result.pattern.stack("joints"), open_loop["joints"], rtol=0, atol=SAME_PATTERN
+        )
