@@ -157,3 +157,41 @@ def test_the_process_worker_keeps_a_paced_loop(table, open_loop) -> None:
         np.testing.assert_allclose(
             result.pattern.stack("joints"), open_loop["joints"], rtol=0, atol=SAME_PATTERN
         )
+
+
+@pytest.mark.slow
+def test_beside_a_cpu_hog_the_robot_keeps_walking_and_late_cycles_are_continued(tmp_path) -> None:
+    """``shortcycle walk in-place --realtime`` in MuJoCo with a busy process on every CPU:
+    no fall; every late generation was played by the continuation, and counted."""
+    import json
+    import multiprocessing
+    import os
+
+    from shortcycle.cli import main
+
+    stop = multiprocessing.get_context("spawn").Event()
+    hogs = [
+        multiprocessing.get_context("spawn").Process(target=_busy, args=(stop,), daemon=True)
+        for _ in range(len(os.sched_getaffinity(0)))
+    ]
+    for hog in hogs:
+        hog.start()
+    try:
+        code = main(["walk", "in-place", "--realtime", "--no-video", "--out", str(tmp_path)])
+    finally:
+        stop.set()
+        for hog in hogs:
+            hog.join(timeout=5.0)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert code == 0 and not summary["fell"]
+    figures = summary["realtime"]
+    continued = [e for e in summary["events"] if e["kind"] == "continued"]
+    assert figures["late_generations"] == len(continued) == summary["deadline_misses"]
+    assert figures["cycles"] == round(summary["scenario"]["duration_s"] / 0.02)
+    assert (tmp_path / "realtime.png").stat().st_size > 10_000
+
+
+def _busy(stop) -> None:
+    """Burn a CPU until ``stop`` is set."""
+    while not stop.is_set():
+        sum(range(10_000))
