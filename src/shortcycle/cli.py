@@ -403,6 +403,13 @@ def _print_wrote(out: Path, names: Sequence[str]) -> None:
     print(f"wrote {out}/{names[0]}" + "".join(f", {name}" for name in names[1:]))
 
 
+def _cmd_drive(args: argparse.Namespace) -> int:
+    from shortcycle.cli_drive import drive_command
+
+    _check_mujoco_environment(view=False)
+    return drive_command(args)
+
+
 # -- parser and entry point -----------------------------------------------------------------
 
 
@@ -416,6 +423,7 @@ def build_parser() -> argparse.ArgumentParser:
             "experiment": _cmd_experiment,
             "bench": _cmd_bench,
             "robot": robot_command,
+            "drive": _cmd_drive,
         }
     )
 

@@ -24,6 +24,9 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
     _add_experiment(sub, handlers["experiment"])
     _add_bench(sub, handlers["bench"])
     _add_robot(sub, handlers["robot"])
+    from shortcycle.cli_drive import add_drive
+
+    add_drive(sub, handlers["drive"])
     return parser
 
 

@@ -48,9 +48,22 @@ def simulate(
     Returns:
         The result, the generator (for its events) and the backend.
     """
-    from dataclasses import replace
+    controller = walk_controller(adjust, k1, table, visual_meshes, zmp_tolerance, tilt_term, robot)
+    return run_controller(controller, scenario, push, progress, realtime)
 
-    from tqdm import tqdm
+
+def walk_controller(
+    adjust: bool = True,
+    k1: float = 1e-3,
+    table: GainTable | None = None,
+    visual_meshes: str | None = None,
+    zmp_tolerance: float | None = None,
+    tilt_term: bool = True,
+    robot: RobotDescription = JVRC1,
+) -> WalkingController:
+    """The closed loop of :func:`simulate`: the generator with ``robot``'s parameters, the
+    MuJoCo backend and the controller."""
+    from dataclasses import replace
 
     from shortcycle.simulation.mujoco_backend import MujocoBackend
 
@@ -59,7 +72,20 @@ def simulate(
     params = replace(base, landing=replace(base.landing, adjust=adjust, zmp_tolerance=tolerance))
     gen = PatternGenerator(params, robot, table=table or load_gain_table(params.preview))
     backend = MujocoBackend(robot, joint_names=gen.robot.joint_names, visual_meshes=visual_meshes)
-    controller = WalkingController(gen, backend, k1=k1, tilt_term=tilt_term)
+    return WalkingController(gen, backend, k1=k1, tilt_term=tilt_term)
+
+
+def run_controller(
+    controller: WalkingController,
+    scenario: Scenario,
+    push: PushProfile | None = None,
+    progress: bool = False,
+    realtime: RealtimeOptions | None = None,
+) -> tuple[WalkResult, PatternGenerator, Any]:
+    """Run ``controller`` through ``scenario`` (with a progress bar if ``progress``)."""
+    from tqdm import tqdm
+
+    gen, backend = controller.gen, controller.backend
     bar = tqdm(
         total=round(scenario.duration, 2),
         unit="sim s",

@@ -49,7 +49,7 @@ from shortcycle.generation.state import CycleInputs, GeneratorState
 
 if TYPE_CHECKING:
     from shortcycle.closed_loop.controller import PushProfile, WalkingController, WalkResult
-    from shortcycle.scenarios import Scenario
+    from shortcycle.scenarios import Scenario, TimedCommand
 
 Array = NDArray[np.float64]
 log = logging.getLogger("shortcycle")
@@ -58,6 +58,14 @@ log = logging.getLogger("shortcycle")
 SPIN = 3e-4
 #: Kinds of generation worker.
 WORKERS = ("process", "thread")
+
+
+class CommandSource(Protocol):
+    """Where a real-time run's commands come from (besides the scenario's, if any)."""
+
+    def due(self, t: float) -> list[TimedCommand]:
+        """The commands due by simulated time ``t`` [s] not handed out yet, in order."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -69,10 +77,16 @@ class RealtimeOptions:
             smaller jitter of the loop) or "thread" (a thread of this process).
         pace: Pace the loop by the wall clock (False for a backend whose ``step`` blocks
             until the robot's next period).
+        source: A live source of commands (a driver at the keyboard), asked every period;
+            None: the scenario's commands only.
+        on_period: Called after every period with the simulated time [s] (a viewer's
+            refresh); it must be quick.
     """
 
     worker: str = "process"
     pace: bool = True
+    source: CommandSource | None = None
+    on_period: Callable[[float], None] | None = None
 
     def __post_init__(self) -> None:
         if self.worker not in WORKERS:
@@ -462,8 +476,12 @@ def run_realtime(
             record.executed, record.executed_t = now, t
         carried = []
         pending = guard.pending
+        due = []
         while pending and pending[0].t <= t + 1e-9:
-            timed = pending.pop(0)
+            due.append(pending.pop(0))
+        if options.source is not None:
+            due.extend(options.source.due(t))
+        for timed in due:
             record = CommandRecord(len(records), timed.t, now, t)
             records.append(record)
             try:
@@ -478,6 +496,8 @@ def run_realtime(
             if arrival.ticket == ticket:  # an older ticket's is late: dropped
                 arrived[arrival.kind] = arrival
                 joined = arrival.joined or joined
+        if options.on_period is not None:
+            options.on_period(t)
         return joined
 
     # what exists now (models, tables, the first cycle) lives as long as the run: out of the

@@ -147,7 +147,10 @@ def _xdpyinfo_problem(display: str) -> str | None:
     return f"the X server on {display!r} refused the connection ({lines[0] if lines else 'xdpyinfo failed'})"
 
 
-def check_display(environ: Mapping[str, str] | None = None) -> None:
+def check_display(
+    environ: Mapping[str, str] | None = None,
+    needs: str = "--view needs a display (run without --view for the files)",
+) -> None:
     """Refuse to start the viewer where it cannot open a window (Linux: DISPLAY unset,
     malformed, or no X server answering on it).
 
@@ -158,10 +161,10 @@ def check_display(environ: Mapping[str, str] | None = None) -> None:
         return
     display = (os.environ if environ is None else environ).get("DISPLAY", "")
     if not display:
-        raise InputError("DISPLAY", "is not set: --view needs a display (run without --view for the files)")
+        raise InputError("DISPLAY", f"is not set: {needs}")
     problem = display_problem(display)
     if problem is not None:
-        raise InputError("DISPLAY", f"{problem}: --view needs a display (run without --view for the files)")
+        raise InputError("DISPLAY", f"{problem}: {needs}")
 
 
 def keep_log_off_disk() -> None:

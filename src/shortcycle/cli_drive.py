@@ -1,0 +1,82 @@
+"""The ``shortcycle drive`` command: the robot driven live from the keyboard, in real time
+(:mod:`shortcycle.drive`)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+from typing import Any
+
+from shortcycle.cli_checks import check_range
+from shortcycle.cli_robot import robot_of
+from shortcycle.exceptions import InputError
+from shortcycle.output import prepare_output
+
+#: What ``drive`` writes.
+DRIVE_OUTPUTS = ("pattern.csv", "sim.csv", "summary.json", "zmp.png", "torso.png", "feet.png", "realtime.png")
+#: Longest drive accepted [s] (a day).
+MAX_DURATION = 86400.0
+#: Live driving lasts this long by default [s]; a key script, until 2 s after its last key.
+LIVE_DURATION, AFTER_SCRIPT = 300.0, 2.0
+
+
+def drive_command(args: argparse.Namespace) -> int:
+    """``drive [--robot R] [--keys FILE] [--duration S] [--out DIR] [--worker W]``."""
+    from shortcycle.drive import load_key_script, run_drive
+
+    presses = None if args.keys is None else load_key_script(args.keys)
+    if presses is None:
+        from shortcycle.simulation.environment import check_display
+
+        check_display(needs="drive needs a display for its viewer (--keys FILE drives headless)")
+    if args.duration is not None:
+        check_range("--duration", args.duration, 0.0, MAX_DURATION, "s", low_open=True)
+        duration = float(args.duration)
+    elif presses:
+        duration = max(p.t + p.hold for p in presses) + AFTER_SCRIPT
+    else:
+        duration = LIVE_DURATION if presses is None else AFTER_SCRIPT
+    duration = math.ceil(duration / 0.02) * 0.02  # whole cycles
+    robot = robot_of(args.robot)
+    from shortcycle.closed_loop.realtime import RealtimeOptions
+
+    out = prepare_output(Path(args.out or "out/drive"), DRIVE_OUTPUTS, DRIVE_OUTPUTS)
+    summary = run_drive(robot, out, duration, presses, RealtimeOptions(worker=args.worker or "process"))
+    zmp, rt = summary["zmp_tracking_m"], summary["realtime"]
+    outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "no fall"
+    print(
+        f"drive: {outcome}, {summary['displacement_m']:.2f} m from the start, ZMP tracking RMS "
+        f"{1e3 * (zmp['rms_x'] or 0):.1f} / {1e3 * (zmp['rms_y'] or 0):.1f} mm, "
+        f"{summary['drive']['adjustments_per_minute']:.0f} adjustments per minute, "
+        f"{rt['late_generations']} of {rt['cycles']} generations late"
+    )
+    print(f"wrote {out}/" + ", ".join(DRIVE_OUTPUTS))
+    if summary.get("stop_reason"):
+        raise InputError("drive", f"the run stopped early: {summary['stop_reason']}")
+    return 1 if summary["fell"] else 0
+
+
+def add_drive(sub: Any, handler: object) -> None:
+    """The ``drive`` subcommand's flags."""
+    drive = sub.add_parser(
+        "drive", help="drive the robot live from the keyboard, in real time (MuJoCo viewer)"
+    )
+    drive.add_argument("--robot", default=None, help="built-in robot or robot TOML file (default: jvrc1)")
+    drive.add_argument(
+        "--keys", default=None, help="a timed key script (TOML [[press]] t, key, hold) replayed headless"
+    )
+    drive.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help=f"seconds to drive (default: {LIVE_DURATION:g} live, 2 s after a key script's last key)",
+    )
+    drive.add_argument("--out", default=None, help="output directory (default: out/drive)")
+    drive.add_argument(
+        "--worker",
+        choices=("process", "thread"),
+        default=None,
+        help="where the generation runs (default: process)",
+    )
+    drive.set_defaults(func=handler)
