@@ -151,7 +151,8 @@ class KinematicBackend:
         return [self.data.oMf[self.robot.sole_frame[side]].copy() for side in Side]
 
     def _observe(self, relative: list[pin.SE3]) -> Observation:
-        soles = np.array([(self.base * r).translation for r in relative])
+        frames = [self.base * r for r in relative]
+        soles = np.array([f.translation for f in frames])
         loaded = soles[:, 2] < CONTACT_HEIGHT
         force, torque = np.zeros((2, 3)), np.zeros((2, 3))
         if loaded.any():
@@ -183,6 +184,8 @@ class KinematicBackend:
             sole_position=soles,
             gyro=self.omega.copy(),
             accelerometer=R.T @ (acceleration + np.array([0.0, 0.0, GRAVITY])),
+            sole_force_local=np.array([f.rotation.T @ force[i] for i, f in enumerate(frames)]),
+            sole_torque_local=np.array([f.rotation.T @ torque[i] for i, f in enumerate(frames)]),
         )
 
 

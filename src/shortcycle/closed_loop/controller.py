@@ -29,7 +29,7 @@ from shortcycle.closed_loop.playback import Playback, prepare_playback
 from shortcycle.closed_loop.timing import METHODS, connect, measured_deviation
 from shortcycle.exceptions import GenerationError, InputError
 from shortcycle.feedback.torso import TorsoFeedback
-from shortcycle.feedback.zmp import measured_zmp
+from shortcycle.feedback.zmp import zmp_on_planned_feet
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import Pattern
 from shortcycle.generation.segment import Segment
@@ -236,7 +236,7 @@ class WalkingController:
                 force = push(obs.t + period if obs is not None else period)
                 obs = backend.step(command, force)
             run.obs = obs
-            zmp = measured_zmp(obs.sole_force, obs.sole_torque, obs.sole_position)
+            zmp = zmp_on_planned_feet(obs.sole_force_local, obs.sole_torque_local, playback.feet[i])
             reference = playback.zmp_reference(i)
             correction = self.feedback.update(zmp, reference)
             log.add(obs, zmp, correction, force, reference)

@@ -47,6 +47,8 @@ class Playback:
         slopes: Their change per metre of torso correction in x and y [rad/m],
             shape (periods, n, 2).
         zmp: The generated ZMP, Fig. 3 (i), the feedback's reference [m], shape (periods, 2).
+        feet: Planned sole poses (x, y, yaw) [m, rad], left and right, where the measured
+            ZMP is placed, shape (periods, 2, 3).
         torques: Feed-forward joint torques [N m], shape (periods, n), or None.
         last_configuration: The configuration of the last sample played this cycle
             (pinocchio order), the one before the next cycle's first.
@@ -55,6 +57,7 @@ class Playback:
     joints: Array
     slopes: Array
     zmp: Array
+    feet: Array
     torques: Array | None
     last_configuration: Array
 
@@ -134,7 +137,9 @@ def prepare_playback(
     )
     n = current.joints.shape[1]
     zmp = np.vstack([current.zmp_gen, nxt.zmp_gen[:1]])
-    columns = [q_samples[:, 7:], slopes.reshape(3, 2 * n), zmp]
+    planned_feet = feet[:, :, [0, 1, 3]].copy()  # x, y, yaw
+    planned_feet[:, :, 2] = np.unwrap(planned_feet[:, :, 2], axis=0)  # no jump of 2 pi between samples
+    columns = [q_samples[:, 7:], slopes.reshape(3, 2 * n), zmp, planned_feet.reshape(3, 6)]
     if torque_feedforward:
         # pinocchio configurations: the one before, the segment's two, the next segment's two
         qs = np.vstack([previous_q[None, :], q_current, q_samples[2:3], q_following])
@@ -155,7 +160,8 @@ def prepare_playback(
         joints=table[:, :n],
         slopes=table[:, n : 3 * n].reshape(periods, n, 2),
         zmp=table[:, 3 * n : 3 * n + 2],
-        torques=table[:, 3 * n + 2 :] if torque_feedforward else None,
+        feet=table[:, 3 * n + 2 : 3 * n + 8].reshape(periods, 2, 3),
+        torques=table[:, 3 * n + 8 :] if torque_feedforward else None,
         last_configuration=q_current[1].copy(),
     )
 

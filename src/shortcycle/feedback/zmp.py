@@ -1,4 +1,12 @@
-"""ZMP measured by the two sole force/torque sensors."""
+"""ZMP measured by the two sole force/torque sensors.
+
+The controller places the measurement on the feet where the plan put them
+(:func:`zmp_on_planned_feet`): a robot knows where its soles are only relative to itself,
+and the pattern's reference is in the plan's frame. Placed with the soles' true world
+positions instead, a slow slip of the robot on the floor reads as a ZMP error that the
+torso feedback and the adjustment try to fix (measured: the robot walking a circle drifted
+4 mm from its plan in 60 s, 38 mm in 150 s, and fell at 179 s).
+"""
 
 from __future__ import annotations
 
@@ -33,3 +41,26 @@ def measured_zmp(sole_force: Array, sole_torque: Array, sole_position: Array) ->
     if fz == 0.0:
         return np.full(2, np.nan)
     return np.array([-ny / fz, nx / fz])
+
+
+def zmp_on_planned_feet(sole_force_local: Array, sole_torque_local: Array, feet: Array) -> Array:
+    """ZMP [m] in the plan's frame from the sole sensors, each sole where the plan puts it.
+
+    Args:
+        sole_force_local: Ground reaction force on each sole in its own frame [N], (2, 3).
+        sole_torque_local: Its torque about the sole frame origin, same frame [N m], (2, 3).
+        feet: Planned sole poses (x, y, yaw) [m, rad] at this instant, (2, 3), left, right;
+            the soles taken flat (a loaded sole is).
+
+    Returns:
+        (x, y), NaN when neither foot is loaded.
+    """
+    force, torque = np.empty((2, 3)), np.empty((2, 3))
+    positions = np.zeros((2, 3))
+    for i in range(2):
+        c, s = np.cos(feet[i, 2]), np.sin(feet[i, 2])
+        f, n = sole_force_local[i], sole_torque_local[i]
+        force[i] = (c * f[0] - s * f[1], s * f[0] + c * f[1], f[2])
+        torque[i] = (c * n[0] - s * n[1], s * n[0] + c * n[1], n[2])
+        positions[i, :2] = feet[i, :2]
+    return measured_zmp(force, torque, positions)

@@ -31,6 +31,14 @@ class Observation(NamedTuple):
         sole_position: Per side, sole frame origin [m], shape (2, 3).
         gyro: Pelvis angular velocity in the pelvis frame [rad/s], shape (3,).
         accelerometer: Pelvis specific force in the pelvis frame [m/s²], shape (3,).
+        sole_force_local: Per side, the ground reaction force on the sole in the sole's own
+            frame [N], shape (2, 3): what a sole force/torque sensor measures.
+        sole_torque_local: The same torque, about the sole frame origin [N m], shape (2, 3).
+
+    The controller reads the joints, the sole sensors in their own frames, and the IMU
+    (``gyro``, ``accelerometer``, ``base_quaternion`` as an orientation estimate); the
+    world-frame ``base_position``, ``sole_force``, ``sole_torque`` and ``sole_position`` are
+    the simulator's truth, for the logs and for telling a fall.
     """
 
     t: float
@@ -43,6 +51,8 @@ class Observation(NamedTuple):
     sole_position: Array
     gyro: Array
     accelerometer: Array
+    sole_force_local: Array
+    sole_torque_local: Array
 
 
 class JointCommand(NamedTuple):

@@ -206,6 +206,8 @@ class MujocoBackend:
             sole_position=self._site_xpos_flat[self._sole_xpos_rows].reshape(2, 3),
             gyro=sensors[12:15],
             accelerometer=sensors[15:18],
+            sole_force_local=-local[:, 0],
+            sole_torque_local=-local[:, 1],
         )
 
     def non_sole_floor_contact(self) -> bool:
