@@ -53,6 +53,8 @@ def _observation(force_z: float) -> Observation:
         zeros,
         np.zeros(3),
         np.zeros(3),
+        force,
+        zeros,
     )
 
 

@@ -30,6 +30,8 @@ def _observation(t: float, n: int) -> Observation:
         np.zeros((2, 3)),
         np.zeros(3),
         np.zeros(3),
+        force,
+        np.zeros((2, 3)),
     )
 
 
