@@ -60,3 +60,19 @@ def zmp_from_csv(path, robot: RobotModel) -> np.ndarray:
         wrench = placement.act(pin.Force(tau[:3], tau[3:6]))  # base frame -> world frame at the origin
         zmp[k] = (-wrench.angular[1] / wrench.linear[2], wrench.angular[0] / wrench.linear[2])
     return zmp
+
+
+def open_loop_walk(table, cycles: int, steps: int = 2) -> dict[str, np.ndarray]:
+    """The generator alone through ``steps`` steps forward for ``cycles`` cycles: sample
+    times, generated ZMP (Fig. 3 (i)), base poses and joint angles, stacked over time."""
+    from shortcycle.generation.generator import PatternGenerator
+
+    gen = PatternGenerator(table=table)
+    gen.submit(forward_command(steps))
+    segments = [gen.cycle() for _ in range(cycles)]
+    return {
+        "t": np.concatenate([s.t for s in segments]),
+        "zmp": np.vstack([s.zmp_gen for s in segments]),
+        "base": np.vstack([s.base_pose for s in segments]),
+        "joints": np.vstack([s.joints for s in segments]),
+    }

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from fake_backend import KinematicBackend
-from helpers import forward_command
+from helpers import forward_command, open_loop_walk
 from shortcycle.closed_loop import WalkingController
 from shortcycle.closed_loop import realtime as rt
 from shortcycle.footsteps.commands import VelocityCommand
@@ -56,15 +56,7 @@ class SyncWorker:
 
 @pytest.fixture(scope="module")
 def open_loop(table):
-    gen = PatternGenerator(table=table)
-    gen.submit(forward_command(2))
-    segments = [gen.cycle() for _ in range(CYCLES)]
-    return {
-        "t": np.concatenate([s.t for s in segments]),
-        "zmp": np.vstack([s.zmp_gen for s in segments]),
-        "base": np.vstack([s.base_pose for s in segments]),
-        "joints": np.vstack([s.joints for s in segments]),
-    }
+    return open_loop_walk(table, CYCLES)
 
 
 def perfect_robot(open_loop) -> KinematicBackend:

@@ -24,7 +24,7 @@ import pytest
 from scipy.spatial import ConvexHull
 
 from fake_backend import KinematicBackend
-from helpers import forward_command, zmp_from_csv
+from helpers import forward_command, open_loop_walk, zmp_from_csv
 from shortcycle.closed_loop import WalkingController
 from shortcycle.footsteps.footstep import Side
 from shortcycle.generation.generator import PatternGenerator
@@ -55,14 +55,7 @@ def walk_scenario() -> Scenario:
 
 @pytest.fixture(scope="module")
 def open_loop(table):
-    gen = PatternGenerator(table=table)
-    gen.submit(forward_command(2))
-    segments = [gen.cycle() for _ in range(CYCLES)]
-    return {
-        "t": np.concatenate([s.t for s in segments]),
-        "zmp": np.vstack([s.zmp_gen for s in segments]),
-        "base": np.vstack([s.base_pose for s in segments]),
-    }
+    return open_loop_walk(table, CYCLES)
 
 
 def tipping(t: float) -> np.ndarray:
