@@ -43,6 +43,7 @@ def refused(capsys, argv: list[str], field: str, status: int = 2) -> str:
 def no_runs(monkeypatch, tmp_path):
     """Every long computation fails the test if reached; the working folder is ``tmp_path``."""
     import shortcycle.bench
+    import shortcycle.drive
     import shortcycle.experiments.push
     import shortcycle.experiments.stepping
     import shortcycle.experiments.sudden_change
@@ -62,6 +63,7 @@ def no_runs(monkeypatch, tmp_path):
         (shortcycle.experiments.sudden_change, "write_sudden_change"),
         (shortcycle.bench, "run_bench"),
         (shortcycle.preview.table, "load_gain_table"),
+        (shortcycle.drive, "run_drive"),
     ]:
         monkeypatch.setattr(module, name, reached)
     monkeypatch.chdir(tmp_path)
@@ -97,6 +99,30 @@ def test_bench_cycles_in_range(capsys, no_runs, value) -> None:
 @pytest.mark.parametrize("value", ["inf", "nan", "-inf", "-1", "1e9"])
 def test_push_impulse_must_be_finite_and_in_range(capsys, no_runs, value) -> None:
     refused(capsys, ["experiment", "push", f"--impulse={value}"], "--impulse")
+
+
+@pytest.mark.parametrize(
+    ("argv", "field"),
+    [
+        (["walk", "--worker", "thread"], "--worker"),  # without --realtime
+        (["walk", "--view", "--realtime"], "--realtime"),
+        (["experiment", "sudden-change", "--realtime"], "--realtime"),
+        (["experiment", "stepping", "--worker", "process"], "--worker"),
+        (["drive", "--keys", "no-such-keys.toml"], "--keys"),
+        (["drive", "--keys", "KEYS", "--duration", "0"], "--duration"),
+        (["drive", "--keys", "KEYS", "--duration", "nan"], "--duration"),
+    ],
+)
+def test_real_time_and_drive_flags_are_checked_first(capsys, no_runs, argv, field) -> None:
+    keys = no_runs / "keys.toml"
+    keys.write_text('[[press]]\nt = 0.5\nkey = "w"\n')
+    refused(capsys, [str(keys) if a == "KEYS" else a for a in argv], field)
+
+
+def test_drive_without_keys_needs_a_display(capsys, no_runs, monkeypatch) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    line = refused(capsys, ["drive"], "DISPLAY")
+    assert "--keys FILE drives headless" in line
 
 
 @pytest.mark.parametrize("value", ["nan", "inf", "0", "-0.01", "5"])

@@ -287,7 +287,12 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     from shortcycle.scenarios import load_scenario
 
     if args.view:
-        for given, flag in ((args.out, "--out"), (args.no_video, "--no-video")):
+        for given, flag in (
+            (args.out, "--out"),
+            (args.no_video, "--no-video"),
+            (args.realtime, "--realtime"),
+            (args.worker, "--worker"),
+        ):
             if given:
                 raise InputError(flag, "does not go with --view, which replays the run and writes no files")
     _check_mujoco_environment(view=args.view)
