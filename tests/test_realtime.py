@@ -133,9 +133,10 @@ def test_a_command_reaches_the_robot_at_the_next_ts_plus_one_cycle(monkeypatch, 
 
 @pytest.mark.slow
 def test_the_process_worker_keeps_a_paced_loop(table, open_loop) -> None:
-    """The real worker process on the perfect fake, paced by the wall clock: the pattern of
-    every cycle that arrived in time is the open loop's, and each late one (if the machine
-    made any late) was played by the continuation and counted."""
+    """The real worker process on the perfect fake, paced by the wall clock: each late cycle
+    (if the machine made any late) was played by the continuation and counted; the feet land
+    where commanded; and if every cycle, joined to the next, arrived before its last 10 ms
+    were played (``joined_in_tail`` 0), the walk is the open loop's."""
     backend = perfect_robot(open_loop)
     gen = PatternGenerator(table=table)
     result = WalkingController(gen, backend).run(scenario(), realtime=rt.RealtimeOptions(worker="process"))
@@ -145,7 +146,9 @@ def test_the_process_worker_keeps_a_paced_loop(table, open_loop) -> None:
     assert figures["late_generations"] == len(continued)
     assert figures["cycles"] == CYCLES and len(figures["period_ms"]) == round(DURATION / backend.dt)
     assert figures["generation_latency_ms"]["median"] > 0.0
-    if not continued:
+    soles = backend.sole_positions()[:, :2]
+    np.testing.assert_allclose(soles, [(0.4, 0.095), (0.4, -0.095)], rtol=0, atol=1e-4)
+    if not continued and figures["joined_in_tail"] == 0:
         np.testing.assert_allclose(
             result.pattern.stack("joints"), open_loop["joints"], rtol=0, atol=SAME_PATTERN
         )

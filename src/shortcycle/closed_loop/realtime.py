@@ -197,17 +197,18 @@ class Planned:
 @dataclass(frozen=True)
 class Arrival:
     """What the worker hands back for a request: first the continuation of the plan (the
-    fallback), then the generation's result, or why it failed.
+    fallback), then the current cycle joined to the new one, then the new cycle ready to
+    play; or, after the fallback, why the generation failed.
 
     Attributes:
         ticket: The request's number.
-        kind: "fallback", "result" or "failed".
+        kind: "fallback", "joined", "result" or "failed".
         planned: The cycle (None when failed).
         error: Why the generation failed ("ExceptionType: message"), or None.
         done: Monotonic time at which the worker finished it [s].
-        joined: With a result: the playback of the cycle playing now joined to the new
-            cycle's first sample, as the lock-step loop plays it; the loop takes it for the
-            periods still to come (None when the worker did not have that cycle).
+        joined: With kind "joined", sent as soon as the cycle is generated: the playback of
+            the cycle playing now joined to the new cycle's first sample, as the lock-step
+            loop plays it; the loop takes it for the periods still to come.
     """
 
     ticket: int
@@ -247,11 +248,13 @@ class Planner:
         except Exception as exc:  # reported to the loop, which plays the fallback
             yield Arrival(ticket, "failed", None, f"{type(exc).__name__}: {exc}", time.monotonic())
             return
+        # first what the cycle playing now needs: its end joined to the new cycle
+        joined = self.prepare(playing.segment, result.segment, request.offset, playing.previous_q)
+        yield Arrival(ticket, "joined", None, None, time.monotonic(), joined)
         playback = self.playback(result.segment, result.state, request.previous_q)
         planned = Planned(result.segment, result.state, playback, result, request.previous_q)
         self.kept["result"] = planned
-        joined = self.prepare(playing.segment, result.segment, request.offset, playing.previous_q)
-        yield Arrival(ticket, "result", planned, None, time.monotonic(), joined)
+        yield Arrival(ticket, "result", planned, None, time.monotonic())
 
     def continued(self, state: GeneratorState, previous_q: Array) -> Planned:
         """The cycle after ``state`` continued from its plan, with its playback."""
@@ -464,13 +467,16 @@ def run_realtime(
     waiting: list[CommandRecord] = []  # received, queued, not yet in a cycle that took over
     carried: list[CommandRecord] = []  # in the cycle that just took over
     late = cycles = 0
+    joined_in_tail = 0  # cycles whose joined playback came after their tail had begun
+    period_in_cycle = 0
     stop_reason = None
     arrived: dict[str, Arrival] = {}
     ticket = 0
     submitted: dict[int, float] = {}  # monotonic time each request was sent [s]
 
     def after_period(t: float) -> Playback | None:
-        nonlocal carried
+        nonlocal carried, joined_in_tail, period_in_cycle
+        period_in_cycle += 1
         now = clock.wait()
         for record in carried:
             record.executed, record.executed_t = now, t
@@ -491,13 +497,15 @@ def run_realtime(
                 pass  # refused and reported in the generator's events
         joined = None
         while (arrival := worker.poll()) is not None:
-            if arrival.kind != "fallback":  # late ones too: the latency is from ts to the arrival
+            if arrival.kind in ("result", "failed"):  # late ones too: from ts to the arrival
                 latency_ms.append(1e3 * (arrival.done - submitted.pop(arrival.ticket)))
             if arrival.ticket == ticket:  # an older ticket's is late: dropped
                 arrived[arrival.kind] = arrival
                 joined = arrival.joined or joined
         if options.on_period is not None:
             options.on_period(t)
+        if joined is not None and period_in_cycle > run.steps_per_sample:
+            joined_in_tail += 1
         return joined
 
     # what exists now (models, tables, the first cycle) lives as long as the run: out of the
@@ -515,6 +523,7 @@ def run_realtime(
             inputs = gen.inputs(controller.deviation(run, current))
             ticket += 1
             arrived.clear()
+            period_in_cycle = 0
             velocity = np.zeros(2) if prediction.velocity is None else prediction.velocity
             submitted[ticket] = time.monotonic()
             worker.submit(Request(ticket, base, prediction.offset, velocity, inputs, previous_q))
@@ -566,6 +575,7 @@ def run_realtime(
         "overruns": clock.overruns,
         "generation_latency_ms": figures(latency_ms),
         "late_generations": late,
+        "joined_in_tail": joined_in_tail,
         "cycles": cycles,
         "command_latency_ms": {
             "per_command": latencies,
