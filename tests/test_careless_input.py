@@ -208,7 +208,7 @@ def _fake_walk(monkeypatch, fell: bool, video: str | None) -> None:
     monkeypatch.setattr(
         shortcycle.walk_command,
         "simulate",
-        lambda scenario, progress, robot, realtime=None: (None, None, None),
+        lambda scenario, **kwargs: (None, None, None),
     )
     monkeypatch.setattr(shortcycle.walk_command, "write_walk", lambda *args, **kwargs: summary)
 

@@ -144,7 +144,7 @@ def test_the_process_worker_keeps_a_paced_loop(table, open_loop) -> None:
     assert figures is not None and not result.fell
     continued = [e for e in gen.events if e.kind == "continued"]
     assert figures["late_generations"] == len(continued)
-    assert figures["cycles"] == CYCLES and len(figures["period_ms"]) == round(DURATION / backend.dt)
+    assert figures["cycles"] == CYCLES and figures["periods"] == round(DURATION / backend.dt)
     assert figures["generation_latency_ms"]["median"] > 0.0
     soles = backend.sole_positions()[:, :2]
     np.testing.assert_allclose(soles, [(0.4, 0.095), (0.4, -0.095)], rtol=0, atol=1e-4)

@@ -316,7 +316,9 @@ def _walk(
     from shortcycle.robot.description import JVRC1
     from shortcycle.walk_command import simulate, write_walk
 
-    result, gen, backend = simulate(scenario, progress=True, robot=robot or JVRC1, realtime=realtime)
+    result, gen, backend = simulate(
+        scenario, progress=True, robot=robot or JVRC1, realtime=realtime, stream_to=out
+    )
     summary = write_walk(result, gen, backend, scenario, out, video=video)
     written = _video_written(summary, "walk.mp4", out)
     zmp = summary["zmp_tracking_m"]

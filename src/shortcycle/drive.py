@@ -258,9 +258,9 @@ def run_drive(
     if presses is not None:
         driver.script(presses)
         options = RealtimeOptions(options.worker, options.pace, driver)
-        result, gen, _ = run_controller(controller, scenario, driver.push_force, True, options)
+        result, gen, _ = run_controller(controller, scenario, driver.push_force, True, options, out)
     else:
-        result, gen = _drive_in_viewer(controller, scenario, driver, options)
+        result, gen = _drive_in_viewer(controller, scenario, driver, options, out)
     pattern, sim, summary = write_logs(result, gen, backend, scenario, out)
     minutes = max(result.sim_time, 1e-9) / 60.0
     adjusted = sum(1 for e in gen.events if e.kind == "adjusted")
@@ -283,7 +283,9 @@ def _yaw_wxyz(q: Array) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def _drive_in_viewer(controller: Any, scenario: Any, driver: Driver, options: Any) -> tuple[Any, Any]:
+def _drive_in_viewer(
+    controller: Any, scenario: Any, driver: Driver, options: Any, out: Path
+) -> tuple[Any, Any]:
     """The run in MuJoCo's viewer, its keys fed to ``driver``; the screen shows the
     commanded velocity, the phase, the time and the late cycles."""
     import mujoco.viewer
@@ -322,5 +324,5 @@ def _drive_in_viewer(controller: Any, scenario: Any, driver: Driver, options: An
             viewer.sync()
 
         live = RealtimeOptions(options.worker, options.pace, driver, refresh)
-        result, gen, _ = run_controller(controller, scenario, driver.push_force, False, live)
+        result, gen, _ = run_controller(controller, scenario, driver.push_force, False, live, out)
     return result, gen

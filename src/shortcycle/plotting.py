@@ -249,12 +249,13 @@ def plot_sweep(rows: Mapping[str, Mapping[str, float]], path: Path) -> None:
 
 
 def plot_realtime(figures: dict[str, Any], path: Path) -> None:
-    """``realtime.png`` of a real-time run: the duration of every control period, and each
-    generation's latency from ``ts`` against the 20 ms it has until ``tu``."""
+    """``realtime.png`` of a real-time run: the duration of the control periods (the longest
+    of every ``period_span`` of them, 1 ms each), and the generations' latency from ``ts``
+    (the longest of every ``generation_span``) against the 20 ms they have until ``tu``."""
     periods = np.asarray(figures["period_ms"])
     latency = np.asarray(figures["generation_latency_per_cycle_ms"])
     fig, axes = plt.subplots(2, 1, figsize=(11, 6), constrained_layout=True)
-    axes[0].plot(np.arange(periods.size) * 1e-3, periods, lw=0.5, color="tab:blue")
+    axes[0].plot(np.arange(periods.size) * 1e-3 * figures["period_span"], periods, lw=0.5, color="tab:blue")
     axes[0].axhline(1.0, color="k", lw=0.8, ls="--", label="1 ms period")
     axes[0].axhline(1.5, color="tab:red", lw=0.8, ls=":", label="1.5 ms")
     p = figures["loop_period_ms"]
@@ -268,7 +269,7 @@ def plot_realtime(figures: dict[str, Any], path: Path) -> None:
     axes[0].set_ylim(0.0, max(3.0, min(float(periods.max(initial=1.0)) * 1.05, 25.0)))
     axes[0].legend(loc="upper right", fontsize=8)
     axes[0].grid(alpha=0.3)
-    axes[1].plot(latency, ".", ms=2, color="tab:green")
+    axes[1].plot(np.arange(latency.size) * figures["generation_span"], latency, ".", ms=2, color="tab:green")
     axes[1].axhline(20.0, color="tab:red", lw=0.8, ls="--", label="deadline tu (20 ms)")
     g = figures["generation_latency_ms"]
     median = "-" if g["median"] is None else f"{g['median']:.2f}"

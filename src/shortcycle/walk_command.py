@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from shortcycle.closed_loop import PushProfile, WalkingController, WalkResult
 from shortcycle.closed_loop.realtime import RealtimeOptions
 from shortcycle.generation.generator import PatternGenerator
-from shortcycle.generation.pattern import write_csv
+from shortcycle.generation.pattern import read_csv, write_csv
 from shortcycle.preview.table import GainTable, load_gain_table
 from shortcycle.robot.description import JVRC1, RobotDescription
 from shortcycle.scenarios import Scenario
@@ -36,6 +36,7 @@ def simulate(
     tilt_term: bool = True,
     robot: RobotDescription = JVRC1,
     realtime: RealtimeOptions | None = None,
+    stream_to: Path | None = None,
 ) -> tuple[WalkResult, PatternGenerator, Any]:
     """Run a scenario in closed loop on the simulated ``robot`` (with its gait parameters).
 
@@ -44,12 +45,14 @@ def simulate(
         tilt_term: Let the adjustment see the IMU-measured tipping of the robot
             (:class:`WalkingController`); False for the paper's adjustment alone.
         realtime: Run in real time (:mod:`shortcycle.closed_loop.realtime`); None: lock-step.
+        stream_to: Stream ``pattern.csv`` and ``sim.csv`` into this folder as the run goes
+            (see :meth:`WalkingController.run`).
 
     Returns:
         The result, the generator (for its events) and the backend.
     """
     controller = walk_controller(adjust, k1, table, visual_meshes, zmp_tolerance, tilt_term, robot)
-    return run_controller(controller, scenario, push, progress, realtime)
+    return run_controller(controller, scenario, push, progress, realtime, stream_to)
 
 
 def walk_controller(
@@ -81,6 +84,7 @@ def run_controller(
     push: PushProfile | None = None,
     progress: bool = False,
     realtime: RealtimeOptions | None = None,
+    stream_to: Path | None = None,
 ) -> tuple[WalkResult, PatternGenerator, Any]:
     """Run ``controller`` through ``scenario`` (with a progress bar if ``progress``)."""
     from tqdm import tqdm
@@ -101,7 +105,7 @@ def run_controller(
         bar.update(t - last[0])
         last[0] = t
 
-    result = controller.run(scenario, push=push, progress=advance, realtime=realtime)
+    result = controller.run(scenario, push=push, progress=advance, realtime=realtime, stream_to=stream_to)
     bar.close()
     return result, gen, backend
 
@@ -109,17 +113,9 @@ def run_controller(
 def walk_summary(
     result: WalkResult, gen: PatternGenerator, backend: Any, scenario: Scenario
 ) -> dict[str, Any]:
-    """Figures of a closed-loop run for ``summary.json``."""
-    log = result.log
-    t = np.array(log.t)
-    base = np.array(log.base)
-    zmp, ref = np.array(log.zmp), np.array(log.zmp_reference)
-    ok = np.all(np.isfinite(zmp), axis=1) & np.all(np.isfinite(ref), axis=1)
-    error = zmp[ok] - ref[ok]
-    every = max(1, round(0.4 / (t[1] - t[0]))) if t.shape[0] > 1 else 1
-    path = base[::every, :2]
-    corr = np.array(log.correction)
-    at_connection = np.isclose(np.mod(t + 1e-9, 0.02), 1e-9 + 0.001, atol=5e-4)
+    """Figures of a closed-loop run for ``summary.json`` (from the log's figures, which cover
+    the whole run, streamed or not)."""
+    figures = result.log.figures
     gen_ms = np.array(result.generation_ms)
     return {
         "scenario": {
@@ -130,14 +126,11 @@ def walk_summary(
         "robot": gen.robot.name,
         "fell": result.fell,
         "fall_time_s": result.fall_time,
-        "distance_walked_m": float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
-        if len(path) > 1
-        else 0.0,
-        "displacement_m": float(np.linalg.norm(base[-1, :2] - base[0, :2])),
+        **{k: v for k, v in figures.summary().items() if k in ("distance_walked_m", "displacement_m")},
         "simulated_s": result.sim_time,
         "wall_s": result.wall_time,
         "real_time_factor": result.sim_time / result.wall_time if result.wall_time > 0 else math.inf,
-        "step_wall_us": 1e6 * result.wall_time / max(1, len(log.t)),
+        "step_wall_us": 1e6 * result.wall_time / max(1, figures.rows),
         "mj_step_us": backend.bare_step_us() if hasattr(backend, "bare_step_us") else None,
         "deadline_misses": result.deadline_misses,
         "failed_generations": result.failed_generations,
@@ -148,22 +141,9 @@ def walk_summary(
             "p99": float(np.percentile(gen_ms, 99)) if gen_ms.size else None,
             "max": float(gen_ms.max()) if gen_ms.size else None,
         },
-        "zmp_tracking_m": {
-            "rms_x": float(np.sqrt(np.mean(error[:, 0] ** 2))) if error.size else None,
-            "rms_y": float(np.sqrt(np.mean(error[:, 1] ** 2))) if error.size else None,
-            "max_x": float(np.abs(error[:, 0]).max()) if error.size else None,
-            "max_y": float(np.abs(error[:, 1]).max()) if error.size else None,
-        },
-        "torso_correction_m": {
-            "max": float(np.abs(corr).max()) if corr.size else 0.0,
-            "mean_abs_after_connection": float(np.abs(corr[at_connection]).mean())
-            if at_connection.any()
-            else 0.0,
-            "mean_abs": float(np.abs(corr).mean()) if corr.size else 0.0,
-        },
-        "realtime": _realtime_summary(
-            result, log.t.shape[0] * backend.dt if hasattr(backend, "dt") else None
-        ),
+        "zmp_tracking_m": figures.summary()["zmp_tracking_m"],
+        "torso_correction_m": figures.summary()["torso_correction_m"],
+        "realtime": _realtime_summary(result, figures.rows * backend.dt if hasattr(backend, "dt") else None),
         "mujoco_warnings": backend.warning_counts(),
         "torque_limits": backend.torque_limit_report() if hasattr(backend, "torque_limit_report") else None,
         "events": [asdict(e) for e in gen.events],
@@ -181,11 +161,23 @@ def _realtime_summary(result: WalkResult, simulated: float | None) -> dict[str, 
     return figures
 
 
+#: Rows of the logs read back for the plots of a streamed run, at most (every k-th row).
+PLOT_ROWS = 40_000
+
+
 def write_logs(
     result: WalkResult, gen: PatternGenerator, backend: Any, scenario: Scenario, out: Path
 ) -> tuple[dict[str, Array | list[str]], dict[str, Array | list[str]], dict[str, Any]]:
-    """Write ``pattern.csv`` and ``sim.csv`` into ``out``; return their columns and the summary."""
+    """Write ``pattern.csv`` and ``sim.csv`` into ``out`` (a run streamed into ``out`` has
+    written them already: they are read back, every k-th row for at most
+    :data:`PLOT_ROWS`); return their columns and the summary."""
     out.mkdir(parents=True, exist_ok=True)
+    if result.pattern.stream is not None:
+        rows = max(1, result.log.figures.rows)
+        sim = read_csv(out / "sim.csv", every=max(1, -(-rows // PLOT_ROWS)))
+        samples = max(1, result.pattern.stream.rows)
+        pattern = read_csv(out / "pattern.csv", every=max(1, -(-samples // PLOT_ROWS)))
+        return pattern, sim, walk_summary(result, gen, backend, scenario)
     pattern = result.pattern.columns()
     sim = result.log.columns(gen.robot.joint_names)
     write_csv(out / "pattern.csv", pattern)
@@ -208,13 +200,20 @@ def write_walk(
         plot_realtime(result.realtime, out / "realtime.png")
     summary["video"] = None
     if video:
-        summary["video"] = write_video(result, gen, out)
+        summary["video"] = write_video(result, gen, out, sim=sim_columns if result.pattern.stream else None)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
 
 
-def write_video(result: WalkResult, gen: PatternGenerator, out: Path, name: str = "walk.mp4") -> str:
-    """Render the simulated run offscreen into ``out / name``; says why where no renderer works."""
+def write_video(
+    result: WalkResult,
+    gen: PatternGenerator,
+    out: Path,
+    name: str = "walk.mp4",
+    sim: dict[str, Array | list[str]] | None = None,
+) -> str:
+    """Render the simulated run offscreen into ``out / name`` (from ``sim``, the columns of
+    ``sim.csv`` read back, for a streamed run); says why where no renderer works."""
     from shortcycle.simulation.scene import build_scene
     from shortcycle.simulation.video import render_video, renderer_available
 
@@ -223,11 +222,15 @@ def write_video(result: WalkResult, gen: PatternGenerator, out: Path, name: str 
         print(f"shortcycle: no video: {why}; everything else is written", file=sys.stderr)
         return f"not written: {why}"
     model = build_scene(gen.robot, visual_meshes=gen.robot.meshes_root)
-    qpos = np.zeros((len(result.log.t), model.nq))
-    base = np.array(result.log.base)
-    joints = np.array(result.log.joints)
+    if sim is None:
+        t, base, joints = np.array(result.log.t), np.array(result.log.base), np.array(result.log.joints)
+    else:
+        t = np.asarray(sim["t"])
+        base = np.column_stack([sim[f"base_{a}"] for a in ("x", "y", "z", "qw", "qx", "qy", "qz")])
+        joints = np.column_stack([sim[f"q_{name}"] for name in gen.robot.joint_names])
+    qpos = np.zeros((t.shape[0], model.nq))
     qpos[:, :7] = base
     for i, joint in enumerate(gen.robot.joint_names):
         qpos[:, model.joint(joint).qposadr[0]] = joints[:, i]
-    frames = render_video(model, qpos, np.array(result.log.t), out / name)
+    frames = render_video(model, qpos, t, out / name)
     return f"{name}, {frames} frames"

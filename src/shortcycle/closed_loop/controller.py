@@ -18,6 +18,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -31,7 +32,7 @@ from shortcycle.exceptions import GenerationError, InputError
 from shortcycle.feedback.torso import TorsoFeedback
 from shortcycle.feedback.zmp import zmp_on_planned_feet
 from shortcycle.generation.generator import PatternGenerator
-from shortcycle.generation.pattern import Pattern
+from shortcycle.generation.pattern import CsvStream, Pattern
 from shortcycle.generation.segment import Segment
 from shortcycle.scenarios import Scenario
 from shortcycle.simulation.backend import Backend, JointCommand, Observation
@@ -48,6 +49,8 @@ FALL_HEIGHT = 0.5
 #: Rows of the log allocated before the run, at most (4.4 simulated minutes at 1 ms; a longer
 #: run's log grows as it goes).
 LOG_ROWS_AT_FIRST = 1 << 18
+#: Rows of a streamed log written at a time (10 simulated seconds).
+LOG_BLOCK = 10_000
 
 
 @dataclass
@@ -132,6 +135,7 @@ class WalkingController:
         push: PushProfile | None = None,
         progress: Callable[[float], None] | None = None,
         realtime: RealtimeOptions | None = None,
+        stream_to: Path | None = None,
     ) -> WalkResult:
         """Walk through ``scenario``; stops early if the robot falls or the generation
         cannot go on (the reason is in the result).
@@ -141,13 +145,16 @@ class WalkingController:
                 clock, the generation beside it, a result used only if it arrived by
                 ``tu``. None (the default): lock-step, the simulation waits for each
                 generation (reproducible).
+            stream_to: A folder to stream ``pattern.csv`` and ``sim.csv`` into as the run
+                goes; the result's pattern and log then hold only their last blocks (the
+                log's figures cover the whole run). None: everything stays in memory.
         """
         if realtime is not None:
             from shortcycle.closed_loop.realtime import run_realtime
 
-            return run_realtime(self, scenario, realtime, push, progress)
+            return run_realtime(self, scenario, realtime, push, progress, stream_to)
         gen = self.gen
-        run = self.start(scenario)
+        run = self.start(scenario, stream_to)
         guard = GenerationGuard(gen, self.deadline, list(scenario.commands))
         current = guard.next_segment()
         absorbed = np.zeros(2)
@@ -186,8 +193,9 @@ class WalkingController:
             current, absorbed = nxt, prediction.offset
         return run.result(guard, stop_reason)
 
-    def start(self, scenario: Scenario) -> LoopRun:
-        """Put the robot at the generator's first configuration and set up a run."""
+    def start(self, scenario: Scenario, stream_to: Path | None = None) -> LoopRun:
+        """Put the robot at the generator's first configuration and set up a run (streaming
+        its pattern and log into ``stream_to`` if given)."""
         gen = self.gen
         q0 = gen.last_configuration
         assert q0 is not None
@@ -195,9 +203,13 @@ class WalkingController:
         cycle, dt, period = gen.params.gait.cycle, gen.params.preview.dt, self.backend.dt
         periods = round(cycle / period)  # control periods per cycle
         cycles = round(scenario.duration / cycle)
+        names = gen.robot.joint_names
+        pattern_stream = None if stream_to is None else CsvStream(stream_to / "pattern.csv")
+        log_stream = None if stream_to is None else CsvStream(stream_to / "sim.csv")
+        rows = min(cycles * periods, LOG_ROWS_AT_FIRST if stream_to is None else LOG_BLOCK)
         return LoopRun(
-            pattern=Pattern(gen.robot.joint_names),
-            log=SimLog(capacity=min(cycles * periods, LOG_ROWS_AT_FIRST)),
+            pattern=Pattern(names, pattern_stream),
+            log=SimLog(capacity=rows, stream=log_stream, joint_names=names),
             cycle=cycle,
             dt=dt,
             period=period,
@@ -281,7 +293,11 @@ class LoopRun:
     def result(
         self, guard: GenerationGuard, stop_reason: str | None, realtime: dict[str, Any] | None = None
     ) -> WalkResult:
-        """The run's outcome."""
+        """The run's outcome (the streams, if any, finished after the run's wall time is
+        taken: turning them into CSV is not the loop's work)."""
+        wall = time.perf_counter() - self.wall
+        self.pattern.finish()
+        self.log.finish()
         log = self.log
         return WalkResult(
             self.pattern,
@@ -291,8 +307,8 @@ class LoopRun:
             guard.misses,
             guard.failures,
             stop_reason,
-            time.perf_counter() - self.wall,
-            float(log.t[-1]) if len(log) else 0.0,
+            wall,
+            log.figures.t_last,
             guard.generation_ms,
             realtime,
         )

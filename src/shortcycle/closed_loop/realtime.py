@@ -33,6 +33,7 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
@@ -93,8 +94,61 @@ class RealtimeOptions:
             raise InputError("worker", f"must be one of {', '.join(WORKERS)}, got {self.worker!r}")
 
 
+class Durations:
+    """Durations [ms] in bounded memory, for runs of any length: a histogram of 0.01 ms bins
+    up to 100 ms (the last bin holds everything above) gives the median and the p99 to
+    0.01 ms, the largest is kept exactly, and the largest of every ``span`` values makes a
+    series for the plot (the span doubles whenever the series reaches :attr:`POINTS`)."""
+
+    BIN, TOP, POINTS = 0.01, 100.0, 10_000
+
+    def __init__(self) -> None:
+        self.counts = np.zeros(round(self.TOP / self.BIN) + 1, dtype=np.int64)
+        self.count = 0
+        self.largest = 0.0
+        self.span = 1
+        self.series: list[float] = []  # the largest of each span
+        self._pending = 0.0
+        self._in_span = 0
+
+    def add(self, value: float) -> None:
+        """One duration [ms]."""
+        self.counts[min(int(value / self.BIN), self.counts.shape[0] - 1)] += 1
+        self.count += 1
+        self.largest = max(self.largest, value)
+        self._pending = max(self._pending, value)
+        self._in_span += 1
+        if self._in_span == self.span:
+            self.series.append(self._pending)
+            self._pending, self._in_span = 0.0, 0
+            if len(self.series) >= self.POINTS:
+                pairs = self.series
+                self.series = [max(pairs[i], pairs[i + 1]) for i in range(0, len(pairs) - 1, 2)]
+                self.span *= 2
+
+    def points(self) -> list[float]:
+        """The series for the plot, with the span still being filled at its end."""
+        return self.series + ([self._pending] if self._in_span else [])
+
+    def quantile(self, q: float) -> float | None:
+        """The ``q`` quantile [ms] (the middle of its bin), or None without values."""
+        if not self.count:
+            return None
+        index = int(np.searchsorted(np.cumsum(self.counts), q * self.count))
+        return min((index + 0.5) * self.BIN, self.largest)
+
+    def figures(self) -> dict[str, float | None]:
+        """Median, p99 and max [ms]."""
+        return {
+            "median": self.quantile(0.5),
+            "p99": self.quantile(0.99),
+            "max": self.largest if self.count else None,
+        }
+
+
 class WallClock:
-    """Paces periods of ``dt`` [s] on the monotonic clock and records when each ended.
+    """Paces periods of ``dt`` [s] on the monotonic clock and records how long each took
+    (:class:`Durations`: bounded, a run may last hours).
 
     Args:
         dt: The control period [s].
@@ -104,20 +158,22 @@ class WallClock:
     def __init__(self, dt: float, pace: bool = True) -> None:
         self.dt = dt
         self.pace = pace
-        self.t0 = time.monotonic()
-        self.ends: list[float] = []  # monotonic time at which each period ended [s]
+        self.t0 = self.last = time.monotonic()
+        self.periods = 0
+        self.durations = Durations()
         self.overruns = 0
 
     def start(self) -> None:
         """Period 0 starts now."""
-        self.t0 = time.monotonic()
-        self.ends.clear()
+        self.t0 = self.last = time.monotonic()
+        self.periods = 0
+        self.durations = Durations()
         self.overruns = 0
 
     def wait(self) -> float:
         """End the current period: wait for its deadline (when pacing); returns the monotonic
         time it ended [s]."""
-        deadline = self.t0 + (len(self.ends) + 1) * self.dt
+        deadline = self.t0 + (self.periods + 1) * self.dt
         now = time.monotonic()
         if self.pace:
             if now > deadline:
@@ -129,14 +185,10 @@ class WallClock:
                     now = time.monotonic()
                     if now >= deadline:
                         break
-        self.ends.append(now)
+        self.durations.add(1e3 * (now - self.last))  # from the end of the one before
+        self.last = now
+        self.periods += 1
         return now
-
-    def periods_ms(self) -> np.ndarray:
-        """Duration of each period [ms]: from the end of the one before (the start for the
-        first) to its own end."""
-        ends = np.asarray(self.ends)
-        return 1e3 * np.diff(np.concatenate([[self.t0], ends]))
 
 
 @dataclass(frozen=True)
@@ -399,18 +451,6 @@ def start_worker(kind: str, planner: Planner) -> GenerationWorker:
     return ProcessWorker(planner)
 
 
-def figures(values: list[float] | np.ndarray) -> dict[str, float | None]:
-    """Median, p99 and max of ``values`` (None when empty)."""
-    array = np.asarray(values, dtype=float)
-    if not array.size:
-        return {"median": None, "p99": None, "max": None}
-    return {
-        "median": float(np.median(array)),
-        "p99": float(np.percentile(array, 99)),
-        "max": float(array.max()),
-    }
-
-
 @dataclass
 class CommandRecord:
     """One command's way to the robot: its index among the commands received and its time
@@ -440,6 +480,7 @@ def run_realtime(
     options: RealtimeOptions,
     push: PushProfile | None = None,
     progress: Callable[[float], None] | None = None,
+    stream_to: Path | None = None,
 ) -> WalkResult:
     """:meth:`WalkingController.run` in real time (see the module's docstring).
 
@@ -452,7 +493,7 @@ def run_realtime(
     if not even that arrived, the loop continues the plan itself.
     """
     gen, feedback = controller.gen, controller.feedback
-    run = controller.start(scenario)
+    run = controller.start(scenario, stream_to)
     guard = GenerationGuard(gen, controller.deadline, list(scenario.commands))
     current = guard.next_segment()  # the first cycle, before the clock starts
     settings = PlaybackSettings(run.dt, run.steps_per_sample, run.periods, controller.torque_feedforward)
@@ -462,7 +503,7 @@ def run_realtime(
     clock = WallClock(run.period, options.pace)
     base: str | Planned = Planned(current, gen.state, playback, None, run.previous_q)
     absorbed, start_of_cycle = np.zeros(2), np.zeros(2)
-    latency_ms: list[float] = []
+    latency_ms = Durations()
     records: list[CommandRecord] = []
     waiting: list[CommandRecord] = []  # received, queued, not yet in a cycle that took over
     carried: list[CommandRecord] = []  # in the cycle that just took over
@@ -498,7 +539,7 @@ def run_realtime(
         joined = None
         while (arrival := worker.poll()) is not None:
             if arrival.kind in ("result", "failed"):  # late ones too: from ts to the arrival
-                latency_ms.append(1e3 * (arrival.done - submitted.pop(arrival.ticket)))
+                latency_ms.add(1e3 * (arrival.done - submitted.pop(arrival.ticket)))
             if arrival.ticket == ticket:  # an older ticket's is late: dropped
                 arrived[arrival.kind] = arrival
                 joined = arrival.joined or joined
@@ -568,12 +609,12 @@ def run_realtime(
     latencies = {f"{r.index}@{r.t:g}s": r.latency_ms() for r in records}
     simulated = {f"{r.index}@{r.t:g}s": r.simulated_latency_ms() for r in records}
     known = [v for v in latencies.values() if v is not None]
-    periods = clock.periods_ms()
+    periods = clock.durations
     figures_of_run = {
         "worker": options.worker,
-        "loop_period_ms": figures(periods),
+        "loop_period_ms": periods.figures(),
         "overruns": clock.overruns,
-        "generation_latency_ms": figures(latency_ms),
+        "generation_latency_ms": latency_ms.figures(),
         "late_generations": late,
         "joined_in_tail": joined_in_tail,
         "cycles": cycles,
@@ -582,7 +623,10 @@ def run_realtime(
             "median": float(np.median(known)) if known else None,
             "simulated_per_command": simulated,
         },
-        "period_ms": periods.tolist(),
-        "generation_latency_per_cycle_ms": latency_ms,
+        "periods": periods.count,
+        "period_ms": periods.points(),
+        "period_span": periods.span,
+        "generation_latency_per_cycle_ms": latency_ms.points(),
+        "generation_span": latency_ms.span,
     }
     return run.result(guard, stop_reason, figures_of_run)

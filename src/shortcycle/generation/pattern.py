@@ -6,6 +6,7 @@ import csv
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,15 +27,39 @@ class Pattern:
     pose, world, quaternion w first), ``q_<JOINT>`` for every joint of the
     URDF, ``zmp_gen_x/y`` (Fig. 3 (i)), ``zmp_main_x/y`` (Fig. 3 (f), before
     the correction) and ``gen_corr_x/y`` (ΔQh of Fig. 3 (g)).
+
+    Args:
+        joint_names: The joints' names, for the columns.
+        stream: Where to stream the pattern (``pattern.csv``) as it grows, ``keep`` segments
+            at a time; the pattern then holds only the segments not yet written (a run of
+            any length takes the same memory). None: it keeps every segment.
+        keep: Segments kept before they go to the stream.
     """
 
-    def __init__(self, joint_names: Sequence[str] = ()) -> None:
+    def __init__(
+        self, joint_names: Sequence[str] = (), stream: CsvStream | None = None, keep: int = 500
+    ) -> None:
         self.segments: list[Segment] = []
         self.joint_names = tuple(joint_names)
+        self.stream, self.keep = stream, keep
 
     def append(self, segment: Segment) -> None:
         """Add the next segment."""
         self.segments.append(segment)
+        if self.stream is not None and len(self.segments) >= self.keep:
+            self.flush()
+
+    def flush(self) -> None:
+        """With a stream: write the segments kept and forget them."""
+        if self.stream is not None and self.segments:
+            self.stream.write(self.columns())
+            self.segments.clear()
+
+    def finish(self) -> None:
+        """With a stream: write what is left and close it."""
+        if self.stream is not None:
+            self.flush()
+            self.stream.close()
 
     def __len__(self) -> int:
         return sum(len(s) for s in self.segments)
@@ -86,31 +111,121 @@ def write_csv(path: Path, columns: dict[str, Array | list[str]]) -> None:
     """Write named columns as CSV with a header row (floats with 12 significant digits, enough
     to recompute accelerations from positions by finite differences; an empty cell where a
     value is not finite, e.g. the measured ZMP when no foot is loaded)."""
-    names = list(columns)
-    n = len(columns[names[0]])
-    formatted = []
-    for name in names:
-        col = columns[name]
-        if isinstance(col, np.ndarray) and col.dtype.kind == "f":
-            formatted.append([f"{v:.12g}" if math.isfinite(v) else "" for v in col.tolist()])
-        else:
-            formatted.append([str(v) for v in col])
-    with open(path, "w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(names)
-        for i in range(n):
-            writer.writerow([col[i] for col in formatted])
+    with CsvStream(path) as stream:
+        stream.write(columns)
 
 
-def read_csv(path: Path) -> dict[str, Array | list[str]]:
-    """Read a CSV written by :func:`write_csv`; numeric columns become float arrays."""
+class CsvStream:
+    """A CSV file written a block of rows at a time, as a run goes (:func:`write_csv`'s
+    format; every block must have the columns of the first).
+
+    A block is appended to a binary spool beside the file at once (tens of microseconds:
+    a loop can stream without pausing); :meth:`close` turns the spool into the CSV a chunk
+    of rows at a time (formatting the numbers takes about 30 us a row of 60 columns, which
+    no control period could spare) and removes it. Memory stays bounded either way.
+
+    Args:
+        path: The CSV file, written when the stream is closed.
+    """
+
+    #: Rows formatted at a time when the spool becomes the CSV.
+    CHUNK = 10_000
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self.spool = self.path.with_name(f".{self.path.name}.spool")
+        self.names: list[str] | None = None
+        self.rows = 0
+        self._labels: dict[str, list[str]] = {}  # per text column, the texts met, by code
+        self._file: Any = None
+
+    def write(self, columns: dict[str, Array | list[str]]) -> None:
+        """Append the rows of ``columns`` (the same names, in the same order, every time)."""
+        names = list(columns)
+        if self.names is None:
+            self.names = names
+            self._labels = {n: [] for n in names if not _is_float(columns[n])}
+            self._file = open(self.spool, "wb")  # closed by close()
+        elif names != self.names:
+            raise InputError("columns", f"a block of {self.path.name} has other columns than the first")
+        block = np.empty((len(columns[names[0]]), len(names)))
+        for j, name in enumerate(names):
+            col = columns[name]
+            if name in self._labels:
+                labels = self._labels[name]
+                codes = []
+                for value in col:
+                    text = str(value)
+                    if text not in labels:
+                        labels.append(text)
+                    codes.append(labels.index(text))
+                block[:, j] = codes
+            else:
+                block[:, j] = col
+        block.tofile(self._file)
+        self.rows += block.shape[0]
+
+    def close(self) -> None:
+        """Write the CSV from the spool, a chunk at a time, and remove the spool (a stream
+        that got no block writes nothing)."""
+        if self._file is None or self.names is None:
+            return
+        self._file.close()
+        self._file = None
+        names, width = self.names, len(self.names)
+        with open(self.path, "w", newline="") as fh, open(self.spool, "rb") as spool:
+            writer = csv.writer(fh)
+            writer.writerow(names)
+            while True:
+                block = np.fromfile(spool, count=self.CHUNK * width)
+                if not block.size:
+                    break
+                block = block.reshape(-1, width)
+                formatted = []
+                for j, name in enumerate(names):
+                    if name in self._labels:
+                        labels = self._labels[name]
+                        formatted.append([labels[int(c)] for c in block[:, j].tolist()])
+                    else:
+                        formatted.append(
+                            [f"{v:.12g}" if math.isfinite(v) else "" for v in block[:, j].tolist()]
+                        )
+                writer.writerows(zip(*formatted, strict=True))
+        self.spool.unlink()
+
+    def __enter__(self) -> CsvStream:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _is_float(column: Array | list[str]) -> bool:
+    return isinstance(column, np.ndarray) and column.dtype.kind == "f"
+
+
+def read_csv(
+    path: Path, columns: Sequence[str] | None = None, every: int = 1
+) -> dict[str, Array | list[str]]:
+    """Read a CSV written by :func:`write_csv`; numeric columns become float arrays.
+
+    Args:
+        columns: Only these columns (all by default).
+        every: Only every ``every``-th row, from the first (a long run's log, decimated for
+            a plot, in bounded memory).
+    """
     with open(path, newline="") as fh:
         reader = csv.reader(fh)
         names = next(reader)
-        rows = list(reader)
+        wanted = names if columns is None else [n for n in columns if n in names]
+        index = [names.index(n) for n in wanted]
+        kept: list[list[str]] = [[] for _ in wanted]
+        for i, row in enumerate(reader):
+            if i % every == 0:
+                for values, j in zip(kept, index, strict=True):
+                    values.append(row[j])
     out: dict[str, Array | list[str]] = {}
-    for j, name in enumerate(names):
-        values = [row[j] for row in rows]
+    for name, values in zip(wanted, kept, strict=True):
         try:
             out[name] = np.array([float(v) if v != "" else np.nan for v in values])
         except ValueError:

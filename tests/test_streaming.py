@@ -1,0 +1,89 @@
+"""Runs of any length: the pattern and the log streamed to their CSV files as the run goes
+give the files the in-memory run writes, byte for byte, while memory holds one block; the
+figures of the whole run are accumulated row by row; the real-time loop's durations are
+kept in bounded memory (checked against numpy over all the values)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fake_backend import KinematicBackend
+from helpers import forward_command
+from shortcycle.closed_loop import WalkingController
+from shortcycle.closed_loop.controller import LOG_BLOCK
+from shortcycle.closed_loop.realtime import Durations
+from shortcycle.generation.generator import PatternGenerator
+from shortcycle.generation.pattern import CsvStream, read_csv, write_csv
+from shortcycle.scenarios import Scenario, TimedCommand
+
+#: 12 s: the log of 12000 rows streams a block of LOG_BLOCK rows before the end, the
+#: pattern of 1200 samples two blocks of 500 segments.
+DURATION = 12.0
+
+
+def test_a_stream_of_blocks_writes_the_file_write_csv_writes(tmp_path) -> None:
+    rng = np.random.default_rng(4)
+    blocks = [
+        {"t": rng.normal(size=n), "phase": [str(p) for p in rng.choice(["LS", "RS", "DS"], n)]}
+        for n in (3, 5, 1)
+    ]
+    blocks[1]["t"][2] = np.nan  # an empty cell
+    with CsvStream(tmp_path / "streamed.csv") as stream:
+        for block in blocks:
+            stream.write(block)
+    phases = [p for b in blocks for p in b["phase"]]
+    whole = {"t": np.concatenate([b["t"] for b in blocks]), "phase": phases}
+    write_csv(tmp_path / "whole.csv", whole)
+    assert (tmp_path / "streamed.csv").read_bytes() == (tmp_path / "whole.csv").read_bytes()
+    assert not any(p.name.endswith(".spool") for p in tmp_path.iterdir())
+    every = read_csv(tmp_path / "whole.csv", columns=["phase"], every=3)
+    assert every == {"phase": whole["phase"][::3]}
+
+
+def test_a_streamed_run_writes_what_the_in_memory_run_holds(table, tmp_path) -> None:
+    walk = Scenario("fake", "ten steps", (TimedCommand(0.0, forward_command(10)),), DURATION)
+    runs = {}
+    for mode in ("memory", "streamed"):
+        gen = PatternGenerator(table=table)
+        folder = tmp_path / mode
+        folder.mkdir()
+        result = WalkingController(gen, KinematicBackend()).run(
+            walk, stream_to=folder if mode == "streamed" else None
+        )
+        runs[mode] = result
+        if mode == "memory":
+            write_csv(folder / "pattern.csv", result.pattern.columns())
+            write_csv(folder / "sim.csv", result.log.columns(gen.robot.joint_names))
+    for name in ("pattern.csv", "sim.csv"):
+        assert (tmp_path / "streamed" / name).read_bytes() == (tmp_path / "memory" / name).read_bytes()
+    memory, streamed = runs["memory"], runs["streamed"]
+    assert len(memory.log) == round(DURATION / 0.001) and len(streamed.log) <= LOG_BLOCK
+    assert len(streamed.pattern.segments) < len(memory.pattern.segments)
+    # the figures accumulated row by row, against numpy over the whole in-memory log
+    figures = streamed.log.figures.summary()
+    error = memory.log.zmp - memory.log.zmp_reference
+    error = error[np.all(np.isfinite(error), axis=1)]
+    assert figures["zmp_tracking_m"]["rms_x"] == pytest.approx(np.sqrt(np.mean(error[:, 0] ** 2)), rel=1e-9)
+    assert figures["zmp_tracking_m"]["max_y"] == pytest.approx(np.abs(error[:, 1]).max(), rel=1e-12)
+    base = memory.log.base
+    assert figures["displacement_m"] == pytest.approx(np.linalg.norm(base[-1, :2] - base[0, :2]), rel=1e-12)
+    path = base[::400, :2]
+    assert figures["distance_walked_m"] == pytest.approx(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    assert streamed.sim_time == memory.sim_time == pytest.approx(DURATION)
+
+
+def test_durations_in_bounded_memory_give_the_quantiles_of_all_the_values() -> None:
+    rng = np.random.default_rng(5)
+    values = np.concatenate([rng.gamma(20.0, 0.05, 250_000), [37.0, 250.0]])  # ms, two outliers
+    durations = Durations()
+    for v in values.tolist():
+        durations.add(v)
+    figures = durations.figures()
+    # within a bin (0.01 ms) of numpy's quantiles; the largest exact, even beyond the histogram
+    assert figures["median"] == pytest.approx(np.median(values), abs=Durations.BIN)
+    assert figures["p99"] == pytest.approx(np.percentile(values, 99), abs=Durations.BIN)
+    assert figures["max"] == 250.0
+    points = durations.points()
+    assert len(points) <= Durations.POINTS and max(points) == 250.0
+    assert durations.span * (len(points) - 1) < values.size <= durations.span * len(points)
