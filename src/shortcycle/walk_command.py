@@ -200,7 +200,7 @@ def write_walk(
         plot_realtime(result.realtime, out / "realtime.png")
     summary["video"] = None
     if video:
-        summary["video"] = write_video(result, gen, out, sim=sim_columns if result.pattern.stream else None)
+        summary["video"] = write_video(result, gen, out, sim=sim_columns, pattern=pattern)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
 
@@ -211,9 +211,12 @@ def write_video(
     out: Path,
     name: str = "walk.mp4",
     sim: dict[str, Array | list[str]] | None = None,
+    pattern: dict[str, Array | list[str]] | None = None,
 ) -> str:
     """Render the simulated run offscreen into ``out / name`` (from ``sim``, the columns of
-    ``sim.csv`` read back, for a streamed run); says why where no renderer works."""
+    ``sim.csv``, if given, else from the run's log), with the overlays of
+    :mod:`shortcycle.simulation.overlays` when ``pattern`` and ``sim`` are given; says why
+    where no renderer works."""
     from shortcycle.simulation.scene import build_scene
     from shortcycle.simulation.video import render_video, renderer_available
 
@@ -232,5 +235,16 @@ def write_video(
     qpos[:, :7] = base
     for i, joint in enumerate(gen.robot.joint_names):
         qpos[:, model.joint(joint).qposadr[0]] = joints[:, i]
-    frames = render_video(model, qpos, t, out / name)
+    overlay = None
+    if sim is not None and pattern is not None:
+        from shortcycle.simulation.overlays import overlay_markers
+
+        half = gen.robot.sole_half_size
+        p_cols: Any = pattern
+        s_cols: Any = sim
+
+        def overlay(time_s: float) -> list[Any]:
+            return overlay_markers(p_cols, s_cols, time_s, half)
+
+    frames = render_video(model, qpos, t, out / name, overlay=overlay)
     return f"{name}, {frames} frames"

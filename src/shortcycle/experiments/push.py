@@ -143,7 +143,7 @@ def run_push(
         "ptor_m": gen.params.landing.zmp_tolerance,
     }
     summary["adjustments"] = sum(1 for e in gen.events if e.kind == "adjusted")
-    summary["video"] = write_video(result, gen, out, "push.mp4") if video else None
+    summary["video"] = write_video(result, gen, out, "push.mp4", sim=sim, pattern=pattern) if video else None
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     plot_push(
         pattern,

@@ -4,7 +4,9 @@ not slow down or disturb the simulation)."""
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,8 +42,11 @@ def render_video(
     path: Path,
     fps: float = 30.0,
     size: tuple[int, int] = (640, 480),
+    overlay: Callable[[float], list[Any]] | None = None,
 ) -> int:
-    """Render ``qpos`` rows (MuJoCo order) at ``times`` [s] into an MP4, following the pelvis.
+    """Render ``qpos`` rows (MuJoCo order) at ``times`` [s] into an MP4, following the pelvis,
+    with the markers ``overlay`` gives for each frame's time drawn over the robot
+    (:mod:`shortcycle.simulation.overlays`).
 
     Returns:
         The number of frames written.
@@ -69,6 +74,10 @@ def render_video(
             mujoco.mj_kinematics(m, data)
             camera.lookat[:] = [data.qpos[0], data.qpos[1], 0.6]
             renderer.update_scene(data, camera)
+            if overlay is not None:
+                from shortcycle.simulation.overlays import draw_markers
+
+                draw_markers(renderer.scene, overlay(float(times[k])))
             writer.append_data(renderer.render())
             frames += 1
             t_frame += 1.0 / fps

@@ -1,0 +1,97 @@
+"""The overlays of the viewer and the video (simulation/overlays.py): the footsteps drawn
+are where the walk's commands put the feet down, the support polygon is the loaded sole
+plates' hull, and the markers go into a MuJoCo scene."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from helpers import forward_command
+from shortcycle.generation.generator import PatternGenerator
+from shortcycle.robot.description import JVRC1
+from shortcycle.simulation.overlays import draw_markers, next_landings, overlay_markers, support_polygon
+from shortcycle.simulation.scene import build_scene
+
+
+@pytest.fixture(scope="module")
+def pattern(table):
+    gen = PatternGenerator(table=table)
+    gen.submit(forward_command(2))  # left to (0.2, 0.095), right to (0.4, -0.095), left closes
+    segments = [gen.cycle() for _ in range(250)]
+    from shortcycle.generation.pattern import Pattern
+
+    p = Pattern(gen.robot.joint_names)
+    for s in segments:
+        p.append(s)
+    return p.columns()
+
+
+def _sim(t: np.ndarray, fz_left: float, fz_right: float, push=(0.0, 0.0, 0.0)) -> dict:
+    n = t.shape[0]
+    return {
+        "t": t,
+        "zmp_meas_x": np.full(n, 0.05),
+        "zmp_meas_y": np.full(n, 0.0),
+        "fz_left": np.full(n, fz_left),
+        "fz_right": np.full(n, fz_right),
+        "push_fx": np.full(n, push[0]),
+        "push_fy": np.full(n, push[1]),
+        "push_fz": np.full(n, push[2]),
+        "base_x": np.zeros(n),
+        "base_y": np.zeros(n),
+        "base_z": np.full(n, 0.82),
+    }
+
+
+def test_the_footsteps_drawn_are_the_commanded_landings(pattern) -> None:
+    """At 2.0 s the left foot is in the air on its way to (0.2, 0.095): its footstep is
+    drawn there, the right one where it stands; at 2.8 s the right foot swings to
+    (0.4, -0.095)."""
+    sim = _sim(np.array([0.0, 5.0]), 300.0, 300.0)
+    half = JVRC1.sole_half_size
+    for t, left, right in ((2.0, (0.2, 0.095), (0.0, -0.095)), (2.8, (0.2, 0.095), (0.4, -0.095))):
+        steps = {m.label: m for m in overlay_markers(pattern, sim, t, half) if m.kind == "box"}
+        np.testing.assert_allclose(steps["footstep left"].at[:2], left, atol=1e-9)
+        np.testing.assert_allclose(steps["footstep right"].at[:2], right, atol=1e-9)
+        assert steps["footstep left"].size[:2] == half
+    assert set(next_landings(pattern, len(pattern["t"]) - 1)) == {"lfoot", "rfoot"}
+
+
+def test_the_support_polygon_is_the_hull_of_the_loaded_soles(pattern) -> None:
+    hx, hy = JVRC1.sole_half_size
+    i = 0  # standing, feet 0.19 m apart
+    both = support_polygon(pattern, _sim(np.zeros(1), 300.0, 300.0), i, 0, (hx, hy))
+    one = support_polygon(pattern, _sim(np.zeros(1), 0.0, 600.0), i, 0, (hx, hy))
+    assert support_polygon(pattern, _sim(np.zeros(1), 5.0, 10.0), i, 0, (hx, hy)) == []
+
+    def area(poly):
+        x, y = np.array(poly).T
+        return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))  # > 0: counter-clockwise
+
+    spacing = float(pattern["lfoot_y"][i] - pattern["rfoot_y"][i])
+    assert area(one) == pytest.approx(4 * hx * hy) and len(one) == 4
+    assert area(both) == pytest.approx(2 * hx * (spacing + 2 * hy)) and len(both) == 4
+
+
+def test_the_markers_go_into_a_mujoco_scene(pattern) -> None:
+    sim = _sim(np.array([0.0, 5.0]), 300.0, 300.0, push=(-240.0, 0.0, 0.0))
+    markers = overlay_markers(pattern, sim, 1.0, JVRC1.sole_half_size)
+    kinds = sorted(m.label for m in markers if m.kind != "line")
+    assert kinds == [
+        "com projection",
+        "footstep left",
+        "footstep right",
+        "push",
+        "zmp measured",
+        "zmp reference",
+    ]
+    push = next(m for m in markers if m.kind == "arrow")
+    # along the force (-x), ending at the torso, 1 m per 400 N
+    assert push.to is not None and push.to[0] - push.at[0] == pytest.approx(-240.0 / 400.0)
+    model = build_scene(JVRC1)
+    scene = mujoco.MjvScene(model, maxgeom=200)
+    before = scene.ngeom
+    draw_markers(scene, markers)
+    assert scene.ngeom == before + len(markers)
