@@ -95,3 +95,51 @@ def test_the_markers_go_into_a_mujoco_scene(pattern) -> None:
     before = scene.ngeom
     draw_markers(scene, markers)
     assert scene.ngeom == before + len(markers)
+
+
+def test_the_live_markers_show_the_next_steps_and_where_they_were_commanded(table) -> None:
+    """Mid-swing of the first step (2.0 s) of the two steps of the walk: its landing is drawn
+    at (0.2, 0.095), the right foot's next step at (0.4, -0.095); no outline while the
+    commanded landing is where it goes, four edges around it where it is not."""
+    from shortcycle.footsteps.footstep import Pose2D
+    from shortcycle.simulation.backend import Observation
+    from shortcycle.simulation.overlays import live_markers
+
+    gen = PatternGenerator(table=table)
+    gen.submit(forward_command(2))
+    for _ in range(100):
+        segment = gen.cycle()
+    force = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 600.0]])  # on the right foot
+    zeros = np.zeros((2, 3))
+    obs = Observation(
+        2.0,
+        np.zeros(3),
+        np.array([1.0, 0, 0, 0]),
+        np.zeros(44),
+        np.zeros(44),
+        force,
+        zeros,
+        zeros,
+        np.zeros(3),
+        np.zeros(3),
+        force,
+        zeros,
+    )
+    half = JVRC1.sole_half_size
+    markers = live_markers(gen, segment, obs, np.zeros(3), half)
+    steps = {m.label: m for m in markers if m.kind == "box"}
+    np.testing.assert_allclose(steps["footstep left"].at[:2], (0.2, 0.095), atol=1e-9)
+    np.testing.assert_allclose(steps["footstep right"].at[:2], (0.4, -0.095), atol=1e-9)
+    assert not any(m.label.startswith("commanded") for m in markers)
+    support = [m for m in markers if m.label == "support"]
+    assert len(support) == 4  # one sole loaded: its rectangle
+    measured = next(m for m in markers if m.label == "zmp measured")
+    np.testing.assert_allclose(
+        measured.at[:2], segment.feet[0, 1, :2], atol=1e-9
+    )  # no torque: the sole centre
+    gen.commanded_landing = lambda step: Pose2D(step.target.x + 0.05, step.target.y, step.target.yaw)
+    moved = live_markers(gen, segment, obs, np.zeros(3), half)
+    outline = [m for m in moved if m.label.startswith("commanded")]
+    assert len(outline) == 8  # both next steps, four edges each
+    xs = [m.at[0] for m in outline if m.label == "commanded left"]
+    assert min(xs) == pytest.approx(0.25 - half[0]) and max(xs) == pytest.approx(0.25 + half[0])

@@ -291,6 +291,7 @@ def _drive_in_viewer(
     import mujoco.viewer
 
     from shortcycle.closed_loop.realtime import RealtimeOptions
+    from shortcycle.simulation.overlays import draw_markers, live_markers
     from shortcycle.walk_command import run_controller
 
     backend: Any = controller.backend
@@ -303,15 +304,25 @@ def _drive_in_viewer(
 
     with mujoco.viewer.launch_passive(backend.model, backend.data, key_callback=key) as viewer:
 
-        def refresh(t: float) -> None:
+        def refresh(t: float, segment: Any, observation: Any) -> None:
             clock["t"] = t
             if t < clock["next"]:
                 return
             clock["next"] = t + 1.0 / 30.0
             vx, vy, wz = driver.state()["velocity"]
             late = sum(1 for e in controller.gen.events if e.kind == "continued")
-            loaded = backend.observe().sole_force[:, 2] > 20.0  # left, right
+            loaded = observation.sole_force_local[:, 2] > 20.0  # left, right
             phase = "DS" if loaded.all() else "LS" if loaded[0] else "RS" if loaded[1] else "-"
+            markers = live_markers(
+                controller.gen,
+                segment,
+                observation,
+                driver.push_force(t),
+                controller.gen.robot.sole_half_size,
+            )
+            with viewer.lock():
+                viewer.user_scn.ngeom = 0
+                draw_markers(viewer.user_scn, markers)
             viewer.set_texts(
                 (
                     None,

@@ -51,6 +51,7 @@ from shortcycle.generation.state import CycleInputs, GeneratorState
 if TYPE_CHECKING:
     from shortcycle.closed_loop.controller import PushProfile, WalkingController, WalkResult
     from shortcycle.scenarios import Scenario, TimedCommand
+    from shortcycle.simulation.backend import Observation
 
 Array = NDArray[np.float64]
 log = logging.getLogger("shortcycle")
@@ -80,14 +81,14 @@ class RealtimeOptions:
             until the robot's next period).
         source: A live source of commands (a driver at the keyboard), asked every period;
             None: the scenario's commands only.
-        on_period: Called after every period with the simulated time [s] (a viewer's
-            refresh); it must be quick.
+        on_period: Called after every period with the simulated time [s], the segment
+            playing and the last observation (a viewer's refresh); it must be quick.
     """
 
     worker: str = "process"
     pace: bool = True
     source: CommandSource | None = None
-    on_period: Callable[[float], None] | None = None
+    on_period: Callable[[float, Segment, Observation], None] | None = None
 
     def __post_init__(self) -> None:
         if self.worker not in WORKERS:
@@ -543,8 +544,8 @@ def run_realtime(
             if arrival.ticket == ticket:  # an older ticket's is late: dropped
                 arrived[arrival.kind] = arrival
                 joined = arrival.joined or joined
-        if options.on_period is not None:
-            options.on_period(t)
+        if options.on_period is not None and run.obs is not None:
+            options.on_period(t, current, run.obs)
         if joined is not None and period_in_cycle > run.steps_per_sample:
             joined_in_tail += 1
         return joined

@@ -11,7 +11,8 @@ video frame). Footsteps are the sole plates where the pattern puts each foot dow
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,6 +21,8 @@ Array = NDArray[np.float64]
 
 #: A sole lower than this is on the floor [m].
 ON_FLOOR = 1e-6
+#: A sole carrying more than this is loaded [N] (as the measured ZMP counts it).
+LOADED = 20.0
 #: Colours (r, g, b, a).
 FOOTSTEP = (0.1, 0.6, 1.0, 0.45)
 ZMP_REFERENCE = (0.0, 0.0, 0.0, 1.0)
@@ -118,16 +121,118 @@ def support_polygon(
 ) -> list[tuple[float, float]]:
     """The convex hull (x, y) [m] of the sole plates loaded at sim row ``j`` (more than 20 N),
     placed where the pattern sample ``i`` has them, counter-clockwise."""
+    poses = [
+        tuple(float(pattern[f"{foot}_{a}"][i]) for a in ("x", "y", "yaw"))
+        for foot, side in (("lfoot", "left"), ("rfoot", "right"))
+        if float(sim[f"fz_{side}"][j]) > LOADED
+    ]
+    return soles_hull(poses, sole_half_size)  # type: ignore[arg-type]
+
+
+def soles_hull(
+    poses: list[tuple[float, float, float]], sole_half_size: tuple[float, float]
+) -> list[tuple[float, float]]:
+    """The convex hull (x, y) [m] of sole plates at ``poses`` (x, y, yaw), counter-clockwise."""
     hx, hy = sole_half_size
     points = []
-    for foot, side in (("lfoot", "left"), ("rfoot", "right")):
-        if float(sim[f"fz_{side}"][j]) <= 20.0:
-            continue
-        x, y, yaw = (float(pattern[f"{foot}_{a}"][i]) for a in ("x", "y", "yaw"))
+    for x, y, yaw in poses:
         c, s = math.cos(yaw), math.sin(yaw)
         for dx, dy in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)):
             points.append((x + c * dx - s * dy, y + s * dx + c * dy))
     return _hull(points)
+
+
+def live_markers(
+    gen: Any,
+    segment: Any,
+    observation: Any,
+    push: Array,
+    sole_half_size: tuple[float, float],
+    push_height: float = 0.22,
+) -> list[Marker]:
+    """The markers of a running walk (the viewer's): the landings of the next step of each
+    foot in the generator's timeline, adjusted (filled) and commanded (outlined, where the
+    adjustment moved it), the segment's reference ZMP and CoM, the measured ZMP and the
+    support polygon as the controller places them (on the planned feet), the push."""
+    from shortcycle.feedback.zmp import LOADED, zmp_on_planned_feet
+    from shortcycle.footsteps.footstep import Side
+    from shortcycle.footsteps.step import Step
+
+    hx, hy = sole_half_size
+    markers = []
+    references = gen.last_references
+    items = () if references is None else references.items
+    feet = np.asarray(segment.feet[0])  # (2, 4): x, y, z, yaw
+    planned = feet[:, [0, 1, 3]]
+    t = float(segment.t[0])
+    for k, side in enumerate(Side):
+        step = next((s for s in items if isinstance(s, Step) and s.swing_side is side and s.t_land > t), None)
+        pose = (
+            (planned[k, 0], planned[k, 1], planned[k, 2])
+            if step is None
+            else (step.target.x, step.target.y, step.target.yaw)
+        )
+        markers.append(
+            Marker(
+                "box",
+                (pose[0], pose[1], 0.001),
+                (hx, hy, 0.001),
+                FOOTSTEP,
+                pose[2],
+                label=f"footstep {side.value}",
+            )
+        )
+        if step is not None:
+            asked = gen.commanded_landing(step)
+            if math.hypot(asked.x - pose[0], asked.y - pose[1]) > 1e-3:
+                corners = soles_hull([(asked.x, asked.y, asked.yaw)], sole_half_size)
+                for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
+                    edge = Marker(
+                        "line", (a[0], a[1], 0.002), (0.0, 0.0, 0.0), FOOTSTEP, to=(b[0], b[1], 0.002)
+                    )
+                    markers.append(replace(edge, label=f"commanded {side.value}"))
+    if segment.zmp_gen is not None:
+        zr = segment.zmp_gen[0]
+        markers.append(
+            Marker(
+                "sphere",
+                (float(zr[0]), float(zr[1]), 0.002),
+                (0.012, 0.0, 0.0),
+                ZMP_REFERENCE,
+                label="zmp reference",
+            )
+        )
+    zm = zmp_on_planned_feet(observation.sole_force_local, observation.sole_torque_local, planned)
+    if np.all(np.isfinite(zm)):
+        markers.append(
+            Marker(
+                "sphere",
+                (float(zm[0]), float(zm[1]), 0.003),
+                (0.010, 0.0, 0.0),
+                ZMP_MEASURED,
+                label="zmp measured",
+            )
+        )
+    com = segment.com[0]
+    markers.append(
+        Marker(
+            "sphere", (float(com[0]), float(com[1]), 0.002), (0.015, 0.0, 0.0), COM, label="com projection"
+        )
+    )
+    loaded = [tuple(planned[k]) for k in range(2) if observation.sole_force_local[k, 2] > LOADED]
+    corners = soles_hull(loaded, sole_half_size)
+    for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
+        edge = Marker("line", (a[0], a[1], 0.002), (0.0, 0.0, 0.0), SUPPORT, to=(b[0], b[1], 0.002))
+        markers.append(replace(edge, label="support"))
+    if np.any(push):
+        top = np.asarray(observation.base_position) + np.array([0.0, 0.0, push_height])
+        start = top - np.asarray(push) / PUSH_SCALE
+        markers.append(
+            Marker(
+                "arrow", tuple(start.tolist()), (0.0, 0.0, 0.0), PUSH, to=tuple(top.tolist()), label="push"
+            )
+        )
+    return markers
 
 
 def _hull(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
