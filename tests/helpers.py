@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from shortcycle.closed_loop import realtime as rt
 from shortcycle.footsteps.commands import FootstepCommand
 from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.generation.pattern import read_csv
@@ -76,3 +77,26 @@ def open_loop_walk(table, cycles: int, steps: int = 2) -> dict[str, np.ndarray]:
         "base": np.vstack([s.base_pose for s in segments]),
         "joints": np.vstack([s.joints for s in segments]),
     }
+
+
+class SyncWorker:  # a generation worker for closed_loop/realtime.py, deterministic
+    """Serves each request when it is submitted; the results of the tickets in ``hold``
+    arrive only with the next request (after their ``tu``: late)."""
+
+    def __init__(self, planner: rt.Planner, hold: tuple[int, ...] = ()) -> None:
+        self.planner, self.hold = planner, set(hold)
+        self.arrivals: list[rt.Arrival] = []
+        self.held: list[rt.Arrival] = []
+
+    def submit(self, request: rt.Request) -> None:
+        self.arrivals.extend(self.held)
+        self.held = []
+        for arrival in self.planner.serve(request):
+            late = arrival.kind == "result" and request.ticket in self.hold
+            (self.held if late else self.arrivals).append(arrival)
+
+    def poll(self) -> rt.Arrival | None:
+        return self.arrivals.pop(0) if self.arrivals else None
+
+    def close(self) -> None:
+        pass

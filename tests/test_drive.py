@@ -115,12 +115,19 @@ def test_space_stops_and_p_pushes_against_the_heading() -> None:
 
 
 @pytest.mark.slow
-def test_a_scripted_drive_walks_turns_and_stops(tmp_path) -> None:
-    """The issue's check: w held from 0.5 s for 5 s, q from 6 s for 4 s, space at 10.5 s."""
+def test_a_scripted_drive_walks_turns_and_stops(tmp_path, monkeypatch) -> None:
+    """w held from 0.5 s for 5 s, q from 6 s for 4 s, space at 10.5 s, through
+    ``shortcycle drive --keys``, in real time. The generation is served at once in the loop
+    (helpers.SyncWorker): what a real-time run does depends on the
+    machine's load, and this test is about the keys' way to the robot, not the worker."""
     import json
 
+    from helpers import SyncWorker
     from shortcycle.cli import main
+    from shortcycle.closed_loop import realtime
     from shortcycle.generation.pattern import read_csv
+
+    monkeypatch.setattr(realtime, "start_worker", lambda kind, planner: SyncWorker(planner))
 
     keys = tmp_path / "keys.toml"
     keys.write_text(SCRIPT)
@@ -134,7 +141,11 @@ def test_a_scripted_drive_walks_turns_and_stops(tmp_path) -> None:
     assert math.degrees(yaw[-1] - yaw[0]) >= 30.0  # 0.3 rad/s for 4 s, the steps limit it
     summary = json.loads((out / "summary.json").read_text())
     assert not summary["fell"]
-    # stopped: in the last second the pelvis moves less than a centimetre, both feet loaded
+    # stopped: the pattern stands from before the last second, in which the pelvis moves less
+    # than a centimetre, both feet loaded
+    pattern = read_csv(out / "pattern.csv")
+    standing = np.array([p == "STAND" for p in pattern["phase"]])
+    assert standing[pattern["t"] >= t[-1] - 1.0].all()
     last = t >= t[-1] - 1.0
     xy = np.column_stack([sim["base_x"][last], sim["base_y"][last]])
     assert np.linalg.norm(xy.max(axis=0) - xy.min(axis=0)) < 0.01

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from fake_backend import KinematicBackend
-from helpers import forward_command, open_loop_walk
+from helpers import SyncWorker, forward_command, open_loop_walk
 from shortcycle.closed_loop import WalkingController
 from shortcycle.closed_loop import realtime as rt
 from shortcycle.footsteps.commands import VelocityCommand
@@ -29,29 +29,6 @@ CYCLES = round(DURATION / 0.02)
 #: Agreement with the open-loop pattern on the perfect fake [m]: test_closed_loop_fast.py
 #: measures 2e-12 m between the patterns; a 1 ms misalignment gives 2e-4 m.
 SAME_PATTERN = 1e-6
-
-
-class SyncWorker:
-    """Serves each request when it is submitted; the results of the tickets in ``hold``
-    arrive only with the next request (after their ``tu``: late)."""
-
-    def __init__(self, planner: rt.Planner, hold: tuple[int, ...] = ()) -> None:
-        self.planner, self.hold = planner, set(hold)
-        self.arrivals: list[rt.Arrival] = []
-        self.held: list[rt.Arrival] = []
-
-    def submit(self, request: rt.Request) -> None:
-        self.arrivals.extend(self.held)
-        self.held = []
-        for arrival in self.planner.serve(request):
-            late = arrival.kind == "result" and request.ticket in self.hold
-            (self.held if late else self.arrivals).append(arrival)
-
-    def poll(self) -> rt.Arrival | None:
-        return self.arrivals.pop(0) if self.arrivals else None
-
-    def close(self) -> None:
-        pass
 
 
 @pytest.fixture(scope="module")
