@@ -151,3 +151,11 @@ def test_a_scripted_drive_walks_turns_and_stops(tmp_path, monkeypatch) -> None:
     assert np.linalg.norm(xy.max(axis=0) - xy.min(axis=0)) < 0.01
     assert (sim["fz_left"][last] > 50.0).all() and (sim["fz_right"][last] > 50.0).all()
     assert summary["drive"]["adjustments_per_minute"] >= 0.0 and summary["realtime"]["cycles"] == 700
+
+
+def test_the_robot_stands_until_a_motion_key_and_steps_in_place_after_its_release() -> None:
+    driver = Driver()
+    assert _run(driver, 0.5) == []  # no key yet: no command, the generator stands
+    driver.script((Press(0.6, "a", 0.3),))
+    sent = _run(driver, 2.0, start=0.5)
+    assert sent and sent[-1].command == VelocityCommand(0.0, 0.0, 0.0)  # released: in place

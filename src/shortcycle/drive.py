@@ -1,8 +1,9 @@
 """``shortcycle drive``: walking the robot live from the keyboard, in real time.
 
 Keys: ``w``/``s`` forward/backward, ``a``/``d`` left/right, ``q``/``e`` turn left/right; a
-held key asks for that velocity (:class:`DriveSpeeds`), a released one for zero; ``space``
-stops (the feet come together), ``p`` pushes the torso backwards (15 N s in 0.1 s, against
+held key asks for that velocity (:class:`DriveSpeeds`), a released one for zero (stepping
+in place); ``space`` stops (the feet come together; the robot also stands until the first
+motion key), ``p`` pushes the torso backwards (15 N s in 0.1 s, against
 the robot's heading). A key script (``--keys FILE``, :func:`load_key_script`) replays timed
 presses through the same input, headless.
 
@@ -140,7 +141,7 @@ class Driver:
         self._sent: Array | None = None
         self._last_t = 0.0
         self._next_send = 0.0
-        self._stopped = False
+        self._stopped = True  # standing until a motion key is pressed
         self._push: tuple[float, Array] | None = None  # start [s], force [N]
         #: Commands sent, with their times (for the summary).
         self.sent: list[TimedCommand] = []
