@@ -111,6 +111,11 @@ def test_push_impulse_must_be_finite_and_in_range(capsys, no_runs, value) -> Non
         (["drive", "--keys", "no-such-keys.toml"], "--keys"),
         (["drive", "--keys", "KEYS", "--duration", "0"], "--duration"),
         (["drive", "--keys", "KEYS", "--duration", "nan"], "--duration"),
+        (["walk", "--perturb", "wind=3"], "--perturb wind"),
+        (["walk", "--perturb", "friction"], "--perturb"),
+        (["experiment", "stepping", "--perturb", "friction=-1"], "--perturb friction"),
+        (["experiment", "push-sweep", "--perturb", "seed=0.5"], "--perturb seed"),
+        (["experiment", "sudden-change", "--perturb", "friction=0.5"], "--perturb"),
     ],
 )
 def test_real_time_and_drive_flags_are_checked_first(capsys, no_runs, argv, field) -> None:

@@ -166,14 +166,14 @@ def experiment_out(args: argparse.Namespace) -> Path:
 def check_experiment_flags(args: argparse.Namespace) -> None:
     """Refuse flags the experiment does not read, and out-of-range numbers."""
     allowed = EXPERIMENT_FLAGS[args.name]
-    for flag in ("impulse", "ptor", "no_adjust", "no_tilt", "video", "realtime", "worker"):
+    for flag in ("impulse", "ptor", "no_adjust", "no_tilt", "video", "realtime", "worker", "perturb"):
         value = getattr(args, flag)
         if value not in (None, False) and flag not in allowed:
-            if flag in ("realtime", "worker"):
+            if flag in ("realtime", "worker", "perturb"):
                 raise InputError(
                     "--" + flag,
                     f"does not apply to experiment {args.name}: it runs the "
-                    "generator alone, there is no control loop to pace",
+                    "generator alone, without a control loop or a simulated world",
                 )
             users = [name for name, flags in EXPERIMENT_FLAGS.items() if flag in flags]
             raise InputError(
@@ -184,6 +184,14 @@ def check_experiment_flags(args: argparse.Namespace) -> None:
         check_range("--impulse", args.impulse, 0.0, MAX_IMPULSE, "N s")
     if args.ptor is not None:
         check_range("--ptor", args.ptor, 0.0, MAX_PTOR, "m", low_open=True)
+    perturbation_of(args)  # refused now if malformed
+
+
+def perturbation_of(args: argparse.Namespace) -> Any:
+    """The perturbation of ``--perturb`` (None: the world is the model)."""
+    from shortcycle.simulation.perturbation import parse_perturbation
+
+    return parse_perturbation(args.perturb) if args.perturb else None
 
 
 def realtime_of(args: argparse.Namespace) -> Any:
@@ -230,7 +238,9 @@ def _sudden_change(args: argparse.Namespace, out: Path) -> int:
 def _stepping(args: argparse.Namespace, out: Path) -> int:
     from shortcycle.experiments.stepping import run_stepping
 
-    summary = run_stepping(out, robot_of(args.robot), realtime=realtime_of(args))
+    summary = run_stepping(
+        out, robot_of(args.robot), realtime=realtime_of(args), perturbation=perturbation_of(args)
+    )
     zmp = summary["zmp_tracking_m"]
     print(
         f"stepping: {'FELL' if summary['fell'] else 'no fall'}, ZMP tracking RMS "
@@ -254,6 +264,7 @@ def _push(args: argparse.Namespace, out: Path) -> int:
         video=args.video,
         robot=robot,
         realtime=realtime_of(args),
+        perturbation=perturbation_of(args),
     )
     video = _video_written(summary, "push.mp4", out)
     outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "survived"
@@ -277,6 +288,7 @@ def _push_sweep(args: argparse.Namespace, out: Path) -> int:
         robot=args.robot or "jvrc1",
         realtime=realtime,
         jobs=1 if realtime is not None else None,  # one run at a time: each paces a loop and a generator
+        perturbation=perturbation_of(args),
     )
     print((out / "sweep.md").read_text(), end="")
     _print_wrote(out, EXPERIMENT_OUTPUTS["push-sweep"])
@@ -301,23 +313,36 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     if args.view:
         return _view(scenario, robot)
     realtime = realtime_of(args)
+    perturbation = perturbation_of(args)
     skipped = {"walk.mp4"} if args.no_video else set()
     if realtime is None:
         skipped.add("realtime.png")
     writes = tuple(name for name in WALK_OUTPUTS if name not in skipped)
     out = prepare_output(Path(args.out or "out/walk"), writes, WALK_OUTPUTS)
-    return _walk(scenario, out, video=not args.no_video, robot=robot, realtime=realtime)
+    return _walk(
+        scenario, out, video=not args.no_video, robot=robot, realtime=realtime, perturbation=perturbation
+    )
 
 
 def _walk(
-    scenario: Any, out: Path, video: bool, robot: RobotDescription | None = None, realtime: Any = None
+    scenario: Any,
+    out: Path,
+    video: bool,
+    robot: RobotDescription | None = None,
+    realtime: Any = None,
+    perturbation: Any = None,
 ) -> int:
     """Simulate ``scenario``, write its files in ``out`` and report; EXIT_FELL if it fell."""
     from shortcycle.robot.description import JVRC1
     from shortcycle.walk_command import simulate, write_walk
 
     result, gen, backend = simulate(
-        scenario, progress=True, robot=robot or JVRC1, realtime=realtime, stream_to=out
+        scenario,
+        progress=True,
+        robot=robot or JVRC1,
+        realtime=realtime,
+        stream_to=out,
+        perturbation=perturbation,
     )
     summary = write_walk(result, gen, backend, scenario, out, video=video)
     written = _video_written(summary, "walk.mp4", out)

@@ -27,9 +27,9 @@ EXPERIMENT_OUTPUTS = {
 #: Optional flags of ``experiment`` (argparse destinations) that each experiment reads.
 EXPERIMENT_FLAGS = {
     "sudden-change": ("no_adjust",),
-    "stepping": ("realtime", "worker"),
-    "push": ("impulse", "ptor", "no_adjust", "no_tilt", "video", "realtime", "worker"),
-    "push-sweep": ("ptor", "no_tilt", "realtime", "worker"),
+    "stepping": ("realtime", "worker", "perturb"),
+    "push": ("impulse", "ptor", "no_adjust", "no_tilt", "video", "realtime", "worker", "perturb"),
+    "push-sweep": ("ptor", "no_tilt", "realtime", "worker", "perturb"),
 }
 #: Largest push impulse accepted [N s] (1000 N s would throw the 62.4 kg robot at 16 m/s).
 MAX_IMPULSE = 1000.0

@@ -62,7 +62,15 @@ def _add_plan(sub: Any, handler: Handler) -> None:
 
 
 def add_realtime_flags(parser: Any, which: str = "") -> None:
-    """``--realtime`` and ``--worker``."""
+    """``--realtime``, ``--worker`` and ``--perturb``."""
+    parser.add_argument(
+        "--perturb",
+        default=None,
+        metavar="KEY=VALUE[,...]",
+        help=f"{which}a simulated world unlike the model: slope_pitch, slope_roll [rad], friction, "
+        "mass_scale, torso_com_x, torso_com_y [m], servo_scale, ft_noise [N], torque_noise [N m], "
+        "gyro_noise [rad/s], sensor_delay [ms], seed",
+    )
     parser.add_argument(
         "--realtime",
         action="store_true",

@@ -20,6 +20,7 @@ from shortcycle.generation.pattern import read_csv, write_csv
 from shortcycle.preview.table import GainTable, load_gain_table
 from shortcycle.robot.description import JVRC1, RobotDescription
 from shortcycle.scenarios import Scenario
+from shortcycle.simulation.perturbation import Perturbation
 
 Array = NDArray[np.float64]
 
@@ -37,6 +38,7 @@ def simulate(
     robot: RobotDescription = JVRC1,
     realtime: RealtimeOptions | None = None,
     stream_to: Path | None = None,
+    perturbation: Perturbation | None = None,
 ) -> tuple[WalkResult, PatternGenerator, Any]:
     """Run a scenario in closed loop on the simulated ``robot`` (with its gait parameters).
 
@@ -47,11 +49,15 @@ def simulate(
         realtime: Run in real time (:mod:`shortcycle.closed_loop.realtime`); None: lock-step.
         stream_to: Stream ``pattern.csv`` and ``sim.csv`` into this folder as the run goes
             (see :meth:`WalkingController.run`).
+        perturbation: How the simulated world differs from the model
+            (:mod:`shortcycle.simulation.perturbation`); None: it does not.
 
     Returns:
         The result, the generator (for its events) and the backend.
     """
-    controller = walk_controller(adjust, k1, table, visual_meshes, zmp_tolerance, tilt_term, robot)
+    controller = walk_controller(
+        adjust, k1, table, visual_meshes, zmp_tolerance, tilt_term, robot, perturbation
+    )
     return run_controller(controller, scenario, push, progress, realtime, stream_to)
 
 
@@ -63,6 +69,7 @@ def walk_controller(
     zmp_tolerance: float | None = None,
     tilt_term: bool = True,
     robot: RobotDescription = JVRC1,
+    perturbation: Perturbation | None = None,
 ) -> WalkingController:
     """The closed loop of :func:`simulate`: the generator with ``robot``'s parameters, the
     MuJoCo backend and the controller."""
@@ -74,7 +81,9 @@ def walk_controller(
     tolerance = base.landing.zmp_tolerance if zmp_tolerance is None else zmp_tolerance
     params = replace(base, landing=replace(base.landing, adjust=adjust, zmp_tolerance=tolerance))
     gen = PatternGenerator(params, robot, table=table or load_gain_table(params.preview))
-    backend = MujocoBackend(robot, joint_names=gen.robot.joint_names, visual_meshes=visual_meshes)
+    backend = MujocoBackend(
+        robot, joint_names=gen.robot.joint_names, visual_meshes=visual_meshes, perturbation=perturbation
+    )
     return WalkingController(gen, backend, k1=k1, tilt_term=tilt_term)
 
 
@@ -144,6 +153,7 @@ def walk_summary(
         "zmp_tracking_m": figures.summary()["zmp_tracking_m"],
         "torso_correction_m": figures.summary()["torso_correction_m"],
         "realtime": _realtime_summary(result, figures.rows * backend.dt if hasattr(backend, "dt") else None),
+        "perturbation": backend.perturbation.changed() if hasattr(backend, "perturbation") else {},
         "mujoco_warnings": backend.warning_counts(),
         "torque_limits": backend.torque_limit_report() if hasattr(backend, "torque_limit_report") else None,
         "events": [asdict(e) for e in gen.events],

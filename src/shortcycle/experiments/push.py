@@ -32,6 +32,7 @@ from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.preview.table import GainTable, load_gain_table
 from shortcycle.robot.description import JVRC1, RobotDescription, load_robot
 from shortcycle.scenarios import Scenario, TimedCommand
+from shortcycle.simulation.perturbation import Perturbation
 from shortcycle.walk_command import simulate, write_logs, write_video
 
 Array = NDArray[np.float64]
@@ -91,6 +92,7 @@ def survives(
     tilt_term: bool = True,
     robot: RobotDescription = JVRC1,
     realtime: RealtimeOptions | None = None,
+    perturbation: Perturbation | None = None,
 ) -> bool:
     """Whether the robot survives the push (no fall until the end of the run)."""
     result, _, _ = simulate(
@@ -102,6 +104,7 @@ def survives(
         tilt_term=tilt_term,
         robot=robot,
         realtime=realtime,
+        perturbation=perturbation,
     )
     return not result.fell
 
@@ -115,6 +118,7 @@ def run_push(
     video: bool = False,
     robot: RobotDescription = JVRC1,
     realtime: RealtimeOptions | None = None,
+    perturbation: Perturbation | None = None,
 ) -> dict[str, Any]:
     """Run the Fig. 11 experiment on ``robot`` and write its logs, summary and figure (and
     ``push.mp4`` if ``video``)."""
@@ -131,6 +135,7 @@ def run_push(
         tilt_term=tilt_term,
         robot=robot,
         realtime=realtime,
+        perturbation=perturbation,
     )
     pattern, sim, summary = write_logs(result, gen, backend, scenario, out)
     summary["push"] = {
@@ -169,16 +174,17 @@ def largest_survived(
     tilt_term: bool = True,
     robot: RobotDescription = JVRC1,
     realtime: RealtimeOptions | None = None,
+    perturbation: Perturbation | None = None,
 ) -> float:
     """The largest impulse survived [N s], by bisection between 0 and ``high``
     (resolution ``high / 2**iterations``)."""
     table = table or load_gain_table(robot.parameters().preview)
     low = 0.0
-    if survives(high, direction, adjust, table, ptor, tilt_term, robot, realtime):
+    if survives(high, direction, adjust, table, ptor, tilt_term, robot, realtime, perturbation):
         return high
     for _ in range(iterations):
         mid = 0.5 * (low + high)
-        if survives(mid, direction, adjust, table, ptor, tilt_term, robot, realtime):
+        if survives(mid, direction, adjust, table, ptor, tilt_term, robot, realtime, perturbation):
             low = mid
         else:
             high = mid
@@ -186,12 +192,12 @@ def largest_survived(
 
 
 def _sweep_task(
-    task: tuple[str, bool, int, float | None, bool, str, RealtimeOptions | None],
+    task: tuple[str, bool, int, float | None, bool, str, RealtimeOptions | None, Perturbation | None],
 ) -> tuple[str, bool, float]:
-    name, adjust, iterations, ptor, tilt_term, robot, realtime = task  # the robot by name or file
+    name, adjust, iterations, ptor, tilt_term, robot, realtime, perturbation = task  # robot: name or file
     direction, model = DIRECTIONS[name], load_robot(robot)
     value = largest_survived(
-        direction, adjust, SWEEP_HIGH, iterations, None, ptor, tilt_term, model, realtime
+        direction, adjust, SWEEP_HIGH, iterations, None, ptor, tilt_term, model, realtime, perturbation
     )
     return name, adjust, value
 
@@ -205,6 +211,7 @@ def run_sweep(
     jobs: int | None = None,
     robot: str = "jvrc1",
     realtime: RealtimeOptions | None = None,
+    perturbation: Perturbation | None = None,
 ) -> dict[str, Any]:
     """The largest impulses survived with and without adjustment, as a table and a plot,
     for ``robot`` (a built-in name or a robot file).
@@ -218,7 +225,7 @@ def run_sweep(
 
     # the cache built once, before the workers read it
     load_gain_table(load_robot(robot).parameters().preview)
-    settings = (iterations, ptor, tilt_term, robot, realtime)
+    settings = (iterations, ptor, tilt_term, robot, realtime, perturbation)
     tasks = [(name, adjust, *settings) for name in directions for adjust in (True, False)]
     workers = max(1, min(len(tasks), jobs or os.cpu_count() or 1))
     if workers == 1:
@@ -243,6 +250,8 @@ def run_sweep(
         "resolution_Ns": SWEEP_HIGH / 2**iterations,
         "ptor_m": 0.02 if ptor is None else ptor,
         "tilt_term": tilt_term,
+        "realtime": realtime is not None,
+        "perturbation": {} if perturbation is None else perturbation.changed(),
         "largest_survived": rows,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")

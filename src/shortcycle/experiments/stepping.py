@@ -17,18 +17,24 @@ import numpy as np
 from shortcycle.closed_loop.realtime import RealtimeOptions
 from shortcycle.robot.description import JVRC1, RobotDescription
 from shortcycle.scenarios import builtin_scenarios
+from shortcycle.simulation.perturbation import Perturbation
 from shortcycle.walk_command import simulate, write_logs
 
 
 def run_stepping(
-    out: Path, robot: RobotDescription = JVRC1, realtime: RealtimeOptions | None = None
+    out: Path,
+    robot: RobotDescription = JVRC1,
+    realtime: RealtimeOptions | None = None,
+    perturbation: Perturbation | None = None,
 ) -> dict[str, Any]:
     """Run the experiment on ``robot`` and write ``pattern.csv``, ``sim.csv``,
     ``summary.json``, ``fig5_zmp_torso.png`` and ``fig6_torso_correction.png``."""
     from shortcycle.plotting import plot_stepping
 
     scenario = builtin_scenarios(robot.parameters().gait)["in-place"]
-    result, gen, backend = simulate(scenario, progress=True, robot=robot, realtime=realtime)
+    result, gen, backend = simulate(
+        scenario, progress=True, robot=robot, realtime=realtime, perturbation=perturbation
+    )
     pattern, sim, summary = write_logs(result, gen, backend, scenario, out)
     corr = np.array(result.log.correction)
     t = np.array(result.log.t)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import collections
 import copy
 import math
 
@@ -13,6 +14,7 @@ from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Side
 from shortcycle.robot.description import JVRC1, RobotDescription
 from shortcycle.simulation.backend import JointCommand, Observation
+from shortcycle.simulation.perturbation import Perturbation, apply_to_model
 from shortcycle.simulation.scene import (
     PUSH_SITE,
     SOLE_SITE,
@@ -52,10 +54,19 @@ class MujocoBackend:
         joint_names: tuple[str, ...] | None = None,
         params: SceneParameters | None = None,
         visual_meshes: str | None = None,
+        perturbation: Perturbation | None = None,
     ) -> None:
         self.description = description
         self.model = build_scene(description, params, visual_meshes)
+        self.perturbation = perturbation or Perturbation()
+        sole_geoms = [f"{SOLE_SITE[s]}_geom" for s in Side]
+        apply_to_model(self.model, self.perturbation, description.base_frame, sole_geoms)
         self.data = mujoco.MjData(self.model)
+        mujoco.mj_setConst(self.model, self.data)  # masses and inertias changed: derived constants
+        self._rng = np.random.default_rng(int(self.perturbation.seed))
+        self._delayed: collections.deque[Observation] = collections.deque(
+            maxlen=int(self.perturbation.sensor_delay) + 1
+        )
         self.dt = float(self.model.opt.timestep)
         names = joint_names or description.joint_names
         self.joint_names = tuple(names)
@@ -136,6 +147,7 @@ class MujocoBackend:
     def reset(self, base_position: Array, base_quaternion_wxyz: Array, joint_positions: Array) -> Observation:
         """Place the robot, at rest, and settle the sensors."""
         mujoco.mj_resetData(self.model, self.data)
+        self._delayed.clear()
         self.data.qpos[:3] = base_position
         self.data.qpos[3:7] = base_quaternion_wxyz
         self.data.qpos[self._qpos] = joint_positions
@@ -187,7 +199,24 @@ class MujocoBackend:
         return {mujoco.mjtWarning(i).name: int(w.number) for i, w in enumerate(self.data.warning) if w.number}
 
     def observe(self) -> Observation:
-        """Measurements of the current state (sensors from the last computation)."""
+        """Measurements of the current state (sensors from the last computation), with the
+        perturbation's noise and delay."""
+        obs = self._measure()
+        p = self.perturbation
+        if p.noisy:
+            rng = self._rng
+            obs = obs._replace(
+                sole_force_local=obs.sole_force_local + rng.normal(0.0, p.ft_noise, (2, 3)),
+                sole_torque_local=obs.sole_torque_local + rng.normal(0.0, p.torque_noise, (2, 3)),
+                gyro=obs.gyro + rng.normal(0.0, p.gyro_noise, 3),
+            )
+        if p.sensor_delay:
+            self._delayed.append(obs)
+            return self._delayed[0]
+        return obs
+
+    def _measure(self) -> Observation:
+        """The sensors as they are."""
         pose = self._qpos_all[self._pose_rows]  # base position, quaternion, joints
         sensors = self._sensordata[self._sensor_rows]  # sole wrenches, gyro, accelerometer
         R = self._site_xmat_flat[self._sole_xmat_rows].reshape(2, 3, 3)

@@ -1,0 +1,141 @@
+"""Perturbations of the simulated world (``--perturb KEY=VALUE[,KEY=VALUE...]``): the robot
+and its surroundings differ from the controller's model, which stays as it is.
+
+Keys (SI units; each default leaves the world as the model has it):
+
+- ``slope_pitch``, ``slope_roll`` [rad]: an inclined floor the controller does not know,
+  simulated as gravity tilted in the floor's frame (z stays the floor's normal); positive
+  pitch is uphill along +x (gravity pulls towards -x), positive roll uphill along +y.
+- ``friction``: the sliding friction of the soles and the floor (1.0 in the model).
+- ``mass_scale``: every body's mass and inertia times this.
+- ``torso_com_x``, ``torso_com_y`` [m]: the pelvis body's centre of mass moved by this.
+- ``servo_scale``: the servos' stiffness and damping times this (the feed-forward is still
+  sent for the nominal gains, so it too is scaled).
+- ``ft_noise`` [N], ``torque_noise`` [N m], ``gyro_noise`` [rad/s]: Gaussian noise (standard
+  deviation) on the sole sensors' forces and torques and on the gyro, every period.
+- ``sensor_delay`` [ms]: the measurements reach the controller this many periods late.
+- ``seed``: the noise's seed (0 by default).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+from numpy.typing import NDArray
+
+from shortcycle.exceptions import InputError
+
+Array = NDArray[np.float64]
+
+#: Largest magnitudes accepted, so that a typo is refused rather than simulated.
+LIMITS = {
+    "slope_pitch": (-0.35, 0.35),
+    "slope_roll": (-0.35, 0.35),
+    "friction": (0.05, 5.0),
+    "mass_scale": (0.5, 2.0),
+    "torso_com_x": (-0.1, 0.1),
+    "torso_com_y": (-0.1, 0.1),
+    "servo_scale": (0.1, 10.0),
+    "ft_noise": (0.0, 200.0),
+    "torque_noise": (0.0, 50.0),
+    "gyro_noise": (0.0, 1.0),
+    "sensor_delay": (0.0, 50.0),
+    "seed": (0.0, 2.0**31),
+}
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """How the simulated world differs from the model (see the module's docstring)."""
+
+    slope_pitch: float = 0.0
+    slope_roll: float = 0.0
+    friction: float = 1.0
+    mass_scale: float = 1.0
+    torso_com_x: float = 0.0
+    torso_com_y: float = 0.0
+    servo_scale: float = 1.0
+    ft_noise: float = 0.0
+    torque_noise: float = 0.0
+    gyro_noise: float = 0.0
+    sensor_delay: float = 0.0
+    seed: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            low, high = LIMITS[f.name]
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+                raise InputError(f"--perturb {f.name}", f"must be a finite number, got {value!r}")
+            if not low <= value <= high:
+                raise InputError(f"--perturb {f.name}", f"must be in [{low:g}, {high:g}], got {value:g}")
+        if self.seed != int(self.seed):
+            raise InputError("--perturb seed", f"must be a whole number, got {self.seed:g}")
+        if self.sensor_delay != int(self.sensor_delay):
+            raise InputError(
+                "--perturb sensor_delay", f"must be a whole number of 1 ms periods, got {self.sensor_delay:g}"
+            )
+
+    def changed(self) -> dict[str, float]:
+        """The keys that differ from the model's world, with their values."""
+        default = Perturbation()
+        return {k: v for k, v in asdict(self).items() if v != getattr(default, k)}
+
+    @property
+    def noisy(self) -> bool:
+        return bool(self.ft_noise or self.torque_noise or self.gyro_noise)
+
+    def gravity(self, g: float = 9.81) -> Array:
+        """Gravity in the floor's frame [m/s²]: tilted by the slope."""
+        p, r = self.slope_pitch, self.slope_roll
+        return np.array([-g * math.sin(p), -g * math.sin(r) * math.cos(p), -g * math.cos(r) * math.cos(p)])
+
+
+def parse_perturbation(text: str | None) -> Perturbation:
+    """The perturbation of ``KEY=VALUE[,KEY=VALUE...]`` (None or "" for none).
+
+    Raises:
+        InputError: An unknown key, a repeated key or a bad value, naming it.
+    """
+    if not text:
+        return Perturbation()
+    known = [f.name for f in fields(Perturbation)]
+    values: dict[str, float] = {}
+    for item in text.split(","):
+        key, sep, value = item.strip().partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise InputError("--perturb", f"must be KEY=VALUE[,KEY=VALUE...], got {item.strip()!r}")
+        if key not in known:
+            raise InputError(f"--perturb {key}", f"is not a perturbation (known: {', '.join(known)})")
+        if key in values:
+            raise InputError(f"--perturb {key}", "is given twice")
+        try:
+            values[key] = float(value)
+        except ValueError:
+            raise InputError(f"--perturb {key}", f"must be a number, got {value.strip()!r}") from None
+    return Perturbation(**values)
+
+
+def apply_to_model(model: object, perturbation: Perturbation, base_body: str, sole_geoms: list[str]) -> None:
+    """Change the compiled MuJoCo ``model`` as ``perturbation`` says (gravity, friction,
+    masses, the pelvis' centre of mass, the servos)."""
+    import mujoco
+
+    assert isinstance(model, mujoco.MjModel)
+    p = perturbation
+    model.opt.gravity[:] = p.gravity(float(np.linalg.norm(model.opt.gravity)))
+    for name in [*sole_geoms, "floor"]:
+        model.geom(name).friction[0] = p.friction
+    if p.mass_scale != 1.0:
+        model.body_mass[1:] *= p.mass_scale
+        model.body_inertia[1:] *= p.mass_scale
+    base = model.body(base_body).id
+    model.body_ipos[base, 0] += p.torso_com_x
+    model.body_ipos[base, 1] += p.torso_com_y
+    if p.servo_scale != 1.0:
+        model.actuator_gainprm[:, 0] *= p.servo_scale
+        model.actuator_biasprm[:, 1] *= p.servo_scale
+        model.actuator_biasprm[:, 2] *= p.servo_scale
