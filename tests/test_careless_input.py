@@ -469,9 +469,7 @@ def test_a_fall_exits_1_in_every_command(capsys, monkeypatch, tmp_path) -> None:
         "zmp_tracking_m": {"rms_x": 0.01, "rms_y": 0.01},
     }
     monkeypatch.setattr(shortcycle.experiments.push, "run_push", lambda out, **kwargs: fell)
-    monkeypatch.setattr(
-        shortcycle.experiments.stepping, "run_stepping", lambda out, robot, realtime=None: fell
-    )
+    monkeypatch.setattr(shortcycle.experiments.stepping, "run_stepping", lambda out, robot, **kwargs: fell)
     _fake_walk(monkeypatch, fell=True, video=None)
     assert main(["experiment", "push"]) == 1
     assert main(["experiment", "stepping"]) == 1
