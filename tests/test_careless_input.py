@@ -112,6 +112,8 @@ def test_push_impulse_must_be_finite_and_in_range(capsys, no_runs, value) -> Non
         (["drive", "--keys", "KEYS", "--duration", "0"], "--duration"),
         (["drive", "--keys", "KEYS", "--duration", "nan"], "--duration"),
         (["walk", "--perturb", "wind=3"], "--perturb wind"),
+        (["walk", "--push", "3:20"], "--push"),
+        (["walk", "--push", "3:20:90", "--push", "x:1:0"], "--push"),
         (["walk", "--perturb", "friction"], "--perturb"),
         (["experiment", "stepping", "--perturb", "friction=-1"], "--perturb friction"),
         (["experiment", "push-sweep", "--perturb", "seed=0.5"], "--perturb seed"),

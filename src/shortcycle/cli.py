@@ -314,13 +314,22 @@ def _cmd_walk(args: argparse.Namespace) -> int:
         return _view(scenario, robot)
     realtime = realtime_of(args)
     perturbation = perturbation_of(args)
+    from shortcycle.simulation.pushes import parse_push
+
+    pushes = tuple(parse_push(text) for text in args.push or ())
     skipped = {"walk.mp4"} if args.no_video else set()
     if realtime is None:
         skipped.add("realtime.png")
     writes = tuple(name for name in WALK_OUTPUTS if name not in skipped)
     out = prepare_output(Path(args.out or "out/walk"), writes, WALK_OUTPUTS)
     return _walk(
-        scenario, out, video=not args.no_video, robot=robot, realtime=realtime, perturbation=perturbation
+        scenario,
+        out,
+        video=not args.no_video,
+        robot=robot,
+        realtime=realtime,
+        perturbation=perturbation,
+        pushes=pushes,
     )
 
 
@@ -331,9 +340,11 @@ def _walk(
     robot: RobotDescription | None = None,
     realtime: Any = None,
     perturbation: Any = None,
+    pushes: tuple[Any, ...] = (),
 ) -> int:
     """Simulate ``scenario``, write its files in ``out`` and report; EXIT_FELL if it fell."""
     from shortcycle.robot.description import JVRC1
+    from shortcycle.simulation.pushes import push_profile
     from shortcycle.walk_command import simulate, write_walk
 
     result, gen, backend = simulate(
@@ -343,8 +354,10 @@ def _walk(
         realtime=realtime,
         stream_to=out,
         perturbation=perturbation,
+        push=push_profile(pushes) if pushes else None,
     )
-    summary = write_walk(result, gen, backend, scenario, out, video=video)
+    extra = {"pushes": [{**vars(p), "force_n": p.force.tolist()} for p in pushes]}
+    summary = write_walk(result, gen, backend, scenario, out, video=video, extra=extra)
     written = _video_written(summary, "walk.mp4", out)
     zmp = summary["zmp_tracking_m"]
     outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "no fall"

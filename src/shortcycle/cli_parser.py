@@ -96,6 +96,14 @@ def _add_walk(sub: Any, handler: Handler) -> None:
         "--view", action="store_true", help="replay in MuJoCo's viewer (needs a display; writes no files)"
     )
     walk.add_argument("--robot", default=None, help=ROBOT_HELP)
+    walk.add_argument(
+        "--push",
+        action="append",
+        default=None,
+        metavar="T:IMPULSE:DIRECTION_DEG[:DURATION_S]",
+        help="a push on the torso at T [s] of IMPULSE [N s] towards DIRECTION_DEG (world: 0 = +x, "
+        "90 = +y) over DURATION_S (default 0.1 s); repeatable",
+    )
     add_realtime_flags(walk)
     walk.set_defaults(func=handler)
 

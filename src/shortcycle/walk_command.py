@@ -196,10 +196,16 @@ def write_logs(
 
 
 def write_walk(
-    result: WalkResult, gen: PatternGenerator, backend: Any, scenario: Scenario, out: Path, video: bool
+    result: WalkResult,
+    gen: PatternGenerator,
+    backend: Any,
+    scenario: Scenario,
+    out: Path,
+    video: bool,
+    extra: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Write ``pattern.csv``, ``sim.csv``, ``summary.json``, the plots and (if asked and
-    possible) ``walk.mp4`` into ``out``."""
+    """Write ``pattern.csv``, ``sim.csv``, ``summary.json`` (with ``extra`` fields), the
+    plots and (if asked and possible) ``walk.mp4`` into ``out``."""
     from shortcycle.plotting import plot_walk
 
     pattern, sim_columns, summary = write_logs(result, gen, backend, scenario, out)
@@ -208,6 +214,7 @@ def write_walk(
         from shortcycle.plotting import plot_realtime
 
         plot_realtime(result.realtime, out / "realtime.png")
+    summary.update(extra or {})
     summary["video"] = None
     if video:
         summary["video"] = write_video(result, gen, out, sim=sim_columns, pattern=pattern)

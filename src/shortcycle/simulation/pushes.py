@@ -1,0 +1,79 @@
+"""Pushes on the torso while walking (``--push T:IMPULSE:DIRECTION_DEG[:DURATION_S]``): at
+time ``T`` [s] a force of ``IMPULSE / DURATION`` [N] for ``DURATION`` [s] (0.1 s by
+default) on the torso, about 1 m above the floor, in the world frame direction
+``DIRECTION_DEG`` (0 = +x, 90 = +y)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from shortcycle.exceptions import InputError
+
+Array = NDArray[np.float64]
+
+#: The default duration of a push [s], and the largest impulse accepted [N s].
+DURATION, MAX_IMPULSE = 0.1, 1000.0
+
+
+@dataclass(frozen=True)
+class Push:
+    """A push: start ``t`` [s], ``impulse`` [N s], ``direction`` [deg] in the world frame
+    (0 = +x, 90 = +y), ``duration`` [s]."""
+
+    t: float
+    impulse: float
+    direction: float
+    duration: float = DURATION
+
+    @property
+    def force(self) -> Array:
+        """The force while it lasts [N], world frame."""
+        a = math.radians(self.direction)
+        return self.impulse / self.duration * np.array([math.cos(a), math.sin(a), 0.0])
+
+
+def parse_push(text: str) -> Push:
+    """The push of ``T:IMPULSE:DIRECTION_DEG[:DURATION_S]``.
+
+    Raises:
+        InputError: naming ``--push`` and what is wrong.
+    """
+    parts = text.split(":")
+    if len(parts) not in (3, 4):
+        raise InputError("--push", f"must be T:IMPULSE:DIRECTION_DEG[:DURATION_S], got {text!r}")
+    names = ("time", "impulse", "direction", "duration")
+    values = []
+    for name, part in zip(names, parts, strict=False):
+        try:
+            value = float(part)
+        except ValueError:
+            raise InputError("--push", f"its {name} must be a number, got {part!r} in {text!r}") from None
+        if not math.isfinite(value):
+            raise InputError("--push", f"its {name} must be finite, got {part!r} in {text!r}")
+        values.append(value)
+    push = Push(*values)
+    if push.t < 0.0:
+        raise InputError("--push", f"its time must not be negative, got {push.t:g} s")
+    if not 0.0 <= push.impulse <= MAX_IMPULSE:
+        raise InputError("--push", f"its impulse must be in [0, {MAX_IMPULSE:g}] N s, got {push.impulse:g}")
+    if not 0.001 <= push.duration <= 10.0:
+        raise InputError("--push", f"its duration must be in [0.001, 10] s, got {push.duration:g}")
+    return push
+
+
+def push_profile(pushes: tuple[Push, ...]):
+    """The force on the torso [N], world frame, as a function of time [s]: the sum of the
+    pushes acting then."""
+
+    def profile(t: float) -> Array:
+        total = np.zeros(3)
+        for p in pushes:
+            if p.t <= t < p.t + p.duration:
+                total = total + p.force
+        return total
+
+    return profile
