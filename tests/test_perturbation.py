@@ -121,3 +121,36 @@ def test_a_walk_records_its_perturbation(tmp_path) -> None:
     )
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["perturbation"] == {"friction": 0.8, "mass_scale": 1.05} and not summary["fell"]
+
+
+def test_the_floor_bumps_are_where_the_height_field_says() -> None:
+    """``floor_bumps``: MuJoCo's floor, probed by rays from above (mj_ray), is as high as the
+    field's heights at its grid points, flat at the start, at most the amplitude."""
+    from shortcycle.simulation.scene import (
+        BUMPS_CELLS,
+        BUMPS_CENTRE,
+        BUMPS_HALF,
+        SceneParameters,
+        build_scene,
+        bump_heights,
+    )
+
+    heights = bump_heights(0.02, seed=4)
+    assert heights.min() == 0.0 and heights.max() == pytest.approx(0.02)
+    model = build_scene(JVRC1, SceneParameters(floor_bumps=0.02, bumps_seed=4))
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    step = 2 * BUMPS_HALF / (BUMPS_CELLS - 1)
+    rng = np.random.default_rng(0)
+    geomid = np.zeros(1, dtype=np.int32)
+    for _ in range(50):
+        row, col = rng.integers(0, BUMPS_CELLS, 2)
+        x, y = BUMPS_CENTRE[0] - BUMPS_HALF + col * step, BUMPS_CENTRE[1] - BUMPS_HALF + row * step
+        distance = mujoco.mj_ray(
+            model, data, np.array([x, y, 1.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, geomid
+        )
+        assert 1.0 - distance == pytest.approx(heights[row, col], abs=1e-6)
+    start = mujoco.mj_ray(
+        model, data, np.array([0.1, 0.05, 1.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, geomid
+    )
+    assert start == pytest.approx(1.0, abs=1e-9)  # flat where the robot starts

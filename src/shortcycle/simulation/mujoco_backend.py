@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import collections
 import copy
+import dataclasses
 import math
 
 import mujoco
@@ -57,8 +58,14 @@ class MujocoBackend:
         perturbation: Perturbation | None = None,
     ) -> None:
         self.description = description
-        self.model = build_scene(description, params, visual_meshes)
         self.perturbation = perturbation or Perturbation()
+        if self.perturbation.floor_bumps:
+            params = dataclasses.replace(
+                params or SceneParameters(),
+                floor_bumps=self.perturbation.floor_bumps,
+                bumps_seed=int(self.perturbation.seed),
+            )
+        self.model = build_scene(description, params, visual_meshes)
         sole_geoms = [f"{SOLE_SITE[s]}_geom" for s in Side]
         apply_to_model(self.model, self.perturbation, description.base_frame, sole_geoms)
         self.data = mujoco.MjData(self.model)

@@ -6,6 +6,8 @@ Keys (SI units; each default leaves the world as the model has it):
 - ``slope_pitch``, ``slope_roll`` [rad]: an inclined floor the controller does not know,
   simulated as gravity tilted in the floor's frame (z stays the floor's normal); positive
   pitch is uphill along +x (gravity pulls towards -x), positive roll uphill along +y.
+- ``floor_bumps`` [m]: a floor of smooth random bumps up to this high (seeded), flat at the
+  start.
 - ``friction``: the sliding friction of the soles and the floor (1.0 in the model).
 - ``mass_scale``: every body's mass and inertia times this.
 - ``torso_com_x``, ``torso_com_y`` [m]: the pelvis body's centre of mass moved by this.
@@ -33,6 +35,7 @@ Array = NDArray[np.float64]
 LIMITS = {
     "slope_pitch": (-0.35, 0.35),
     "slope_roll": (-0.35, 0.35),
+    "floor_bumps": (0.0, 0.05),
     "friction": (0.05, 5.0),
     "mass_scale": (0.5, 2.0),
     "torso_com_x": (-0.1, 0.1),
@@ -52,6 +55,7 @@ class Perturbation:
 
     slope_pitch: float = 0.0
     slope_roll: float = 0.0
+    floor_bumps: float = 0.0
     friction: float = 1.0
     mass_scale: float = 1.0
     torso_com_x: float = 0.0
@@ -127,7 +131,10 @@ def apply_to_model(model: object, perturbation: Perturbation, base_body: str, so
     assert isinstance(model, mujoco.MjModel)
     p = perturbation
     model.opt.gravity[:] = p.gravity(float(np.linalg.norm(model.opt.gravity)))
-    for name in [*sole_geoms, "floor"]:
+    floors = ["floor"] + (
+        ["bumps"] if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "bumps") >= 0 else []
+    )
+    for name in [*sole_geoms, *floors]:
         model.geom(name).friction[0] = p.friction
     if p.mass_scale != 1.0:
         model.body_mass[1:] *= p.mass_scale

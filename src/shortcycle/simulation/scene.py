@@ -36,6 +36,9 @@ class SceneParameters:
         friction: Sliding friction of the soles.
         leg_armature: Rotor inertia added to each leg joint [kg m²].
         push_height: Height of the push point above the pelvis origin [m] (about 1 m above the floor).
+        floor_bumps: Amplitude of a random, smooth height field on the floor [m] (0: flat), over
+            10 m x 10 m from 2.5 m behind the start, flat within 0.4 m of the start.
+        bumps_seed: Its seed.
     """
 
     timestep: float = 0.001
@@ -43,6 +46,8 @@ class SceneParameters:
     friction: float = 1.0
     leg_armature: float = 0.1
     push_height: float = 0.22
+    floor_bumps: float = 0.0
+    bumps_seed: int = 0
 
 
 def build_scene(
@@ -86,6 +91,8 @@ def build_scene(
     floor.material = "floor"
     floor.solref = solref
     floor.friction = [params.friction, 0.005, 0.0001]
+    if params.floor_bumps > 0.0:
+        _add_bumps(spec, params, solref)
     light = spec.worldbody.add_light()
     light.pos = [0.0, 0.0, 4.0]
     light.dir = [0.0, 0.3, -1.0]
@@ -149,6 +156,44 @@ def build_scene(
         actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
         actuator.forcerange = [-limit, limit]
     return spec.compile()
+
+
+#: The height field of ``floor_bumps``: its centre and half size [m], its cells per side, the
+#: bumps' width (Gaussian, in cells: 3 cells of 5 cm, bumps some 30 cm across) and the flat
+#: radius around the start [m].
+BUMPS_CENTRE, BUMPS_HALF, BUMPS_CELLS, BUMPS_SIGMA, BUMPS_FLAT = (2.5, 0.0), 5.0, 201, 3.0, 0.4
+
+
+def bump_heights(amplitude: float, seed: int) -> np.ndarray:
+    """The floor's heights [m] on the height field's grid, (rows along y, columns along x):
+    seeded noise smoothed by a Gaussian, scaled to [0, amplitude], flat near the start."""
+    from scipy.ndimage import gaussian_filter
+
+    rng = np.random.default_rng(seed)
+    field = gaussian_filter(rng.normal(size=(BUMPS_CELLS, BUMPS_CELLS)), BUMPS_SIGMA)
+    field = (field - field.min()) / (field.max() - field.min())
+    axis = np.linspace(-BUMPS_HALF, BUMPS_HALF, BUMPS_CELLS)
+    x, y = np.meshgrid(axis + BUMPS_CENTRE[0], axis + BUMPS_CENTRE[1])
+    distance = np.hypot(x, y)
+    field *= np.clip((distance - BUMPS_FLAT) / BUMPS_FLAT, 0.0, 1.0)  # flat at the start, then rising
+    return amplitude * field
+
+
+def _add_bumps(spec: mujoco.MjSpec, params: SceneParameters, solref: list[float]) -> None:
+    heights = bump_heights(params.floor_bumps, params.bumps_seed)
+    field = spec.add_hfield()
+    field.name = "bumps"
+    field.nrow = field.ncol = BUMPS_CELLS
+    field.size = [BUMPS_HALF, BUMPS_HALF, params.floor_bumps, 0.05]
+    field.userdata = (heights / params.floor_bumps).ravel().tolist()
+    geom = spec.worldbody.add_geom()
+    geom.name = "bumps"
+    geom.type = mujoco.mjtGeom.mjGEOM_HFIELD
+    geom.hfieldname = "bumps"
+    geom.pos = [BUMPS_CENTRE[0], BUMPS_CENTRE[1], 0.0]
+    geom.solref = solref
+    geom.friction = [params.friction, 0.005, 0.0001]
+    geom.material = "floor"
 
 
 def _body_of_joint(spec: mujoco.MjSpec, joint_name: str) -> mujoco.MjsBody:
