@@ -142,7 +142,6 @@ class Driver:
         self._last_t = 0.0
         self._next_send = 0.0
         self._stopped = True  # standing until a motion key is pressed
-        self._push: tuple[float, Array] | None = None  # start [s], force [N]
         #: Commands sent, with their times (for the summary).
         self.sent: list[TimedCommand] = []
         #: Pushes: (start [s], force [N], world frame).
@@ -186,7 +185,6 @@ class Driver:
                 if down:
                     back = -np.array([math.cos(self.heading()), math.sin(self.heading()), 0.0])
                     force = PUSH_IMPULSE / PUSH_DURATION * back
-                    self._push = (te, force)
                     self.pushes.append((te, force))
             elif down:
                 self._held.add(key)
@@ -220,9 +218,10 @@ class Driver:
 
     def push_force(self, t: float) -> Array:
         """The push on the torso at ``t`` [s], world frame [N]."""
-        push = self._push
-        if push is not None and push[0] <= t < push[0] + PUSH_DURATION:
-            return push[1]
+        if self.pushes:  # the last one, while it lasts
+            start, force = self.pushes[-1]
+            if start <= t < start + PUSH_DURATION:
+                return force
         return np.zeros(3)
 
 
@@ -243,12 +242,9 @@ def run_drive(
     """Drive ``robot`` for ``duration`` [s] in real time: from the key script ``presses``
     headless, or from the keyboard in MuJoCo's viewer (``presses`` None); writes the usual
     logs and plots in ``out`` and returns the summary."""
-    import json
-
     from shortcycle.closed_loop.realtime import RealtimeOptions
-    from shortcycle.plotting import plot_realtime, plot_walk
     from shortcycle.scenarios import Scenario
-    from shortcycle.walk_command import run_controller, walk_controller, write_logs
+    from shortcycle.walk_command import run_controller, walk_controller, write_walk
 
     controller = walk_controller(robot=robot)
     backend: Any = controller.backend  # the MuJoCo backend: its observation gives the heading
@@ -262,20 +258,15 @@ def run_drive(
         result, gen, _ = run_controller(controller, scenario, driver.push_force, True, options, out)
     else:
         result, gen = _drive_in_viewer(controller, scenario, driver, options, out)
-    pattern, sim, summary = write_logs(result, gen, backend, scenario, out)
     minutes = max(result.sim_time, 1e-9) / 60.0
     adjusted = sum(1 for e in gen.events if e.kind == "adjusted")
-    summary["drive"] = {
+    drive = {
         "commands": [{"t": c.t, "command": type(c.command).__name__, **vars(c.command)} for c in driver.sent],
         "pushes": [{"t": t, "force_n": f.tolist()} for t, f in driver.pushes],
         "adjustments": adjusted,
         "adjustments_per_minute": adjusted / minutes,
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
-    plot_walk(pattern, sim, out)
-    if result.realtime is not None:
-        plot_realtime(result.realtime, out / "realtime.png")
-    return summary
+    return write_walk(result, gen, backend, scenario, out, video=False, extra={"drive": drive})
 
 
 def _yaw_wxyz(q: Array) -> float:

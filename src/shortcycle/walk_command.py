@@ -125,6 +125,7 @@ def walk_summary(
     """Figures of a closed-loop run for ``summary.json`` (from the log's figures, which cover
     the whole run, streamed or not)."""
     figures = result.log.figures
+    whole = figures.summary()
     gen_ms = np.array(result.generation_ms)
     return {
         "scenario": {
@@ -135,7 +136,8 @@ def walk_summary(
         "robot": gen.robot.name,
         "fell": result.fell,
         "fall_time_s": result.fall_time,
-        **{k: v for k, v in figures.summary().items() if k in ("distance_walked_m", "displacement_m")},
+        "distance_walked_m": whole["distance_walked_m"],
+        "displacement_m": whole["displacement_m"],
         "simulated_s": result.sim_time,
         "wall_s": result.wall_time,
         "real_time_factor": result.sim_time / result.wall_time if result.wall_time > 0 else math.inf,
@@ -150,9 +152,9 @@ def walk_summary(
             "p99": float(np.percentile(gen_ms, 99)) if gen_ms.size else None,
             "max": float(gen_ms.max()) if gen_ms.size else None,
         },
-        "zmp_tracking_m": figures.summary()["zmp_tracking_m"],
-        "torso_correction_m": figures.summary()["torso_correction_m"],
-        "realtime": _realtime_summary(result, figures.rows * backend.dt if hasattr(backend, "dt") else None),
+        "zmp_tracking_m": whole["zmp_tracking_m"],
+        "torso_correction_m": whole["torso_correction_m"],
+        "realtime": _realtime_summary(result),
         "perturbation": backend.perturbation.changed() if hasattr(backend, "perturbation") else {},
         "mujoco_warnings": backend.warning_counts(),
         "torque_limits": backend.torque_limit_report() if hasattr(backend, "torque_limit_report") else None,
@@ -160,14 +162,14 @@ def walk_summary(
     }
 
 
-def _realtime_summary(result: WalkResult, simulated: float | None) -> dict[str, Any] | None:
+def _realtime_summary(result: WalkResult) -> dict[str, Any] | None:
     """The real-time figures for ``summary.json`` (without the per-period lists), or None for
     a lock-step run."""
     if result.realtime is None:
         return None
     figures = {k: v for k, v in result.realtime.items() if not isinstance(v, list)}
-    if simulated:
-        figures["wall_over_simulated"] = result.wall_time / simulated
+    if result.sim_time:
+        figures["wall_over_simulated"] = result.wall_time / result.sim_time
     return figures
 
 

@@ -111,8 +111,19 @@ def write_csv(path: Path, columns: dict[str, Array | list[str]]) -> None:
     """Write named columns as CSV with a header row (floats with 12 significant digits, enough
     to recompute accelerations from positions by finite differences; an empty cell where a
     value is not finite, e.g. the measured ZMP when no foot is loaded)."""
-    with CsvStream(path) as stream:
-        stream.write(columns)
+    names = list(columns)
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(names)
+        writer.writerows(zip(*(_cells(columns[name]) for name in names), strict=True))
+
+
+def _cells(column: Array | list[str]) -> list[str]:
+    """The CSV cells of a column: floats with 12 significant digits, empty where not
+    finite; anything else as text."""
+    if _is_float(column):
+        return [f"{v:.12g}" if math.isfinite(v) else "" for v in column.tolist()]  # type: ignore[union-attr]
+    return [str(v) for v in column]
 
 
 class CsvStream:
@@ -181,16 +192,13 @@ class CsvStream:
                 if not block.size:
                     break
                 block = block.reshape(-1, width)
-                formatted = []
-                for j, name in enumerate(names):
-                    if name in self._labels:
-                        labels = self._labels[name]
-                        formatted.append([labels[int(c)] for c in block[:, j].tolist()])
-                    else:
-                        formatted.append(
-                            [f"{v:.12g}" if math.isfinite(v) else "" for v in block[:, j].tolist()]
-                        )
-                writer.writerows(zip(*formatted, strict=True))
+                cells = (
+                    [self._labels[name][int(c)] for c in block[:, j].tolist()]
+                    if name in self._labels
+                    else _cells(block[:, j])
+                    for j, name in enumerate(names)
+                )
+                writer.writerows(zip(*cells, strict=True))
         self.spool.unlink()
 
     def __enter__(self) -> CsvStream:

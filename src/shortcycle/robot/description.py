@@ -120,19 +120,26 @@ class RobotDescription:
         return self.urdf() if callable(self.urdf) else str(self.urdf)
 
     @cached_property
-    def joint_limits(self) -> Mapping[str, tuple[float, float]]:
-        """(lower, upper) limits [rad] of every revolute joint, by URDF name, in model order."""
+    def _urdf_joints(self) -> Mapping[str, tuple[float, float, float]]:
+        """(lower [rad], upper [rad], effort [N m]) of every revolute joint of the URDF, by
+        name, in model order (one reading of the URDF for both kinds of limit)."""
         import pinocchio as pin
 
         model = pin.buildModelFromUrdf(self.urdf_path)
-        limits = {}
+        joints = {}
         for jid in range(1, model.njoints):
-            i = model.idx_qs[jid]
-            limits[model.names[jid]] = (
+            i, v = model.idx_qs[jid], model.idx_vs[jid]
+            joints[model.names[jid]] = (
                 float(model.lowerPositionLimit[i]),
                 float(model.upperPositionLimit[i]),
+                float(model.effortLimit[v]),
             )
-        return MappingProxyType(limits)
+        return MappingProxyType(joints)
+
+    @cached_property
+    def joint_limits(self) -> Mapping[str, tuple[float, float]]:
+        """(lower, upper) limits [rad] of every revolute joint, by URDF name, in model order."""
+        return MappingProxyType({name: (lo, hi) for name, (lo, hi, _) in self._urdf_joints.items()})
 
     @cached_property
     def torque_limits(self) -> Mapping[str, float]:
@@ -142,16 +149,12 @@ class RobotDescription:
         Raises:
             InputError: A joint has neither (no effort, or zero, in the URDF).
         """
-        import pinocchio as pin
-
-        model = pin.buildModelFromUrdf(self.urdf_path)
         limits = {}
-        for jid in range(1, model.njoints):
-            name = model.names[jid]
+        for name, (_, _, effort) in self._urdf_joints.items():
             named = (lim for pattern, lim in self.torque_limit if fnmatch.fnmatchcase(name, pattern))
             limit = next(named, None)
             if limit is None:
-                limit = float(model.effortLimit[model.idx_vs[jid]])
+                limit = effort
                 if not (math.isfinite(limit) and limit > 0.0):
                     raise InputError(
                         "robot.torque_limit",

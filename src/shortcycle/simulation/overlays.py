@@ -11,7 +11,7 @@ video frame). Footsteps are the sole plates where the pattern puts each foot dow
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -88,32 +88,19 @@ def overlay_markers(
     tp, ts = np.asarray(pattern["t"]), np.asarray(sim["t"])
     i = max(0, int(np.searchsorted(tp, t + 1e-9)) - 1)
     j = max(0, int(np.searchsorted(ts, t + 1e-9)) - 1)
-    hx, hy = sole_half_size
-    markers = []
-    landings = next_landings(pattern, i)
-    for foot, (x, y, yaw) in landings.items():
-        side = "left" if foot == "lfoot" else "right"
-        markers.append(Marker("box", (x, y, 0.001), (hx, hy, 0.001), FOOTSTEP, yaw, label=f"footstep {side}"))
-    zr = (float(pattern["zmp_gen_x"][i]), float(pattern["zmp_gen_y"][i]), 0.002)
-    markers.append(Marker("sphere", zr, (0.012, 0.0, 0.0), ZMP_REFERENCE, label="zmp reference"))
-    zm = (float(sim["zmp_meas_x"][j]), float(sim["zmp_meas_y"][j]))
-    if all(math.isfinite(v) for v in zm):
-        markers.append(Marker("sphere", (*zm, 0.003), (0.010, 0.0, 0.0), ZMP_MEASURED, label="zmp measured"))
-    com = (float(pattern["com_x"][i]), float(pattern["com_y"][i]), 0.002)
-    markers.append(Marker("sphere", com, (0.015, 0.0, 0.0), COM, label="com projection"))
-    corners = support_polygon(pattern, sim, i, j, sole_half_size)
-    for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
-        markers.append(
-            Marker(
-                "line", (a[0], a[1], 0.002), (0.0, 0.0, 0.0), SUPPORT, to=(b[0], b[1], 0.002), label="support"
-            )
-        )
-    push = np.array([float(sim[f"push_f{a}"][j]) for a in "xyz"])
-    if np.any(push):
-        top = (float(sim["base_x"][j]), float(sim["base_y"][j]), float(sim["base_z"][j]) + push_height)
-        start = tuple(float(v) for v in np.asarray(top) - push / PUSH_SCALE)
-        markers.append(Marker("arrow", start, (0.0, 0.0, 0.0), PUSH, to=top, label="push"))  # type: ignore[arg-type]
-    return markers
+    markers = [
+        _footstep(x, y, yaw, sole_half_size, f"footstep {'left' if foot == 'lfoot' else 'right'}")
+        for foot, (x, y, yaw) in next_landings(pattern, i).items()
+    ]
+    top = (float(sim["base_x"][j]), float(sim["base_y"][j]), float(sim["base_z"][j]) + push_height)
+    return markers + _instant_markers(
+        (float(pattern["zmp_gen_x"][i]), float(pattern["zmp_gen_y"][i])),
+        (float(sim["zmp_meas_x"][j]), float(sim["zmp_meas_y"][j])),
+        (float(pattern["com_x"][i]), float(pattern["com_y"][i])),
+        support_polygon(pattern, sim, i, j, sole_half_size),
+        np.array([float(sim[f"push_f{a}"][j]) for a in "xyz"]),
+        top,
+    )
 
 
 def support_polygon(
@@ -158,103 +145,99 @@ def live_markers(
     from shortcycle.footsteps.footstep import Side
     from shortcycle.footsteps.step import Step
 
-    hx, hy = sole_half_size
     markers = []
     references = gen.last_references
     items = () if references is None else references.items
-    feet = np.asarray(segment.feet[0])  # (2, 4): x, y, z, yaw
-    planned = feet[:, [0, 1, 3]]
+    planned = np.asarray(segment.feet[0])[:, [0, 1, 3]]  # x, y, yaw of each sole
     t = float(segment.t[0])
     for k, side in enumerate(Side):
         step = next((s for s in items if isinstance(s, Step) and s.swing_side is side and s.t_land > t), None)
-        pose = (
-            (planned[k, 0], planned[k, 1], planned[k, 2])
-            if step is None
-            else (step.target.x, step.target.y, step.target.yaw)
-        )
-        markers.append(
-            Marker(
-                "box",
-                (pose[0], pose[1], 0.001),
-                (hx, hy, 0.001),
-                FOOTSTEP,
-                pose[2],
-                label=f"footstep {side.value}",
-            )
-        )
-        if step is not None:
-            asked = gen.commanded_landing(step)
-            if math.hypot(asked.x - pose[0], asked.y - pose[1]) > 1e-3:
-                corners = soles_hull([(asked.x, asked.y, asked.yaw)], sole_half_size)
-                for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
-                    edge = Marker(
-                        "line", (a[0], a[1], 0.002), (0.0, 0.0, 0.0), FOOTSTEP, to=(b[0], b[1], 0.002)
-                    )
-                    markers.append(replace(edge, label=f"commanded {side.value}"))
-    if segment.zmp_gen is not None:
-        zr = segment.zmp_gen[0]
-        markers.append(
-            Marker(
-                "sphere",
-                (float(zr[0]), float(zr[1]), 0.002),
-                (0.012, 0.0, 0.0),
-                ZMP_REFERENCE,
-                label="zmp reference",
-            )
-        )
-    zm = zmp_on_planned_feet(observation.sole_force_local, observation.sole_torque_local, planned)
-    if np.all(np.isfinite(zm)):
-        markers.append(
-            Marker(
-                "sphere",
-                (float(zm[0]), float(zm[1]), 0.003),
-                (0.010, 0.0, 0.0),
-                ZMP_MEASURED,
-                label="zmp measured",
-            )
-        )
-    com = segment.com[0]
-    markers.append(
-        Marker(
-            "sphere", (float(com[0]), float(com[1]), 0.002), (0.015, 0.0, 0.0), COM, label="com projection"
-        )
-    )
+        if step is None:
+            x, y, yaw = planned[k]
+            markers.append(_footstep(x, y, yaw, sole_half_size, f"footstep {side.value}"))
+            continue
+        target = step.target
+        markers.append(_footstep(target.x, target.y, target.yaw, sole_half_size, f"footstep {side.value}"))
+        asked = gen.commanded_landing(step)
+        if math.hypot(asked.x - target.x, asked.y - target.y) > 1e-3:
+            outline = soles_hull([(asked.x, asked.y, asked.yaw)], sole_half_size)
+            markers += _polygon(outline, FOOTSTEP, f"commanded {side.value}")
+    zmp = zmp_on_planned_feet(observation.sole_force_local, observation.sole_torque_local, planned)
     loaded = [tuple(planned[k]) for k in range(2) if observation.sole_force_local[k, 2] > LOADED]
-    corners = soles_hull(loaded, sole_half_size)
-    for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
-        edge = Marker("line", (a[0], a[1], 0.002), (0.0, 0.0, 0.0), SUPPORT, to=(b[0], b[1], 0.002))
-        markers.append(replace(edge, label="support"))
+    base = np.asarray(observation.base_position)
+    return markers + _instant_markers(
+        None if segment.zmp_gen is None else (float(segment.zmp_gen[0, 0]), float(segment.zmp_gen[0, 1])),
+        (float(zmp[0]), float(zmp[1])),
+        (float(segment.com[0, 0]), float(segment.com[0, 1])),
+        soles_hull(loaded, sole_half_size),
+        np.asarray(push, dtype=float),
+        (float(base[0]), float(base[1]), float(base[2]) + push_height),
+    )
+
+
+def _footstep(x: float, y: float, yaw: float, half: tuple[float, float], label: str) -> Marker:
+    """A sole plate on the floor at (x, y, yaw) [m, rad]."""
+    return Marker(
+        "box", (float(x), float(y), 0.001), (half[0], half[1], 0.001), FOOTSTEP, float(yaw), label=label
+    )
+
+
+def _polygon(
+    corners: list[tuple[float, float]], rgba: tuple[float, float, float, float], label: str
+) -> list[Marker]:
+    """The closed outline through ``corners`` (x, y) [m], just above the floor."""
+    return [
+        Marker("line", (a[0], a[1], 0.002), (0.0, 0.0, 0.0), rgba, to=(b[0], b[1], 0.002), label=label)
+        for a, b in zip(corners, corners[1:] + corners[:1], strict=True)
+    ]
+
+
+def _instant_markers(
+    zmp_reference: tuple[float, float] | None,
+    zmp_measured: tuple[float, float],
+    com: tuple[float, float],
+    support: list[tuple[float, float]],
+    push: Array,
+    torso: tuple[float, float, float],
+) -> list[Marker]:
+    """What both overlays draw of one instant: the reference and the measured ZMP (if
+    finite), the CoM's ground projection, the support polygon and the push (an arrow along
+    the force ending at ``torso``, 1 m per :data:`PUSH_SCALE` N) [m, N]."""
+    markers = []
+    if zmp_reference is not None:
+        markers.append(
+            Marker("sphere", (*zmp_reference, 0.002), (0.012, 0.0, 0.0), ZMP_REFERENCE, label="zmp reference")
+        )
+    if all(math.isfinite(v) for v in zmp_measured):
+        markers.append(
+            Marker("sphere", (*zmp_measured, 0.003), (0.010, 0.0, 0.0), ZMP_MEASURED, label="zmp measured")
+        )
+    markers.append(Marker("sphere", (*com, 0.002), (0.015, 0.0, 0.0), COM, label="com projection"))
+    markers += _polygon(support, SUPPORT, "support")
     if np.any(push):
-        top = np.asarray(observation.base_position) + np.array([0.0, 0.0, push_height])
-        start = top - np.asarray(push) / PUSH_SCALE
+        start = np.asarray(torso) - push / PUSH_SCALE
         markers.append(
             Marker(
-                "arrow", tuple(start.tolist()), (0.0, 0.0, 0.0), PUSH, to=tuple(top.tolist()), label="push"
+                "arrow",
+                (float(start[0]), float(start[1]), float(start[2])),
+                (0.0, 0.0, 0.0),
+                PUSH,
+                to=torso,
+                label="push",
             )
         )
     return markers
 
 
 def _hull(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    """Convex hull, counter-clockwise (Andrew's monotone chain)."""
-    pts = sorted(set(points))
-    if len(pts) <= 2:
-        return pts
+    """Convex hull of ``points``, counter-clockwise (scipy's); fewer than three points as
+    they are."""
+    if len(set(points)) < 3:
+        return sorted(set(points))
+    from scipy.spatial import ConvexHull
 
-    def cross(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower: list[tuple[float, float]] = []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    upper: list[tuple[float, float]] = []
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
-    return lower[:-1] + upper[:-1]
+    array = np.asarray(points)
+    return [(float(array[k, 0]), float(array[k, 1])) for k in ConvexHull(array).vertices]
 
 
 def draw_markers(scene: object, markers: list[Marker]) -> None:
