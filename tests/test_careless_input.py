@@ -43,6 +43,7 @@ def refused(capsys, argv: list[str], field: str, status: int = 2) -> str:
 def no_runs(monkeypatch, tmp_path):
     """Every long computation fails the test if reached; the working folder is ``tmp_path``."""
     import shortcycle.bench
+    import shortcycle.campaign.launch
     import shortcycle.drive
     import shortcycle.experiments.push
     import shortcycle.experiments.stepping
@@ -64,6 +65,7 @@ def no_runs(monkeypatch, tmp_path):
         (shortcycle.bench, "run_bench"),
         (shortcycle.preview.table, "load_gain_table"),
         (shortcycle.drive, "run_drive"),
+        (shortcycle.campaign.launch, "launch"),
     ]:
         monkeypatch.setattr(module, name, reached)
     monkeypatch.chdir(tmp_path)

@@ -455,6 +455,13 @@ def _cmd_drive(args: argparse.Namespace) -> int:
     return drive_command(args)
 
 
+def _cmd_campaign(args: argparse.Namespace) -> int:
+    from shortcycle.cli_campaign import campaign_command
+
+    _check_mujoco_environment(view=False)
+    return campaign_command(args)
+
+
 # -- parser and entry point -----------------------------------------------------------------
 
 
@@ -469,6 +476,7 @@ def build_parser() -> argparse.ArgumentParser:
             "bench": _cmd_bench,
             "robot": robot_command,
             "drive": _cmd_drive,
+            "campaign": _cmd_campaign,
         }
     )
 

@@ -27,6 +27,9 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
     from shortcycle.cli_drive import add_drive
 
     add_drive(sub, handlers["drive"])
+    from shortcycle.cli_campaign import add_campaign
+
+    add_campaign(sub, handlers["campaign"])
     return parser
 
 

@@ -135,6 +135,27 @@ def footstep_scenario(
     )
 
 
+#: Length of the ``stepping`` scenario [s].
+STEPPING_DURATION = 12.0
+
+
+def stepping_scenario(gait: GaitParameters, duration: float = STEPPING_DURATION) -> Scenario:
+    """Stepping in place for the whole of ``duration`` [s], never stopping (the push
+    experiments': a push finds the robot stepping, whenever it comes)."""
+    n = int((duration - gait.start_duration) / gait.step_duration) + 2
+    half = 0.5 * gait.foot_spacing
+    steps = tuple(
+        Footstep(s, Pose2D(0.0, s.sign * half), gait.step_duration, gait.double_support_duration)
+        for s in [Side.LEFT, Side.RIGHT] * (n // 2 + 1)
+    )
+    return Scenario(
+        "stepping",
+        f"stepping in place for {duration:g} s, never stopping (the push experiments')",
+        (TimedCommand(0.0, FootstepCommand(steps)),),
+        duration,
+    )
+
+
 def tour_footsteps(gait: GaitParameters) -> tuple[Footstep, ...]:
     """3.2 m forward in 16 steps of 0.2 m, a 90 degree turn to the left on the spot in five
     pairs of steps, 0.4 m to the right in four side steps (further from the start: the tour
@@ -208,6 +229,7 @@ def builtin_scenarios(gait: GaitParameters | None = None) -> dict[str, Scenario]
 
     in_place = tuple(Footstep(s, Pose2D(0.0, s.sign * half), T, ds) for s in [Side.LEFT, Side.RIGHT] * 5)
     scenarios.append(footstep_scenario("in-place", "10 steps in place", in_place, gait))
+    scenarios.append(stepping_scenario(gait))
 
     scenarios.append(
         footstep_scenario(

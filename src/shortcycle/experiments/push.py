@@ -19,19 +19,17 @@ move by 8 cm; the one-step capture limit is then near 28 N s.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from shortcycle import scenarios
 from shortcycle.closed_loop.realtime import RealtimeOptions
-from shortcycle.footsteps.commands import FootstepCommand
-from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.preview.table import GainTable, load_gain_table
 from shortcycle.robot.description import JVRC1, RobotDescription, load_robot
-from shortcycle.scenarios import Scenario, TimedCommand
+from shortcycle.scenarios import Scenario
 from shortcycle.simulation.perturbation import Perturbation
 from shortcycle.walk_command import simulate, write_logs, write_video
 
@@ -57,20 +55,8 @@ SWEEP_HIGH = 64.0
 
 
 def stepping_scenario(duration: float = DURATION, robot: RobotDescription = JVRC1) -> Scenario:
-    """Stepping in place for the whole run, with ``robot``'s gait."""
-    gait = robot.parameters().gait
-    n = int((duration - gait.start_duration) / gait.step_duration) + 2
-    half = 0.5 * gait.foot_spacing
-    steps = tuple(
-        Footstep(s, Pose2D(0.0, s.sign * half), gait.step_duration, gait.double_support_duration)
-        for s in [Side.LEFT, Side.RIGHT] * (n // 2 + 1)
-    )
-    return Scenario(
-        "push-stepping",
-        "stepping in place, pushed near t = 6 s",
-        (TimedCommand(0.0, FootstepCommand(steps)),),
-        duration,
-    )
+    """Stepping in place for the whole run, with ``robot``'s gait (the ``stepping`` scenario)."""
+    return scenarios.stepping_scenario(robot.parameters().gait, duration)
 
 
 def push_profile(impulse: float, direction: Array):
@@ -176,36 +162,53 @@ def largest_survived(
     realtime: RealtimeOptions | None = None,
     perturbation: Perturbation | None = None,
 ) -> float:
-    """The largest impulse survived [N s], by bisection between 0 and ``high``
-    (resolution ``high / 2**iterations``)."""
+    """The largest impulse survived [N s], by the campaigns' bisection between 0 and
+    ``high`` (resolution ``high / 2**iterations``), in this process."""
+    from shortcycle.campaign.spec import Bisection
+
     table = table or load_gain_table(robot.parameters().preview)
-    low = 0.0
-    if survives(high, direction, adjust, table, ptor, tilt_term, robot, realtime, perturbation):
-        return high
-    for _ in range(iterations):
-        mid = 0.5 * (low + high)
-        if survives(mid, direction, adjust, table, ptor, tilt_term, robot, realtime, perturbation):
-            low = mid
-        else:
-            high = mid
-    return low
+    search = Bisection("push.impulse", 0.0, high, high / 2**iterations)
+    outcomes: dict[float, bool] = {}
+    while (value := search.next_value(outcomes)) is not None:
+        outcomes[value] = survives(
+            value, direction, adjust, table, ptor, tilt_term, robot, realtime, perturbation
+        )
+    return search.answer(outcomes)
 
 
-def _sweep_task(
-    task: tuple[str, bool, int, float | None, bool, str, RealtimeOptions | None, Perturbation | None],
-) -> tuple[str, bool, float]:
-    name, adjust, iterations, ptor, tilt_term, robot, realtime, perturbation = task  # robot: name or file
-    direction, model = DIRECTIONS[name], load_robot(robot)
-    value = largest_survived(
-        direction, adjust, SWEEP_HIGH, iterations, None, ptor, tilt_term, model, realtime, perturbation
-    )
-    return name, adjust, value
+#: The sweep's directions in the world [deg] (0 = +x, the robot's front), as
+#: ``campaigns/push-sweep.toml`` has them.
+SWEEP_DIRECTIONS_DEG = {"backward": 180.0, "forward": 0.0, "sideways": 90.0}
+
+
+def sweep_campaign(
+    robot: str = "jvrc1",
+    ptor: float | None = None,
+    tilt_term: bool = True,
+    perturbation: Perturbation | None = None,
+    realtime: RealtimeOptions | None = None,
+) -> Any:
+    """The built-in campaign ``push-sweep`` on ``robot`` with the sweep's options."""
+    import tomllib
+
+    from shortcycle.campaign.spec import builtin_campaigns, parse_campaign
+
+    path = builtin_campaigns()["push-sweep"]
+    data = tomllib.loads(path.read_text())
+    data["robot"] = robot
+    grid = data["grid"]
+    grid["tilt"] = [tilt_term]
+    if ptor is not None:
+        grid["ptor"] = [ptor]
+    if perturbation is not None and perturbation.changed():
+        grid["perturb"] = [",".join(f"{k}={v!r}" for k, v in perturbation.changed().items())]
+    if realtime is not None:
+        data["realtime"] = realtime.worker
+    return parse_campaign(data, "push-sweep", path.parent, robot_given=True)
 
 
 def run_sweep(
     out: Path,
-    iterations: int = 7,
-    directions: tuple[str, ...] = tuple(DIRECTIONS),
     ptor: float | None = None,
     tilt_term: bool = True,
     jobs: int | None = None,
@@ -214,45 +217,46 @@ def run_sweep(
     perturbation: Perturbation | None = None,
 ) -> dict[str, Any]:
     """The largest impulses survived with and without adjustment, as a table and a plot,
-    for ``robot`` (a built-in name or a robot file).
-
-    The bisections (one per direction and setting) run in ``jobs`` processes
-    (default: one per core).
+    for ``robot`` (a built-in name or a robot file): the campaign ``push-sweep``
+    (:func:`sweep_campaign`), on ``jobs`` processes (default: one per core), with its
+    ``runs.csv`` in ``out``; resumed from it if an earlier sweep was interrupted.
     """
-    from concurrent.futures import ProcessPoolExecutor
-
+    from shortcycle.campaign.launch import launch
+    from shortcycle.campaign.report import point_result
+    from shortcycle.campaign.runner import RUNS
     from shortcycle.plotting import plot_sweep
 
-    # the cache built once, before the workers read it
-    load_gain_table(load_robot(robot).parameters().preview)
-    settings = (iterations, ptor, tilt_term, robot, realtime, perturbation)
-    tasks = [(name, adjust, *settings) for name in directions for adjust in (True, False)]
-    workers = max(1, min(len(tasks), jobs or os.cpu_count() or 1))
-    if workers == 1:
-        results = [_sweep_task(task) for task in tasks]
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            results = list(pool.map(_sweep_task, tasks))
-    found = {(name, adjust): value for name, adjust, value in results}
+    campaign = sweep_campaign(robot, ptor, tilt_term, perturbation, realtime)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / RUNS).unlink(missing_ok=True)  # a sweep starts afresh (``shortcycle campaign`` resumes)
+    done = launch(campaign, out, jobs)
+    names = {f"{PUSH_TIME:g}:0:{deg:g}": name for name, deg in SWEEP_DIRECTIONS_DEG.items()}
+    found = {}
+    for state in done.states:
+        result = point_result(campaign, state)
+        found[(names[result["push"]], result["adjust"])] = result["largest_survived"]
     rows: dict[str, dict[str, float]] = {}
-    for name in directions:
+    for name in SWEEP_DIRECTIONS_DEG:
         with_adj, without = found[(name, True)], found[(name, False)]
         rows[name] = {
             "with_adjustment_Ns": with_adj,
             "without_adjustment_Ns": without,
             "ratio": with_adj / without if without > 0.0 else float("inf"),
         }
-    out.mkdir(parents=True, exist_ok=True)
+    assert campaign.bisect is not None
     summary = {
         "robot": load_robot(robot).name,
         "push_time_s": PUSH_TIME,
         "push_duration_s": PUSH_DURATION,
-        "resolution_Ns": SWEEP_HIGH / 2**iterations,
+        "resolution_Ns": campaign.bisect.tolerance,
         "ptor_m": 0.02 if ptor is None else ptor,
         "tilt_term": tilt_term,
         "realtime": realtime is not None,
         "perturbation": {} if perturbation is None else perturbation.changed(),
         "largest_survived": rows,
+        "runs": sum(len(s.rows) for s in done.states),
+        "wall_s": done.wall_s,
+        "machine_hours": sum(float(r["wall_s"]) for s in done.states for r in s.rows) / 3600.0,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     lines = ["| direction | with adjustment [N s] | without [N s] | ratio |", "| --- | --- | --- | --- |"]

@@ -1,0 +1,163 @@
+"""Where the runs of a campaign execute: in this process, on a local process pool, or on
+a Ray cluster (the optional extra ``cluster``: ``pip install "shortcycle[cluster]"``).
+
+Every executor takes tasks with :meth:`submit` and hands back finished ones, in the
+order they finish, with :meth:`wait`; the campaign decides what to submit next from
+what finished (a bisection's next value depends on the last outcome).
+
+Ray: ``--ray local`` starts a Ray instance on this machine for the campaign and stops it
+after; ``--ray ADDRESS`` joins a running cluster (``ray start --head`` on one machine,
+``ray start --address HEAD:6379`` on the others). Every node needs shortcycle installed,
+the same version as the driver (checked before the first run), with the robot's URDF
+and a robot file at the same path (built-in robots need nothing more).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor
+from concurrent.futures import wait as wait_futures
+from typing import Any, Protocol
+
+from shortcycle.exceptions import InputError
+
+#: A function of one task returning its row's metrics (``run.run_one`` but in tests).
+RunFunction = Callable[[Any], dict[str, Any]]
+
+
+class Executor(Protocol):
+    """Runs tasks; ``capacity`` of them at a time."""
+
+    capacity: int
+
+    def submit(self, tag: Any, task: Any) -> None:
+        """Start ``task``; ``tag`` comes back with its result."""
+
+    def wait(self) -> tuple[Any, dict[str, Any]]:
+        """The tag and the result of a finished task (blocks until one finishes)."""
+
+    def close(self) -> None:
+        """Stop the workers (running tasks are abandoned)."""
+
+
+class SerialExecutor:
+    """Runs each task in this process when it is waited for (one worker, no pickling)."""
+
+    capacity = 1
+
+    def __init__(self, run: RunFunction) -> None:
+        self._run = run
+        self._queue: list[tuple[Any, Any]] = []
+
+    def submit(self, tag: Any, task: Any) -> None:
+        self._queue.append((tag, task))
+
+    def wait(self) -> tuple[Any, dict[str, Any]]:
+        tag, task = self._queue.pop(0)
+        return tag, self._run(task)
+
+    def close(self) -> None:
+        self._queue.clear()
+
+
+class PoolExecutor:
+    """A local process pool of ``workers`` processes."""
+
+    def __init__(self, run: RunFunction, workers: int) -> None:
+        self.capacity = workers
+        self._run = run
+        self._pool = ProcessPoolExecutor(max_workers=workers)
+        self._pending: dict[Future[dict[str, Any]], Any] = {}
+
+    def submit(self, tag: Any, task: Any) -> None:
+        self._pending[self._pool.submit(self._run, task)] = tag
+
+    def wait(self) -> tuple[Any, dict[str, Any]]:
+        done, _ = wait_futures(self._pending, return_when=FIRST_COMPLETED)
+        future = next(iter(done))
+        return self._pending.pop(future), future.result()
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
+
+
+class RayExecutor:
+    """Tasks on Ray: a local instance (``address="local"``) or a running cluster."""
+
+    def __init__(self, run: RunFunction, address: str, workers: int | None) -> None:
+        ray = import_ray()
+        import logging
+
+        self._ray = ray
+        self._started = not ray.is_initialized()
+        if self._started:
+            kwargs: dict[str, Any] = {
+                "include_dashboard": False,
+                "log_to_driver": False,
+                "logging_level": logging.WARNING,
+                "configure_logging": True,
+            }
+            if address == "local":
+                kwargs["num_cpus"] = workers or os.cpu_count() or 1
+            else:
+                kwargs["address"] = address
+            try:
+                ray.init(**kwargs)
+            except (ConnectionError, RuntimeError, ValueError) as exc:
+                raise InputError("--ray", f"cannot reach a Ray cluster at {address!r}: {exc}") from None
+        cpus = int(ray.cluster_resources().get("CPU", 1))
+        self.capacity = max(1, min(workers or cpus, cpus))
+        self._remote = ray.remote(num_cpus=1)(run)
+        self._check_version()
+        self._pending: dict[Any, Any] = {}
+
+    def _check_version(self) -> None:
+        """Refuse a cluster whose nodes run another shortcycle than the driver."""
+        from shortcycle import __version__
+
+        remote = self._ray.get(self._ray.remote(num_cpus=0)(_version).remote())
+        if remote != __version__:
+            raise InputError(
+                "--ray", f"the cluster runs shortcycle {remote}, this machine {__version__}: install the same"
+            )
+
+    def submit(self, tag: Any, task: Any) -> None:
+        self._pending[self._remote.remote(task)] = tag
+
+    def wait(self) -> tuple[Any, dict[str, Any]]:
+        (ref,), _ = self._ray.wait(list(self._pending), num_returns=1)
+        return self._pending.pop(ref), self._ray.get(ref)
+
+    def close(self) -> None:
+        for ref in self._pending:
+            self._ray.cancel(ref, force=True)
+        self._pending.clear()
+        if self._started:
+            self._ray.shutdown()
+
+
+def _version() -> str:
+    from shortcycle import __version__
+
+    return __version__
+
+
+def import_ray() -> Any:
+    """The ``ray`` module, or an InputError naming ``--ray`` saying how to install it."""
+    try:
+        import ray
+    except ImportError:
+        raise InputError(
+            "--ray", 'Ray is not installed: pip install "shortcycle[cluster]" (or pip install ray)'
+        ) from None
+    return ray
+
+
+def make_executor(run: RunFunction, workers: int | None, ray: str | None) -> Executor:
+    """The executor of ``--workers`` and ``--ray``: Ray if ``ray`` is given, else a pool of
+    ``workers`` processes (default: one per core), or this process for one worker."""
+    if ray is not None:
+        return RayExecutor(run, ray, workers)
+    count = workers or os.cpu_count() or 1
+    return SerialExecutor(run) if count == 1 else PoolExecutor(run, count)

@@ -1,0 +1,89 @@
+"""The ``shortcycle campaign`` command: many closed-loop runs over a grid, on a process pool
+or a Ray cluster, resumable (:mod:`shortcycle.campaign`)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from shortcycle.cli_parser import ROBOT_HELP
+from shortcycle.exceptions import InputError
+from shortcycle.output import prepare_output
+
+#: What ``campaign`` writes (``map.png`` only for pushes bisected on their impulse).
+CAMPAIGN_OUTPUTS = ("runs.csv", "summary.json", "table.md", "map.png")
+#: The most workers accepted.
+MAX_WORKERS = 4096
+
+
+def add_campaign(sub: Any, handler: object) -> None:
+    """The ``campaign`` subcommand's flags."""
+    campaign = sub.add_parser(
+        "campaign", help="many runs over a grid of pushes, perturbations, settings (pool or Ray; resumable)"
+    )
+    campaign.add_argument("campaign", nargs="?", default=None, help="built-in name or campaign TOML file")
+    campaign.add_argument("--out", default=None, help="output directory (default: out/<campaign name>)")
+    campaign.add_argument(
+        "--workers", type=int, default=None, help="runs at a time (default: one per core; on Ray, its CPUs)"
+    )
+    campaign.add_argument(
+        "--ray",
+        default=None,
+        metavar="ADDRESS|local",
+        help="run on Ray: 'local' starts an instance on this machine, ADDRESS joins a running cluster "
+        '(needs pip install "shortcycle[cluster]")',
+    )
+    campaign.add_argument("--robot", default=None, help=ROBOT_HELP + "; overrides the campaign's")
+    campaign.add_argument("--list", action="store_true", help="list the built-in campaigns")
+    campaign.set_defaults(func=handler)
+
+
+def campaign_command(args: argparse.Namespace) -> int:
+    """``campaign NAME|FILE [--out DIR] [--workers N] [--ray ADDRESS|local] [--robot R]``."""
+    from shortcycle.campaign.spec import builtin_campaigns, load_campaign
+
+    if args.list:
+        if args.campaign is not None:
+            raise InputError("--list", "takes no campaign")
+        for name, path in builtin_campaigns().items():
+            print(f"{name:<12}  {load_campaign(str(path)).description}")
+        return 0
+    if args.campaign is None:
+        raise InputError(
+            "campaign", "give a campaign: a built-in name (shortcycle campaign --list) or a file"
+        )
+    if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
+        raise InputError("--workers", f"must be from 1 to {MAX_WORKERS}, got {args.workers}")
+    if args.ray is not None:
+        from shortcycle.campaign.executors import import_ray
+
+        if not args.ray.strip():
+            raise InputError("--ray", "must be 'local' or a cluster address (HOST:PORT)")
+        import_ray()
+    campaign = load_campaign(args.campaign, robot=args.robot)
+    out = Path(args.out) if args.out is not None else Path("out") / campaign.name
+    from shortcycle.campaign.report import has_map
+    from shortcycle.campaign.runner import RUNS, header, read_done
+
+    writes = [n for n in CAMPAIGN_OUTPUTS if n != "map.png" or has_map(campaign)]
+    prepare_output(out, writes, CAMPAIGN_OUTPUTS)
+    read_done(out / RUNS, header(campaign))  # refused now if another campaign's
+    summary = run_campaign_command(campaign, out, args.workers, args.ray)
+    print((out / "table.md").read_text(), end="")
+    print(
+        f"{summary['runs']} runs of {summary['points']} points "
+        f"({summary['points_done']} done), {summary['machine_hours']:.3g} machine-hours, "
+        f"{summary['wall_s']:.0f} s on {summary['workers']} workers ({summary['executor']})"
+    )
+    print(f"wrote {out}/" + ", ".join(n for n in CAMPAIGN_OUTPUTS if (out / n).exists()))
+    return 0
+
+
+def run_campaign_command(campaign: Any, out: Path, workers: int | None, ray: str | None) -> dict[str, Any]:
+    """Run ``campaign`` into ``out`` and write its report; return the summary."""
+    from shortcycle.campaign.launch import launch
+    from shortcycle.campaign.report import summarise
+
+    done = launch(campaign, out, workers, ray)
+    return summarise(campaign, done.states, out, done.executor, done.workers, done.wall_s)

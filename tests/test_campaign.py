@@ -1,0 +1,399 @@
+"""Campaigns (``shortcycle campaign``): the grid and bisection as read from a file, the
+bisection against a known answer, ``runs.csv`` written as runs finish and resumed after an
+interruption (also after a kill) without running a finished run again, the survival map
+where the answers are, and the same rows on a process pool and on Ray."""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from campaign_fakes import fake_run, threshold
+from shortcycle.campaign.executors import PoolExecutor, SerialExecutor
+from shortcycle.campaign.launch import launch
+from shortcycle.campaign.report import point_result, summarise, survival_maps
+from shortcycle.campaign.run import Task, push_phase
+from shortcycle.campaign.runner import RUNS, run_campaign
+from shortcycle.campaign.spec import Bisection, CampaignError, load_campaign
+from shortcycle.cli import main
+
+TESTS = Path(__file__).parent
+DIRECTIONS = [0, 90, 180, -90]
+
+
+def B(grid: str, key: str, low: float = 0, high: float = 8, tolerance: float = 1) -> str:
+    """A campaign text with ``grid`` lines and a bisection."""
+    bisect = f'key = "{key}"\nlow = {low}\nhigh = {high}\ntolerance = {tolerance}'
+    return f'scenario = "in-place"\n[grid]\n{grid}\n[bisect]\n{bisect}'
+
+
+def write(tmp_path: Path, text: str, name: str = "c.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def bisected(tmp_path: Path, tolerance: float = 0.5) -> Path:
+    """A campaign of 4 directions x 2 push times x adjustment on/off, bisected on the impulse."""
+    pushes = ", ".join(f'"{t}:0:{d}"' for t in (5.6, 5.9) for d in DIRECTIONS)
+    return write(
+        tmp_path,
+        f"""
+name = "fake-map"
+scenario = "in-place"
+[grid]
+push = [{pushes}]
+adjust = [true, false]
+[bisect]
+key = "push.impulse"
+low = 0.0
+high = 64.0
+tolerance = {tolerance}
+""",
+    )
+
+
+# -- the bisection ---------------------------------------------------------------------------
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    limit=st.floats(0.0, 80.0),
+    low=st.floats(0.0, 10.0),
+    width=st.floats(1.0, 100.0),
+    tolerance=st.floats(0.01, 1.0),
+)
+def test_the_bisection_brackets_a_known_limit(limit, low, width, tolerance) -> None:
+    high = low + width
+    search = Bisection("push.impulse", low, high, tolerance)
+    outcomes: dict[float, bool] = {}
+    while (value := search.next_value(outcomes)) is not None:
+        assert value not in outcomes  # nothing simulated twice
+        outcomes[value] = value <= limit
+    assert len(outcomes) <= search.most_runs()
+    answer = search.answer(outcomes)
+    if limit >= high:
+        assert answer == high and len(outcomes) == 1
+    elif limit < low:
+        assert answer == low and not any(outcomes.values())
+    else:  # the largest survived value found is within one tolerance below the limit
+        assert limit - tolerance <= answer <= limit
+
+
+# -- the campaign file -----------------------------------------------------------------------
+
+
+def test_the_grid_is_the_product_of_its_lists_and_a_list_of_grids_their_union(tmp_path) -> None:
+    campaign = load_campaign(
+        str(
+            write(
+                tmp_path,
+                """
+scenario = "in-place"
+[[grid]]
+push = ["5.88:8:90", "5.88:8:-90"]
+adjust = [true, false]
+tilt = [true, false]
+[[grid]]
+perturb = ["ft_noise=5"]
+seed = [1, 2, 3]
+""",
+            )
+        )
+    )
+    assert campaign.name == "c" and len(campaign.points) == 2 * 2 * 2 + 3
+    assert campaign.grid_keys == ("push", "perturb", "seed", "adjust", "tilt")
+    first = campaign.points[1]
+    assert dict(first.values) == {
+        "push": "5.88:8:90",
+        "perturb": None,
+        "seed": None,
+        "adjust": True,
+        "tilt": False,
+    }
+    assert first.pushes[0].impulse == 8.0 and first.pushes[0].direction == 90.0 and first.tilt is False
+    assert [p.perturbation.seed for p in campaign.points[-3:]] == [1, 2, 3]
+    assert all(p.perturbation.ft_noise == 5.0 for p in campaign.points[-3:])
+
+
+def test_every_built_in_campaign_reads(tmp_path) -> None:
+    sizes = {
+        name: len(load_campaign(name).points)
+        for name in ("push-map", "robustness", "push-sweep", "side-push")
+    }
+    assert sizes == {"push-map": 2 * 32 * 2, "robustness": 24 + 13 * 3, "push-sweep": 6, "side-push": 4}
+
+
+@pytest.mark.parametrize(
+    ("text", "field"),
+    [
+        ('scenario = "in-place"\n[grid]\nwind = [1]', "grid.wind"),
+        ('scenario = "in-place"\n[grid]\nadjust = ["yes"]', "grid.adjust[0]"),
+        ('scenario = "in-place"\n[grid]\nadjust = []', "grid.adjust"),
+        ('scenario = "in-place"\n[grid]\npush = ["3:x:0"]', "grid.push"),
+        ('scenario = "in-place"\n[grid]\nperturb = ["wind=3"]', "grid.perturb"),
+        ('scenario = "in-place"\n[grid]\nperturb = ["seed=1"]\nseed = [2]', "grid.seed"),
+        ('scenario = "in-place"\n[grid]\nptor = [0.0]', "grid.ptor"),
+        ('scenario = "in-place"\n[grid]\nadjust = [true, true]', "grid"),
+        ("[grid]\nadjust = [true]", "scenario"),
+        ('scenario = "nowhere"\n[grid]\nadjust = [true]', "scenario: scenario"),
+        ('scenario = "in-place"\nrobot = "r2d2"\n[grid]\nadjust = [true]', "robot: robot"),
+        ('scenario = "in-place"\nspeed = 2\n[grid]\nadjust = [true]', "speed"),
+        (
+            B("adjust = [true]", "push.impulse"),
+            "bisect.key",
+        ),
+        (
+            B('push = ["1:0:0"]', "wind"),
+            "bisect.key",
+        ),
+        (
+            B('push = ["1:0:0"]', "push.impulse", low=8),
+            "bisect.high",
+        ),
+        (
+            B('push = ["1:0:0"]', "push.impulse", tolerance=0),
+            "bisect.tolerance",
+        ),
+        (
+            B('push = ["1:0:0"]', "perturb.friction"),
+            "bisect",
+        ),
+        ('scenario = "in-place"\nrealtime = 3\n[grid]\nadjust = [true]', "realtime"),
+        ("scenario = [", "c.toml"),
+    ],
+)
+def test_a_malformed_campaign_is_refused_naming_the_field(tmp_path, text, field) -> None:
+    path = write(tmp_path, text)
+    with pytest.raises(CampaignError) as info:
+        load_campaign(str(path))
+    assert info.value.field.endswith(field) if field == "c.toml" else info.value.field == field
+
+
+def test_the_cli_refuses_a_bad_campaign_before_any_run(capsys, monkeypatch, tmp_path) -> None:
+    import shortcycle.campaign.launch
+
+    def reached(*args, **kwargs):
+        raise AssertionError("a run started before the input was checked")
+
+    monkeypatch.setattr(shortcycle.campaign.launch, "launch", reached)
+    monkeypatch.chdir(tmp_path)
+    bad = write(tmp_path, 'scenario = "in-place"\n[grid]\nadjust = ["yes"]')
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / RUNS).write_text("point,speed,fell\n")
+    for argv, field in [
+        (["campaign"], "campaign"),
+        (["campaign", "no-such-campaign"], "campaign"),
+        (["campaign", str(bad)], "grid.adjust[0]"),
+        (["campaign", "side-push", "--workers", "0"], "--workers"),
+        (["campaign", "side-push", "--ray", " "], "--ray"),
+        (["campaign", "side-push", "--robot", "r2d2"], "robot: robot"),
+        (["campaign", "side-push", "--out", str(other)], "--out"),
+        (["campaign", "--list", "side-push"], "--list"),
+    ]:
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(f"shortcycle: error: {field}: "), (argv, err)
+
+
+def test_without_ray_installed_ray_is_refused_saying_how_to_install_it(capsys, monkeypatch, tmp_path) -> None:
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray fails
+    monkeypatch.chdir(tmp_path)
+    assert main(["campaign", "side-push", "--ray", "local"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("shortcycle: error: --ray: Ray is not installed") and "shortcycle[cluster]" in err
+
+
+# -- running, resuming -----------------------------------------------------------------------
+
+
+def rows_of(path: Path) -> list[dict[str, str]]:
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+def answers(campaign, states) -> dict[tuple, float]:
+    return {tuple(s.point.values): point_result(campaign, s)["largest_survived"] for s in states}
+
+
+def test_each_point_finds_its_own_limit_and_a_row_per_run(tmp_path) -> None:
+    campaign = load_campaign(str(bisected(tmp_path)))
+    states = run_campaign(campaign, tmp_path, SerialExecutor(fake_run), progress=False)
+    for state in states:
+        limit = threshold(Task(campaign.robot, state.point))
+        found = point_result(campaign, state)["largest_survived"]
+        assert limit - 0.5 <= found <= limit
+    rows = rows_of(tmp_path / RUNS)
+    assert len(rows) == sum(len(s.rows) for s in states) <= len(states) * campaign.bisect.most_runs()
+    assert list(rows[0])[:4] == ["point", "push", "adjust", "push.impulse"]
+
+
+def test_an_interrupted_campaign_resumes_without_running_a_finished_run_again(tmp_path) -> None:
+    campaign = load_campaign(str(bisected(tmp_path)))
+    whole = tmp_path / "whole"
+    whole.mkdir()
+    expected = answers(campaign, run_campaign(campaign, whole, SerialExecutor(fake_run), progress=False))
+    total = len(rows_of(whole / RUNS))
+
+    calls: list[Task] = []
+
+    def interrupted(task):
+        if len(calls) == 17:
+            raise KeyboardInterrupt
+        calls.append(task)
+        return fake_run(task)
+
+    part = tmp_path / "part"
+    part.mkdir()
+    with pytest.raises(KeyboardInterrupt):
+        run_campaign(campaign, part, SerialExecutor(interrupted), progress=False)
+    assert len(rows_of(part / RUNS)) == 17  # every finished run was written before the interruption
+    with (part / RUNS).open("a") as f:
+        f.write("3,5.6:0:180,true,32.0,fal")  # and a line torn by a kill
+
+    resumed: list[Task] = []
+
+    def counting(task):
+        resumed.append(task)
+        return fake_run(task)
+
+    states = run_campaign(campaign, part, SerialExecutor(counting), progress=False)
+    assert len(resumed) == total - 17
+    done_before = {(tuple(t.point.values), t.value) for t in calls}
+    assert not done_before & {(tuple(t.point.values), t.value) for t in resumed}
+    assert answers(campaign, states) == expected
+    assert len(rows_of(part / RUNS)) == total
+    # run again: nothing is left to do
+    again: list[Task] = []
+    run_campaign(campaign, part, SerialExecutor(lambda t: again.append(t) or fake_run(t)), progress=False)
+    assert again == []
+
+
+def test_a_campaign_killed_half_way_resumes(tmp_path) -> None:
+    """SIGKILL to a pool campaign (the way a machine dies), then the same campaign again."""
+    path = bisected(tmp_path, tolerance=4.0)
+    out = tmp_path / "out"
+    out.mkdir()
+    script = (
+        "import sys; sys.path.insert(0, sys.argv[3])\n"
+        "from campaign_fakes import slow_fake_run\n"
+        "from shortcycle.campaign.executors import PoolExecutor\n"
+        "from shortcycle.campaign.runner import run_campaign\n"
+        "from shortcycle.campaign.spec import load_campaign\n"
+        "from pathlib import Path\n"
+        "pool = PoolExecutor(slow_fake_run, 2)\n"
+        "run_campaign(load_campaign(sys.argv[1]), Path(sys.argv[2]), pool, progress=False)\n"
+    )
+    child = subprocess.Popen(
+        [sys.executable, "-c", script, str(path), str(out), str(TESTS)], start_new_session=True
+    )
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(rows_of(out / RUNS) if (out / RUNS).exists() else []) < 6:
+        time.sleep(0.05)
+    os.killpg(child.pid, signal.SIGKILL)  # the campaign and its workers
+    child.wait()
+    finished = rows_of(out / RUNS)
+    assert 6 <= len(finished)
+    campaign = load_campaign(str(path))
+    resumed: list[Task] = []
+
+    def counting(task):
+        resumed.append(task)
+        return fake_run(task)
+
+    states = run_campaign(campaign, out, SerialExecutor(counting), progress=False)
+    kept = {(r["push"], r["adjust"], float(r["push.impulse"])) for r in finished}
+    again = {(dict(t.point.values)["push"], "true" if t.point.adjust else "false", t.value) for t in resumed}
+    assert not kept & again  # no finished run ran again
+    fresh = tmp_path / "fresh"
+    fresh.mkdir()
+    expected = answers(campaign, run_campaign(campaign, fresh, SerialExecutor(fake_run), progress=False))
+    assert answers(campaign, states) == expected
+
+
+def test_the_pool_gives_the_rows_of_this_process(tmp_path) -> None:
+    campaign = load_campaign(str(bisected(tmp_path, tolerance=2.0)))
+    serial, pool = tmp_path / "serial", tmp_path / "pool"
+    serial.mkdir(), pool.mkdir()
+    run_campaign(campaign, serial, SerialExecutor(fake_run), progress=False)
+    run_campaign(campaign, pool, PoolExecutor(fake_run, 2), progress=False)
+
+    def keyed(path):
+        return {
+            (r["push"], r["adjust"], r["push.impulse"]): (r["fell"], r["distance_m"])
+            for r in rows_of(path / RUNS)
+        }
+
+    assert keyed(serial) == keyed(pool)
+
+
+# -- the report ------------------------------------------------------------------------------
+
+
+def test_the_survival_map_puts_each_answer_at_its_direction_and_time(tmp_path) -> None:
+    campaign = load_campaign(str(bisected(tmp_path)))
+    states = run_campaign(campaign, tmp_path, SerialExecutor(fake_run), progress=False)
+    results = [point_result(campaign, s) for s in states]
+    maps = survival_maps(campaign, results)
+    assert set(maps) == {(("adjust", True),), (("adjust", False),)}
+    for (panel,), m in maps.items():
+        assert m["directions"] == [-90.0, 0.0, 90.0, 180.0] and m["times"] == [5.6, 5.9]
+        for i, d in enumerate(m["directions"]):
+            limit = 10.0 + (d % 360.0) / 20.0 + (5.0 if panel[1] else 0.0)  # campaign_fakes.threshold
+            assert np.all(m["largest"][i] <= limit) and np.all(m["largest"][i] >= limit - 0.5)
+    summary = summarise(campaign, states, tmp_path, "this process", 1, 1.0)
+    ratios = {r["direction_deg"]: r["ratio_of_means"] for r in summary["adjustment_ratio"]}
+    for d, ratio in ratios.items():
+        bare = 10.0 + (d % 360.0) / 20.0
+        assert ratio == pytest.approx((bare + 5.0) / bare, abs=0.06)
+    assert (tmp_path / "map.png").stat().st_size > 10_000
+    assert (tmp_path / "table.md").read_text().count("\n") == 2 + len(states)
+
+
+def test_the_push_phase_counts_from_the_lift_off() -> None:
+    t = np.round(np.arange(0.0, 8.0, 0.01), 2)
+    # double support until 1.6 s, then steps of 0.8 s: 0.7 s single support, 0.1 s double
+    k = np.round(t * 100).astype(int) - 160  # hundredths of a second since 1.6 s
+    phase = ["DS" if j < 0 or j % 80 >= 70 else ("RS", "LS")[(j // 80) % 2] for j in k]
+    assert push_phase(t, phase, 5.88) == pytest.approx((5.88 - 5.6) / 0.8, abs=1e-9)
+    assert push_phase(t, phase, 6.35) == pytest.approx((6.35 - 5.6) / 0.8, abs=1e-9)  # in the double support
+    assert push_phase(t, phase, 1.0) is None  # before the first lift-off
+
+
+# -- the real thing --------------------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_side_push_on_the_pool_and_on_ray_gives_the_same_runs(tmp_path) -> None:
+    pytest.importorskip("ray")
+    campaign = load_campaign("side-push")
+    pool, ray = tmp_path / "pool", tmp_path / "ray"
+    pool.mkdir(), ray.mkdir()
+    launch(campaign, pool, workers=2, progress=False)
+    launch(campaign, ray, ray="local", workers=2, progress=False)
+    a, b = rows_of(pool / RUNS), rows_of(ray / RUNS)
+    assert len(a) == len(b) == 4
+    key = lambda r: (r["push"], r["adjust"])  # noqa: E731
+    same = {key(r): {k: v for k, v in r.items() if k not in ("point", "wall_s")} for r in a}
+    assert same == {key(r): {k: v for k, v in r.items() if k not in ("point", "wall_s")} for r in b}
+    # each run as walked alone, by the walk's own code path: the same fall and distance
+    from shortcycle.simulation.pushes import parse_push, push_profile
+    from shortcycle.walk_command import simulate
+
+    point = campaign.points[1]  # 8 N s to the left, no adjustment
+    result, _, _ = simulate(point.scenario, push=push_profile((parse_push("5.88:8:90"),)), adjust=False)
+    row = same[("5.88:8:90", "false")]
+    assert row["fell"] == ("true" if result.fell else "false")
+    assert math.isclose(float(row["distance_m"]), result.log.figures.summary()["distance_walked_m"])
