@@ -397,3 +397,18 @@ def test_side_push_on_the_pool_and_on_ray_gives_the_same_runs(tmp_path) -> None:
     row = same[("5.88:8:90", "false")]
     assert row["fell"] == ("true" if result.fell else "false")
     assert math.isclose(float(row["distance_m"]), result.log.figures.summary()["distance_walked_m"])
+
+
+def test_a_grid_with_seeds_runs_each_point_once_and_keeps_its_seed_column(tmp_path) -> None:
+    path = write(
+        tmp_path,
+        'scenario = "in-place"\n[[grid]]\npush = ["5.9:8:0"]\n[[grid]]\npush = ["5.9:30:90"]\n'
+        'perturb = ["ft_noise=5"]\nseed = [1, 2]\n',
+    )
+    campaign = load_campaign(str(path))
+    calls: list[Task] = []
+    run_campaign(campaign, tmp_path, SerialExecutor(lambda t: calls.append(t) or fake_run(t)), progress=False)
+    rows = rows_of(tmp_path / RUNS)
+    assert len(calls) == len(rows) == 3
+    assert [r["seed"] for r in rows] == ["", "1", "2"] and list(rows[0]).count("seed") == 1
+    assert [r["fell"] for r in rows] == ["false", "true", "true"]  # 8 N s forward, 30 N s sideways

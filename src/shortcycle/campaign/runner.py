@@ -48,7 +48,12 @@ def cell(value: Any) -> str:
 def header(campaign: Campaign) -> list[str]:
     """The columns of ``runs.csv``."""
     bisect = [campaign.bisect.key] if campaign.bisect else []
-    return ["point", *campaign.grid_keys, *bisect, *METRICS]
+    return ["point", *campaign.grid_keys, *bisect, *metrics(campaign)]
+
+
+def metrics(campaign: Campaign) -> list[str]:
+    """The metric columns (``seed`` is the grid's column where the grid has one)."""
+    return [m for m in METRICS if m not in campaign.grid_keys]
 
 
 def run_key(point: Point, value: float | None) -> tuple[str, ...]:
@@ -109,7 +114,7 @@ def run_campaign(
     """
     from tqdm import tqdm
 
-    columns = header(campaign)
+    columns, measured = header(campaign), metrics(campaign)
     path = out / RUNS
     states = [PointState(p) for p in campaign.points]
     by_key = {}
@@ -143,15 +148,17 @@ def run_campaign(
                     running += 1
                 if running == 0:
                     break
-                (i, value), metrics = executor.wait()
+                (i, value), result = executor.wait()
                 running -= 1
                 state = states[i]
                 state.running = False
                 row = {"point": str(i), **dict(zip(columns[1:], run_key(state.point, value), strict=False))}
-                row.update({k: cell(metrics[k]) for k in METRICS})
+                row.update({k: cell(result[k]) for k in measured})
                 writer.writerow(row)
                 f.flush()
                 _record(states, by_key, campaign, row)
+                if state.next_value(campaign) == (True, value):
+                    raise RuntimeError(f"the run of point {i} at {value} was not recorded")
                 bar.update(1)
                 if not state.next_value(campaign)[0]:  # the point finished early: fewer runs left
                     bar.total -= max(0, bound - len(state.rows))
