@@ -29,6 +29,7 @@ from shortcycle.closed_loop.log import SimLog
 from shortcycle.closed_loop.playback import Playback, prepare_playback
 from shortcycle.closed_loop.timing import METHODS, connect, measured_deviation
 from shortcycle.exceptions import GenerationError, InputError
+from shortcycle.feedback.attitude import Attitude, propagate
 from shortcycle.feedback.torso import TorsoFeedback
 from shortcycle.feedback.zmp import zmp_on_planned_feet
 from shortcycle.generation.generator import PatternGenerator
@@ -217,13 +218,16 @@ class WalkingController:
             periods=periods,
             cycles=cycles,
             previous_q=q0.copy(),
+            attitude=Attitude.from_quaternion_wxyz(np.array([q0[6], q0[3], q0[4], q0[5]])),
         )
 
     def deviation(self, run: LoopRun, current: Segment) -> Array | None:
         """The measured tipping handed to the generator at ts (None without the tilt term)."""
         if not self.tilt_term or run.obs is None:
             return None
-        return measured_deviation(run.obs, current.torso_rpy[0], self.gen.com_height, run.cycle)
+        return measured_deviation(
+            run.attitude, run.obs.gyro, current.torso_rpy[0], self.gen.com_height, run.cycle
+        )
 
     def play(
         self,
@@ -248,6 +252,9 @@ class WalkingController:
                 force = push(obs.t + period if obs is not None else period)
                 obs = backend.step(command, force)
             run.obs = obs
+            run.attitude = propagate(
+                run.attitude, obs.gyro, obs.accelerometer, period, playback.com_acceleration[i]
+            )
             zmp = zmp_on_planned_feet(obs.sole_force_local, obs.sole_torque_local, playback.feet[i])
             reference = playback.zmp_reference(i)
             correction = self.feedback.update(zmp, reference)
@@ -271,6 +278,8 @@ class LoopRun:
         steps_per_sample, periods, cycles: Control periods per sample and per cycle, and
             the cycles of the run.
         previous_q: The last configuration played (pinocchio order).
+        attitude: The pelvis orientation estimated from the IMU
+            (:mod:`shortcycle.feedback.attitude`), updated every period.
         last: The last joint command, obs: the last observation.
         fall_time: When the robot fell [s], or None.
     """
@@ -284,6 +293,7 @@ class LoopRun:
     periods: int
     cycles: int
     previous_q: Array
+    attitude: Attitude
     last: JointCommand | None = None
     obs: Observation | None = None
     fall_time: float | None = None

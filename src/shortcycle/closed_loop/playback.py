@@ -50,6 +50,9 @@ class Playback:
         feet: Planned sole poses (x, y, yaw) [m, rad], left and right, where the measured
             ZMP is placed, shape (periods, 2, 3).
         torques: Feed-forward joint torques [N m], shape (periods, n), or None.
+        com_acceleration: The pattern's CoM acceleration [m/s²], world frame, shape
+            (periods, 3): what the IMU's accelerometer feels beside gravity
+            (:mod:`shortcycle.feedback.attitude`).
         last_configuration: The configuration of the last sample played this cycle
             (pinocchio order), the one before the next cycle's first.
     """
@@ -59,6 +62,7 @@ class Playback:
     zmp: Array
     feet: Array
     torques: Array | None
+    com_acceleration: Array
     last_configuration: Array
 
     def __post_init__(self) -> None:
@@ -139,7 +143,8 @@ def prepare_playback(
     zmp = np.vstack([current.zmp_gen, nxt.zmp_gen[:1]])
     planned_feet = feet[:, :, [0, 1, 3]].copy()  # x, y, yaw
     planned_feet[:, :, 2] = np.unwrap(planned_feet[:, :, 2], axis=0)  # no jump of 2 pi between samples
-    columns = [q_samples[:, 7:], slopes.reshape(3, 2 * n), zmp, planned_feet.reshape(3, 6)]
+    com_acceleration = np.vstack([current.com_acceleration, nxt.com_acceleration[:1]])
+    columns = [q_samples[:, 7:], slopes.reshape(3, 2 * n), zmp, planned_feet.reshape(3, 6), com_acceleration]
     if torque_feedforward:
         # pinocchio configurations: the one before, the segment's two, the next segment's two
         qs = np.vstack([previous_q[None, :], q_current, q_samples[2:3], q_following])
@@ -161,7 +166,8 @@ def prepare_playback(
         slopes=table[:, n : 3 * n].reshape(periods, n, 2),
         zmp=table[:, 3 * n : 3 * n + 2],
         feet=table[:, 3 * n + 2 : 3 * n + 8].reshape(periods, 2, 3),
-        torques=table[:, 3 * n + 8 :] if torque_feedforward else None,
+        com_acceleration=table[:, 3 * n + 8 : 3 * n + 11],
+        torques=table[:, 3 * n + 11 :] if torque_feedforward else None,
         last_configuration=q_current[1].copy(),
     )
 

@@ -12,9 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from shortcycle.feedback.attitude import Attitude
 from shortcycle.feedback.tilt import predicted_deviation_state, tilt_com_deviation
 from shortcycle.feedback.torso import TorsoFeedback
-from shortcycle.simulation.backend import Observation
 
 Array = NDArray[np.float64]
 
@@ -57,9 +57,12 @@ def connect(
     return Prediction(predicted, None)
 
 
-def measured_deviation(obs: Observation, planned_rpy: Array, com_height: float, cycle: float) -> Array:
-    """The CoM deviation of the robot tipping about a sole edge, from the pelvis IMU at ``ts``,
-    carried to ``tu`` as eq. (15) does: [position m; velocity m/s; acceleration m/s²] x (x, y),
-    world frame (:mod:`shortcycle.feedback.tilt`)."""
-    displacement, velocity = tilt_com_deviation(obs.base_quaternion, planned_rpy, obs.gyro, com_height)
+def measured_deviation(
+    attitude: Attitude, gyro: Array, planned_rpy: Array, com_height: float, cycle: float
+) -> Array:
+    """The CoM deviation of the robot tipping about a sole edge, from the pelvis IMU at ``ts``
+    (the orientation estimated from it, :mod:`shortcycle.feedback.attitude`, and the gyro
+    [rad/s], pelvis frame), carried to ``tu`` as eq. (15) does: [position m; velocity m/s;
+    acceleration m/s²] x (x, y), world frame (:mod:`shortcycle.feedback.tilt`)."""
+    displacement, velocity = tilt_com_deviation(attitude.quaternion_wxyz(), planned_rpy, gyro, com_height)
     return np.asarray(predicted_deviation_state(displacement, velocity, cycle))
