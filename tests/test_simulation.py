@@ -11,7 +11,7 @@ import pytest
 
 from shortcycle.cli import main
 from shortcycle.feedback.torso import TorsoFeedback
-from shortcycle.feedback.zmp import measured_zmp, zmp_on_planned_feet
+from shortcycle.feedback.zmp import measured_zmp, zmp_on_feet
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import read_csv
 from shortcycle.robot.description import JVRC1
@@ -86,19 +86,19 @@ def test_sensor_zmp_equals_zmp_of_the_contact_forces(standing) -> None:
             # flat: only their yaw turns the sensor frames)
             R = data.site_xmat[[model.site(n).id for n in ("l_sole", "r_sole")]].reshape(2, 3, 3)
             feet = np.column_stack([obs.sole_position[:, :2], np.arctan2(R[:, 1, 0], R[:, 0, 0])])
-            planned = zmp_on_planned_feet(obs.sole_force_local, obs.sole_torque_local, feet)
+            planned = zmp_on_feet(obs.sole_force_local, obs.sole_torque_local, feet)
             tilt = float(np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0)).max())
             np.testing.assert_allclose(planned, from_contacts, atol=tilt * SOLE_FLAT)
             # the plan's feet 5 cm away: the measured ZMP moves with them, in the plan's frame
             shift = np.array([0.05, -0.02])
             moved_feet = feet + np.append(shift, 0.0)
-            moved = zmp_on_planned_feet(obs.sole_force_local, obs.sole_torque_local, moved_feet)
+            moved = zmp_on_feet(obs.sole_force_local, obs.sole_torque_local, moved_feet)
             np.testing.assert_allclose(moved, planned + shift, atol=1e-12)
             # ... and turned by 0.7 rad about the origin, it turns with them
             c, s_ = np.cos(0.7), np.sin(0.7)
             turn = np.array([[c, -s_], [s_, c]])
             turned_feet = np.column_stack([feet[:, :2] @ turn.T, feet[:, 2] + 0.7])
-            turned = zmp_on_planned_feet(obs.sole_force_local, obs.sole_torque_local, turned_feet)
+            turned = zmp_on_feet(obs.sole_force_local, obs.sole_torque_local, turned_feet)
             np.testing.assert_allclose(turned, turn @ planned, atol=1e-12)
 
 

@@ -30,8 +30,9 @@ from shortcycle.closed_loop.playback import Playback, prepare_playback
 from shortcycle.closed_loop.timing import METHODS, connect, measured_deviation
 from shortcycle.exceptions import GenerationError, InputError
 from shortcycle.feedback.attitude import Attitude, propagate
+from shortcycle.feedback.soles import SoleKinematics, reference_sole, soles_on_floor
 from shortcycle.feedback.torso import TorsoFeedback
-from shortcycle.feedback.zmp import zmp_on_planned_feet
+from shortcycle.feedback.zmp import zmp_on_feet
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import CsvStream, Pattern
 from shortcycle.generation.segment import Segment
@@ -129,6 +130,7 @@ class WalkingController:
         self.torque_feedforward = torque_feedforward
         self.method = method
         self.tilt_term = tilt_term
+        self.soles = SoleKinematics(generator.robot_model)
 
     def run(
         self,
@@ -255,7 +257,10 @@ class WalkingController:
             run.attitude = propagate(
                 run.attitude, obs.gyro, obs.accelerometer, period, playback.com_acceleration[i]
             )
-            zmp = zmp_on_planned_feet(obs.sole_force_local, obs.sole_torque_local, playback.feet[i])
+            planned = playback.feet[i]
+            loaded = reference_sole(planned, playback.zmp[i])
+            feet = soles_on_floor(planned, self.soles.relative(obs.joint_positions), loaded)
+            zmp = zmp_on_feet(obs.sole_force_local, obs.sole_torque_local, feet)
             reference = playback.zmp_reference(i)
             correction = self.feedback.update(zmp, reference)
             log.add(obs, zmp, correction, force, reference)

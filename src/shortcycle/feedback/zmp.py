@@ -1,11 +1,13 @@
 """ZMP measured by the two sole force/torque sensors.
 
-The controller places the measurement on the feet where the plan put them
-(:func:`zmp_on_planned_feet`): a robot knows where its soles are only relative to itself,
-and the pattern's reference is in the plan's frame. Placed with the soles' true world
-positions instead, a slow slip of the robot on the floor reads as a ZMP error that the
-torso feedback and the adjustment try to fix (measured: the robot walking a circle drifted
-4 mm from its plan in 60 s, 38 mm in 150 s, and fell at 179 s).
+The controller places the measurement on the soles in the plan's frame
+(:func:`zmp_on_feet`): the sole the plan loads where the plan put it down, the other from
+it by the encoders' kinematics (:mod:`shortcycle.feedback.soles`); a robot knows where its
+soles are only relative to itself, and the pattern's reference is in the plan's frame.
+Placed with the soles' true world positions instead, a slow slip of the robot on the floor
+reads as a ZMP error that the torso feedback and the adjustment try to fix (measured: the
+robot walking a circle drifted 4 mm from its plan in 60 s, 38 mm in 150 s, and fell at
+179 s).
 """
 
 from __future__ import annotations
@@ -43,14 +45,15 @@ def measured_zmp(sole_force: Array, sole_torque: Array, sole_position: Array) ->
     return np.array([-ny / fz, nx / fz])
 
 
-def zmp_on_planned_feet(sole_force_local: Array, sole_torque_local: Array, feet: Array) -> Array:
-    """ZMP [m] in the plan's frame from the sole sensors, each sole where the plan puts it.
+def zmp_on_feet(sole_force_local: Array, sole_torque_local: Array, feet: Array) -> Array:
+    """ZMP [m] in the plan's frame from the sole sensors, each sole where ``feet`` puts it.
 
     Args:
         sole_force_local: Ground reaction force on each sole in its own frame [N], (2, 3).
         sole_torque_local: Its torque about the sole frame origin, same frame [N m], (2, 3).
-        feet: Planned sole poses (x, y, yaw) [m, rad] at this instant, (2, 3), left, right;
-            the soles taken flat (a loaded sole is).
+        feet: Sole poses (x, y, yaw) [m, rad] in the plan's frame at this instant, (2, 3),
+            left, right (:func:`shortcycle.feedback.soles.soles_on_floor`); the soles taken
+            flat (a loaded sole is).
 
     Returns:
         (x, y), NaN when neither foot is loaded.

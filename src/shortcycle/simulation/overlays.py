@@ -141,7 +141,7 @@ def live_markers(
     foot in the generator's timeline, adjusted (filled) and commanded (outlined, where the
     adjustment moved it), the segment's reference ZMP and CoM, the measured ZMP and the
     support polygon as the controller places them (on the planned feet), the push."""
-    from shortcycle.feedback.zmp import LOADED, zmp_on_planned_feet
+    from shortcycle.feedback.zmp import LOADED, zmp_on_feet
     from shortcycle.footsteps.footstep import Side
     from shortcycle.footsteps.step import Step
 
@@ -162,7 +162,7 @@ def live_markers(
         if math.hypot(asked.x - target.x, asked.y - target.y) > 1e-3:
             outline = soles_hull([(asked.x, asked.y, asked.yaw)], sole_half_size)
             markers += _polygon(outline, FOOTSTEP, f"commanded {side.value}")
-    zmp = zmp_on_planned_feet(observation.sole_force_local, observation.sole_torque_local, planned)
+    zmp = zmp_on_feet(observation.sole_force_local, observation.sole_torque_local, planned)
     loaded = [tuple(planned[k]) for k in range(2) if observation.sole_force_local[k, 2] > LOADED]
     base = np.asarray(observation.base_position)
     return markers + _instant_markers(

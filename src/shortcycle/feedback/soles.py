@@ -1,0 +1,84 @@
+"""Where the soles are, as a robot knows it: one sole where the plan put it down, the other
+placed from it by the leg kinematics of the joint encoders (the simulator's sole positions
+are not read).
+
+The reference sole is the one the plan loads, the sole nearer to the generated ZMP
+(:func:`reference_sole`): in single support the support sole, in double support the one
+the load is moving away from until the ZMP passes the middle. The other sole is where the
+encoders put it relative to the reference (:class:`SoleKinematics`), both taken flat on
+the floor (x, y, yaw): a landing that went elsewhere than planned, a sole that slid or a
+step the servos did not quite make is measured so, and the ZMP between the two soles is
+placed where the soles are.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from shortcycle.footsteps.footstep import Side
+from shortcycle.robot.model import RobotModel
+
+Array = NDArray[np.float64]
+
+
+class SoleKinematics:
+    """The right sole's pose in the left sole's frame from the leg joints' angles.
+
+    A reduced pinocchio model of the legs alone (every other joint locked: they do not
+    move one sole relative to the other), so that the forward kinematics of every control
+    period is a few microseconds.
+    """
+
+    def __init__(self, robot: RobotModel) -> None:
+        full = robot.model
+        legs = {int(i) for side in Side for i in robot.leg_q[side]}
+        locked = [
+            j
+            for j in range(2, full.njoints)  # 0: the universe, 1: the free flyer
+            if full.idx_qs[j] not in legs
+        ]
+        self._model = pin.buildReducedModel(full, locked, pin.neutral(full))
+        self._data = self._model.createData()
+        names = [robot.model.names[j] for j in range(2, full.njoints) if j not in locked]
+        #: Positions in the robot's joint order (q[7:]) of the reduced model's joints.
+        self._columns = np.array([robot.joint_names.index(n) for n in names])
+        self._frames = tuple(self._model.getFrameId(full.frames[robot.sole_frame[s]].name) for s in Side)
+        self._q = pin.neutral(self._model)
+
+    def relative(self, joint_positions: Array) -> pin.SE3:
+        """The right sole frame in the left sole frame, from ``joint_positions`` [rad] (the
+        robot's joint order)."""
+        q = self._q
+        q[7:] = joint_positions[self._columns]
+        pin.forwardKinematics(self._model, self._data, q)
+        left = pin.updateFramePlacement(self._model, self._data, self._frames[0])
+        right = pin.updateFramePlacement(self._model, self._data, self._frames[1])
+        return left.actInv(right)
+
+
+def reference_sole(feet: Array, zmp: Array) -> int:
+    """The sole the plan loads: 0 (left) or 1 (right), the nearer to the ZMP ``zmp`` [m]
+    of the planned soles ``feet`` (x, y, yaw) [m, rad], shape (2, 3)."""
+    dl = (feet[0, 0] - zmp[0]) ** 2 + (feet[0, 1] - zmp[1]) ** 2
+    dr = (feet[1, 0] - zmp[0]) ** 2 + (feet[1, 1] - zmp[1]) ** 2
+    return 0 if dl <= dr else 1
+
+
+def soles_on_floor(planned: Array, right_in_left: pin.SE3, reference: int) -> Array:
+    """Both soles (x, y, yaw) [m, rad], shape (2, 3): the ``reference`` sole (0 left, 1
+    right) where the plan puts it (``planned``, shape (2, 3)), the other from it by
+    ``right_in_left`` (:meth:`SoleKinematics.relative`), both flat on the floor."""
+    T = right_in_left if reference == 0 else right_in_left.inverse()
+    x, y, yaw = (float(v) for v in planned[reference])
+    c, s = math.cos(yaw), math.sin(yaw)
+    px, py = float(T.translation[0]), float(T.translation[1])
+    R = T.rotation
+    other_yaw = yaw + math.atan2(float(R[1, 0]), float(R[0, 0]))
+    feet = np.empty((2, 3))
+    feet[reference] = (x, y, yaw)
+    feet[1 - reference] = (x + c * px - s * py, y + s * px + c * py, other_yaw)
+    return feet
