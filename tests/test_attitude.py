@@ -45,8 +45,9 @@ def test_the_accelerometer_pulls_a_wrong_tilt_back_with_its_time_constant() -> N
 
 
 def test_a_reading_far_from_g_does_not_pull() -> None:
-    tilted = Attitude(pin.exp3(np.array([0.05, 0.0, 0.0])))
-    after = propagate(tilted, np.zeros(3), 1.5 * up_reading(np.eye(3)), 0.001)  # 1.5 g: a landing
+    reading = 1.5 * up_reading(np.eye(3))  # 1.5 g, and for a while: a landing
+    tilted = Attitude(pin.exp3(np.array([0.05, 0.0, 0.0])), specific_force=reading)
+    after = propagate(tilted, np.zeros(3), reading, 0.001)
     assert np.array_equal(after.rotation, tilted.rotation @ pin.exp3(np.zeros(3)))
 
 

@@ -80,7 +80,7 @@ def perfect_robot(open_loop) -> KinematicBackend:
     return KinematicBackend(zmp=zmp)
 
 
-def run(table, backend, scenario, flaky_calls=()):
+def run(table, backend, scenario, flaky_calls=(), follow_floor=True):
     gen = PatternGenerator(table=table)
     if flaky_calls:
         calls = {"n": 0}
@@ -93,7 +93,7 @@ def run(table, backend, scenario, flaky_calls=()):
             return original(com_deviation)
 
         gen.cycle = flaky  # type: ignore[method-assign]
-    result = WalkingController(gen, backend).run(scenario)
+    result = WalkingController(gen, backend, follow_floor=follow_floor).run(scenario)
     return gen, result
 
 
@@ -141,7 +141,11 @@ def test_the_fake_puts_the_measured_zmp_where_asked(table) -> None:
 
 def test_a_perfect_robot_walks_the_open_loop_pattern(table, open_loop) -> None:
     backend = perfect_robot(open_loop)
-    gen, result = run(table, backend, walk_scenario())
+    # the floor taken as level: the fake's accelerometer is the second difference of its
+    # kinematic base, 3 g spikes at every 10 ms sample, from which the floor's estimate reads
+    # a tilt of a mrad or two and leans the torso by a fraction of a millimetre (the floor
+    # estimate is tested in MuJoCo, tests/test_floor.py)
+    gen, result = run(table, backend, walk_scenario(), follow_floor=False)
     assert not result.fell and result.failed_generations == 0
     assert result.sim_time == pytest.approx(DURATION, abs=1e-9)
     assert backend.steps == round(DURATION / backend.dt)

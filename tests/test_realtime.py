@@ -50,16 +50,19 @@ def scenario(*extra: TimedCommand) -> Scenario:
     return Scenario("fake-walk", "two steps", tuple(sorted(commands, key=lambda c: c.t)), DURATION)
 
 
-def run_sync(monkeypatch, table, backend, walk, hold=(), pace=False):
+def run_sync(monkeypatch, table, backend, walk, hold=(), pace=False, follow_floor=True):
     monkeypatch.setattr(rt, "start_worker", lambda kind, planner: SyncWorker(planner, hold))
     gen = PatternGenerator(table=table)
-    result = WalkingController(gen, backend).run(walk, realtime=rt.RealtimeOptions(pace=pace))
+    controller = WalkingController(gen, backend, follow_floor=follow_floor)
+    result = controller.run(walk, realtime=rt.RealtimeOptions(pace=pace))
     return gen, result
 
 
 def test_in_real_time_a_perfect_robot_walks_the_open_loop_pattern(monkeypatch, table, open_loop) -> None:
     backend = perfect_robot(open_loop)
-    gen, result = run_sync(monkeypatch, table, backend, scenario())
+    # the floor taken as level, as in test_closed_loop_fast.py's perfect robot (the fake's
+    # accelerometer is not a physical one)
+    gen, result = run_sync(monkeypatch, table, backend, scenario(), follow_floor=False)
     figures = result.realtime
     assert figures is not None and figures["late_generations"] == 0 and figures["cycles"] == CYCLES
     assert not result.fell and result.sim_time == pytest.approx(DURATION, abs=1e-9)

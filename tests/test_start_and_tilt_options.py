@@ -7,6 +7,9 @@ reproduce the open-loop pattern (the generator alone, never given a deviation). 
 on, the landing of the step in the air must move backwards by at least the CoM
 displacement the tipping left, and stay in the landing region. (With the term on and no
 tipping, the perfect robot reproduces the open-loop pattern: ``test_closed_loop_fast.py``.)
+The floor is taken as level in both (``follow_floor=False``): the fake's tipping is of the
+IMU alone, its soles stay flat and loaded in their middle, which is what a floor's slope
+looks like (``feedback/floor.py``).
 
 The start state ``start_method="paper"`` (eqs. 10, 11; ``generation/whole_body_stage.py``):
 its CoM velocity must be the forward difference of eq. (10) over Δt = 1 ms and its
@@ -91,7 +94,7 @@ def pattern_base(result) -> np.ndarray:
 def test_without_the_tilt_term_the_imu_tipping_changes_nothing(table, open_loop) -> None:
     backend = tipping_robot(open_loop)
     gen = PatternGenerator(table=table)
-    result = WalkingController(gen, backend, tilt_term=False).run(walk_scenario())
+    result = WalkingController(gen, backend, tilt_term=False, follow_floor=False).run(walk_scenario())
     assert not result.fell and result.failed_generations == 0
     assert not any(e.kind == "adjusted" for e in gen.events)
     np.testing.assert_allclose(pattern_base(result), open_loop["base"], rtol=0, atol=SAME_PATTERN)
@@ -101,7 +104,7 @@ def test_without_the_tilt_term_the_imu_tipping_changes_nothing(table, open_loop)
 def test_with_the_tilt_term_the_step_in_the_air_lands_behind_the_tipping(table, open_loop) -> None:
     backend = tipping_robot(open_loop)
     gen = PatternGenerator(table=table)
-    result = WalkingController(gen, backend, tilt_term=True).run(walk_scenario())
+    result = WalkingController(gen, backend, tilt_term=True, follow_floor=False).run(walk_scenario())
     assert not result.fell and result.failed_generations == 0
     adjusted = [e.t for e in gen.events if e.kind == "adjusted"]
     # nothing before the tipping; the first adjustment within two cycles of it (the

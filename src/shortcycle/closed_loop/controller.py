@@ -15,6 +15,7 @@ placement adjustment.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -29,7 +30,8 @@ from shortcycle.closed_loop.log import SimLog
 from shortcycle.closed_loop.playback import Playback, prepare_playback
 from shortcycle.closed_loop.timing import METHODS, connect, measured_deviation
 from shortcycle.exceptions import GenerationError, InputError
-from shortcycle.feedback.attitude import Attitude, propagate
+from shortcycle.feedback.attitude import ALIGN_TIME, K_ALIGN, K_P, TRUST, TRUST_ALIGN, Attitude, propagate
+from shortcycle.feedback.floor import Floor, flat_on_floor, follow, lean, relative_to_floor
 from shortcycle.feedback.soles import SoleKinematics, reference_sole, soles_on_floor
 from shortcycle.feedback.torso import TorsoFeedback
 from shortcycle.feedback.zmp import zmp_on_feet
@@ -106,6 +108,10 @@ class WalkingController:
             its foot placement adjustment (beyond the paper; see
             :mod:`shortcycle.feedback.tilt`). False: the adjustment sees only the
             generated ZMP error, as in the paper.
+        follow_floor: Estimate the floor's inclination and lean the robot into it, and
+            measure the tipping relative to the floor (beyond the paper, which walks on
+            a level floor; :mod:`shortcycle.feedback.floor`). False: the floor is taken
+            as level.
     """
 
     def __init__(
@@ -117,6 +123,7 @@ class WalkingController:
         torque_feedforward: bool = True,
         method: int = 1,
         tilt_term: bool = True,
+        follow_floor: bool = True,
     ) -> None:
         if generator.body is None or generator.last_configuration is None:
             raise InputError("generator", "the closed loop needs the whole-body generator")
@@ -131,6 +138,8 @@ class WalkingController:
         self.method = method
         self.tilt_term = tilt_term
         self.soles = SoleKinematics(generator.robot_model)
+        self.follow_floor = follow_floor
+        self.sole_half = generator.robot.sole_half_size
 
     def run(
         self,
@@ -221,15 +230,15 @@ class WalkingController:
             cycles=cycles,
             previous_q=q0.copy(),
             attitude=Attitude.from_quaternion_wxyz(np.array([q0[6], q0[3], q0[4], q0[5]])),
+            com_per_pelvis=self.body.com_per_pelvis_shift(q0),
         )
 
     def deviation(self, run: LoopRun, current: Segment) -> Array | None:
         """The measured tipping handed to the generator at ts (None without the tilt term)."""
         if not self.tilt_term or run.obs is None:
             return None
-        return measured_deviation(
-            run.attitude, run.obs.gyro, current.torso_rpy[0], self.gen.com_height, run.cycle
-        )
+        pelvis = Attitude(relative_to_floor(run.floor, run.attitude.rotation))
+        return measured_deviation(pelvis, run.obs.gyro, current.torso_rpy[0], self.gen.com_height, run.cycle)
 
     def play(
         self,
@@ -242,8 +251,10 @@ class WalkingController:
         ``after_period`` (with the simulated time [s]) ends each period, and may hand back
         the playback for the periods still to come. True if the robot fell."""
         backend, period, log = self.backend, run.period, run.log
+        zc = self.gen.com_height
         for i in range(run.periods):
-            command = playback.command(i, self.feedback.correction, run.last, period) or run.last
+            offset = lean(run.floor, zc) / run.com_per_pelvis if self.follow_floor else run.no_lean
+            command = playback.command(i, self.feedback.correction + offset, run.last, period) or run.last
             assert command is not None
             run.last = command
             obs = run.obs
@@ -255,11 +266,26 @@ class WalkingController:
                 obs = backend.step(command, force)
             run.obs = obs
             run.attitude = propagate(
-                run.attitude, obs.gyro, obs.accelerometer, period, playback.com_acceleration[i]
+                run.attitude,
+                obs.gyro,
+                obs.accelerometer,
+                period,
+                playback.com_acceleration[i],
+                *((K_ALIGN, TRUST_ALIGN) if obs.t < ALIGN_TIME else (K_P, TRUST)),
             )
             planned = playback.feet[i]
             loaded = reference_sole(planned, playback.zmp[i])
-            feet = soles_on_floor(planned, self.soles.relative(obs.joint_positions), loaded)
+            left, right = self.soles.placements(obs.joint_positions)
+            feet = soles_on_floor(planned, left.actInv(right), loaded)
+            if (
+                self.follow_floor
+                and obs.t >= ALIGN_TIME
+                and flat_on_floor(obs.sole_force_local[loaded], obs.sole_torque_local[loaded], self.sole_half)
+            ):
+                R = run.attitude.rotation
+                rate = R @ obs.gyro
+                sole = R @ (left if loaded == 0 else right).rotation
+                run.floor = follow(run.floor, sole, math.hypot(rate[0], rate[1]), period)
             zmp = zmp_on_feet(obs.sole_force_local, obs.sole_torque_local, feet)
             reference = playback.zmp_reference(i)
             correction = self.feedback.update(zmp, reference)
@@ -285,6 +311,9 @@ class LoopRun:
         previous_q: The last configuration played (pinocchio order).
         attitude: The pelvis orientation estimated from the IMU
             (:mod:`shortcycle.feedback.attitude`), updated every period.
+        com_per_pelvis: How far the CoM moves per metre the torso correction moves the pelvis
+            (x, y): the lean into a slope is a CoM offset.
+        floor: The floor's estimated inclination (:mod:`shortcycle.feedback.floor`).
         last: The last joint command, obs: the last observation.
         fall_time: When the robot fell [s], or None.
     """
@@ -299,6 +328,9 @@ class LoopRun:
     cycles: int
     previous_q: Array
     attitude: Attitude
+    com_per_pelvis: Array
+    floor: Floor = field(default_factory=Floor.level)
+    no_lean: Array = field(default_factory=lambda: np.zeros(2))
     last: JointCommand | None = None
     obs: Observation | None = None
     fall_time: float | None = None

@@ -8,10 +8,10 @@ the measured one with the gain ``k_p``. Walking accelerates the pelvis by up to 
 1 m/s² (a tenth of g: 0.1 rad of error in "up"); the pattern's CoM acceleration, which the
 controller knows, is taken off the reading first, and what is left (the pelvis is not the
 CoM) is averaged by a time constant of 10 s; readings whose magnitude is off g by more
-than :data:`TRUST` (a push, a landing) do not pull at all. Measured on the walk-tour
-against the simulator's orientation: roll within 0.9 mrad, pitch within 6.6 mrad (3.5 RMS:
-walking forward biases it), 5 mm or less at the CoM; stepping in place within 0.6 mrad
-(``tests/test_attitude.py``). Yaw is the gyro's integral alone
+than :data:`TRUST` (a push, a landing) do not pull at all (a tighter gate biased the
+estimate: it dropped the landings' decelerations and kept the rest). Measured on the
+walk-tour against the simulator's orientation: roll within 1.4 mrad, pitch within 2.6 mrad,
+about 2 mm at the CoM (``tests/test_attitude.py``). Yaw is the gyro's integral alone
 (the accelerometer cannot see it); the tipping of :mod:`shortcycle.feedback.tilt` reads
 roll and pitch.
 
@@ -32,16 +32,29 @@ Array = NDArray[np.float64]
 
 #: Gain of the accelerometer's correction [rad/s per unit error]: a 10 s time constant.
 K_P = 0.1
-#: The accelerometer corrects only while its reading is within this fraction of g.
-TRUST = 0.1
+#: The estimate starts from the orientation the robot was put in, and for its first
+#: ALIGN_TIME [s] (the robot stands before it walks) the gain is K_ALIGN [1/s] (a 0.1 s
+#: time constant) and the readings within TRUST_ALIGN of g count (the servos settling
+#: shake the pelvis, which the low-pass mostly takes out; the first instant, before the
+#: soles touch, is a free fall): it finds its roll and pitch from gravity, a slope's too.
+ALIGN_TIME, K_ALIGN, TRUST_ALIGN = 0.7, 10.0, 0.5
+#: The accelerometer corrects only while its reading is within this fraction of g
+#: (measured, walking forward: 0.1 left a mean pitch error of 2.0 mrad, 0.3 one of 0.4).
+TRUST = 0.3
+#: Time constant of the accelerometer's low-pass [s]: the landings and the servos shake
+#: the pelvis at 50 to 500 Hz, which is not gravity.
+TAU_A = 0.02
 #: Gravity [m/s²].
 G = 9.81
 
 
 class Attitude(NamedTuple):
-    """The estimated pelvis orientation: ``rotation`` world from pelvis (3, 3), z up."""
+    """The estimated pelvis orientation: ``rotation`` world from pelvis (3, 3), z up; and
+    the accelerometer's reading low-passed (:data:`TAU_A`), pelvis frame [m/s²] (None
+    before the first: the low-pass then starts from g along the estimate's up)."""
 
     rotation: Array
+    specific_force: Array | None = None
 
     @staticmethod
     def from_quaternion_wxyz(q: Array) -> Attitude:
@@ -62,6 +75,7 @@ def propagate(
     dt: float,
     acceleration: Array | None = None,
     k_p: float = K_P,
+    trust: float = TRUST,
 ) -> Attitude:
     """The estimate one control period later.
 
@@ -73,15 +87,21 @@ def propagate(
         acceleration: The pelvis' expected acceleration, world frame [m/s²], shape (3,),
             taken off the specific force (None: taken as zero).
         k_p: Gain of the accelerometer's correction [1/s].
+        trust: The accelerometer corrects only while its reading is within this fraction
+            of g (``math.inf``: always).
     """
     R = attitude.rotation
     omega = np.asarray(gyro, dtype=float)
     a = np.asarray(accelerometer, dtype=float)
     if acceleration is not None:
         a = a - R.T @ acceleration
+    # the low-pass starts from what the estimate expects at rest (g up)
+    before = attitude.specific_force if attitude.specific_force is not None else G * R[2]
+    a = before + (dt / TAU_A) * (a - before)
+    filtered = a
     norm = math.sqrt(float(a @ a))
-    if abs(norm - G) < TRUST * G:
+    if abs(norm - G) < trust * G:
         up_measured = a / norm  # pelvis frame
         up_estimated = R[2]  # world z in the pelvis frame: the third row of R
         omega = omega + k_p * np.cross(up_measured, up_estimated)
-    return Attitude(R @ pin.exp3(omega * dt))
+    return Attitude(R @ pin.exp3(omega * dt), filtered)

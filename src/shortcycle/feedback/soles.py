@@ -49,14 +49,19 @@ class SoleKinematics:
         self._frames = tuple(self._model.getFrameId(full.frames[robot.sole_frame[s]].name) for s in Side)
         self._q = pin.neutral(self._model)
 
-    def relative(self, joint_positions: Array) -> pin.SE3:
-        """The right sole frame in the left sole frame, from ``joint_positions`` [rad] (the
-        robot's joint order)."""
+    def placements(self, joint_positions: Array) -> tuple[pin.SE3, pin.SE3]:
+        """The left and right sole frames in the pelvis frame, from ``joint_positions``
+        [rad] (the robot's joint order)."""
         q = self._q
         q[7:] = joint_positions[self._columns]
         pin.forwardKinematics(self._model, self._data, q)
         left = pin.updateFramePlacement(self._model, self._data, self._frames[0])
         right = pin.updateFramePlacement(self._model, self._data, self._frames[1])
+        return left.copy(), right.copy()
+
+    def relative(self, joint_positions: Array) -> pin.SE3:
+        """The right sole frame in the left sole frame, from ``joint_positions`` [rad]."""
+        left, right = self.placements(joint_positions)
         return left.actInv(right)
 
 

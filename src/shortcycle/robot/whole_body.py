@@ -4,6 +4,7 @@ dynamics (Fig. 3 (f), (i))."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -146,6 +147,22 @@ class WholeBody:
         for k in range(q.shape[0]):
             out[k] = pin.centerOfMass(model, data, q_kept[k], False)
         return out
+
+    def com_per_pelvis_shift(self, q: Array, e: float = 1e-3) -> Array:
+        """How far the CoM moves per metre the pelvis moves with the soles and the upper-body
+        joints still, in x and y, at configuration ``q`` (the legs solved again), shape (2,)
+        [m/m]: the legs below the pelvis move less than it (JVRC-1: about 0.8)."""
+        model, data = self.robot.model, self.robot.data
+        pin.framesForwardKinematics(model, data, q)
+        feet = np.empty((3, 2, 4))
+        for k, side in enumerate(Side):
+            sole = data.oMf[self.robot.sole_frame[side]]
+            feet[:, k] = (*sole.translation, math.atan2(sole.rotation[1, 0], sole.rotation[0, 0]))
+        rpy = pin.rpy.matrixToRpy(pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix())  # q: x, y, z, w
+        base = q[:3] + np.array([[0.0, 0.0, 0.0], [e, 0.0, 0.0], [0.0, e, 0.0]])
+        upper = np.tile(q[self.robot.upper_q], (3, 1))
+        c = self.coms(self.configurations(base, np.tile(rpy, (3, 1)), feet, upper).q)
+        return np.array([(c[1, 0] - c[0, 0]) / e, (c[2, 1] - c[0, 1]) / e])
 
     def com(self, q: Array) -> Array:
         """Centre of mass, world [m], of configuration ``q`` (eq. 9)."""
