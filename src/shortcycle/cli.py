@@ -1,4 +1,4 @@
-"""Command line: ``shortcycle walk | plan | experiment | gains | bench``.
+"""Command line: ``shortcycle walk | plan | experiment | campaign | gains | bench | robot | drive``.
 
 Every flag, the scenario, the environment (``MUJOCO_GL``, ``DISPLAY`` for
 ``--view``) and the output folder are checked before any long computation; a
@@ -6,7 +6,8 @@ bad one is refused with one line on stderr naming it.
 
 Exit status:
 
-* 0: done (``experiment push-sweep`` too: its falls are what it measures);
+* 0: done (``experiment push-sweep`` and ``campaign`` too: their falls are what they
+  measure);
 * 1: the robot fell (``walk``, ``experiment stepping``, ``experiment push``);
 * 2: bad input (a flag, the scenario, the environment, the output folder),
   refused before the run; argparse's own usage errors too;

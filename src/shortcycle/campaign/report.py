@@ -213,13 +213,16 @@ def plot_maps(maps: dict[tuple[Any, ...], dict[str, Any]], campaign: Campaign, p
     vmax = max(
         float(np.nanmax(m["largest"])) if np.isfinite(m["largest"]).any() else 1.0 for m in maps.values()
     )
-    fig, axes = plt.subplots(nrows, ncols, figsize=(6.0 * ncols, 0.45 * 9 * nrows + 1.2), squeeze=False)
+    fig, axes = plt.subplots(
+        nrows, ncols, figsize=(6.0 * ncols, 4.4 * nrows + 1.0), squeeze=False, layout="constrained"
+    )
+    high = campaign.bisect.high if campaign.bisect is not None else math.inf
     image = None
     for ax, panel in zip(axes.flat, panels, strict=False):
         m = maps[panel]
         image = ax.imshow(m["largest"], origin="lower", aspect="auto", cmap="viridis", vmin=0.0, vmax=vmax)
         for (i, j), value in np.ndenumerate(m["largest"]):
-            text = "?" if not math.isfinite(value) else f"{value:g}"
+            text = "?" if not math.isfinite(value) else f"{'≥' if value >= high else ''}{value:g}"
             ax.text(
                 j, i, text, ha="center", va="center", color="w" if value < 0.6 * vmax else "k", fontsize=8
             )
@@ -237,7 +240,7 @@ def plot_maps(maps: dict[tuple[Any, ...], dict[str, Any]], campaign: Campaign, p
     for ax in list(axes.flat)[len(panels) :]:
         ax.axis("off")
     if image is not None:
-        fig.colorbar(image, ax=axes, label="largest impulse survived [N s]", shrink=0.8)
+        fig.colorbar(image, ax=axes, label="largest impulse survived [N s] (≥: the search's top)", shrink=0.8)
     fig.suptitle(f"{campaign.name}: largest push survived ({campaign.robot})")
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -10,8 +10,8 @@ controller knows, is taken off the reading first, and what is left (the pelvis i
 CoM) is averaged by a time constant of 10 s; readings whose magnitude is off g by more
 than :data:`TRUST` (a push, a landing) do not pull at all (a tighter gate biased the
 estimate: it dropped the landings' decelerations and kept the rest). Measured on the
-walk-tour against the simulator's orientation: roll within 1.4 mrad, pitch within 2.6 mrad,
-about 2 mm at the CoM (``tests/test_attitude.py``). Yaw is the gyro's integral alone
+walk-tour against the simulator's orientation: roll and pitch within 2.0 mrad (1.6 mm at
+the CoM), stepping in place the same (``tests/test_attitude.py``). Yaw is the gyro's integral alone
 (the accelerometer cannot see it); the tipping of :mod:`shortcycle.feedback.tilt` reads
 roll and pitch.
 
