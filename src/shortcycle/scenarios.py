@@ -56,7 +56,6 @@ taken: that foot steps twice.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -73,6 +72,7 @@ from shortcycle.footsteps.commands import (
 from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.parameters import GaitParameters
 from shortcycle.robot.description import JVRC1, RobotDescription
+from shortcycle.tomlfile import read_toml
 
 
 @dataclass(frozen=True)
@@ -489,10 +489,5 @@ def load_scenario(spec: str, gait: GaitParameters | None = None, robot: RobotDes
         raise ScenarioError(
             "scenario", f"{spec!r} is neither a built-in scenario ({', '.join(builtins)}) nor a file"
         )
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(str(path), f"is not valid TOML: {exc}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(str(path), f"cannot be read: {exc}") from None
+    data = read_toml(path, ScenarioError)
     return parse_scenario(data, path.stem, gait, robot)

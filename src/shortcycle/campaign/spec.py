@@ -43,7 +43,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -53,6 +52,7 @@ from shortcycle.exceptions import InputError
 from shortcycle.scenarios import Scenario
 from shortcycle.simulation.perturbation import LIMITS, Perturbation, parse_perturbation
 from shortcycle.simulation.pushes import MAX_IMPULSE, Push, parse_push
+from shortcycle.tomlfile import read_toml
 
 #: The built-in campaigns' folder.
 BUILTIN_DIR = Path(__file__).resolve().parent.parent / "campaigns"
@@ -190,12 +190,7 @@ def load_campaign(spec: str, robot: str | None = None) -> Campaign:
         raise CampaignError(
             "campaign", f"{spec!r} is neither a built-in campaign ({', '.join(builtins)}) nor a file"
         )
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise CampaignError(str(path), f"is not valid TOML: {exc}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CampaignError(str(path), f"cannot be read: {exc}") from None
+    data = read_toml(path, CampaignError)
     if robot is not None:
         data = {**data, "robot": robot}
     return parse_campaign(data, path.stem, path.parent, robot_given=robot is not None)
