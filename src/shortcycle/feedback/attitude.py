@@ -90,18 +90,28 @@ def propagate(
         trust: The accelerometer corrects only while its reading is within this fraction
             of g (``math.inf``: always).
     """
+    # three-vectors in Python floats: quicker than numpy's small arrays, every 1 ms period
     R = attitude.rotation
-    omega = np.asarray(gyro, dtype=float)
-    a = np.asarray(accelerometer, dtype=float)
-    if acceleration is not None:
-        a = a - R.T @ acceleration
+    rows = R.tolist()
+    wx, wy, wz = (float(c) for c in gyro)
+    ax, ay, az = (float(c) for c in accelerometer)
+    if acceleration is not None:  # a - R^T acceleration
+        bx, by, bz = (float(c) for c in acceleration)
+        ax -= rows[0][0] * bx + rows[1][0] * by + rows[2][0] * bz
+        ay -= rows[0][1] * bx + rows[1][1] * by + rows[2][1] * bz
+        az -= rows[0][2] * bx + rows[1][2] * by + rows[2][2] * bz
+    ux, uy, uz = rows[2]  # world z in the pelvis frame: the third row of R
     # the low-pass starts from what the estimate expects at rest (g up)
-    before = attitude.specific_force if attitude.specific_force is not None else G * R[2]
-    a = before + (dt / TAU_A) * (a - before)
-    filtered = a
-    norm = math.sqrt(float(a @ a))
+    fx, fy, fz = (
+        (G * ux, G * uy, G * uz) if attitude.specific_force is None else attitude.specific_force.tolist()
+    )
+    w = dt / TAU_A
+    fx, fy, fz = fx + w * (ax - fx), fy + w * (ay - fy), fz + w * (az - fz)
+    norm = math.sqrt(fx * fx + fy * fy + fz * fz)
     if abs(norm - G) < trust * G:
-        up_measured = a / norm  # pelvis frame
-        up_estimated = R[2]  # world z in the pelvis frame: the third row of R
-        omega = omega + k_p * np.cross(up_measured, up_estimated)
-    return Attitude(R @ pin.exp3(omega * dt), filtered)
+        mx, my, mz = fx / norm, fy / norm, fz / norm  # measured up, pelvis frame
+        wx += k_p * (my * uz - mz * uy)  # k_p (measured up x estimated up)
+        wy += k_p * (mz * ux - mx * uz)
+        wz += k_p * (mx * uy - my * ux)
+    step = pin.exp3(np.array([wx * dt, wy * dt, wz * dt]))
+    return Attitude(R @ step, np.array([fx, fy, fz]))
