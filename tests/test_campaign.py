@@ -181,6 +181,15 @@ def test_a_malformed_campaign_is_refused_naming_the_field(tmp_path, text, field)
     assert info.value.field.endswith(field) if field == "c.toml" else info.value.field == field
 
 
+def closed_port() -> int:
+    """A local TCP port nothing listens on (bound, then closed)."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
 def test_the_cli_refuses_a_bad_campaign_before_any_run(capsys, monkeypatch, tmp_path) -> None:
     import shortcycle.campaign.launch
 
@@ -199,6 +208,8 @@ def test_the_cli_refuses_a_bad_campaign_before_any_run(capsys, monkeypatch, tmp_
         (["campaign", str(bad)], "grid.adjust[0]"),
         (["campaign", "side-push", "--workers", "0"], "--workers"),
         (["campaign", "side-push", "--ray", " "], "--ray"),
+        (["campaign", "side-push", "--ray", "nohost"], "--ray"),
+        (["campaign", "side-push", "--ray", f"127.0.0.1:{closed_port()}"], "--ray"),  # nothing listens
         (["campaign", "side-push", "--robot", "r2d2"], "robot: robot"),
         (["campaign", "side-push", "--out", str(other)], "--out"),
         (["campaign", "--list", "side-push"], "--list"),

@@ -31,8 +31,8 @@ def add_campaign(sub: Any, handler: object) -> None:
         "--ray",
         default=None,
         metavar="ADDRESS|local",
-        help="run on Ray: 'local' starts an instance on this machine, ADDRESS joins a running cluster "
-        '(needs pip install "shortcycle[cluster]")',
+        help="run on Ray: 'local' starts an instance on this machine, HOST:PORT (or auto) joins a "
+        'running cluster (needs pip install "shortcycle[cluster]")',
     )
     campaign.add_argument("--robot", default=None, help=ROBOT_HELP + "; overrides the campaign's")
     campaign.add_argument("--list", action="store_true", help="list the built-in campaigns")
@@ -56,11 +56,10 @@ def campaign_command(args: argparse.Namespace) -> int:
     if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
         raise InputError("--workers", f"must be from 1 to {MAX_WORKERS}, got {args.workers}")
     if args.ray is not None:
-        from shortcycle.campaign.executors import import_ray
+        from shortcycle.campaign.executors import check_ray_address, import_ray
 
-        if not args.ray.strip():
-            raise InputError("--ray", "must be 'local' or a cluster address (HOST:PORT)")
         import_ray()
+        check_ray_address(args.ray.strip())
     campaign = load_campaign(args.campaign, robot=args.robot)
     out = Path(args.out) if args.out is not None else Path("out") / campaign.name
     from shortcycle.campaign.report import has_map

@@ -154,6 +154,27 @@ def import_ray() -> Any:
     return ray
 
 
+#: Seconds to wait for a Ray cluster's address to answer before refusing it.
+REACH_TIMEOUT = 3.0
+
+
+def check_ray_address(address: str) -> None:
+    """Refuse, naming ``--ray``, an address that is not ``local``, ``auto`` or a reachable
+    ``[ray://]HOST:PORT`` (Ray itself would retry for minutes)."""
+    import socket
+
+    if address in ("local", "auto"):
+        return
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise InputError("--ray", f"must be 'local', 'auto' or HOST:PORT, got {address!r}")
+    try:
+        with socket.create_connection((host, int(port)), timeout=REACH_TIMEOUT):
+            pass
+    except OSError as exc:
+        raise InputError("--ray", f"nothing answers at {host}:{port} ({exc.strerror or exc})") from None
+
+
 def make_executor(run: RunFunction, workers: int | None, ray: str | None) -> Executor:
     """The executor of ``--workers`` and ``--ray``: Ray if ``ray`` is given, else a pool of
     ``workers`` processes (default: one per core), or this process for one worker."""
