@@ -1,5 +1,5 @@
-"""A tiny push sweep (``experiments/push.py``: the bisection ``largest_survived`` that
-``run_sweep`` runs per direction) checked by simulating its answer again.
+"""A tiny push sweep (the bisection of a campaign, ``campaign/``, which ``run_sweep`` runs
+per direction) checked by simulating its answer again.
 
 One direction (backward), one setting (without foot placement adjustment: the ankle
 alone, the sweep's reference column), a coarse grid: bisection from 32 N s in two
@@ -14,18 +14,23 @@ pelvis below 0.5 m (standing, it is at 0.78 m).
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
+from shortcycle.campaign.executors import SerialExecutor
+from shortcycle.campaign.report import point_result
+from shortcycle.campaign.run import run_one
+from shortcycle.campaign.runner import run_campaign
+from shortcycle.campaign.spec import parse_campaign
 from shortcycle.closed_loop import WalkingController
 from shortcycle.experiments.push import (
     DIRECTIONS,
     DURATION,
     PUSH_DURATION,
     PUSH_TIME,
-    largest_survived,
     stepping_scenario,
 )
 from shortcycle.generation.generator import PatternGenerator
@@ -69,10 +74,18 @@ def tilt(quaternion_wxyz: np.ndarray) -> float:
 
 
 @pytest.mark.slow
-def test_the_sweeps_largest_push_is_survived_and_the_next_one_is_not(table) -> None:
-    found = largest_survived(
-        DIRECTIONS["backward"], adjust=False, high=HIGH, iterations=ITERATIONS, table=table
+def test_the_sweeps_largest_push_is_survived_and_the_next_one_is_not(table, tmp_path) -> None:
+    campaign = parse_campaign(
+        {
+            "scenario": "stepping",
+            "grid": {"push": [f"{PUSH_TIME}:0:180:{PUSH_DURATION}"], "adjust": [False]},
+            "bisect": {"key": "push.impulse", "low": 0.0, "high": HIGH, "tolerance": RESOLUTION},
+        },
+        "tiny-sweep",
+        Path("."),
     )
+    (state,) = run_campaign(campaign, tmp_path, SerialExecutor(run_one), progress=False)
+    found = point_result(campaign, state)["largest_survived"]
     assert 0.0 < found < HIGH  # the grid brackets the limit (0 would be: not even 8 N s)
     # the sweep's answer, again: it ran the whole stepping, on its feet
     survived, _ = simulate_push(table, found)

@@ -28,7 +28,7 @@ def point_result(campaign: Campaign, state: PointState) -> dict[str, Any]:
     phases = [float(r["push_phase"]) for r in state.rows if r.get("push_phase")]
     result["push_phase"] = phases[0] if phases else None
     if campaign.bisect is not None:
-        outcomes = {k: v for k, v in state.outcomes.items() if k is not None}
+        outcomes = state.outcomes
         done = campaign.bisect.next_value(outcomes) is None
         result["largest_survived"] = campaign.bisect.answer(outcomes) if done else None
         result["survived_any"] = any(outcomes.values()) if outcomes else None

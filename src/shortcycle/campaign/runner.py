@@ -15,7 +15,7 @@ from __future__ import annotations
 import csv
 import io
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -56,25 +56,26 @@ def metrics(campaign: Campaign) -> list[str]:
     return [m for m in METRICS if m not in campaign.grid_keys]
 
 
-def run_key(point: Point, value: float | None) -> tuple[str, ...]:
-    """The identity of a run in ``runs.csv``: its grid values and bisection value as written."""
-    return (*(cell(v) for _, v in point.values), cell(value))
+def grid_cells(point: Point) -> tuple[str, ...]:
+    """The grid values of ``point`` as ``runs.csv`` writes them: its identity there."""
+    return tuple(cell(v) for _, v in point.values)
 
 
 @dataclass
 class PointState:
-    """The runs of one grid point so far: bisection value -> survived, and the rows."""
+    """The runs of one grid point so far: its rows, and with a bisection its outcomes
+    (value -> survived)."""
 
     point: Point
-    outcomes: dict[float | None, bool] = field(default_factory=dict)
+    outcomes: dict[float, bool] = field(default_factory=dict)
     rows: list[dict[str, str]] = field(default_factory=list)
     running: bool = False
 
     def next_value(self, campaign: Campaign) -> tuple[bool, float | None]:
         """(whether a run is due, its bisection value)."""
         if campaign.bisect is None:
-            return None not in self.outcomes, None
-        value = campaign.bisect.next_value({k: v for k, v in self.outcomes.items() if k is not None})
+            return not self.rows, None
+        value = campaign.bisect.next_value(self.outcomes)
         return value is not None, value
 
 
@@ -105,7 +106,6 @@ def run_campaign(
     out: Path,
     executor: Executor,
     progress: bool = True,
-    on_row: Callable[[dict[str, str]], None] | None = None,
 ) -> list[PointState]:
     """Run what is left of ``campaign`` into ``out / runs.csv`` on ``executor``.
 
@@ -117,9 +117,7 @@ def run_campaign(
     columns, measured = header(campaign), metrics(campaign)
     path = out / RUNS
     states = [PointState(p) for p in campaign.points]
-    by_key = {}
-    for i, state in enumerate(states):
-        by_key[run_key(state.point, None)[:-1]] = i
+    by_key = {grid_cells(state.point): i for i, state in enumerate(states)}
     for row in read_done(path, columns):
         _record(states, by_key, campaign, row)
     bound = campaign.bisect.most_runs() if campaign.bisect else 1
@@ -152,7 +150,9 @@ def run_campaign(
                 running -= 1
                 state = states[i]
                 state.running = False
-                row = {"point": str(i), **dict(zip(columns[1:], run_key(state.point, value), strict=False))}
+                row = {"point": str(i), **dict(zip(campaign.grid_keys, grid_cells(state.point), strict=True))}
+                if campaign.bisect is not None:
+                    row[campaign.bisect.key] = cell(value)
                 row.update({k: cell(result[k]) for k in measured})
                 writer.writerow(row)
                 f.flush()
@@ -163,8 +163,6 @@ def run_campaign(
                 if not state.next_value(campaign)[0]:  # the point finished early: fewer runs left
                     bar.total -= max(0, bound - len(state.rows))
                     bar.refresh()
-                if on_row is not None:
-                    on_row(row)
         finally:
             executor.close()
             bar.close()
@@ -197,6 +195,6 @@ def _record(
     i = by_key.get(grid)
     if i is None:
         return
-    value = float(row[campaign.bisect.key]) if campaign.bisect else None
-    states[i].outcomes[value] = row["fell"] != "true"
+    if campaign.bisect is not None:
+        states[i].outcomes[float(row[campaign.bisect.key])] = row["fell"] != "true"
     states[i].rows.append(row)

@@ -89,26 +89,26 @@ class Bisection:
 
     def next_value(self, outcomes: Mapping[float, bool]) -> float | None:
         """The next value to simulate, given ``outcomes`` (value -> survived); None when done."""
-        if self.high not in outcomes:
-            return self.high
-        low, high = self.low, self.high
-        if outcomes[high]:
-            return None
-        while high - low > self.tolerance:
-            mid = 0.5 * (low + high)
-            if mid not in outcomes:
-                return mid
-            low, high = (mid, high) if outcomes[mid] else (low, mid)
-        return None
+        return self._search(outcomes)[1]
 
     def answer(self, outcomes: Mapping[float, bool]) -> float:
         """The largest value survived: the lower end of the final interval."""
+        return self._search(outcomes)[0]
+
+    def _search(self, outcomes: Mapping[float, bool]) -> tuple[float, float | None]:
+        """The search replayed over ``outcomes``: (the largest value known survived, the
+        next value to simulate or None when done)."""
+        if self.high not in outcomes:
+            return self.low, self.high
+        if outcomes[self.high]:
+            return self.high, None
         low, high = self.low, self.high
-        if outcomes.get(high):
-            return high
-        while high - low > self.tolerance and (mid := 0.5 * (low + high)) in outcomes:
+        while high - low > self.tolerance:
+            mid = 0.5 * (low + high)
+            if mid not in outcomes:
+                return low, mid
             low, high = (mid, high) if outcomes[mid] else (low, mid)
-        return low
+        return low, None
 
     def most_runs(self) -> int:
         """Simulations of one point at most."""

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from shortcycle import scenarios
 from shortcycle.closed_loop.realtime import RealtimeOptions
-from shortcycle.preview.table import GainTable, load_gain_table
+from shortcycle.preview.table import GainTable
 from shortcycle.robot.description import JVRC1, RobotDescription, load_robot
 from shortcycle.scenarios import Scenario
 from shortcycle.simulation.perturbation import Perturbation
@@ -50,8 +50,6 @@ DIRECTIONS = {
 #: Default impulse of ``shortcycle experiment push`` [N s], backwards: survived with
 #: foot placement adjustment, not without (``shortcycle experiment push-sweep``).
 DEFAULT_IMPULSE = 24.0
-#: Upper end of the sweep's bisection [N s].
-SWEEP_HIGH = 64.0
 
 
 def stepping_scenario(duration: float = DURATION, robot: RobotDescription = JVRC1) -> Scenario:
@@ -148,32 +146,6 @@ def run_push(
         + (" - FELL" if result.fell else ""),
     )
     return summary
-
-
-def largest_survived(
-    direction: Array,
-    adjust: bool,
-    high: float = SWEEP_HIGH,
-    iterations: int = 7,
-    table: GainTable | None = None,
-    ptor: float | None = None,
-    tilt_term: bool = True,
-    robot: RobotDescription = JVRC1,
-    realtime: RealtimeOptions | None = None,
-    perturbation: Perturbation | None = None,
-) -> float:
-    """The largest impulse survived [N s], by the campaigns' bisection between 0 and
-    ``high`` (resolution ``high / 2**iterations``), in this process."""
-    from shortcycle.campaign.spec import Bisection
-
-    table = table or load_gain_table(robot.parameters().preview)
-    search = Bisection("push.impulse", 0.0, high, high / 2**iterations)
-    outcomes: dict[float, bool] = {}
-    while (value := search.next_value(outcomes)) is not None:
-        outcomes[value] = survives(
-            value, direction, adjust, table, ptor, tilt_term, robot, realtime, perturbation
-        )
-    return search.answer(outcomes)
 
 
 #: The sweep's directions in the world [deg] (0 = +x, the robot's front), as
