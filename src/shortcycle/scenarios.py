@@ -135,6 +135,13 @@ def footstep_scenario(
     )
 
 
+def in_place_footsteps(pairs: int, gait: GaitParameters) -> tuple[Footstep, ...]:
+    """``pairs`` pairs of steps in place, left first, the feet ``gait.foot_spacing`` apart."""
+    half = 0.5 * gait.foot_spacing
+    T, ds = gait.step_duration, gait.double_support_duration
+    return tuple(Footstep(s, Pose2D(0.0, s.sign * half), T, ds) for s in [Side.LEFT, Side.RIGHT] * pairs)
+
+
 #: Length of the ``stepping`` scenario [s].
 STEPPING_DURATION = 12.0
 
@@ -143,11 +150,7 @@ def stepping_scenario(gait: GaitParameters, duration: float = STEPPING_DURATION)
     """Stepping in place for the whole of ``duration`` [s], never stopping (the push
     experiments': a push finds the robot stepping, whenever it comes)."""
     n = int((duration - gait.start_duration) / gait.step_duration) + 2
-    half = 0.5 * gait.foot_spacing
-    steps = tuple(
-        Footstep(s, Pose2D(0.0, s.sign * half), gait.step_duration, gait.double_support_duration)
-        for s in [Side.LEFT, Side.RIGHT] * (n // 2 + 1)
-    )
+    steps = in_place_footsteps(n // 2 + 1, gait)
     return Scenario(
         "stepping",
         f"stepping in place for {duration:g} s, never stopping (the push experiments')",
@@ -227,8 +230,7 @@ def builtin_scenarios(gait: GaitParameters | None = None) -> dict[str, Scenario]
         footstep_scenario("side", "0.4 m to the left in four side steps of 0.1 m", tuple(side_steps), gait)
     )
 
-    in_place = tuple(Footstep(s, Pose2D(0.0, s.sign * half), T, ds) for s in [Side.LEFT, Side.RIGHT] * 5)
-    scenarios.append(footstep_scenario("in-place", "10 steps in place", in_place, gait))
+    scenarios.append(footstep_scenario("in-place", "10 steps in place", in_place_footsteps(5, gait), gait))
     scenarios.append(stepping_scenario(gait))
 
     scenarios.append(
