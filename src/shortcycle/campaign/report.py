@@ -27,6 +27,11 @@ def point_result(campaign: Campaign, state: PointState) -> dict[str, Any]:
     result: dict[str, Any] = {**values, "runs": len(state.rows)}
     phases = [float(r["push_phase"]) for r in state.rows if r.get("push_phase")]
     result["push_phase"] = phases[0] if phases else None
+    if state.point.pushes:  # the first push's time [s] and direction [deg] in (-180, 180]
+        first = state.point.pushes[0]
+        angle = first.direction % 360.0
+        result["push_time_s"] = first.t
+        result["push_direction_deg"] = angle - 360.0 if angle > 180.0 else angle
     if campaign.bisect is not None:
         outcomes = state.outcomes
         done = campaign.bisect.next_value(outcomes) is None
@@ -125,16 +130,6 @@ def _mean(members: list[dict[str, Any]], key: str, scale: float, fmt: str) -> st
 # -- survival maps ---------------------------------------------------------------------------
 
 
-def _direction(push_text: str) -> float:
-    """The first push's direction [deg] in (-180, 180]."""
-    angle = float(push_text.split(";")[0].split(":")[2]) % 360.0
-    return angle - 360.0 if angle > 180.0 else angle
-
-
-def _time(push_text: str) -> float:
-    return float(push_text.split(";")[0].split(":")[0])
-
-
 def has_map(campaign: Campaign) -> bool:
     """Whether the campaign has survival maps: pushes in its grid, bisected on their impulse."""
     return (
@@ -153,12 +148,12 @@ def survival_maps(campaign: Campaign, results: list[dict[str, Any]]) -> dict[tup
         panels[tuple((k, r.get(k)) for k in others)].append(r)
     maps = {}
     for panel, members in panels.items():
-        directions = sorted({_direction(m["push"]) for m in members})
-        times = sorted({_time(m["push"]) for m in members})
+        directions = sorted({m["push_direction_deg"] for m in members})
+        times = sorted({m["push_time_s"] for m in members})
         largest = np.full((len(directions), len(times)), np.nan)
         phases: list[float | None] = [None] * len(times)
         for m in members:
-            i, j = directions.index(_direction(m["push"])), times.index(_time(m["push"]))
+            i, j = directions.index(m["push_direction_deg"]), times.index(m["push_time_s"])
             if m["largest_survived"] is not None:
                 largest[i, j] = m["largest_survived"]
             phases[j] = m["push_phase"] if phases[j] is None else phases[j]
