@@ -17,11 +17,13 @@ from numpy.typing import NDArray
 from shortcycle.events import EventKind, GeneratorEvent
 from shortcycle.exceptions import GenerationError, InputError
 from shortcycle.footsteps.step import Step
-from shortcycle.generation.adjustment import LandingShift, placement_adjustment
+from shortcycle.generation.adjustment import LandingShift, placement_adjustment, worst_error
 from shortcycle.generation.design import (
+    Design,
     body_references,
     commit,
     design,
+    first_step,
     posture_references,
     retire,
     take_commands,
@@ -43,7 +45,8 @@ MAX_ADJUSTMENTS = 3
 #: A generation again that changed the worst ZMP error by less than this [m] (5 % of ptor)
 #: shows that moving the landing does not help within this cycle (0.25 s steps, whose error
 #: comes from the swing itself: 39.6, 38.7, 39.0 mm); where it helps, each try changes the
-#: error by 1.7 mm or more (the sudden change: 25.8, 45.1, 15.8 mm).
+#: error by 1.7 mm or more (the sudden change: 25.8, 45.1, 15.8 mm). A try expected to change
+#: it by less (:func:`expected_change`) is not generated.
 STALLED = 0.001
 
 
@@ -81,6 +84,23 @@ class Attempt:
 
 
 @dataclass(frozen=True)
+class Plan:
+    """Steps (a) and (b) of one cycle from a start state.
+
+    Attributes:
+        state: The start state with the commands taken and the landing book updated.
+        design: The timeline and the references of (b).
+        events: What (a) reported.
+        laps: Wall time of (a) and (b) [ms].
+    """
+
+    state: GeneratorState
+    design: Design
+    events: tuple[GeneratorEvent, ...]
+    laps: dict[str, float]
+
+
+@dataclass(frozen=True)
 class CycleResult:
     """The outcome of :func:`cycle`.
 
@@ -97,21 +117,36 @@ class CycleResult:
     laps: dict[str, float]
 
 
-def generate(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> Attempt:
-    """Fig. 3 (a)-(i): the next 20 ms from ``state``."""
-    p, g = setup.params.preview, setup.params.gait
+def plan(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> Plan:
+    """Fig. 3 (a) and (b) from ``state``: the commands taken, the timeline and the ZMP reference."""
     lap, events = Stopwatch(), list[GeneratorEvent]()
     t0 = state.t
 
     def report(kind: EventKind, message: str) -> None:
         events.append(GeneratorEvent(t0, kind, message))
 
-    # (a) commands
     state = take_commands(setup, retire(setup, state, t0), inputs.commands, report)
     lap("a")
-    # (b) timeline, ZMP, feet and posture references
     planned = design(setup, state)
-    state, references = planned.state, planned.references
+    lap("b")
+    return Plan(planned.state, planned, tuple(events), lap.laps)
+
+
+def generate(
+    setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs, planned: Plan | None = None
+) -> Attempt:
+    """Fig. 3 (a)-(i): the next 20 ms from ``state`` (``planned``: its (a) and (b), if done)."""
+    p, g = setup.params.preview, setup.params.gait
+    t0 = state.t
+    # (a) commands, (b) timeline, ZMP, feet and posture references
+    if planned is None:
+        planned = plan(setup, state, inputs)
+    lap, events = Stopwatch(), list(planned.events)
+
+    def report(kind: EventKind, message: str) -> None:
+        events.append(GeneratorEvent(t0, kind, message))
+
+    state, references = planned.state, planned.design.references
     body = None if setup.stage is None else body_references(setup, state, references.t, references.items)
     lap("b")
     # (c)(d) start state from the whole body at the connection time
@@ -132,7 +167,7 @@ def generate(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) 
             report(EventKind.UNREACHABLE, "a leg pose was out of reach or at a joint limit; clamped")
     n = setup.n_segment
     segment = _segment(setup, state, references, main, whole, body, zh)
-    state = commit(setup, state, planned, t0 + g.cycle - 0.5 * p.dt, report)
+    state = commit(setup, state, planned.design, t0 + g.cycle - 0.5 * p.dt, report)
     state = replace(
         state,
         t=round((t0 + g.cycle) / p.dt) * p.dt,
@@ -148,13 +183,17 @@ def generate(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) 
     if whole is not None:
         ahead = whole.zmp_ahead - references.zmp_ref[n : n + whole.zmp_ahead.shape[0]]
         errors = np.vstack([segment.zmp_gen - segment.zmp_ref, ahead])  # type: ignore[operator]
-    return Attempt(segment, state, errors, None if whole is None else whole.model_error_now, lap.laps)
+    laps = {name: lap.laps.get(name, 0.0) + planned.laps.get(name, 0.0) for name in SECTIONS}
+    return Attempt(segment, state, errors, None if whole is None else whole.model_error_now, laps)
 
 
 def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> CycleResult:
     """One cycle: :func:`generate`, then, with foot placement adjustment on (Sec. 7), while
     the ZMP error leaves ptor, a landing moved (eqs. 16-20) and the cycle generated again
-    from the same start, up to :data:`MAX_ADJUSTMENTS` times.
+    from the same start, up to :data:`MAX_ADJUSTMENTS` times. A try is generated only if its
+    landing, after the landing region and the free-leg limits, moves enough to change the
+    error by :data:`STALLED` (:func:`expected_change`): the paper's generation again would
+    give the same pattern.
 
     Raises:
         GenerationError: The pattern is not finite; ``state`` stays as it was.
@@ -162,14 +201,23 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
     attempt = generate(setup, state, inputs)
     attempts = [attempt]
     shifts: list[LandingShift] = []
+    unused: dict[str, float] = {}
     if setup.stage is not None and setup.params.landing.adjust:
         for _ in range(MAX_ADJUSTMENTS):
-            shift = _adjustment(setup, attempt, inputs)
+            shift = adjustment_shift(setup, attempt, inputs)
             if shift is None:
                 break
             if shifts and abs(shift.error - shifts[-1].error) < STALLED:
                 break  # the last generation again left the error where it was: moving on won't help
-            retry = generate(setup, _retry_state(setup, state, attempt, shift), inputs)
+            start = retry_state(setup, state, attempt, shift)
+            moved = landing_moved(setup, attempt, inputs, start, shift)
+            if moved is not None and _futile(setup, state, attempt, inputs, start, moved):
+                break  # the region and the limits hold the landing (nearly) where it was
+            planned = plan(setup, start, inputs)
+            if _futile(setup, state, attempt, inputs, start, planned.design.references.zmp_ref):
+                unused = planned.laps
+                break  # the region and the limits leave the landings (nearly) where they were
+            retry = generate(setup, start, inputs, planned)
             if not retry.segment.is_finite():
                 break  # a try that diverged is dropped: the last finite one stands
             shifts.append(shift)
@@ -183,11 +231,11 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
             state.t, EventKind.ADJUSTED, _adjusted_message(setup, attempts[0], attempt, shifts)
         )
         new = replace(new, events=(*new.events, event))
-    laps = {name: sum(a.laps.get(name, 0.0) for a in attempts) for name in SECTIONS}
+    laps = {name: sum(a.laps.get(name, 0.0) for a in attempts) + unused.get(name, 0.0) for name in SECTIONS}
     return CycleResult(attempt.segment, new, len(attempts), laps)
 
 
-def _adjustment(setup: GeneratorSetup, attempt: Attempt, inputs: CycleInputs) -> LandingShift | None:
+def adjustment_shift(setup: GeneratorSetup, attempt: Attempt, inputs: CycleInputs) -> LandingShift | None:
     """The landing shift the ZMP error of ``attempt`` asks for, eqs. (16)-(20).
 
     The paper checks the next sample; here the emitted samples and the next few of the
@@ -200,14 +248,11 @@ def _adjustment(setup: GeneratorSetup, attempt: Attempt, inputs: CycleInputs) ->
     is added to the error: the generation starts from the planned state, but the landing is
     chosen for the state the robot is really in (see the README).
     """
-    if attempt.zmp_errors is None:
+    errors = checked_errors(setup, attempt, inputs)
+    if errors is None:
         return None
     p = setup.params
-    errors = attempt.zmp_errors
     zh = attempt.state.com_height
-    deviation = inputs.com_deviation
-    if deviation is not None and np.all(np.isfinite(deviation)):
-        errors = errors + setup.main.state_response(zh, deviation, errors.shape[0])
     if not float(np.max(np.einsum("ij,ij->i", errors, errors))) > p.landing.zmp_tolerance**2:
         return None  # within ptor everywhere (NaN too: the cycle is refused as not finite)
     gains = setup.main.gains(zh)
@@ -226,7 +271,87 @@ def _adjustment(setup: GeneratorSetup, attempt: Attempt, inputs: CycleInputs) ->
     )
 
 
-def _retry_state(
+def checked_errors(setup: GeneratorSetup, attempt: Attempt, inputs: CycleInputs) -> Array | None:
+    """The ZMP errors of ``attempt`` the adjustment checks [m], shape (m, 2), with the ZMP
+    change of the measured tipping (``inputs.com_deviation``) added; None without them."""
+    if attempt.zmp_errors is None:
+        return None
+    deviation = inputs.com_deviation
+    if deviation is None or not np.all(np.isfinite(deviation)):
+        return attempt.zmp_errors
+    n = attempt.zmp_errors.shape[0]
+    return attempt.zmp_errors + setup.main.state_response(attempt.state.com_height, deviation, n)
+
+
+def _futile(
+    setup: GeneratorSetup,
+    state: GeneratorState,
+    attempt: Attempt,
+    inputs: CycleInputs,
+    start: GeneratorState,
+    after: Array,
+) -> bool:
+    """Whether generating again is expected to change the worst error by less than :data:`STALLED`."""
+    return abs(expected_change(setup, state, attempt, inputs, start, after)) < STALLED
+
+
+def expected_change(
+    setup: GeneratorSetup,
+    state: GeneratorState,
+    attempt: Attempt,
+    inputs: CycleInputs,
+    start: GeneratorState,
+    after: Array,
+) -> float:
+    """The change of the worst ZMP error [m] that generating again from ``start``, on the
+    ZMP reference ``after`` [m] (K + N, 2), would make to ``attempt`` (generated from
+    ``state``), by the main pass's response to the change of its reference (the landings as
+    the region and the limits let them move, and the model error of the attempt): eqs.
+    (16)-(17) for every previewed sample at once, on the samples the adjustment checks.
+
+    It leaves out what the moved swing adds through the multibody model. Measured against
+    the tries generated (``quick-steps``, 91 tries): 0.03 mm apart at the median, 0.26 mm at
+    most; on quick side steps (0.3 m/s on 0.25 s steps) 0.17 mm at the median, but 4 of the
+    44 tries it would skip would have lowered the error by 1 to 7 mm (the next cycle's
+    adjustment takes that up)."""
+    errors = checked_errors(setup, attempt, inputs)
+    before = attempt.state.references
+    if errors is None or before is None:
+        return 0.0
+    change = _main_reference(after, start) - _main_reference(before.zmp_ref, state)
+    m = errors.shape[0]
+    response = setup.main.reference_response(attempt.state.com_height, change, m)
+    moved = errors + response - (after[:m] - before.zmp_ref[:m])
+    return float(np.linalg.norm(worst_error(moved)) - np.linalg.norm(worst_error(errors)))
+
+
+def landing_moved(
+    setup: GeneratorSetup, attempt: Attempt, inputs: CycleInputs, start: GeneratorState, shift: LandingShift
+) -> Array | None:
+    """The ZMP reference [m] of ``attempt`` with the landing that ``shift`` moves placed as
+    the region and the free-leg limits let ``start`` place it, the reference shifted with it
+    from its touch-down on (as eq. 18 has it: the steps after it follow it); None if that
+    step is neither the one in the air nor the next. Only that step is planned: step (a)
+    for the one in the air, the first step of (b) for the next."""
+    before = attempt.state.references
+    key = setup.key(shift.t_begin)
+    taken = take_commands(setup, retire(setup, start, start.t), inputs.commands, lambda kind, message: None)
+    step = taken.committed[-1] if taken.committed else None
+    if not isinstance(step, Step) or setup.key(step.t_begin) != key:
+        step = first_step(setup, taken)
+    if before is None or step is None or setup.key(step.t_begin) != key:
+        return None
+    planned = _landing(setup, attempt, key)
+    if planned is None:
+        return None
+    dt = setup.params.preview.dt
+    l = max(round((step.t_land - start.t) / dt), 1)
+    after = before.zmp_ref.copy()
+    after[l:] += (step.target.x - planned.target.x, step.target.y - planned.target.y)
+    return after
+
+
+def retry_state(
     setup: GeneratorSetup, state: GeneratorState, attempt: Attempt, shift: LandingShift
 ) -> GeneratorState:
     """The start of the cycle generated again: ``state`` with the attempt's landing offsets

@@ -154,6 +154,16 @@ def design(setup: GeneratorSetup, state: GeneratorState) -> Design:
     return Design(references, evolve(state, book=book), notes, tuple(clamped))
 
 
+def first_step(setup: GeneratorSetup, state: GeneratorState) -> Step | None:
+    """The first step (b) would design after the committed items of ``state``, planned
+    alone (it stays in the memo for the design that may follow); None at the walk's end."""
+    start = resume(state.t, state.committed, state.feet)
+    ahead = _lookahead(setup, state, start)
+    if not ahead.steps and ahead.end is None:
+        _extend(setup, state, ahead)
+    return ahead.steps[0].step if ahead.steps else None
+
+
 def _lookahead(setup: GeneratorSetup, state: GeneratorState, start: Resume) -> Lookahead:
     """The steps after ``start`` for the commands of ``state``, from the memo or new.
 

@@ -142,6 +142,18 @@ class PreviewController:
         zero = np.zeros((n - 1 + self.n_preview, axes))
         return self._simulate(zh, dq0, np.zeros(axes), zero, n - 1).p
 
+    def reference_response(self, zh: float, dpref: Array, n: int) -> Array:
+        """ZMP change [m] at samples 0..n-1 caused by a change ``dpref`` [m] of the reference
+        (samples 0.., shape (>= n - 1 + N, n_axes)), with the start state and the previous
+        jerk unchanged: eqs. (16)-(17) for every sample of the preview at once (the loop run
+        from rest on ``dpref``), shape (n, n_axes)."""
+        if n < 1:
+            raise InputError("n", f"must be at least 1 sample, got {n}")
+        axes = dpref.shape[1]
+        return self._simulate(
+            zh, np.zeros((3, axes)), np.zeros(axes), dpref[: n - 1 + self.n_preview], n - 1
+        ).p
+
     def run(self, zh: float, q0: Array, u_prev: Array, pref: Array) -> PreviewResult:
         """Generate the CoM over K samples.
 

@@ -1,0 +1,93 @@
+"""The tries of the foot placement adjustment (Sec. 7): a try is generated only when the
+landing, as the region and the free-leg limits let it move, changes the ZMP; the expected
+change is checked against the change the generation again really makes."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from shortcycle.generation import cycle as core
+from shortcycle.generation.adjustment import worst_error
+from shortcycle.generation.generator import PatternGenerator
+from shortcycle.generation.setup import GeneratorSetup
+from shortcycle.generation.state import CycleInputs
+from shortcycle.planning import submit_due
+from shortcycle.preview.controller import PreviewController, simulate_preview
+from shortcycle.scenarios import load_scenario
+
+
+def worst(setup: GeneratorSetup, attempt: core.Attempt, inputs: CycleInputs) -> float:
+    """The size of the worst ZMP error the adjustment checks [m]."""
+    errors = core.checked_errors(setup, attempt, inputs)
+    assert errors is not None
+    return float(np.linalg.norm(worst_error(errors)))
+
+
+def test_the_reference_response_is_the_change_of_the_preview_loop(table) -> None:
+    """Against the plain numpy recursion run twice, on a reference and on it changed."""
+    controller = PreviewController(table, 72, 160)
+    rng = np.random.default_rng(3)
+    zh = 0.8
+    q0, u_prev = rng.normal(0.0, 0.05, (3, 2)), rng.normal(0.0, 0.5, 2)
+    pref = rng.normal(0.0, 0.05, (controller.n_reference, 2))
+    change = np.zeros_like(pref)
+    change[37:] = (0.03, -0.02)  # a landing moved, from its touch-down on
+    change[:72] -= rng.normal(0.0, 0.005, (72, 2))  # and a model error changed
+    gains = controller.gains(zh)
+    n = 6
+    runs = [simulate_preview(gains, q0, u_prev, r, n - 1)[0] for r in (pref, pref + change)]
+    c = np.array([1.0, 0.0, -gains.zh / gains.gravity])
+    expected = np.einsum("i,kia->ka", c, runs[1] - runs[0])
+    np.testing.assert_allclose(controller.reference_response(zh, change, n), expected, atol=1e-12)
+
+
+def test_a_skipped_try_would_not_have_moved_the_error_by_the_stall_limit(table) -> None:
+    """On 0.25 s steps whose landings the free-leg limits hold back, every try the
+    adjustment asks for is generated here anyway and compared with the expected change."""
+    scenario = load_scenario("quick-steps")
+    gen = PatternGenerator(table=table)
+    pending = list(scenario.commands)
+    predicted, one_step, actual = [], [], []
+    for _ in range(round(scenario.duration / 0.02)):
+        submit_due(gen, pending)
+        setup, state, inputs = gen.setup, gen.state, gen.inputs()
+        attempt = core.generate(setup, state, inputs)
+        shift = core.adjustment_shift(setup, attempt, inputs)
+        if shift is not None:
+            start = core.retry_state(setup, state, attempt, shift)
+            planned = core.plan(setup, start, inputs)
+            after = planned.design.references.zmp_ref
+            predicted.append(core.expected_change(setup, state, attempt, inputs, start, after))
+            moved = core.landing_moved(setup, attempt, inputs, start, shift)
+            one_step.append(
+                np.nan if moved is None else core.expected_change(setup, state, attempt, inputs, start, moved)
+            )
+            retry = core.generate(setup, start, inputs, planned)
+            actual.append(worst(setup, retry, inputs) - worst(setup, attempt, inputs))
+        gen.cycle()
+    predicted_, one_step_, actual_ = np.array(predicted), np.array(one_step), np.array(actual)
+    assert len(actual_) > 50  # the ZMP error leaves ptor in most single supports of this walk
+    skipped = np.abs(predicted_) < core.STALLED
+    assert skipped.sum() > 0.5 * len(actual_)  # the limits hold most of these landings
+    # The premise of the skip: those tries would have changed the worst error by less than
+    # STALLED (measured: 0.66 mm at most).
+    assert np.all(np.abs(actual_[skipped]) < core.STALLED)
+    held = ~np.isnan(one_step_) & (np.abs(one_step_) < core.STALLED)
+    assert np.all(np.abs(actual_[held]) < core.STALLED)
+    # The linear response leaves out the multibody share of a barely moved swing (measured
+    # 0.03 mm apart at the median).
+    assert np.median(np.abs(predicted_ - actual_)) < 1e-4
+
+
+def test_tries_held_by_the_limits_are_not_generated(table) -> None:
+    """quick-steps asked for about 0.27 tries per cycle before the skip, each one a whole
+    generation that left the landing where it was."""
+    scenario = load_scenario("quick-steps")
+    gen = PatternGenerator(table=table)
+    pending = list(scenario.commands)
+    attempts = []
+    for _ in range(round(scenario.duration / 0.02)):
+        submit_due(gen, pending)
+        gen.cycle()
+        attempts.append(gen.attempts)
+    assert np.mean(attempts) < 1.05
