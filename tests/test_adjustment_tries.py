@@ -56,11 +56,14 @@ def test_a_skipped_try_would_not_have_moved_the_error_by_the_stall_limit(table) 
         if shift is not None:
             start = core.retry_state(setup, state, attempt, shift)
             planned = core.plan(setup, start, inputs)
-            after = planned.design.references.zmp_ref
-            predicted.append(core.expected_change(setup, state, attempt, inputs, start, after))
+            after = core.planned_move(setup, attempt, planned)
+            assert after.size < 1.0  # the limits hold these landings back (the test's premise)
+            predicted.append(core.expected_change(setup, state, attempt, inputs, start, after.reference))
             moved = core.landing_moved(setup, attempt, inputs, start, shift)
             one_step.append(
-                np.nan if moved is None else core.expected_change(setup, state, attempt, inputs, start, moved)
+                np.nan
+                if moved is None
+                else core.expected_change(setup, state, attempt, inputs, start, moved.reference)
             )
             retry = core.generate(setup, start, inputs, planned)
             actual.append(worst(setup, retry, inputs) - worst(setup, attempt, inputs))

@@ -8,6 +8,7 @@ moved (nothing of the start state changes, so a discarded attempt leaves no trac
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, replace
 
@@ -48,6 +49,12 @@ MAX_ADJUSTMENTS = 3
 #: error by 1.7 mm or more (the sudden change: 25.8, 45.1, 15.8 mm). A try expected to change
 #: it by less (:func:`expected_change`) is not generated.
 STALLED = 0.001
+#: A try whose landings move less than this (x, y [m], yaw [rad]: 4 resolutions of the
+#: limits' search) is judged by :func:`expected_change` alone, which leaves out what the moved
+#: swing adds through the multibody model: measured within 0.6 mm of the real change for
+#: moves below 10 mm (0.25 s steps, the pushes), but 1 to 6 mm off for moves of 0.03 to 0.5 m
+#: (a push of 29.5 N s); larger moves are always generated.
+SMALL_MOVE = (0.01, 0.1)
 
 
 class Stopwatch:
@@ -98,6 +105,19 @@ class Plan:
     design: Design
     events: tuple[GeneratorEvent, ...]
     laps: dict[str, float]
+
+
+@dataclass(frozen=True)
+class Move:
+    """The landings of a try of the adjustment, as the region and the limits let them move.
+
+    Attributes:
+        reference: The ZMP reference of the try [m], shape (K + N, 2).
+        size: The largest landing move, in units of :data:`SMALL_MOVE`.
+    """
+
+    reference: Array
+    size: float
 
 
 @dataclass(frozen=True)
@@ -214,7 +234,7 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
             if moved is not None and _futile(setup, state, attempt, inputs, start, moved):
                 break  # the region and the limits hold the landing (nearly) where it was
             planned = plan(setup, start, inputs)
-            if _futile(setup, state, attempt, inputs, start, planned.design.references.zmp_ref):
+            if _futile(setup, state, attempt, inputs, start, planned_move(setup, attempt, planned)):
                 unused = planned.laps
                 break  # the region and the limits leave the landings (nearly) where they were
             retry = generate(setup, start, inputs, planned)
@@ -289,10 +309,30 @@ def _futile(
     attempt: Attempt,
     inputs: CycleInputs,
     start: GeneratorState,
-    after: Array,
+    move: Move,
 ) -> bool:
-    """Whether generating again is expected to change the worst error by less than :data:`STALLED`."""
-    return abs(expected_change(setup, state, attempt, inputs, start, after)) < STALLED
+    """Whether the try ``move`` is small and expected to change the worst error by less than
+    :data:`STALLED`."""
+    if move.size >= 1.0:
+        return False
+    return abs(expected_change(setup, state, attempt, inputs, start, move.reference)) < STALLED
+
+
+def _move_size(before: Step, after: Step) -> float:
+    """How far a landing moved, in units of :data:`SMALL_MOVE`."""
+    a, b = before.target, after.target
+    return max(math.hypot(b.x - a.x, b.y - a.y) / SMALL_MOVE[0], abs(b.yaw - a.yaw) / SMALL_MOVE[1])
+
+
+def planned_move(setup: GeneratorSetup, attempt: Attempt, planned: Plan) -> Move:
+    """The try ``planned`` against ``attempt``: its ZMP reference and its largest landing move."""
+    before = attempt.state.references
+    steps = {} if before is None else {setup.key(i.t_begin): i for i in before.items if isinstance(i, Step)}
+    size = 0.0
+    for item in planned.design.references.items:
+        if isinstance(item, Step) and setup.key(item.t_begin) in steps:
+            size = max(size, _move_size(steps[setup.key(item.t_begin)], item))
+    return Move(planned.design.references.zmp_ref, size)
 
 
 def expected_change(
@@ -309,11 +349,9 @@ def expected_change(
     the region and the limits let them move, and the model error of the attempt): eqs.
     (16)-(17) for every previewed sample at once, on the samples the adjustment checks.
 
-    It leaves out what the moved swing adds through the multibody model. Measured against
-    the tries generated (``quick-steps``, 91 tries): 0.03 mm apart at the median, 0.26 mm at
-    most; on quick side steps (0.3 m/s on 0.25 s steps) 0.17 mm at the median, but 4 of the
-    44 tries it would skip would have lowered the error by 1 to 7 mm (the next cycle's
-    adjustment takes that up)."""
+    It leaves out what the moved swing adds through the multibody model (see
+    :data:`SMALL_MOVE`). Measured against the tries generated on ``quick-steps`` (91 tries,
+    landings held back by the limits): 0.03 mm apart at the median, 0.26 mm at most."""
     errors = checked_errors(setup, attempt, inputs)
     before = attempt.state.references
     if errors is None or before is None:
@@ -327,7 +365,7 @@ def expected_change(
 
 def landing_moved(
     setup: GeneratorSetup, attempt: Attempt, inputs: CycleInputs, start: GeneratorState, shift: LandingShift
-) -> Array | None:
+) -> Move | None:
     """The ZMP reference [m] of ``attempt`` with the landing that ``shift`` moves placed as
     the region and the free-leg limits let ``start`` place it, the reference shifted with it
     from its touch-down on (as eq. 18 has it: the steps after it follow it); None if that
@@ -348,7 +386,7 @@ def landing_moved(
     l = max(round((step.t_land - start.t) / dt), 1)
     after = before.zmp_ref.copy()
     after[l:] += (step.target.x - planned.target.x, step.target.y - planned.target.y)
-    return after
+    return Move(after, _move_size(planned, step))
 
 
 def retry_state(
