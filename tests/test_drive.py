@@ -158,4 +158,4 @@ def test_the_robot_stands_until_a_motion_key_and_steps_in_place_after_its_releas
     assert _run(driver, 0.5) == []  # no key yet: no command, the generator stands
     driver.script((Press(0.6, "a", 0.3),))
     sent = _run(driver, 2.0, start=0.5)
-    assert sent and sent[-1].command == VelocityCommand(0.0, 0.0, 0.0)  # released: in place
+    assert sent and sent[-1].command == VelocityCommand(0.0, 0.0, 0.0, eased=True)  # released: in place

@@ -4,6 +4,8 @@ plates' hull, and the markers go into a MuJoCo scene."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import mujoco
 import numpy as np
 import pytest
@@ -101,7 +103,6 @@ def test_the_live_markers_show_the_next_steps_and_where_they_were_commanded(tabl
     """Mid-swing of the first step (2.0 s) of the two steps of the walk: its landing is drawn
     at (0.2, 0.095), the right foot's next step at (0.4, -0.095); no outline while the
     commanded landing is where it goes, four edges around it where it is not."""
-    from shortcycle.footsteps.footstep import Pose2D
     from shortcycle.simulation.backend import Observation
     from shortcycle.simulation.overlays import live_markers
 
@@ -137,9 +138,43 @@ def test_the_live_markers_show_the_next_steps_and_where_they_were_commanded(tabl
     np.testing.assert_allclose(
         measured.at[:2], segment.feet[0, 1, :2], atol=1e-9
     )  # no torque: the sole centre
-    gen.commanded_landing = lambda step: Pose2D(step.target.x + 0.05, step.target.y, step.target.yaw)
-    moved = live_markers(gen, segment, obs, np.zeros(3), half)
+    assert segment.landings is not None
+    elsewhere = dataclasses.replace(segment, landings=segment.landings + np.array([0.05, 0.0, 0.0]))
+    moved = live_markers(gen, elsewhere, obs, np.zeros(3), half)
     outline = [m for m in moved if m.label.startswith("commanded")]
     assert len(outline) == 8  # both next steps, four edges each
     xs = [m.at[0] for m in outline if m.label == "commanded left"]
     assert min(xs) == pytest.approx(0.25 - half[0]) and max(xs) == pytest.approx(0.25 + half[0])
+
+
+def test_the_video_outlines_a_landing_commanded_elsewhere_where_pattern_csv_puts_it(table) -> None:
+    """Mid-swing (1.9 s) the left landing is asked 0.6 m ahead, outside the landing region:
+    the foot goes down where the region lets it (the filled plate, ``lfoot_x/y`` of the
+    pattern at touch-down), and the landing asked for is outlined (the submitted pose, as
+    ``lfoot_cmd_x/y`` carries it) until the foot is down."""
+    from shortcycle.footsteps.commands import FootstepCommand
+    from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
+    from shortcycle.generation.pattern import Pattern
+
+    gen = PatternGenerator(table=table)
+    gen.submit(forward_command(2))
+    p = Pattern(gen.robot.joint_names)
+    for k in range(250):
+        if k == 95:
+            gen.submit(FootstepCommand((Footstep(Side.LEFT, Pose2D(0.6, 0.095, 0.0), 0.8, 0.1),)))
+        p.append(gen.cycle())
+    cols = p.columns()
+    sim = _sim(np.array([0.0, 5.0]), 300.0, 300.0)
+    half = JVRC1.sole_half_size
+    markers = overlay_markers(cols, sim, 2.2, half)
+    landed = next_landings(cols, int(np.searchsorted(cols["t"], 2.2 + 1e-9)) - 1)["lfoot"]
+    assert landed[0] < 0.5  # held inside the region
+    outline = [m for m in markers if m.label == "commanded left"]
+    assert len(outline) == 4
+    xs, ys = [m.at[0] for m in outline], [m.at[1] for m in outline]
+    assert min(xs) == pytest.approx(0.6 - half[0]) and max(xs) == pytest.approx(0.6 + half[0])
+    assert min(ys) == pytest.approx(0.095 - half[1]) and max(ys) == pytest.approx(0.095 + half[1])
+    plate = next(m for m in markers if m.label == "footstep left")
+    np.testing.assert_allclose(plate.at[:2], landed[:2], atol=1e-12)
+    down = float(cols["t"][np.flatnonzero(np.asarray(cols["lfoot_z"]) <= 1e-6)[-1]]) - 0.1
+    assert not any(m.label.startswith("commanded") for m in overlay_markers(cols, sim, down, half))

@@ -199,7 +199,7 @@ class Driver:
         if walking and t + 1e-9 >= self._next_send:
             if self._sent is None or np.any(np.abs(self._commanded - self._sent) > 1e-6):
                 vx, vy, wz = (float(v) for v in self._commanded)
-                out.append(self._record(TimedCommand(t, VelocityCommand(vx, vy, wz))))
+                out.append(self._record(TimedCommand(t, VelocityCommand(vx, vy, wz, eased=True))))
                 self._sent = self._commanded.copy()
                 self._next_send = t + self.speeds.period
         return out

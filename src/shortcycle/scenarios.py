@@ -355,13 +355,17 @@ def _parse_command(table: Any, where: str, gait: GaitParameters) -> TimedCommand
             )
         command = FootstepCommand(tuple(footsteps))
     elif kind == "velocity":
-        _only(table, {"t", "type", "vx", "vy", "yaw_rate", "step_duration", "double_support"}, where)
+        _only(table, {"t", "type", "vx", "vy", "yaw_rate", "step_duration", "double_support", "eased"}, where)
+        eased = table.get("eased", False)
+        if not isinstance(eased, bool):
+            raise ScenarioError(f"{where}.eased", f"must be true or false, got {eased!r}")
         command = VelocityCommand(
             _number(table, "vx", where, 0.0),
             _number(table, "vy", where, 0.0),
             _number(table, "yaw_rate", where, 0.0),
             _number(table, "step_duration", where) if "step_duration" in table else None,
             _number(table, "double_support", where) if "double_support" in table else None,
+            eased,
         )
     elif kind == "posture":
         _only(table, {"t", "type", "torso_roll", "torso_pitch", "joints"}, where)

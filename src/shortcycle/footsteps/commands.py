@@ -45,6 +45,11 @@ class VelocityCommand:
         yaw_rate: Turning rate, counter-clockwise [rad/s].
         step_duration: Step duration [s]; None for the gait default.
         double_support: Double-support duration [s]; None for the gait default.
+        eased: How a change of velocity reaches the step in the air. False (the paper's
+            Sec. 6): at once, the foot placement adjustment keeping the ZMP error within
+            ptor. True (a joystick driven by hand): only as far as the ZMP tolerance allows
+            within each cycle, the rest left to the next step
+            (:mod:`~shortcycle.footsteps.shaping`).
     """
 
     vx: float = 0.0
@@ -52,6 +57,7 @@ class VelocityCommand:
     yaw_rate: float = 0.0
     step_duration: float | None = None
     double_support: float | None = None
+    eased: bool = False
 
 
 @dataclass(frozen=True)
@@ -162,6 +168,8 @@ def validate_velocity(command: VelocityCommand, gait: GaitParameters | None = No
     is checked with ``gait``'s value when ``gait`` is given."""
     for name in ("vx", "vy", "yaw_rate"):
         check_finite(name, getattr(command, name))
+    if not isinstance(command.eased, bool):
+        raise CommandError("eased", f"must be true or false, got {command.eased!r}")
     duration = MAX_STEP_DURATION if gait is None else gait.step_duration
     if command.step_duration is not None:
         duration = check_duration("step_duration", command.step_duration)

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from shortcycle.events import EventKind, GeneratorEvent
 from shortcycle.exceptions import GenerationError, InputError
+from shortcycle.footsteps.footstep import Side
 from shortcycle.footsteps.step import Step
 from shortcycle.generation.adjustment import LandingShift, placement_adjustment, worst_error
 from shortcycle.generation.design import (
@@ -35,6 +36,7 @@ from shortcycle.generation.stage_state import BodyReferences, WholeBodyResult
 from shortcycle.generation.state import CycleInputs, CycleReferences, GeneratorState
 from shortcycle.preview.controller import PreviewResult
 from shortcycle.references.feet import FeetReference, feet_reference, phase_labels
+from shortcycle.references.timeline import Item
 from shortcycle.references.zmp import zmp_reference
 
 Array = NDArray[np.float64]
@@ -245,7 +247,9 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
             attempts.append(attempt)
     if not attempt.segment.is_finite():
         raise GenerationError(f"the pattern generated at t = {state.t:.2f} s is not finite")
-    new = attempt.state
+    errors = checked_errors(setup, attempt, inputs)
+    worst = 0.0 if errors is None else float(np.linalg.norm(worst_error(errors)))
+    new = replace(attempt.state, zmp_error=worst if math.isfinite(worst) else 0.0)
     if shifts:
         event = GeneratorEvent(
             state.t, EventKind.ADJUSTED, _adjusted_message(setup, attempts[0], attempt, shifts)
@@ -464,6 +468,7 @@ def _segment(
         feet, rpy, upper = body[1], body[0].rpy, body[0].upper
     zeros = np.zeros(n)
     return build_segment(
+        landings=commanded_landings(setup, state, references.items, feet.pose),
         t=t,
         phase=tuple(phase_labels(references.items, t)),
         feet=feet.pose,
@@ -481,6 +486,24 @@ def _segment(
         zmp_main=None if whole is None else whole.zmp_main,
         correction=None if whole is None else whole.correction,
     )
+
+
+def commanded_landings(
+    setup: GeneratorSetup, state: GeneratorState, items: tuple[Item, ...], feet: Array
+) -> Array:
+    """For each foot (left, right) the landing the upper layer commanded for its next step
+    in ``items`` (x, y [m], yaw [rad]; before the adjustment, the region and the limits), or
+    its pose at the first sample of ``feet`` (x, y, z, yaw per foot) where it has none;
+    shape (2, 3)."""
+    out = np.array(feet[0][:, [0, 1, 3]], dtype=float)
+    for k, side in enumerate(Side):
+        step = next(
+            (i for i in items if isinstance(i, Step) and i.swing_side is side and i.t_land > state.t), None
+        )
+        if step is not None:
+            pose = state.book.commanded_landing(setup.key(step.t_begin)) or step.target
+            out[k] = (pose.x, pose.y, pose.yaw)
+    return out
 
 
 def continuation(setup: GeneratorSetup, state: GeneratorState) -> tuple[Segment, GeneratorState]:
@@ -502,6 +525,7 @@ def continuation(setup: GeneratorSetup, state: GeneratorState) -> tuple[Segment,
     zmp = zmp_reference(references.items, t)
     zeros = np.zeros((n, 3))
     segment = build_segment(
+        landings=commanded_landings(setup, state, references.items, feet.pose),
         t=t[:n],
         phase=tuple(phase_labels(references.items, t[:n])),
         feet=feet.pose,

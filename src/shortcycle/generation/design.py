@@ -17,12 +17,15 @@ from numpy.typing import NDArray
 from shortcycle.events import EventKind
 from shortcycle.footsteps.commands import Command, PostureCommand
 from shortcycle.footsteps.footstep import Pose2D, Side
+from shortcycle.footsteps.landing_book import LandingBook
 from shortcycle.footsteps.landings import Report, plan_footstep, report_once, retarget
 from shortcycle.footsteps.memo import Lookahead
+from shortcycle.footsteps.shaping import landing_reach, towards
 from shortcycle.footsteps.step import Step
+from shortcycle.footsteps.velocity_planner import plan_velocity_footstep
 from shortcycle.generation.stage_state import BodyReferences
 from shortcycle.generation.state import CycleReferences, GeneratorState
-from shortcycle.generation.whole_body_stage import COM_DIFFERENCE_STEP
+from shortcycle.generation.whole_body_stage import COM_DIFFERENCE_STEP, LOOK_AHEAD
 from shortcycle.references.feet import FeetReference, feet_reference
 from shortcycle.references.posture import FIRST_JOINT, TORSO_PITCH, TORSO_ROLL
 from shortcycle.references.timeline import MAX_ITEMS, Item, Resume, resume, walk_end
@@ -65,7 +68,8 @@ def take_commands(
     setup: GeneratorSetup, state: GeneratorState, commands: tuple[Command, ...], report: Report
 ) -> GeneratorState:
     """(a) The commands sent since the last cycle take effect at ``state.t``; the step in
-    progress is aimed at the landing they ask for (Sec. 6)."""
+    progress is aimed at the landing they ask for (Sec. 6), by an eased velocity command as
+    far as the ZMP tolerance allows (:mod:`~shortcycle.footsteps.shaping`)."""
     t0 = state.t
     posture, upper = state.posture, state.upper
     for command in commands:
@@ -86,9 +90,48 @@ def take_commands(
         upper, requested, late = upper.requested_landing(step, t0)
         if late:
             report(EventKind.LATE_LANDING_CHANGE, late)
+        if requested is not None and upper.velocity is not None and upper.velocity.eased:
+            requested = _eased(setup, state, book, step, requested)
         new, book = retarget(setup.rules, book, step, requested, t0, report)
         committed = (*committed[:-1], new)
     return evolve(state, posture=posture, upper=upper.stale(), committed=committed, book=book)
+
+
+def _eased(
+    setup: GeneratorSetup, state: GeneratorState, book: LandingBook, step: Step, requested: Pose2D
+) -> Pose2D:
+    """The landing of the step in the air for a velocity command: the change the new velocity
+    asks for (the planner's landing now minus its landing at the last cycle's velocity)
+    added to the landing commanded so far, as far as the ZMP tolerance allows this cycle."""
+    commanded = book.commanded_landing(setup.key(step.t_begin)) or step.target
+    old = state.upper.velocity
+    if old is None:
+        wanted = requested
+    else:
+        before = plan_velocity_footstep(step.support, step.swing_side, old, setup.params.gait)[0].pose
+        wanted = Pose2D(
+            commanded.x + requested.x - before.x,
+            commanded.y + requested.y - before.y,
+            commanded.yaw + requested.yaw - before.yaw,
+        )
+    peak = touchdown_response(setup, state.com_height, step.t_land - state.t)
+    reach = landing_reach(peak, setup.params.landing.zmp_tolerance, state.zmp_error)
+    return towards(commanded, wanted, reach)
+
+
+def touchdown_response(setup: GeneratorSetup, zh: float, lead: float) -> float:
+    """The largest change of the ZMP error [m] over the samples the adjustment checks when
+    the ZMP reference moves by 1 m from a touch-down ``lead`` [s] ahead on (eqs. 16-17 for
+    the main pass at CoM height ``zh`` [m]); 0 for a touch-down beyond the preview."""
+    m = setup.n_segment + LOOK_AHEAD
+    n = setup.main.n_preview + m - 1
+    l = max(round(lead / setup.params.preview.dt), 1)
+    if l >= n:
+        return 0.0
+    unit = np.zeros((n, 1))
+    unit[l:] = 1.0
+    change = setup.main.reference_response(zh, unit, m)[:, 0] - unit[:m, 0]
+    return float(np.max(np.abs(change)))
 
 
 @dataclass(frozen=True)

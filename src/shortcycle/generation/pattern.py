@@ -26,7 +26,9 @@ class Pattern:
     with a whole-body model also ``base_x/y/z``, ``base_qw/qx/qy/qz`` (pelvis
     pose, world, quaternion w first), ``q_<JOINT>`` for every joint of the
     URDF, ``zmp_gen_x/y`` (Fig. 3 (i)), ``zmp_main_x/y`` (Fig. 3 (f), before
-    the correction) and ``gen_corr_x/y`` (ΔQh of Fig. 3 (g)).
+    the correction) and ``gen_corr_x/y`` (ΔQh of Fig. 3 (g)); ``lfoot_cmd_x/y/yaw``,
+    ``rfoot_cmd_x/y/yaw``: the landing the upper layer commanded for each foot's next step
+    (before the adjustment, the region and the limits; the foot's pose where it has none).
 
     Args:
         joint_names: The joints' names, for the columns.
@@ -84,6 +86,11 @@ class Pattern:
         for j, foot in enumerate(("lfoot", "rfoot")):
             for i, axis in enumerate(("x", "y", "z", "yaw")):
                 cols[f"{foot}_{axis}"] = feet[:, j, i]
+        if self.segments and self.segments[0].landings is not None:
+            landings = self.stack("landings")
+            for j, foot in enumerate(("lfoot", "rfoot")):
+                for i, axis in enumerate(("x", "y", "yaw")):
+                    cols[f"{foot}_cmd_{axis}"] = landings[:, j, i]
         cols["phase"] = [p for s in self.segments for p in s.phase]
         if self.segments and self.segments[0].base_pose is not None:
             base = self.stack("base_pose")

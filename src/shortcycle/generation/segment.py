@@ -60,6 +60,9 @@ class Segment(Refrozen):
         zmp_gen: Multibody ZMP of the corrected motion, Fig. 3 (i) [m], shape (n, 2).
         zmp_main: Multibody ZMP of the uncorrected main pass, Fig. 3 (f) [m], shape (n, 2).
         correction: Torso correction ΔQh of Fig. 3 (g) [m], shape (n, 2).
+        landings: Per sample, the landing the upper layer commanded (x, y [m], yaw [rad]) for
+            the next step of each foot (before the adjustment, the region and the limits),
+            left then right, shape (n, 2, 3); the foot's pose where it has none.
     """
 
     t: Array
@@ -79,6 +82,7 @@ class Segment(Refrozen):
     zmp_gen: Array | None = None
     zmp_main: Array | None = None
     correction: Array | None = None
+    landings: Array | None = None
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -116,10 +120,12 @@ def build_segment(
     zmp_gen: Array | None = None,
     zmp_main: Array | None = None,
     correction: Array | None = None,
+    landings: Array | None = None,
 ) -> Segment:
     """The segment of the first ``n = len(t)`` samples of each argument (every array is
     copied); ``q`` are pinocchio configurations (quaternion x, y, z, w), turned into the
-    segment's base pose (quaternion w first) and joint angles."""
+    segment's base pose (quaternion w first) and joint angles; ``landings`` (2, 3), the
+    commanded landings of the cycle, are repeated on every sample (default: the feet's poses)."""
     n = t.shape[0]
 
     def first(a: Array | None) -> Array | None:
@@ -147,4 +153,9 @@ def build_segment(
         zmp_gen=first(zmp_gen),
         zmp_main=first(zmp_main),
         correction=first(correction),
+        landings=np.repeat(
+            (feet[:1, :, [0, 1, 3]] if landings is None else np.asarray(landings, dtype=float)[None]),
+            n,
+            axis=0,
+        ),
     )

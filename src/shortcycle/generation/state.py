@@ -66,6 +66,8 @@ class GeneratorState:
             generator's log keeps them all; the state stays the same size however long
             the walk).
         leg_clamped: The last cycle clamped a leg pose (a clamp is reported when it begins).
+        zmp_error: The worst ZMP error the foot placement adjustment checked in the last
+            cycle [m] (0 without the whole-body model).
     """
 
     t: float
@@ -82,6 +84,7 @@ class GeneratorState:
     references: CycleReferences | None
     events: tuple[GeneratorEvent, ...] = ()
     leg_clamped: bool = False
+    zmp_error: float = 0.0
 
     @property
     def feet(self) -> dict[Side, Pose2D]:

@@ -5,7 +5,9 @@ measured ZMP, the CoM's ground projection, the support polygon and the push.
 and ``sim.csv`` columns, world frame, SI units), as plain values; :func:`draw_markers`
 adds them to a MuJoCo scene (the viewer's ``user_scn``, or the renderer's scene of a
 video frame). Footsteps are the sole plates where the pattern puts each foot down next
-(the landing the adjustment settled on, as ``pattern.csv`` has it).
+(the landing the adjustment settled on, as ``pattern.csv`` has it); where the landing of a
+foot in the air was commanded elsewhere (``<foot>_cmd_x/y/yaw``: the adjustment, the landing
+region or the free-leg limits moved it), that commanded landing is outlined.
 """
 
 from __future__ import annotations
@@ -30,6 +32,8 @@ ZMP_MEASURED = (0.9, 0.1, 0.1, 1.0)
 COM = (1.0, 0.8, 0.0, 1.0)
 SUPPORT = (0.1, 0.8, 0.2, 1.0)
 PUSH = (1.0, 0.3, 0.0, 1.0)
+#: A commanded landing farther than this from where the foot goes down is outlined [m].
+MOVED = 1e-3
 #: Newtons per metre of push arrow.
 PUSH_SCALE = 400.0
 
@@ -88,10 +92,15 @@ def overlay_markers(
     tp, ts = np.asarray(pattern["t"]), np.asarray(sim["t"])
     i = max(0, int(np.searchsorted(tp, t + 1e-9)) - 1)
     j = max(0, int(np.searchsorted(ts, t + 1e-9)) - 1)
-    markers = [
-        _footstep(x, y, yaw, sole_half_size, f"footstep {'left' if foot == 'lfoot' else 'right'}")
-        for foot, (x, y, yaw) in next_landings(pattern, i).items()
-    ]
+    markers = []
+    for foot, (x, y, yaw) in next_landings(pattern, i).items():
+        side = "left" if foot == "lfoot" else "right"
+        markers.append(_footstep(x, y, yaw, sole_half_size, f"footstep {side}"))
+        if f"{foot}_cmd_x" in pattern and float(pattern[f"{foot}_z"][i]) > ON_FLOOR:
+            ax, ay, ayaw = (float(pattern[f"{foot}_cmd_{a}"][i]) for a in ("x", "y", "yaw"))
+            if math.hypot(ax - x, ay - y) > MOVED:
+                asked = (ax, ay, ayaw)
+                markers += _polygon(soles_hull([asked], sole_half_size), FOOTSTEP, f"commanded {side}")
     top = (float(sim["base_x"][j]), float(sim["base_y"][j]), float(sim["base_z"][j]) + push_height)
     return markers + _instant_markers(
         (float(pattern["zmp_gen_x"][i]), float(pattern["zmp_gen_y"][i])),
@@ -158,9 +167,9 @@ def live_markers(
             continue
         target = step.target
         markers.append(_footstep(target.x, target.y, target.yaw, sole_half_size, f"footstep {side.value}"))
-        asked = gen.commanded_landing(step)
-        if math.hypot(asked.x - target.x, asked.y - target.y) > 1e-3:
-            outline = soles_hull([(asked.x, asked.y, asked.yaw)], sole_half_size)
+        ax, ay, ayaw = (float(v) for v in segment.landings[0, k])
+        if math.hypot(ax - target.x, ay - target.y) > MOVED:
+            outline = soles_hull([(ax, ay, ayaw)], sole_half_size)
             markers += _polygon(outline, FOOTSTEP, f"commanded {side.value}")
     zmp = zmp_on_feet(observation.sole_force_local, observation.sole_torque_local, planned)
     loaded = [tuple(planned[k]) for k in range(2) if observation.sole_force_local[k, 2] > LOADED]
