@@ -170,3 +170,41 @@ def _busy(stop) -> None:
     """Burn a CPU until ``stop`` is set."""
     while not stop.is_set():
         sum(range(10_000))
+
+
+class SlowPlanner:
+    """Serves a request by waiting a while, then sending back a large arrival, as a late
+    generation with a continued plan does."""
+
+    def serve(self, request):
+        import time
+
+        time.sleep(0.05)
+        yield rt.Arrival(request.ticket, "result", None, "x" * 1_000_000, time.monotonic())
+
+
+@pytest.mark.parametrize("kind", ["process", "thread"])
+def test_large_requests_piling_up_neither_block_the_loop_nor_get_served_stale(kind) -> None:
+    """Ten requests of 1 MB each sent at once, before the loop reads anything: the sends
+    return (the worker receives as they come), and of those waiting only the newest is
+    served. A thread watches for a deadlock; 60 s is far beyond the 0.1 s of serving."""
+    import threading
+
+    worker = rt.start_worker(kind, SlowPlanner())  # type: ignore[arg-type]
+    served: list[int] = []
+
+    def loop() -> None:
+        big = np.zeros(125_000)  # 1 MB
+        for ticket in range(10):
+            worker.submit(rt.Request(ticket, "result", big, big, None, big))  # type: ignore[arg-type]
+        while not served or served[-1] != 9:
+            arrival = worker.poll()
+            if arrival is not None:
+                served.append(arrival.ticket)
+
+    thread = threading.Thread(target=loop, daemon=True)
+    thread.start()
+    thread.join(timeout=60.0)
+    assert not thread.is_alive()  # (a stuck worker is left to die with the test process)
+    worker.close()
+    assert served[-1] == 9 and len(served) < 10 and served == sorted(served)

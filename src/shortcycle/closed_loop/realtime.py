@@ -373,7 +373,7 @@ class ThreadWorker:
         self._thread.start()
 
     def _serve(self) -> None:
-        while (request := self._requests.get()) is not None:
+        while (request := newest(self._requests)) is not None:
             for arrival in self._planner.serve(request):
                 self._arrivals.put(arrival)
 
@@ -391,11 +391,40 @@ class ThreadWorker:
         self._thread.join(timeout=5.0)
 
 
+def newest(requests: queue.Queue[Request | None]) -> Request | None:
+    """The newest of the requests waiting (waits for one): a request superseded before it
+    was started is skipped, its cycle is late anyway (the loop has continued the plan, and
+    the next request carries what it played); None once the worker is closed."""
+    request = requests.get()
+    while request is not None:
+        try:
+            request = requests.get_nowait()
+        except queue.Empty:
+            break
+    return request
+
+
 def _serve_process(planner: Planner, connection: Any, cpus: set[int] | None) -> None:
-    """The worker process: serves requests until ``None``."""
+    """The worker process: serves requests until ``None``. A thread receives them as they
+    come, so the loop's send never waits for a generation: were both ends to send large
+    messages into full pipes (a continued plan goes with each request after a late cycle),
+    neither would read again."""
     if cpus:
         os.sched_setaffinity(0, cpus)
-    while (request := connection.recv()) is not None:
+    requests: queue.Queue[Request | None] = queue.Queue()
+
+    def receive() -> None:
+        while True:
+            try:
+                request = connection.recv()
+            except (EOFError, OSError):
+                request = None
+            requests.put(request)
+            if request is None:
+                return
+
+    threading.Thread(target=receive, name="shortcycle-requests", daemon=True).start()
+    while (request := newest(requests)) is not None:
         for arrival in planner.serve(request):
             connection.send(arrival)
 
@@ -541,6 +570,8 @@ def run_realtime(
         while (arrival := worker.poll()) is not None:
             if arrival.kind in ("result", "failed"):  # late ones too: from ts to the arrival
                 latency_ms.add(1e3 * (arrival.done - submitted.pop(arrival.ticket)))
+                for skipped in [k for k in submitted if k < arrival.ticket]:
+                    del submitted[skipped]  # superseded before it was started: never served
             if arrival.ticket == ticket:  # an older ticket's is late: dropped
                 arrived[arrival.kind] = arrival
                 joined = arrival.joined or joined
