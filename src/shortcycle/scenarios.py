@@ -272,6 +272,19 @@ def builtin_scenarios(gait: GaitParameters | None = None) -> dict[str, Scenario]
         )
     )
 
+    scenarios.append(
+        Scenario(
+            "quick-side",
+            "joystick at 0.3 m/s to the left with 0.25 s steps and 0.04 s double support (the foot "
+            "placement adjustment moves a landing every step), then stop",
+            (
+                TimedCommand(0.0, VelocityCommand(0.0, 0.3, 0.0, step_duration=0.25, double_support=0.04)),
+                TimedCommand(6.0, StopCommand()),
+            ),
+            9.0,
+        )
+    )
+
     posture = (
         TimedCommand(0.0, VelocityCommand(0.15, 0.0, 0.0)),
         TimedCommand(
