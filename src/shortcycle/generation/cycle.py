@@ -212,10 +212,11 @@ def generate(
 def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> CycleResult:
     """One cycle: :func:`generate`, then, with foot placement adjustment on (Sec. 7), while
     the ZMP error leaves ptor, a landing moved (eqs. 16-20) and the cycle generated again
-    from the same start, up to :data:`MAX_ADJUSTMENTS` times. A try is generated only if its
-    landing, after the landing region and the free-leg limits, moves enough to change the
-    error by :data:`STALLED` (:func:`expected_change`): the paper's generation again would
-    give the same pattern.
+    from the same start, up to :data:`MAX_ADJUSTMENTS` times. A try whose landings the
+    landing region and the free-leg limits let move less than :data:`SMALL_MOVE` is
+    generated only if it is expected to change the error by :data:`STALLED`
+    (:func:`expected_change`): where the limits hold the landing, the paper's generation
+    again would give the same pattern.
 
     Raises:
         GenerationError: The pattern is not finite; ``state`` stays as it was.
