@@ -9,16 +9,14 @@ import numpy as np
 from shortcycle.generation import cycle as core
 from shortcycle.generation.adjustment import worst_error
 from shortcycle.generation.generator import PatternGenerator
-from shortcycle.generation.setup import GeneratorSetup
-from shortcycle.generation.state import CycleInputs
 from shortcycle.planning import submit_due
 from shortcycle.preview.controller import PreviewController, simulate_preview
 from shortcycle.scenarios import load_scenario
 
 
-def worst(setup: GeneratorSetup, attempt: core.Attempt, inputs: CycleInputs) -> float:
+def worst(attempt: core.Attempt) -> float:
     """The size of the worst ZMP error the adjustment checks [m]."""
-    errors = core.checked_errors(setup, attempt, inputs)
+    errors = attempt.zmp_errors
     assert errors is not None
     return float(np.linalg.norm(worst_error(errors)))
 
@@ -52,21 +50,22 @@ def test_a_skipped_try_would_not_have_moved_the_error_by_the_stall_limit(table) 
         submit_due(gen, pending)
         setup, state, inputs = gen.setup, gen.state, gen.inputs()
         attempt = core.generate(setup, state, inputs)
-        shift = core.adjustment_shift(setup, attempt, inputs)
+        shift = core.adjustment_shift(setup, attempt)
         if shift is not None:
             start = core.retry_state(setup, state, attempt, shift)
-            planned = core.plan(setup, start, inputs)
+            taken = core.take(setup, start, inputs)
+            planned = core.plan(setup, taken)
             after = core.planned_move(setup, attempt, planned)
             assert after.size < 1.0  # the limits hold these landings back (the test's premise)
-            predicted.append(core.expected_change(setup, state, attempt, inputs, start, after.reference))
-            moved = core.landing_moved(setup, attempt, inputs, start, shift)
+            predicted.append(core.expected_change(setup, state, attempt, start, after.reference))
+            moved = core.landing_moved(setup, attempt, taken, shift)
             one_step.append(
                 np.nan
                 if moved is None
-                else core.expected_change(setup, state, attempt, inputs, start, moved.reference)
+                else core.expected_change(setup, state, attempt, start, moved.reference)
             )
             retry = core.generate(setup, start, inputs, planned)
-            actual.append(worst(setup, retry, inputs) - worst(setup, attempt, inputs))
+            actual.append(worst(retry) - worst(attempt))
         gen.cycle()
     predicted_, one_step_, actual_ = np.array(predicted), np.array(one_step), np.array(actual)
     assert len(actual_) > 50  # the ZMP error leaves ptor in most single supports of this walk

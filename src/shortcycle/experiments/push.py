@@ -27,7 +27,6 @@ from numpy.typing import NDArray
 
 from shortcycle import scenarios
 from shortcycle.closed_loop.realtime import RealtimeOptions
-from shortcycle.preview.table import GainTable
 from shortcycle.robot.description import JVRC1, RobotDescription, load_robot
 from shortcycle.scenarios import Scenario
 from shortcycle.simulation.perturbation import Perturbation
@@ -65,32 +64,6 @@ def push_profile(impulse: float, direction: Array):
         return force if PUSH_TIME <= t < PUSH_TIME + PUSH_DURATION else np.zeros(3)
 
     return profile
-
-
-def survives(
-    impulse: float,
-    direction: Array,
-    adjust: bool,
-    table: GainTable | None = None,
-    ptor: float | None = None,
-    tilt_term: bool = True,
-    robot: RobotDescription = JVRC1,
-    realtime: RealtimeOptions | None = None,
-    perturbation: Perturbation | None = None,
-) -> bool:
-    """Whether the robot survives the push (no fall until the end of the run)."""
-    result, _, _ = simulate(
-        stepping_scenario(robot=robot),
-        push=push_profile(impulse, direction),
-        adjust=adjust,
-        table=table,
-        zmp_tolerance=ptor,
-        tilt_term=tilt_term,
-        robot=robot,
-        realtime=realtime,
-        perturbation=perturbation,
-    )
-    return not result.fell
 
 
 def run_push(
@@ -161,12 +134,11 @@ def sweep_campaign(
     realtime: RealtimeOptions | None = None,
 ) -> Any:
     """The built-in campaign ``push-sweep`` on ``robot`` with the sweep's options."""
-    import tomllib
-
     from shortcycle.campaign.spec import builtin_campaigns, parse_campaign
+    from shortcycle.tomlfile import read_toml
 
     path = builtin_campaigns()["push-sweep"]
-    data = tomllib.loads(path.read_text())
+    data = read_toml(path)
     data["robot"] = robot
     grid = data["grid"]
     grid["tilt"] = [tilt_term]

@@ -36,7 +36,7 @@ from shortcycle.generation.stage_state import BodyReferences, WholeBodyResult
 from shortcycle.generation.state import CycleInputs, CycleReferences, GeneratorState
 from shortcycle.preview.controller import PreviewResult
 from shortcycle.references.feet import FeetReference, feet_reference, phase_labels
-from shortcycle.references.timeline import Item
+from shortcycle.references.timeline import Item, next_step
 from shortcycle.references.zmp import zmp_reference
 
 Array = NDArray[np.float64]
@@ -79,8 +79,10 @@ class Attempt:
     Attributes:
         segment: The next 20 ms.
         state: The state after it.
-        zmp_errors: Generated multibody ZMP minus target over the emitted samples and the
-            next few [m], shape (m, 2), or None without the whole-body model.
+        zmp_errors: The errors the foot placement adjustment checks [m], shape (m, 2), or
+            None without the whole-body model: the generated multibody ZMP minus the target
+            over the emitted samples and the next few, plus the ZMP change of the measured
+            tipping (``CycleInputs.com_deviation``, see :func:`adjustment_shift`).
         model_error_now: The multibody minus cart-table ZMP of this attempt [m], or None.
         laps: Wall time of each section [ms].
     """
@@ -93,19 +95,33 @@ class Attempt:
 
 
 @dataclass(frozen=True)
+class Taken:
+    """Step (a) of one cycle from a start state.
+
+    Attributes:
+        state: The start state with the commands taken.
+        events: What (a) reported.
+        laps: Its wall time, ``{"a": ms}``.
+    """
+
+    state: GeneratorState
+    events: tuple[GeneratorEvent, ...]
+    laps: dict[str, float]
+
+
+@dataclass(frozen=True)
 class Plan:
     """Steps (a) and (b) of one cycle from a start state.
 
     Attributes:
-        state: The start state with the commands taken and the landing book updated.
-        design: The timeline and the references of (b).
-        events: What (a) reported.
+        taken: Step (a).
+        design: The timeline and the references of (b), and the state with the landing
+            book updated (``design.state``).
         laps: Wall time of (a) and (b) [ms].
     """
 
-    state: GeneratorState
+    taken: Taken
     design: Design
-    events: tuple[GeneratorEvent, ...]
     laps: dict[str, float]
 
 
@@ -139,8 +155,8 @@ class CycleResult:
     laps: dict[str, float]
 
 
-def plan(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> Plan:
-    """Fig. 3 (a) and (b) from ``state``: the commands taken, the timeline and the ZMP reference."""
+def take(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> Taken:
+    """Fig. 3 (a) from ``state``: the commands taken, the step in the air aimed at them."""
     lap, events = Stopwatch(), list[GeneratorEvent]()
     t0 = state.t
 
@@ -149,9 +165,15 @@ def plan(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> P
 
     state = take_commands(setup, retire(setup, state, t0), inputs.commands, report)
     lap("a")
-    planned = design(setup, state)
+    return Taken(state, tuple(events), lap.laps)
+
+
+def plan(setup: GeneratorSetup, taken: Taken) -> Plan:
+    """Fig. 3 (b) after ``taken``: the timeline and the ZMP reference."""
+    lap = Stopwatch()
+    planned = design(setup, taken.state)
     lap("b")
-    return Plan(planned.state, planned, tuple(events), lap.laps)
+    return Plan(taken, planned, {**taken.laps, **lap.laps})
 
 
 def generate(
@@ -162,13 +184,13 @@ def generate(
     t0 = state.t
     # (a) commands, (b) timeline, ZMP, feet and posture references
     if planned is None:
-        planned = plan(setup, state, inputs)
-    lap, events = Stopwatch(), list(planned.events)
+        planned = plan(setup, take(setup, state, inputs))
+    lap, events = Stopwatch(), list(planned.taken.events)
 
     def report(kind: EventKind, message: str) -> None:
         events.append(GeneratorEvent(t0, kind, message))
 
-    state, references = planned.state, planned.design.references
+    state, references = planned.design.state, planned.design.references
     body = None if setup.stage is None else body_references(setup, state, references.t, references.items)
     lap("b")
     # (c)(d) start state from the whole body at the connection time
@@ -205,6 +227,9 @@ def generate(
     if whole is not None:
         ahead = whole.zmp_ahead - references.zmp_ref[n : n + whole.zmp_ahead.shape[0]]
         errors = np.vstack([segment.zmp_gen - segment.zmp_ref, ahead])  # type: ignore[operator]
+        deviation = inputs.com_deviation
+        if deviation is not None and np.all(np.isfinite(deviation)):
+            errors = errors + setup.main.state_response(zh, deviation, errors.shape[0])
     laps = {name: lap.laps.get(name, 0.0) + planned.laps.get(name, 0.0) for name in SECTIONS}
     return Attempt(segment, state, errors, None if whole is None else whole.model_error_now, laps)
 
@@ -227,17 +252,19 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
     unused: dict[str, float] = {}
     if setup.stage is not None and setup.params.landing.adjust:
         for _ in range(MAX_ADJUSTMENTS):
-            shift = adjustment_shift(setup, attempt, inputs)
+            shift = adjustment_shift(setup, attempt)
             if shift is None:
                 break
             if shifts and abs(shift.error - shifts[-1].error) < STALLED:
                 break  # the last generation again left the error where it was: moving on won't help
             start = retry_state(setup, state, attempt, shift)
-            moved = landing_moved(setup, attempt, inputs, start, shift)
-            if moved is not None and _futile(setup, state, attempt, inputs, start, moved):
+            taken = take(setup, start, inputs)
+            moved = landing_moved(setup, attempt, taken, shift)
+            if moved is not None and _futile(setup, state, attempt, start, moved):
+                unused = taken.laps
                 break  # the region and the limits hold the landing (nearly) where it was
-            planned = plan(setup, start, inputs)
-            if _futile(setup, state, attempt, inputs, start, planned_move(setup, attempt, planned)):
+            planned = plan(setup, taken)
+            if _futile(setup, state, attempt, start, planned_move(setup, attempt, planned)):
                 unused = planned.laps
                 break  # the region and the limits leave the landings (nearly) where they were
             retry = generate(setup, start, inputs, planned)
@@ -248,7 +275,7 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
             attempts.append(attempt)
     if not attempt.segment.is_finite():
         raise GenerationError(f"the pattern generated at t = {state.t:.2f} s is not finite")
-    errors = checked_errors(setup, attempt, inputs)
+    errors = attempt.zmp_errors
     worst = 0.0 if errors is None else float(np.linalg.norm(worst_error(errors)))
     new = replace(attempt.state, zmp_error=worst if math.isfinite(worst) else 0.0)
     if shifts:
@@ -260,20 +287,21 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
     return CycleResult(attempt.segment, new, len(attempts), laps)
 
 
-def adjustment_shift(setup: GeneratorSetup, attempt: Attempt, inputs: CycleInputs) -> LandingShift | None:
+def adjustment_shift(setup: GeneratorSetup, attempt: Attempt) -> LandingShift | None:
     """The landing shift the ZMP error of ``attempt`` asks for, eqs. (16)-(20).
 
     The paper checks the next sample; here the emitted samples and the next few of the
     generated motion are checked (a sudden change of the swing shows in the multibody
     ZMP one or two samples later).
 
-    Beyond the paper, with ``inputs.com_deviation`` (the CoM displacement and velocity of
-    the robot tipping about a sole edge, measured by the IMU), the ZMP change that preview
+    Beyond the paper, with ``CycleInputs.com_deviation`` (the CoM displacement and velocity
+    of the robot tipping about a sole edge, measured by the IMU), the ZMP change that preview
     control would make for that start-state change (:meth:`PreviewController.state_response`)
-    is added to the error: the generation starts from the planned state, but the landing is
-    chosen for the state the robot is really in (see the README).
+    is part of the errors (:func:`generate` adds it to ``Attempt.zmp_errors``): the
+    generation starts from the planned state, but the landing is chosen for the state the
+    robot is really in (see the README).
     """
-    errors = checked_errors(setup, attempt, inputs)
+    errors = attempt.zmp_errors
     if errors is None:
         return None
     p = setup.params
@@ -296,31 +324,14 @@ def adjustment_shift(setup: GeneratorSetup, attempt: Attempt, inputs: CycleInput
     )
 
 
-def checked_errors(setup: GeneratorSetup, attempt: Attempt, inputs: CycleInputs) -> Array | None:
-    """The ZMP errors of ``attempt`` the adjustment checks [m], shape (m, 2), with the ZMP
-    change of the measured tipping (``inputs.com_deviation``) added; None without them."""
-    if attempt.zmp_errors is None:
-        return None
-    deviation = inputs.com_deviation
-    if deviation is None or not np.all(np.isfinite(deviation)):
-        return attempt.zmp_errors
-    n = attempt.zmp_errors.shape[0]
-    return attempt.zmp_errors + setup.main.state_response(attempt.state.com_height, deviation, n)
-
-
 def _futile(
-    setup: GeneratorSetup,
-    state: GeneratorState,
-    attempt: Attempt,
-    inputs: CycleInputs,
-    start: GeneratorState,
-    move: Move,
+    setup: GeneratorSetup, state: GeneratorState, attempt: Attempt, start: GeneratorState, move: Move
 ) -> bool:
     """Whether the try ``move`` is small and expected to change the worst error by less than
     :data:`STALLED`."""
     if move.size >= 1.0:
         return False
-    return abs(expected_change(setup, state, attempt, inputs, start, move.reference)) < STALLED
+    return abs(expected_change(setup, state, attempt, start, move.reference)) < STALLED
 
 
 def _move_size(before: Step, after: Step) -> float:
@@ -341,12 +352,7 @@ def planned_move(setup: GeneratorSetup, attempt: Attempt, planned: Plan) -> Move
 
 
 def expected_change(
-    setup: GeneratorSetup,
-    state: GeneratorState,
-    attempt: Attempt,
-    inputs: CycleInputs,
-    start: GeneratorState,
-    after: Array,
+    setup: GeneratorSetup, state: GeneratorState, attempt: Attempt, start: GeneratorState, after: Array
 ) -> float:
     """The change of the worst ZMP error [m] that generating again from ``start``, on the
     ZMP reference ``after`` [m] (K + N, 2), would make to ``attempt`` (generated from
@@ -357,8 +363,7 @@ def expected_change(
     It leaves out what the moved swing adds through the multibody model (see
     :data:`SMALL_MOVE`). Measured against the tries generated on ``quick-steps`` (91 tries,
     landings held back by the limits): 0.03 mm apart at the median, 0.26 mm at most."""
-    errors = checked_errors(setup, attempt, inputs)
-    before = attempt.state.references
+    errors, before = attempt.zmp_errors, attempt.state.references
     if errors is None or before is None:
         return 0.0
     change = _main_reference(after, start) - _main_reference(before.zmp_ref, state)
@@ -368,27 +373,24 @@ def expected_change(
     return float(np.linalg.norm(worst_error(moved)) - np.linalg.norm(worst_error(errors)))
 
 
-def landing_moved(
-    setup: GeneratorSetup, attempt: Attempt, inputs: CycleInputs, start: GeneratorState, shift: LandingShift
-) -> Move | None:
+def landing_moved(setup: GeneratorSetup, attempt: Attempt, taken: Taken, shift: LandingShift) -> Move | None:
     """The ZMP reference [m] of ``attempt`` with the landing that ``shift`` moves placed as
-    the region and the free-leg limits let ``start`` place it, the reference shifted with it
-    from its touch-down on (as eq. 18 has it: the steps after it follow it); None if that
-    step is neither the one in the air nor the next. Only that step is planned: step (a)
-    for the one in the air, the first step of (b) for the next."""
+    the region and the free-leg limits let the try (its step (a), ``taken``) place it, the
+    reference shifted with it from its touch-down on (as eq. 18 has it: the steps after it
+    follow it); None if that step is neither the one in the air nor the next. Only that step
+    is planned: the one in the air is (a)'s, the next the first step of (b)."""
     before = attempt.state.references
     key = setup.key(shift.t_begin)
-    taken = take_commands(setup, retire(setup, start, start.t), inputs.commands, lambda kind, message: None)
-    step = taken.committed[-1] if taken.committed else None
+    step = taken.state.committed[-1] if taken.state.committed else None
     if not isinstance(step, Step) or setup.key(step.t_begin) != key:
-        step = first_step(setup, taken)
+        step = first_step(setup, taken.state)
     if before is None or step is None or setup.key(step.t_begin) != key:
         return None
     planned = _landing(setup, attempt, key)
     if planned is None:
         return None
     dt = setup.params.preview.dt
-    l = max(round((step.t_land - start.t) / dt), 1)
+    l = max(round((step.t_land - taken.state.t) / dt), 1)
     after = before.zmp_ref.copy()
     after[l:] += (step.target.x - planned.target.x, step.target.y - planned.target.y)
     return Move(after, _move_size(planned, step))
@@ -498,9 +500,7 @@ def commanded_landings(
     shape (2, 3)."""
     out = np.array(feet[0][:, [0, 1, 3]], dtype=float)
     for k, side in enumerate(Side):
-        step = next(
-            (i for i in items if isinstance(i, Step) and i.swing_side is side and i.t_land > state.t), None
-        )
+        step = next_step(items, side, state.t)
         if step is not None:
             pose = state.book.commanded_landing(setup.key(step.t_begin)) or step.target
             out[k] = (pose.x, pose.y, pose.yaw)

@@ -124,14 +124,10 @@ def touchdown_response(setup: GeneratorSetup, zh: float, lead: float) -> float:
     the ZMP reference moves by 1 m from a touch-down ``lead`` [s] ahead on (eqs. 16-17 for
     the main pass at CoM height ``zh`` [m]); 0 for a touch-down beyond the preview."""
     m = setup.n_segment + LOOK_AHEAD
-    n = setup.main.n_preview + m - 1
     l = max(round(lead / setup.params.preview.dt), 1)
-    if l >= n:
+    if l >= setup.main.n_preview + m - 1:
         return 0.0
-    unit = np.zeros((n, 1))
-    unit[l:] = 1.0
-    change = setup.main.reference_response(zh, unit, m)[:, 0] - unit[:m, 0]
-    return float(np.max(np.abs(change)))
+    return float(np.max(np.abs(setup.main.step_response(zh, l, m))))
 
 
 @dataclass(frozen=True)

@@ -94,6 +94,7 @@ class PreviewController:
         self.n_generate = n_generate
         self.n_preview = n_preview
         self._gains: dict[int, tuple[PreviewGains, Array, Array, Array, Array]] = {}
+        self._steps: dict[tuple[int, int, int], Array] = {}
 
     @property
     def n_reference(self) -> int:
@@ -153,6 +154,20 @@ class PreviewController:
         return self._simulate(
             zh, np.zeros((3, axes)), np.zeros(axes), dpref[: n - 1 + self.n_preview], n - 1
         ).p
+
+    def step_response(self, zh: float, l: int, n: int) -> Array:
+        """The change of the tracking error (ZMP minus reference) [m] at samples 0..n-1 when
+        the reference moves by 1 m from sample ``l`` on (:meth:`reference_response` of that
+        step, less the step itself), shape (n,); computed once per gain set, ``l`` and ``n``."""
+        key = (self.table.index(zh), l, n)
+        known = self._steps.get(key)
+        if known is None:
+            unit = np.zeros((self.n_preview + n - 1, 1))
+            unit[l:] = 1.0
+            known = self.reference_response(zh, unit, n)[:, 0] - unit[:n, 0]
+            known.setflags(write=False)
+            self._steps[key] = known
+        return known
 
     def run(self, zh: float, q0: Array, u_prev: Array, pref: Array) -> PreviewResult:
         """Generate the CoM over K samples.

@@ -67,6 +67,12 @@ def item_kind(item: Item) -> str:
     return "step" if isinstance(item, Step) else item.kind
 
 
+def next_step(items: tuple[Item, ...], side: Side, t: float) -> Step | None:
+    """The first step of the ``side`` foot in ``items`` that touches down after ``t`` [s]
+    (the one in the air, or the next), or None."""
+    return next((i for i in items if isinstance(i, Step) and i.swing_side is side and i.t_land > t), None)
+
+
 def step_from_footstep(
     footstep: Footstep,
     t_begin: float,

@@ -97,10 +97,8 @@ def overlay_markers(
         side = "left" if foot == "lfoot" else "right"
         markers.append(_footstep(x, y, yaw, sole_half_size, f"footstep {side}"))
         if f"{foot}_cmd_x" in pattern and float(pattern[f"{foot}_z"][i]) > ON_FLOOR:
-            ax, ay, ayaw = (float(pattern[f"{foot}_cmd_{a}"][i]) for a in ("x", "y", "yaw"))
-            if math.hypot(ax - x, ay - y) > MOVED:
-                asked = (ax, ay, ayaw)
-                markers += _polygon(soles_hull([asked], sole_half_size), FOOTSTEP, f"commanded {side}")
+            asked = tuple(float(pattern[f"{foot}_cmd_{a}"][i]) for a in ("x", "y", "yaw"))
+            markers += _commanded(asked, (x, y), sole_half_size, side)
     top = (float(sim["base_x"][j]), float(sim["base_y"][j]), float(sim["base_z"][j]) + push_height)
     return markers + _instant_markers(
         (float(pattern["zmp_gen_x"][i]), float(pattern["zmp_gen_y"][i])),
@@ -152,7 +150,7 @@ def live_markers(
     support polygon as the controller places them (on the planned feet), the push."""
     from shortcycle.feedback.zmp import LOADED, zmp_on_feet
     from shortcycle.footsteps.footstep import Side
-    from shortcycle.footsteps.step import Step
+    from shortcycle.references.timeline import next_step
 
     markers = []
     references = gen.last_references
@@ -160,17 +158,15 @@ def live_markers(
     planned = np.asarray(segment.feet[0])[:, [0, 1, 3]]  # x, y, yaw of each sole
     t = float(segment.t[0])
     for k, side in enumerate(Side):
-        step = next((s for s in items if isinstance(s, Step) and s.swing_side is side and s.t_land > t), None)
+        step = next_step(items, side, t)
         if step is None:
             x, y, yaw = planned[k]
             markers.append(_footstep(x, y, yaw, sole_half_size, f"footstep {side.value}"))
             continue
         target = step.target
         markers.append(_footstep(target.x, target.y, target.yaw, sole_half_size, f"footstep {side.value}"))
-        ax, ay, ayaw = (float(v) for v in segment.landings[0, k])
-        if math.hypot(ax - target.x, ay - target.y) > MOVED:
-            outline = soles_hull([(ax, ay, ayaw)], sole_half_size)
-            markers += _polygon(outline, FOOTSTEP, f"commanded {side.value}")
+        asked = tuple(float(v) for v in segment.landings[0, k])
+        markers += _commanded(asked, (target.x, target.y), sole_half_size, side.value)
     zmp = zmp_on_feet(observation.sole_force_local, observation.sole_torque_local, planned)
     loaded = [tuple(planned[k]) for k in range(2) if observation.sole_force_local[k, 2] > LOADED]
     base = np.asarray(observation.base_position)
@@ -182,6 +178,17 @@ def live_markers(
         np.asarray(push, dtype=float),
         (float(base[0]), float(base[1]), float(base[2]) + push_height),
     )
+
+
+def _commanded(
+    asked: tuple[float, ...], landing: tuple[float, float], half: tuple[float, float], side: str
+) -> list[Marker]:
+    """The outline of the sole at the commanded landing ``asked`` (x, y, yaw) [m, rad] if it is
+    more than :data:`MOVED` from where the foot goes down, ``landing`` (x, y) [m]."""
+    x, y, yaw = asked
+    if math.hypot(x - landing[0], y - landing[1]) <= MOVED:
+        return []
+    return _polygon(soles_hull([(x, y, yaw)], half), FOOTSTEP, f"commanded {side}")
 
 
 def _footstep(x: float, y: float, yaw: float, half: tuple[float, float], label: str) -> Marker:
