@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from shortcycle import scenarios
 from shortcycle.closed_loop.realtime import RealtimeOptions
+from shortcycle.preview.table import GainTable
 from shortcycle.robot.description import JVRC1, RobotDescription, load_robot
 from shortcycle.scenarios import Scenario
 from shortcycle.simulation.perturbation import Perturbation
@@ -64,6 +65,32 @@ def push_profile(impulse: float, direction: Array):
         return force if PUSH_TIME <= t < PUSH_TIME + PUSH_DURATION else np.zeros(3)
 
     return profile
+
+
+def survives(
+    impulse: float,
+    direction: Array,
+    adjust: bool,
+    table: GainTable | None = None,
+    ptor: float | None = None,
+    tilt_term: bool = True,
+    robot: RobotDescription = JVRC1,
+    realtime: RealtimeOptions | None = None,
+    perturbation: Perturbation | None = None,
+) -> bool:
+    """Whether the robot survives the push (no fall until the end of the run)."""
+    result, _, _ = simulate(
+        stepping_scenario(robot=robot),
+        push=push_profile(impulse, direction),
+        adjust=adjust,
+        table=table,
+        zmp_tolerance=ptor,
+        tilt_term=tilt_term,
+        robot=robot,
+        realtime=realtime,
+        perturbation=perturbation,
+    )
+    return not result.fell
 
 
 def run_push(
