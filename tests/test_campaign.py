@@ -130,9 +130,41 @@ seed = [1, 2, 3]
 def test_every_built_in_campaign_reads(tmp_path) -> None:
     sizes = {
         name: len(load_campaign(name).points)
-        for name in ("push-map", "robustness", "push-sweep", "side-push")
+        for name in ("push-map", "robustness", "push-sweep", "side-push", "push-timing")
     }
-    assert sizes == {"push-map": 2 * 32 * 2, "robustness": 24 + 13 * 3, "push-sweep": 6, "side-push": 4}
+    assert sizes == {
+        "push-map": 2 * 32 * 2,
+        "robustness": 24 + 13 * 3,
+        "push-sweep": 6,
+        "side-push": 4,
+        "push-timing": 16 * 2,
+    }
+
+
+def test_push_timing_pushes_come_while_the_right_foot_swings_on_short_steps(table) -> None:
+    """The campaign's pushes come while the left foot supports and the right one is in the
+    air, as the push map's do, on steps of SHORT_STEP (the phase the generator plans, read
+    back)."""
+    from shortcycle.generation.generator import PatternGenerator
+    from shortcycle.planning import submit_due
+    from shortcycle.scenarios import SHORT_STEP, load_scenario
+
+    campaign = load_campaign("push-timing")
+    scenario = load_scenario("stepping-short")
+    steps = scenario.commands[0].command.footsteps  # type: ignore[union-attr]
+    assert {s.duration for s in steps} == {SHORT_STEP}
+    gen = PatternGenerator(table=table)
+    pending = list(scenario.commands)
+    phase: dict[float, str] = {}
+    while gen.t < 6.6:
+        submit_due(gen, pending)
+        segment = gen.cycle()
+        phase.update(zip(np.round(segment.t, 2).tolist(), segment.phase, strict=True))
+    times = sorted({p.pushes[0].t for p in campaign.points})
+    assert len(times) == 4
+    for t in times:  # each push begins in the swing (the last, as the push map's, ends after it)
+        assert phase[round(t, 2)] == "LS", t
+        assert "RS" not in {phase[round(t + 0.01 * k, 2)] for k in range(10)}  # 0.1 s long
 
 
 @pytest.mark.parametrize(

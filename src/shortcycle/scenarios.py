@@ -56,7 +56,7 @@ taken: that foot steps twice.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -146,17 +146,24 @@ def in_place_footsteps(pairs: int, gait: GaitParameters) -> tuple[Footstep, ...]
 STEPPING_DURATION = 12.0
 
 
-def stepping_scenario(gait: GaitParameters, duration: float = STEPPING_DURATION) -> Scenario:
-    """Stepping in place for the whole of ``duration`` [s], never stopping (the push
-    experiments': a push finds the robot stepping, whenever it comes)."""
+def stepping_scenario(
+    gait: GaitParameters, duration: float = STEPPING_DURATION, name: str = "stepping"
+) -> Scenario:
+    """Stepping in place on ``gait``'s steps for the whole of ``duration`` [s], never stopping
+    (the push experiments': a push finds the robot stepping, whenever it comes)."""
     n = int((duration - gait.start_duration) / gait.step_duration) + 2
     steps = in_place_footsteps(n // 2 + 1, gait)
     return Scenario(
-        "stepping",
-        f"stepping in place for {duration:g} s, never stopping (the push experiments')",
+        name,
+        f"stepping in place for {duration:g} s on {gait.step_duration:g} s steps, never stopping",
         (TimedCommand(0.0, FootstepCommand(steps)),),
         duration,
     )
+
+
+#: Step duration of the ``stepping-short`` scenario [s] (0.1 s of double support): the
+#: push-timing campaign's steps, whose touch-downs come sooner than the gait's.
+SHORT_STEP = 0.5
 
 
 def tour_footsteps(gait: GaitParameters) -> tuple[Footstep, ...]:
@@ -232,6 +239,7 @@ def builtin_scenarios(gait: GaitParameters | None = None) -> dict[str, Scenario]
 
     scenarios.append(footstep_scenario("in-place", "10 steps in place", in_place_footsteps(5, gait), gait))
     scenarios.append(stepping_scenario(gait))
+    scenarios.append(stepping_scenario(replace(gait, step_duration=SHORT_STEP), name="stepping-short"))
 
     scenarios.append(
         footstep_scenario(
