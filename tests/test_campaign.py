@@ -179,8 +179,8 @@ def test_push_timing_pushes_come_while_the_right_foot_swings_on_short_steps(tabl
         ('scenario = "in-place"\n[grid]\nptor = [0.0]', "grid.ptor"),
         ('scenario = "in-place"\n[grid]\nadjust = [true, true]', "grid"),
         ("[grid]\nadjust = [true]", "scenario"),
-        ('scenario = "nowhere"\n[grid]\nadjust = [true]', "scenario: scenario"),
-        ('scenario = "in-place"\nrobot = "r2d2"\n[grid]\nadjust = [true]', "robot: robot"),
+        ('scenario = "nowhere"\n[grid]\nadjust = [true]', "scenario"),
+        ('scenario = "in-place"\nrobot = "r2d2"\n[grid]\nadjust = [true]', "robot"),
         ('scenario = "in-place"\nspeed = 2\n[grid]\nadjust = [true]', "speed"),
         (
             B("adjust = [true]", "push.impulse"),
@@ -242,7 +242,7 @@ def test_the_cli_refuses_a_bad_campaign_before_any_run(capsys, monkeypatch, tmp_
         (["campaign", "side-push", "--ray", " "], "--ray"),
         (["campaign", "side-push", "--ray", "nohost"], "--ray"),
         (["campaign", "side-push", "--ray", f"127.0.0.1:{closed_port()}"], "--ray"),  # nothing listens
-        (["campaign", "side-push", "--robot", "r2d2"], "robot: robot"),
+        (["campaign", "side-push", "--robot", "r2d2"], "robot"),
         (["campaign", "side-push", "--out", str(other)], "--out"),
         (["campaign", "--list", "side-push"], "--list"),
     ]:

@@ -632,3 +632,127 @@ def test_the_output_probe_leaves_nothing(tmp_path) -> None:
 
     prepare_output(tmp_path / "o", ["a.csv"])
     assert list((tmp_path / "o").iterdir()) == []
+
+
+# -- found by a newcomer's trial ------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["walk", "forward", "--no-video"],
+        ["plan", "forward"],
+        ["experiment", "stepping"],
+        ["campaign", "side-push"],
+        ["drive", "--keys", "KEYS"],
+    ],
+)
+@pytest.mark.parametrize("value", ["", " "])
+def test_an_empty_out_is_refused_not_taken_for_the_default(capsys, no_runs, argv, value) -> None:
+    keys = no_runs / "keys.toml"
+    keys.write_text('[[press]]\nt = 0.5\nkey = "w"\n')
+    refused(capsys, [str(keys) if a == "KEYS" else a for a in argv] + ["--out", value], "--out")
+    assert not (no_runs / "out").exists()
+
+
+@pytest.mark.parametrize("duration", ["0.001", "0.019"])
+def test_a_scenario_shorter_than_one_cycle_is_refused(capsys, no_runs, duration) -> None:
+    path = no_runs / "tiny.toml"
+    path.write_text(f'duration = {duration}\n[[command]]\nt = 0.0\ntype = "stop"\n')
+    line = refused(capsys, ["plan", str(path)], "scenario.duration")
+    assert "one cycle (0.02 s)" in line
+
+
+def test_a_push_after_the_scenario_ends_is_refused(capsys, no_runs) -> None:
+    line = refused(capsys, ["walk", "forward", "--no-video", "--push", "100:10:90"], "--push")
+    assert "after the scenario forward ends (12.4 s)" in line
+    path = no_runs / "late.toml"
+    path.write_text('scenario = "in-place"\n[grid]\npush = ["500:8:90"]\n')
+    refused(capsys, ["campaign", str(path)], "grid.push")
+
+
+def test_perturb_given_twice_adds_up_and_a_key_twice_or_an_empty_one_is_refused(capsys, no_runs) -> None:
+    from shortcycle.cli import perturbation_of
+
+    args = build_parser().parse_args(
+        ["walk", "--perturb", "friction=0.4", "--perturb", "mass_scale=1.1,seed=3"]
+    )
+    perturbation = perturbation_of(args)
+    assert (perturbation.friction, perturbation.mass_scale, perturbation.seed) == (0.4, 1.1, 3)
+    refused(capsys, ["walk", "--perturb", "friction=0.4", "--perturb", "friction=0.5"], "--perturb friction")
+    refused(capsys, ["walk", "--perturb", ""], "--perturb")
+    refused(capsys, ["walk", "--perturb", "friction=0.4", "--perturb", " "], "--perturb")
+
+
+@pytest.mark.parametrize("direction", ["1e300", "361", "-400"])
+def test_a_push_direction_beyond_a_turn_is_refused(capsys, no_runs, direction) -> None:
+    line = refused(capsys, ["walk", "--push", f"5:10:{direction}"], "--push")
+    assert "direction" in line
+
+
+def test_a_campaign_without_a_grid_or_a_bisection_is_refused(capsys, no_runs) -> None:
+    for i, body in enumerate(['scenario = "in-place"\n', 'scenario = "in-place"\n[grid]\n']):
+        path = no_runs / f"empty{i}.toml"
+        path.write_text(body)
+        refused(capsys, ["campaign", str(path)], "grid")
+
+
+def test_a_robot_a_worker_would_refuse_is_refused_before_the_pool(capsys, no_runs) -> None:
+    """A joint that no servo pattern matches was found by the pool's first run, whose error
+    could not come back from the worker (a traceback, BrokenProcessPool)."""
+    text = (SRC / "robots" / "jvrc1.toml").read_text()
+    path = no_runs / "servos.toml"
+    path.write_text(text.replace('match = "*"', 'match = "*NOSUCHJOINT*"'))
+    assert path.read_text() != text
+    line = refused(capsys, ["campaign", "side-push", "--robot", str(path)], "robot.servo")
+    assert "no entry matches the joint" in line
+
+
+def test_input_errors_cross_a_process_boundary() -> None:
+    """A worker process sends its error back pickled."""
+    import pickle
+
+    for error in (InputError("robot.servo", "no entry"), CommandError("command.vx", "must be finite")):
+        again = pickle.loads(pickle.dumps(error))
+        assert type(again) is type(error) and (again.field, again.problem, str(again)) == (
+            error.field,
+            error.problem,
+            str(error),
+        )
+
+
+def test_a_runs_file_whose_outcome_is_not_true_or_false_is_refused(capsys, no_runs) -> None:
+    from shortcycle.campaign.runner import RUNS, header
+    from shortcycle.campaign.spec import load_campaign
+
+    out = no_runs / "c"
+    out.mkdir()
+    columns = header(load_campaign("side-push"))
+    row = {c: "" for c in columns} | {"fell": "maybe"}
+    (out / RUNS).write_text(",".join(columns) + "\n" + ",".join(row[c] for c in columns) + "\n")
+    line = refused(capsys, ["campaign", "side-push", "--out", str(out)], "--out")
+    assert "fell must be true or false, got 'maybe'" in line
+
+
+def test_a_drive_shorter_than_its_key_script_is_refused(capsys, no_runs) -> None:
+    keys = no_runs / "keys.toml"
+    keys.write_text('[[press]]\nt = 0.5\nkey = "w"\n')
+    line = refused(capsys, ["drive", "--keys", str(keys), "--duration", "0.1"], "--duration")
+    assert "press at 0.5 s" in line
+
+
+def test_a_single_number_field_is_shown_as_a_number(tmp_path) -> None:
+    from shortcycle.robot.description import load_robot
+
+    path = tmp_path / "hips.toml"
+    text = (SRC / "robots" / "jvrc1.toml").read_text()
+    path.write_text(re_sub_hip_width(text))
+    with pytest.raises(InputError, match=r"robot.hip_width: must be positive, got 0.0$"):
+        load_robot(str(path))
+
+
+def re_sub_hip_width(text: str) -> str:
+    """The robot file with its hip width zero."""
+    changed = re.sub(r"^hip_width = [0-9.]+", "hip_width = 0.0", text, flags=re.M)
+    assert changed != text
+    return changed

@@ -208,6 +208,45 @@ def test_robot_check_finds_a_sole_that_misses_the_foot(tmp_path, capsys) -> None
     assert "FAIL sole on the foot" in capsys.readouterr().out
 
 
+def test_robot_check_finds_a_sole_far_smaller_than_the_foot(tmp_path, capsys) -> None:
+    """A 2 x 2 cm plate under a 22.5 x 8.4 cm foot lies inside its footprint but is not the
+    foot: the check asks the sole to cover SOLE_COVER of it (JVRC-1's covers 88 %)."""
+    from shortcycle.cli import EXIT_FELL, main
+
+    path = tmp_path / "tiny.toml"
+    tiny = JVRC1_FILE.read_text().replace("half_size = [0.099, 0.042]", "half_size = [0.01, 0.01]")
+    assert tiny != JVRC1_FILE.read_text()
+    path.write_text(tiny)
+    assert main(["robot", "check", str(path)]) == EXIT_FELL
+    out = capsys.readouterr().out
+    assert "FAIL sole on the foot" in out and "covers less than 75%" in out
+
+
+def test_a_robot_standing_beyond_the_gain_table_is_refused_before_the_first_cycle(tmp_path, capsys) -> None:
+    """Its pelvis 2 m high: the generator refuses it when built (exit 2, one line), where it
+    failed at the first cycle with a traceback; robot check reports it as a failed check."""
+    from shortcycle.cli import EXIT_FELL, EXIT_USAGE, main
+    from shortcycle.exceptions import GainTableRangeError
+    from shortcycle.generation.generator import PatternGenerator
+    from shortcycle.robot.description import load_robot
+
+    path = tmp_path / "tall.toml"
+    text = JVRC1_FILE.read_text()
+    tall = text.replace("pelvis_height = 0.82", "pelvis_height = 2.0")
+    assert tall != text
+    path.write_text(tall)
+    with pytest.raises(GainTableRangeError, match="pelvis_height"):
+        PatternGenerator(robot=load_robot(str(path)))
+    assert (
+        main(["walk", "forward", "--no-video", "--robot", str(path), "--out", str(tmp_path / "o")])
+        == EXIT_USAGE
+    )
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err and len(captured.err.strip().splitlines()) == 1
+    assert main(["robot", "check", str(path)]) == EXIT_FELL
+    assert "FAIL CoM height" in capsys.readouterr().out
+
+
 def test_robot_check_refuses_a_five_joint_leg(tmp_path, capsys) -> None:
     from shortcycle.cli import main
 

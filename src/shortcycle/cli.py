@@ -46,7 +46,7 @@ from shortcycle.cli_checks import (
 )
 from shortcycle.cli_robot import robot_command, robot_of
 from shortcycle.exceptions import GainTableRangeError, InputError, ShortcycleError
-from shortcycle.output import prepare_output, remove_stale
+from shortcycle.output import out_folder, prepare_output, remove_stale
 
 if TYPE_CHECKING:
     from shortcycle.parameters import Parameters
@@ -104,7 +104,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     robot = robot_of(args.robot)
     params = robot.parameters()
     scenario = load_scenario(args.scenario or "forward", params.gait, robot)
-    out = prepare_output(Path(args.out or "out/plan"), PLAN_OUTPUTS, PLAN_OUTPUTS)
+    out = prepare_output(out_folder(args.out, "out/plan"), PLAN_OUTPUTS, PLAN_OUTPUTS)
     summary = _run_plan(scenario, robot, params, whole_body=not args.cart_table, out=out)
     if "multibody_zmp_error_m" in summary:
         err, raw = summary["multibody_zmp_error_m"], summary["uncorrected_multibody_zmp_error_m"]
@@ -161,7 +161,7 @@ def _run_plan(
 
 def experiment_out(args: argparse.Namespace) -> Path:
     """The output folder of an experiment: ``--out``, or ``out/<experiment name>``."""
-    return Path(args.out) if args.out is not None else Path("out") / args.name
+    return out_folder(args.out, Path("out") / args.name)
 
 
 def check_experiment_flags(args: argparse.Namespace) -> None:
@@ -189,10 +189,14 @@ def check_experiment_flags(args: argparse.Namespace) -> None:
 
 
 def perturbation_of(args: argparse.Namespace) -> Any:
-    """The perturbation of ``--perturb`` (None: the world is the model)."""
+    """The perturbation of ``--perturb``, every one given (None: the world is the model)."""
     from shortcycle.simulation.perturbation import parse_perturbation
 
-    return parse_perturbation(args.perturb) if args.perturb else None
+    if args.perturb is None:
+        return None
+    if not all(text.strip() for text in args.perturb):
+        raise InputError("--perturb", "is empty; give KEY=VALUE[,KEY=VALUE...]")
+    return parse_perturbation(",".join(args.perturb))
 
 
 def realtime_of(args: argparse.Namespace) -> Any:
@@ -318,11 +322,17 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     from shortcycle.simulation.pushes import parse_push
 
     pushes = tuple(parse_push(text) for text in args.push or ())
+    for push in pushes:
+        if push.t >= scenario.duration:
+            raise InputError(
+                "--push",
+                f"comes at {push.t:g} s, after the scenario {scenario.name} ends ({scenario.duration:g} s)",
+            )
     skipped = {"walk.mp4"} if args.no_video else set()
     if realtime is None:
         skipped.add("realtime.png")
     writes = tuple(name for name in WALK_OUTPUTS if name not in skipped)
-    out = prepare_output(Path(args.out or "out/walk"), writes, WALK_OUTPUTS)
+    out = prepare_output(out_folder(args.out, "out/walk"), writes, WALK_OUTPUTS)
     return _walk(
         scenario,
         out,

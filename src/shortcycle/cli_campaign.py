@@ -9,7 +9,7 @@ from typing import Any
 
 from shortcycle.cli_parser import ROBOT_HELP
 from shortcycle.exceptions import InputError
-from shortcycle.output import prepare_output
+from shortcycle.output import out_folder, prepare_output
 
 #: What ``campaign`` writes (``map.png`` only for pushes bisected on their impulse).
 CAMPAIGN_OUTPUTS = ("runs.csv", "summary.json", "table.md", "map.png")
@@ -61,7 +61,7 @@ def campaign_command(args: argparse.Namespace) -> int:
         import_ray()
         check_ray_address(args.ray.strip())
     campaign = load_campaign(args.campaign, robot=args.robot)
-    out = Path(args.out) if args.out is not None else Path("out") / campaign.name
+    out = out_folder(args.out, Path("out") / campaign.name)
     from shortcycle.campaign.report import has_map
     from shortcycle.campaign.runner import RUNS, header, read_done
 

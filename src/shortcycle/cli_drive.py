@@ -5,13 +5,12 @@ from __future__ import annotations
 
 import argparse
 import math
-from pathlib import Path
 from typing import Any
 
 from shortcycle.cli_checks import check_range
 from shortcycle.cli_robot import robot_of
 from shortcycle.exceptions import InputError
-from shortcycle.output import prepare_output
+from shortcycle.output import out_folder, prepare_output
 
 #: What ``drive`` writes.
 DRIVE_OUTPUTS = ("pattern.csv", "sim.csv", "summary.json", "zmp.png", "torso.png", "feet.png", "realtime.png")
@@ -33,6 +32,12 @@ def drive_command(args: argparse.Namespace) -> int:
     if args.duration is not None:
         check_range("--duration", args.duration, 0.0, MAX_DURATION, "s", low_open=True)
         duration = float(args.duration)
+        late = [p for p in presses or () if p.t >= duration]
+        if late:
+            raise InputError(
+                "--duration",
+                f"{duration:g} s ends before the key script's press at {late[0].t:g} s; give a longer one",
+            )
     elif presses:
         duration = max(p.t + p.hold for p in presses) + AFTER_SCRIPT
     else:
@@ -41,7 +46,7 @@ def drive_command(args: argparse.Namespace) -> int:
     robot = robot_of(args.robot)
     from shortcycle.closed_loop.realtime import RealtimeOptions
 
-    out = prepare_output(Path(args.out or "out/drive"), DRIVE_OUTPUTS, DRIVE_OUTPUTS)
+    out = prepare_output(out_folder(args.out, "out/drive"), DRIVE_OUTPUTS, DRIVE_OUTPUTS)
     summary = run_drive(robot, out, duration, presses, RealtimeOptions(worker=args.worker or "process"))
     zmp, rt = summary["zmp_tracking_m"], summary["realtime"]
     outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "no fall"

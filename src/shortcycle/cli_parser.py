@@ -68,12 +68,13 @@ def add_realtime_flags(parser: Any, which: str = "") -> None:
     """``--realtime``, ``--worker`` and ``--perturb``."""
     parser.add_argument(
         "--perturb",
+        action="append",
         default=None,
         metavar="KEY=VALUE[,...]",
         help=f"{which}a simulated world unlike the model: slope_pitch, slope_roll [rad], "
         "floor_bumps [m], friction, mass_scale, torso_com_x, torso_com_y [m], servo_scale, "
         "ft_noise [N], torque_noise [N m], "
-        "gyro_noise [rad/s], sensor_delay [ms], seed",
+        "gyro_noise [rad/s], sensor_delay [ms], seed; repeatable (the keys add up)",
     )
     parser.add_argument(
         "--realtime",

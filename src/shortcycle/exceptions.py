@@ -26,6 +26,10 @@ class InputError(ShortcycleError, ValueError):
         self.problem = problem
         super().__init__(f"{field}: {problem}")
 
+    def __reduce__(self) -> tuple[type[InputError], tuple[str, str]]:
+        """Pickled with its field and problem (a campaign's worker process sends it back)."""
+        return type(self), (self.field, self.problem)
+
 
 class CommandError(InputError):
     """An upper-layer command was refused; the generator keeps the last good one."""

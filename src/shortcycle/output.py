@@ -17,6 +17,20 @@ from pathlib import Path
 from shortcycle.exceptions import OutputError
 
 
+def out_folder(given: str | None, default: str | Path, field: str = "--out") -> Path:
+    """The folder of ``--out``: ``given``, or ``default`` when the flag was not given.
+
+    Raises:
+        OutputError: ``given`` is empty or blank (it would be the working folder, or the
+            default, unasked).
+    """
+    if given is None:
+        return Path(default)
+    if not given.strip():
+        raise OutputError(field, "is empty; give a folder")
+    return Path(given)
+
+
 def prepare_output(
     folder: Path, writes: Collection[str], may_write: Collection[str] = (), field: str = "--out"
 ) -> Path:

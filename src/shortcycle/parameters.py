@@ -222,8 +222,8 @@ class Parameters:
         if not p.zh_min <= g.com_height <= p.zh_max:
             raise InputError(
                 "gait.com_height",
-                f"must be within the gain table [preview.zh_min, preview.zh_max] = "
-                f"[{p.zh_min}, {p.zh_max}] m, got {g.com_height} m",
+                f"must be within the gain table's CoM heights [{p.zh_min}, {p.zh_max}] m "
+                f"(com_height_range of a robot file; preview.zh_min, zh_max), got {g.com_height} m",
             )
 
     @property

@@ -500,8 +500,10 @@ def parse_scenario(
             raise ScenarioError(f"command[{i}].{field}", exc.problem) from None
         commands.append(timed)
     duration = _number(data, "duration", "scenario", max(c.t for c in commands) + 12.0)
-    if duration <= 0.0 or duration > 3600.0:
-        raise ScenarioError("scenario.duration", f"must be in (0, 3600] s, got {duration} s")
+    if not gait.cycle <= duration <= 3600.0:  # the run is whole cycles: at least one
+        raise ScenarioError(
+            "scenario.duration", f"must be from one cycle ({gait.cycle:g} s) to 3600 s, got {duration:g} s"
+        )
     check_timing(tuple(commands), duration, gait)
     return Scenario(str(data.get("name", name)), str(data.get("description", "")), tuple(commands), duration)
 

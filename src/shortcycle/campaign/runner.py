@@ -98,7 +98,13 @@ def read_done(path: Path, columns: list[str]) -> list[dict[str, str]]:
             f"{path} holds the runs of another campaign (its columns differ); "
             "give another --out or remove the file",
         )
-    return list(reader)
+    rows = list(reader)
+    for line, row in enumerate(rows, start=2):
+        if row.get("fell") not in ("true", "false"):  # what decides a bisection
+            raise OutputError(
+                "--out", f"{path} line {line}: fell must be true or false, got {row.get('fell')!r}"
+            )
+    return rows
 
 
 def run_campaign(

@@ -200,7 +200,7 @@ def parse_campaign(
     data: Mapping[str, Any], default_name: str, base: Path, robot_given: bool = False
 ) -> Campaign:
     """The campaign of the TOML table ``data``; relative files are read from ``base``."""
-    from shortcycle.robot.description import BUILTIN_ROBOTS, load_robot
+    from shortcycle.robot.description import BUILTIN_ROBOTS, check_ready, load_robot
     from shortcycle.scenarios import load_scenario
 
     known = {"name", "description", "scenario", "robot", "grid", "bisect", "realtime"}
@@ -214,8 +214,9 @@ def parse_campaign(
         robot_spec = str(robot_path.resolve())
     try:
         robot = load_robot(robot_spec)
+        check_ready(robot)  # what a worker would find only when its run starts
     except InputError as exc:
-        raise CampaignError(f"robot: {exc.field}", exc.problem) from None
+        raise CampaignError(_within("robot", exc.field), exc.problem) from None
     gait = robot.parameters().gait
 
     scenarios: dict[str, Scenario] = {}
@@ -226,7 +227,7 @@ def parse_campaign(
             try:
                 scenarios[text] = load_scenario(spec, gait, robot)
             except InputError as exc:
-                raise CampaignError(f"{field}: {exc.field}", exc.problem) from None
+                raise CampaignError(_within(field, exc.field), exc.problem) from None
         return scenarios[text]
 
     default_scenario = _text(data, "scenario", "")
@@ -236,6 +237,8 @@ def parse_campaign(
     if not isinstance(tables, list) or not all(isinstance(t, Mapping) for t in tables):
         raise CampaignError("grid", "must be a table of lists ([grid]) or an array of them ([[grid]])")
     bisect = _bisection(data.get("bisect"))
+    if bisect is None and not any(tables):
+        raise CampaignError("grid", "is missing or empty: give lists to run over, or a [bisect]")
     points: list[Point] = []
     keys: list[str] = []
     for i, table in enumerate(tables):
@@ -270,6 +273,12 @@ def parse_campaign(
     )
 
 
+def _within(field: str, inner: str) -> str:
+    """The field of an error found in what ``field`` names: ``inner`` if it names it already
+    (``robot.servo``), else ``field: inner``."""
+    return inner if inner == field or inner.startswith(field + ".") else f"{field}: {inner}"
+
+
 def _text(data: Mapping[str, Any], key: str, default: str) -> str:
     value = data.get(key, default)
     if not isinstance(value, str):
@@ -302,6 +311,12 @@ def _point(values: dict[str, Any], field: str, default_scenario: str, scenario_o
         values.get("scenario", default_scenario),
     )
     pushes = _pushes(values.get("push", ""), f"{field}.push")
+    for push in pushes:
+        if push.t >= scenario.duration:
+            raise CampaignError(
+                f"{field}.push",
+                f"comes at {push.t:g} s, after the scenario {scenario.name} ends ({scenario.duration:g} s)",
+            )
     perturbation = _perturbation(values, field)
     ptor = values.get("ptor")
     if ptor is not None and not 0.0 < ptor <= 0.2:

@@ -11,7 +11,7 @@ from types import MappingProxyType
 import numpy as np
 from numpy.typing import NDArray
 
-from shortcycle.exceptions import InputError
+from shortcycle.exceptions import GainTableRangeError, InputError
 from shortcycle.footsteps.footstep import Pose2D, Side
 from shortcycle.footsteps.landing_book import LandingBook
 from shortcycle.footsteps.landings import LandingRules
@@ -147,6 +147,12 @@ def first_state(setup: GeneratorSetup, feet: dict[Side, Pose2D]) -> GeneratorSta
         return state
     refs, _ = body_references(setup, state, np.zeros(1), ())
     stage, com = setup.stage.initial_state(refs, np.array([mid.x, mid.y]))
+    p = setup.params.preview
+    if not p.zh_min <= float(com[2]) <= p.zh_max:  # refused now, not at the first cycle
+        raise GainTableRangeError(
+            f"the robot stands with its CoM {float(com[2]):.3f} m high, outside the gain table "
+            f"[{p.zh_min:g}, {p.zh_max:g}] m (its pelvis_height, or com_height_range)"
+        )
     return replace(
         state, stage=stage, com=CoMState.at_rest(float(com[0]), float(com[1])), com_height=float(com[2])
     )

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from shortcycle.exceptions import GainTableRangeError
 from shortcycle.footsteps.footstep import Side
 from shortcycle.robot.description import RobotDescription
 from shortcycle.robot.model import ANKLE_ORDERS, HIP_ORDERS, RobotModel
@@ -29,6 +30,10 @@ IK_SAMPLES = 300
 #: beyond the foot's footprint [m].
 SOLE_HEIGHT = 0.005
 SOLE_MARGIN = 0.01
+#: The least share of the footprint's length and width the sole must cover: the sole is
+#: where the ZMP may go and, in MuJoCo, what touches the floor (JVRC-1's covers 88 % of the
+#: length, TALOS's all of it).
+SOLE_COVER = 0.75
 #: How long the robot must stand in MuJoCo [s], and the least share of its standing pelvis
 #: height it may sink to.
 STAND_TIME = 2.0
@@ -70,7 +75,11 @@ def check_robot(robot: RobotDescription, report: Callable[[Check], None] | None 
     add(Check("leg IK", worst <= IK_TOLERANCE, found))
     from shortcycle.generation.generator import PatternGenerator
 
-    gen = PatternGenerator(robot=robot)
+    try:
+        gen = PatternGenerator(robot=robot)
+    except GainTableRangeError as exc:  # the generator cannot start: nothing more to check
+        add(Check("CoM height", False, str(exc)))
+        return checks
     p = gen.params.preview
     zh = gen.com_height
     covered = p.zh_min <= zh <= p.zh_max
@@ -105,7 +114,7 @@ def _sole_on_foot(robot: RobotDescription, model: RobotModel) -> Check:
     """Whether the sole plate of the file lies on the foot of the URDF's collision meshes (the
     left foot, in the ankle frame): its face within :data:`SOLE_HEIGHT` of the mesh's lowest
     point, its rectangle within :data:`SOLE_MARGIN` of the footprint (the vertices less than
-    1 cm above that point)."""
+    1 cm above that point), covering at least :data:`SOLE_COVER` of its length and width."""
     footprint = foot_footprint(robot, model, Side.LEFT)
     if footprint is None:
         return Check("sole on the foot", True, "no collision mesh of the foot to compare with")
@@ -113,12 +122,15 @@ def _sole_on_foot(robot: RobotDescription, model: RobotModel) -> Check:
     (ox, oy, oz), (hx, hy) = robot.sole_offset, robot.sole_half_size
     inside = ox - hx >= x0 - SOLE_MARGIN and ox + hx <= x1 + SOLE_MARGIN
     inside = inside and oy - hy >= y0 - SOLE_MARGIN and oy + hy <= y1 + SOLE_MARGIN
+    covers = 2.0 * hx >= SOLE_COVER * (x1 - x0) and 2.0 * hy >= SOLE_COVER * (y1 - y0)
     level = abs(oz - z) <= SOLE_HEIGHT
     found = (
         f"sole x [{ox - hx:.3f}, {ox + hx:.3f}] y [{oy - hy:.3f}, {oy + hy:.3f}] z {oz:.4f} m; the foot's "
         f"collision mesh x [{x0:.3f}, {x1:.3f}] y [{y0:.3f}, {y1:.3f}], lowest z {z:.4f} m (ankle frame)"
     )
-    return Check("sole on the foot", inside and level, found)
+    if not covers:
+        found += f"; the sole covers less than {SOLE_COVER:.0%} of the footprint's length or width"
+    return Check("sole on the foot", inside and level and covers, found)
 
 
 def foot_footprint(

@@ -207,13 +207,16 @@ class RobotDescription:
 
 def _check_numbers(name: str, values: tuple[float, ...], count: int, positive: bool) -> None:
     """``count`` finite numbers (positive if ``positive``) [m or rad]; InputError naming ``name``."""
+    shown = repr(values[0]) if count == 1 and len(values) == 1 else repr(list(values))
     if len(values) != count:
-        raise InputError(name, f"must be {count} numbers, got {values!r}")
+        raise InputError(name, f"must be {count} numbers, got {shown}")
     for value in values:
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-            raise InputError(name, f"must be finite numbers, got {values!r}")
+            raise InputError(
+                name, f"must be {'a finite number' if count == 1 else 'finite numbers'}, got {shown}"
+            )
         if positive and value <= 0.0:
-            raise InputError(name, f"must be positive, got {values!r}")
+            raise InputError(name, f"must be positive, got {shown}")
 
 
 @dataclass(frozen=True)
@@ -262,6 +265,20 @@ _TOP_KEYS = {
     "torque_limit",
     "com_height_range",
 }
+
+
+def check_ready(robot: RobotDescription) -> None:
+    """Refuse now what a simulation of ``robot`` would find only when it starts: a URDF that
+    is not installed, a joint no ``[[servo]]`` entry matches.
+
+    Raises:
+        InputError: Naming the field.
+    """
+    from shortcycle.robot.model import RobotModel
+
+    robot.urdf_path  # noqa: B018 -- raises if its package is missing
+    for name in RobotModel(robot).joint_names:
+        robot.servo_gains(name)
 
 
 def load_robot(spec: str | Path) -> RobotDescription:

@@ -62,6 +62,8 @@ def parse_push(text: str) -> Push:
         raise InputError("--push", f"its impulse must be in [0, {MAX_IMPULSE:g}] N s, got {push.impulse:g}")
     if not 0.001 <= push.duration <= 10.0:
         raise InputError("--push", f"its duration must be in [0.001, 10] s, got {push.duration:g}")
+    if not -360.0 <= push.direction <= 360.0:
+        raise InputError("--push", f"its direction must be in [-360, 360] degrees, got {push.direction:g}")
     return push
 
 
