@@ -178,3 +178,22 @@ def test_the_video_outlines_a_landing_commanded_elsewhere_where_pattern_csv_puts
     np.testing.assert_allclose(plate.at[:2], landed[:2], atol=1e-12)
     down = float(cols["t"][np.flatnonzero(np.asarray(cols["lfoot_z"]) <= 1e-6)[-1]]) - 0.1
     assert not any(m.label.startswith("commanded") for m in overlay_markers(cols, sim, down, half))
+
+
+def test_the_video_sees_through_the_feet_to_the_markers_under_the_soles() -> None:
+    """The ZMP and CoM markers lie under the soles: in the video the feet and sole plates
+    are drawn translucent, every other geom as it was; a simulated model is untouched."""
+    from shortcycle.footsteps.footstep import Side
+    from shortcycle.simulation.scene import FOOT_ALPHA, SOLE_BODY, see_through_feet
+
+    model = build_scene(JVRC1, visual_meshes=JVRC1.meshes_root)
+    before = model.geom_rgba.copy()
+    see_through_feet(model)
+    changed = np.flatnonzero(model.geom_rgba[:, 3] != before[:, 3])
+    bodies = {model.body(model.geom_bodyid[g]).name for g in changed}
+    feet = {model.body(model.body_parentid[model.body(SOLE_BODY[s]).id]).name for s in Side}
+    assert bodies == set(SOLE_BODY.values()) | feet  # the plates and the feet' meshes, nothing else
+    assert np.all(model.geom_rgba[changed, 3] == FOOT_ALPHA)
+    assert np.array_equal(model.geom_rgba[:, :3], before[:, :3])
+    fresh = build_scene(JVRC1, visual_meshes=JVRC1.meshes_root)  # a model of its own each time
+    assert np.array_equal(fresh.geom_rgba, before)

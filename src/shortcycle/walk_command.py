@@ -236,7 +236,7 @@ def write_video(
     ``sim.csv``, if given, else from the run's log), with the overlays of
     :mod:`shortcycle.simulation.overlays` when ``pattern`` and ``sim`` are given; says why
     where no renderer works."""
-    from shortcycle.simulation.scene import build_scene
+    from shortcycle.simulation.scene import build_scene, see_through_feet
     from shortcycle.simulation.video import render_video, renderer_available
 
     ok, why = renderer_available()
@@ -244,6 +244,7 @@ def write_video(
         print(f"shortcycle: no video: {why}; everything else is written", file=sys.stderr)
         return f"not written: {why}"
     model = build_scene(gen.robot, visual_meshes=gen.robot.meshes_root)
+    see_through_feet(model)  # the ZMP and CoM markers are under the soles
     if sim is None:
         t, base, joints = np.array(result.log.t), np.array(result.log.base), np.array(result.log.joints)
     else:

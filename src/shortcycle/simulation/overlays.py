@@ -222,13 +222,13 @@ def _instant_markers(
     markers = []
     if zmp_reference is not None:
         markers.append(
-            Marker("sphere", (*zmp_reference, 0.002), (0.012, 0.0, 0.0), ZMP_REFERENCE, label="zmp reference")
+            Marker("sphere", (*zmp_reference, 0.002), (0.018, 0.0, 0.0), ZMP_REFERENCE, label="zmp reference")
         )
     if all(math.isfinite(v) for v in zmp_measured):
         markers.append(
-            Marker("sphere", (*zmp_measured, 0.003), (0.010, 0.0, 0.0), ZMP_MEASURED, label="zmp measured")
+            Marker("sphere", (*zmp_measured, 0.003), (0.014, 0.0, 0.0), ZMP_MEASURED, label="zmp measured")
         )
-    markers.append(Marker("sphere", (*com, 0.002), (0.015, 0.0, 0.0), COM, label="com projection"))
+    markers.append(Marker("sphere", (*com, 0.002), (0.022, 0.0, 0.0), COM, label="com projection"))
     markers += _polygon(support, SUPPORT, "support")
     if np.any(push):
         start = np.asarray(torso) - push / PUSH_SCALE

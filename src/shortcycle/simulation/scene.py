@@ -26,6 +26,23 @@ SOLE_SITE = {Side.LEFT: "l_sole", Side.RIGHT: "r_sole"}
 PUSH_SITE = "push"
 
 
+#: Opacity of the feet and sole plates in the video: the ZMP and CoM markers lie under the
+#: soles, where opaque feet hide them.
+FOOT_ALPHA = 0.3
+
+
+def see_through_feet(model: mujoco.MjModel, alpha: float = FOOT_ALPHA) -> None:
+    """Draw each foot (the body holding a sole plate) and its sole plate with opacity
+    ``alpha``; the physics does not read colours."""
+    feet = {model.body(SOLE_BODY[side]).id for side in Side}
+    feet |= {int(model.body_parentid[b]) for b in feet}
+    for g in range(model.ngeom):
+        if int(model.geom_bodyid[g]) in feet:
+            model.geom_rgba[g, 3] = alpha
+            if model.geom_matid[g] >= 0:
+                model.mat_rgba[model.geom_matid[g], 3] = alpha
+
+
 @dataclass(frozen=True)
 class SceneParameters:
     """Physics of the scene.
