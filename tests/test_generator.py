@@ -183,6 +183,36 @@ def test_stop_command_closes_the_feet_and_stands(table) -> None:
     np.testing.assert_allclose(last.com[-1, :2], 0.5 * (left[:2] + right[:2]), atol=2e-3)
 
 
+def test_the_closing_step_keeps_the_timing_of_the_walk_it_ends(table) -> None:
+    """Stopping from 0.25 s steps, the closing step takes 0.25 s too; with the gait's 0.8 s
+    the sudden change of timing threw the plan's ZMP 197 mm off its reference after the stop
+    of ``quick-side`` (48 mm now; 27 mm at most while it side-stepped)."""
+    from shortcycle.generation.upper_layer import UpperLayer
+    from shortcycle.parameters import GaitParameters
+
+    gait = GaitParameters()
+    feet = {Side.LEFT: Pose2D(0.0, 0.3), Side.RIGHT: Pose2D(0.05, 0.0)}
+    quick = UpperLayer(gait).accept(VelocityCommand(0.0, 0.3, 0.0, step_duration=0.25, double_support=0.04))
+    closing = quick.accept(StopCommand()).closing_footstep(feet, Side.RIGHT)
+    assert closing is not None and (closing.duration, closing.double_support) == (0.25, 0.04)
+    plain = (
+        UpperLayer(gait).accept(VelocityCommand(0.2)).accept(StopCommand()).closing_footstep(feet, Side.RIGHT)
+    )
+    assert plain is not None and (plain.duration, plain.double_support) == (
+        gait.step_duration,
+        gait.double_support_duration,
+    )
+    pattern = run_plan(
+        builtin_scenarios()["quick-side"], generator=PatternGenerator(table=table)
+    ).pattern.columns()
+    t = np.asarray(pattern["t"])
+    error = np.hypot(
+        np.asarray(pattern["zmp_gen_x"]) - np.asarray(pattern["zmp_ref_x"]),
+        np.asarray(pattern["zmp_gen_y"]) - np.asarray(pattern["zmp_ref_y"]),
+    )
+    assert error[t >= 6.0].max() < 0.1  # half of what the gait's closing step gave (197 mm)
+
+
 def test_velocity_change_acts_within_one_cycle(table) -> None:
     gen = PatternGenerator(table=table)
     gen.submit(VelocityCommand(0.1))

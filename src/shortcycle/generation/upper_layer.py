@@ -29,6 +29,9 @@ class UpperLayer:
         stopping: A stop was asked for: close the feet, then stand.
         fresh: A footstep list arrived and was not yet aligned with the step
             in progress.
+        closing_timing: Step duration and double support [s] of the closing step: those
+            of the velocity command the stop ended, if it gave them (a walk on 0.25 s steps
+            closes on a 0.25 s step, not on the gait's 0.8 s); None: the gait's.
     """
 
     gait: GaitParameters
@@ -36,6 +39,7 @@ class UpperLayer:
     velocity: VelocityCommand | None = None
     stopping: bool = False
     fresh: bool = False
+    closing_timing: tuple[float, float] | None = None
 
     def accept(self, command: FootstepCommand | VelocityCommand | StopCommand) -> UpperLayer:
         """A validated walking command replaces the one in force."""
@@ -43,7 +47,14 @@ class UpperLayer:
             return replace(self, pending=tuple(command.footsteps), velocity=None, stopping=False, fresh=True)
         if isinstance(command, VelocityCommand):
             return replace(self, pending=(), velocity=command, stopping=False)
-        return replace(self, pending=(), velocity=None, stopping=True)
+        timing = None
+        v = self.velocity
+        if v is not None and (v.step_duration is not None or v.double_support is not None):
+            timing = (
+                self.gait.step_duration if v.step_duration is None else v.step_duration,
+                self.gait.double_support_duration if v.double_support is None else v.double_support,
+            )
+        return replace(self, pending=(), velocity=None, stopping=True, closing_timing=timing)
 
     def next_footstep(
         self, taken: int, feet: dict[Side, Pose2D], last_swing: Side | None
@@ -67,7 +78,11 @@ class UpperLayer:
         dx, dy, dyaw = feet[side].relative_to(goal)
         if math.hypot(dx, dy) < SIDE_BY_SIDE_TOLERANCE[0] and abs(dyaw) < SIDE_BY_SIDE_TOLERANCE[1]:
             return None
-        return Footstep(side, goal, self.gait.step_duration, self.gait.double_support_duration)
+        duration, double_support = self.closing_timing or (
+            self.gait.step_duration,
+            self.gait.double_support_duration,
+        )
+        return Footstep(side, goal, duration, double_support)
 
     def stale(self) -> UpperLayer:
         """This upper layer with its footstep list aligned (not fresh any more)."""
