@@ -756,3 +756,9 @@ def re_sub_hip_width(text: str) -> str:
     changed = re.sub(r"^hip_width = [0-9.]+", "hip_width = 0.0", text, flags=re.M)
     assert changed != text
     return changed
+
+
+def test_a_negative_push_time_after_a_space_gets_its_own_message(capsys, no_runs) -> None:
+    """``--push -1:10:90`` would look like a flag to argparse (its usage text instead of one line)."""
+    line = refused(capsys, ["walk", "--push", "-1:10:90"], "--push")
+    assert "time must not be negative, got -1 s" in line

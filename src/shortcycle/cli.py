@@ -511,7 +511,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _run(argv: Sequence[str] | None) -> int:
     """Parse and run one command; errors become one line on stderr and an exit status."""
     try:
-        args = build_parser().parse_args(argv)
+        args = build_parser().parse_args(_values_joined(sys.argv[1:] if argv is None else list(argv)))
     except SystemExit as exc:  # argparse: --help, --version, usage errors (already printed)
         return exc.code if isinstance(exc.code, int) else EXIT_USAGE
     try:
@@ -522,6 +522,32 @@ def _run(argv: Sequence[str] | None) -> int:
         return _report(exc, EXIT_USAGE)
     except (ShortcycleError, OSError) as exc:
         return _report(exc, EXIT_FAILED)
+
+
+#: Flags whose value may begin with a minus sign (a time, a direction).
+_SIGNED_VALUES = ("--push",)
+
+
+def _values_joined(argv: list[str]) -> list[str]:
+    """``--push -1:10:90`` as ``--push=-1:10:90``: argparse takes a word beginning with ``-``
+    for a flag, and would answer with its usage instead of the value's own message."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        word = argv[i]
+        following = argv[i + 1] if i + 1 < len(argv) else None
+        if (
+            word in _SIGNED_VALUES
+            and following is not None
+            and following[:1] == "-"
+            and following[1:2].isdigit()
+        ):
+            out.append(f"{word}={following}")
+            i += 2
+            continue
+        out.append(word)
+        i += 1
+    return out
 
 
 def _report(exc: Exception, status: int) -> int:
