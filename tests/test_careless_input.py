@@ -210,6 +210,7 @@ def _fake_walk(monkeypatch, fell: bool, video: str | None) -> None:
         "fall_time_s": 3.0 if fell else None,
         "zmp_tracking_m": {"rms_x": 0.001, "rms_y": 0.001},
         "distance_walked_m": 1.0,
+        "displacement_m": 0.8,
         "real_time_factor": 3.0,
         "deadline_misses": 0,
         "video": video,
@@ -762,3 +763,11 @@ def test_a_negative_push_time_after_a_space_gets_its_own_message(capsys, no_runs
     """``--push -1:10:90`` would look like a flag to argparse (its usage text instead of one line)."""
     line = refused(capsys, ["walk", "--push", "-1:10:90"], "--push")
     assert "time must not be negative, got -1 s" in line
+
+
+def test_a_footstep_list_is_taken_as_a_tuple_and_cannot_change_afterwards() -> None:
+    steps = [Footstep(Side.LEFT, Pose2D(0.2, 0.095), 0.8, 0.1)]
+    command = FootstepCommand(steps)  # type: ignore[arg-type]
+    steps.append(Footstep(Side.RIGHT, Pose2D(0.4, -0.095), 0.8, 0.1))
+    assert command.footsteps == (Footstep(Side.LEFT, Pose2D(0.2, 0.095), 0.8, 0.1),)
+    validate_command(command, {})

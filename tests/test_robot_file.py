@@ -247,6 +247,22 @@ def test_a_robot_standing_beyond_the_gain_table_is_refused_before_the_first_cycl
     assert "FAIL CoM height" in capsys.readouterr().out
 
 
+def test_robot_check_fails_a_pelvis_too_high_to_walk(tmp_path, capsys) -> None:
+    """At 0.87 m the robot stands (the legs nearly straight) but cannot take a 0.2 m stride:
+    the plan clamps the legs and its ZMP goes metres off (5.3 m measured); JVRC-1's own
+    0.82 m plans forward within 12.6 mm."""
+    from shortcycle.cli import EXIT_FELL, main
+
+    path = tmp_path / "high.toml"
+    text = JVRC1_FILE.read_text()
+    high = text.replace("pelvis_height = 0.82", "pelvis_height = 0.87")
+    assert high != text
+    path.write_text(high)
+    assert main(["robot", "check", str(path)]) == EXIT_FELL
+    out = capsys.readouterr().out
+    assert "ok   stands in MuJoCo" in out and "FAIL plans a walk" in out
+
+
 def test_robot_check_refuses_a_five_joint_leg(tmp_path, capsys) -> None:
     from shortcycle.cli import main
 

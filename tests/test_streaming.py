@@ -71,6 +71,12 @@ def test_a_streamed_run_writes_what_the_in_memory_run_holds(table, tmp_path) -> 
     path = base[::400, :2]
     assert figures["distance_walked_m"] == pytest.approx(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
     assert streamed.sim_time == memory.sim_time == pytest.approx(DURATION)
+    # and from the streamed sim.csv alone: its reference columns are the figures' reference
+    from shortcycle.generation.pattern import read_csv
+
+    sim = read_csv(tmp_path / "streamed" / "sim.csv")
+    x = np.asarray(sim["zmp_meas_x"]) - np.asarray(sim["zmp_ref_x"])
+    assert figures["zmp_tracking_m"]["rms_x"] == pytest.approx(np.sqrt(np.nanmean(x**2)), rel=1e-9)
 
 
 def test_durations_in_bounded_memory_give_the_quantiles_of_all_the_values() -> None:

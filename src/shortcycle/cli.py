@@ -374,7 +374,8 @@ def _walk(
     outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "no fall"
     print(
         f"{scenario.name}: {outcome}, "
-        f"{summary['distance_walked_m']:.2f} m walked, ZMP tracking RMS "
+        f"{summary['displacement_m']:.2f} m from the start ({summary['distance_walked_m']:.2f} m of pelvis "
+        "path), ZMP tracking RMS "
         f"{1e3 * (zmp['rms_x'] or 0):.1f} / {1e3 * (zmp['rms_y'] or 0):.1f} mm, "
         + (
             _realtime_line(summary["realtime"])

@@ -4,5 +4,6 @@ generation guard (``guard``), the log (``log``) and the loop (``controller``).""
 
 from shortcycle.closed_loop.controller import PushProfile, WalkingController, WalkResult
 from shortcycle.closed_loop.log import SimLog
+from shortcycle.closed_loop.realtime import RealtimeOptions
 
-__all__ = ["PushProfile", "SimLog", "WalkResult", "WalkingController"]
+__all__ = ["PushProfile", "RealtimeOptions", "SimLog", "WalkResult", "WalkingController"]

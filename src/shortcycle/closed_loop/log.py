@@ -228,13 +228,14 @@ class SimLog:
     def columns(self, joint_names: tuple[str, ...]) -> dict[str, Array | list[str]]:
         """The log as ``sim.csv`` columns (names fixed)."""
         base, joints, zmp, fz = self.base, self.joints, self.zmp, self.fz
-        corr, push = self.correction, self.push
+        corr, push, reference = self.correction, self.push, self.zmp_reference
         cols: dict[str, Array | list[str]] = {"t": self.t.copy()}
         for i, name in enumerate(("x", "y", "z", "qw", "qx", "qy", "qz")):
             cols[f"base_{name}"] = base[:, i]
         for i, name in enumerate(joint_names):
             cols[f"q_{name}"] = joints[:, i]
         cols["zmp_meas_x"], cols["zmp_meas_y"] = zmp[:, 0], zmp[:, 1]
+        cols["zmp_ref_x"], cols["zmp_ref_y"] = reference[:, 0], reference[:, 1]
         cols["fz_left"], cols["fz_right"] = fz[:, 0], fz[:, 1]
         cols["corr_x"], cols["corr_y"] = corr[:, 0], corr[:, 1]
         cols["push_fx"], cols["push_fy"], cols["push_fz"] = push[:, 0], push[:, 1], push[:, 2]

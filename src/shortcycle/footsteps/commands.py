@@ -30,9 +30,14 @@ from shortcycle.parameters import GaitParameters
 
 @dataclass(frozen=True)
 class FootstepCommand:
-    """Walk through these footsteps (world frame), then stop."""
+    """Walk through these footsteps (world frame), then stop. A list is taken as a tuple
+    (the command cannot change after it is made)."""
 
     footsteps: tuple[Footstep, ...]
+
+    def __post_init__(self) -> None:
+        if isinstance(self.footsteps, list):
+            object.__setattr__(self, "footsteps", tuple(self.footsteps))
 
 
 @dataclass(frozen=True)

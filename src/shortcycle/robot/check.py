@@ -10,6 +10,7 @@ under its servos (within the torque limits), without MuJoCo warnings.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -90,7 +91,33 @@ def check_robot(robot: RobotDescription, report: Callable[[Check], None] | None 
     add(_standing_torques(robot, model, q0))
     add(_sole_on_foot(robot, model))
     add(_stands(robot, model, q0))
+    add(_plans_a_walk(robot))
     return checks
+
+
+def _plans_a_walk(robot: RobotDescription) -> Check:
+    """Whether the generator plans the built-in ``forward`` walk (10 steps of 0.2 m) with the
+    legs reaching every pose of it: no leg pose clamped (a pelvis too high for the strides,
+    a joint limit in the way), the multibody ZMP's largest error said."""
+    from shortcycle.events import EventKind
+    from shortcycle.planning import error_figures, run_plan
+    from shortcycle.scenarios import load_scenario
+
+    log = logging.getLogger("shortcycle")
+    level = log.level
+    log.setLevel(logging.ERROR)  # its events are counted here, not printed
+    try:
+        run = run_plan(load_scenario("forward", robot.parameters().gait, robot), robot=robot)
+    finally:
+        log.setLevel(level)
+    clamped = [e for e in run.events if e.kind == EventKind.UNREACHABLE]
+    error = error_figures(run.pattern.stack("zmp_gen"), run.pattern.stack("zmp_ref"))
+    found = (
+        f"forward: multibody ZMP error max {1e3 * error['max_x']:.1f} / {1e3 * error['max_y']:.1f} mm (x / y)"
+    )
+    if clamped:
+        found += f"; the legs could not reach the pattern from t = {clamped[0].t:.2f} s (a pelvis too high?)"
+    return Check("plans a walk", not clamped, found)
 
 
 def _standing_torques(robot: RobotDescription, model: RobotModel, q0: np.ndarray) -> Check:
