@@ -266,7 +266,7 @@ def plot_realtime(figures: dict[str, Any], path: Path) -> None:
     )
     axes[0].set_xlabel("simulated time [s]")
     axes[0].set_ylabel("period [ms]")
-    axes[0].set_ylim(0.0, max(3.0, min(float(periods.max(initial=1.0)) * 1.05, 25.0)))
+    axes[0].set_ylim(0.0, max(3.0, min(float(periods.max(initial=1.0)) * 1.05, 100.0)))  # every overrun shown
     axes[0].legend(loc="upper right", fontsize=8)
     axes[0].grid(alpha=0.3)
     axes[1].plot(np.arange(latency.size) * figures["generation_span"], latency, ".", ms=2, color="tab:green")
@@ -280,7 +280,7 @@ def plot_realtime(figures: dict[str, Any], path: Path) -> None:
     )
     axes[1].set_xlabel("cycle")
     axes[1].set_ylabel("latency [ms]")
-    axes[1].set_ylim(0.0, 25.0)
+    axes[1].set_ylim(0.0, max(25.0, min(float(latency.max(initial=0.0)) * 1.05, 100.0)))  # the late ones too
     axes[1].legend(loc="upper right", fontsize=8)
     axes[1].grid(alpha=0.3)
     fig.suptitle(f"Real time ({figures['worker']} worker)")
