@@ -669,7 +669,8 @@ def test_a_push_after_the_scenario_ends_is_refused(capsys, no_runs) -> None:
     assert "after the scenario forward ends (12.4 s)" in line
     path = no_runs / "late.toml"
     path.write_text('scenario = "in-place"\n[grid]\npush = ["500:8:90"]\n')
-    refused(capsys, ["campaign", str(path)], "grid.push")
+    line = refused(capsys, ["campaign", str(path)], "grid.push")
+    assert "after the scenario in-place ends" in line
 
 
 def test_perturb_given_twice_adds_up_and_a_key_twice_or_an_empty_one_is_refused(capsys, no_runs) -> None:

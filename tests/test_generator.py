@@ -195,6 +195,8 @@ def test_the_closing_step_keeps_the_timing_of_the_walk_it_ends(table) -> None:
     quick = UpperLayer(gait).accept(VelocityCommand(0.0, 0.3, 0.0, step_duration=0.25, double_support=0.04))
     closing = quick.accept(StopCommand()).closing_footstep(feet, Side.RIGHT)
     assert closing is not None and (closing.duration, closing.double_support) == (0.25, 0.04)
+    again = quick.accept(StopCommand()).accept(StopCommand()).closing_footstep(feet, Side.RIGHT)
+    assert again is not None and (again.duration, again.double_support) == (0.25, 0.04)  # a second stop
     plain = (
         UpperLayer(gait).accept(VelocityCommand(0.2)).accept(StopCommand()).closing_footstep(feet, Side.RIGHT)
     )

@@ -187,8 +187,9 @@ def test_the_video_sees_through_the_feet_to_the_markers_under_the_soles() -> Non
     from shortcycle.simulation.scene import FOOT_ALPHA, SOLE_BODY, see_through_feet
 
     model = build_scene(JVRC1, visual_meshes=JVRC1.meshes_root)
-    before = model.geom_rgba.copy()
+    before, materials = model.geom_rgba.copy(), model.mat_rgba.copy()
     see_through_feet(model)
+    assert np.array_equal(model.mat_rgba, materials)  # a material may be shared: left alone
     changed = np.flatnonzero(model.geom_rgba[:, 3] != before[:, 3])
     bodies = {model.body(model.geom_bodyid[g]).name for g in changed}
     feet = {model.body(model.body_parentid[model.body(SOLE_BODY[s]).id]).name for s in Side}

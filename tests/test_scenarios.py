@@ -205,3 +205,14 @@ def test_every_builtin_scenario_is_accepted_by_the_generator(table) -> None:
         for timed in scenario.commands:
             gen.submit(timed.command)  # raises CommandError if refused
     assert not any(e.kind == "refused" for e in gen.events)
+
+
+def test_the_short_stepping_has_its_own_timing_whatever_the_robots_gait() -> None:
+    """A robot whose double support (0.5 s) is as long as the short steps still loads every
+    built-in scenario: ``stepping-short`` brings its own double support."""
+    from shortcycle.parameters import GaitParameters
+    from shortcycle.scenarios import SHORT_DOUBLE_SUPPORT, SHORT_STEP, builtin_scenarios
+
+    slow = GaitParameters(step_duration=1.2, double_support_duration=0.5)
+    steps = builtin_scenarios(slow)["stepping-short"].commands[0].command.footsteps  # type: ignore[union-attr]
+    assert {(s.duration, s.double_support) for s in steps} == {(SHORT_STEP, SHORT_DOUBLE_SUPPORT)}

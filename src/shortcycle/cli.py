@@ -319,15 +319,12 @@ def _cmd_walk(args: argparse.Namespace) -> int:
         return _view(scenario, robot)
     realtime = realtime_of(args)
     perturbation = perturbation_of(args)
-    from shortcycle.simulation.pushes import parse_push
+    from shortcycle.simulation.pushes import after_the_end, parse_push
 
     pushes = tuple(parse_push(text) for text in args.push or ())
-    for push in pushes:
-        if push.t >= scenario.duration:
-            raise InputError(
-                "--push",
-                f"comes at {push.t:g} s, after the scenario {scenario.name} ends ({scenario.duration:g} s)",
-            )
+    late = after_the_end(pushes, scenario.name, scenario.duration)
+    if late is not None:
+        raise InputError("--push", late)
     skipped = {"walk.mp4"} if args.no_video else set()
     if realtime is None:
         skipped.add("realtime.png")
@@ -541,7 +538,7 @@ def _values_joined(argv: list[str]) -> list[str]:
             word in _SIGNED_VALUES
             and following is not None
             and following[:1] == "-"
-            and following[1:2].isdigit()
+            and (following[1:2].isdigit() or following[1:2] == ".")
         ):
             out.append(f"{word}={following}")
             i += 2

@@ -161,9 +161,9 @@ def stepping_scenario(
     )
 
 
-#: Step duration of the ``stepping-short`` scenario [s] (0.1 s of double support): the
-#: push-timing campaign's steps, whose touch-downs come sooner than the gait's.
-SHORT_STEP = 0.5
+#: Step duration and double support of the ``stepping-short`` scenario [s], whatever the
+#: robot's gait: the push-timing campaign's steps, whose touch-downs come sooner.
+SHORT_STEP, SHORT_DOUBLE_SUPPORT = 0.5, 0.1
 
 
 def tour_footsteps(gait: GaitParameters) -> tuple[Footstep, ...]:
@@ -239,7 +239,8 @@ def builtin_scenarios(gait: GaitParameters | None = None) -> dict[str, Scenario]
 
     scenarios.append(footstep_scenario("in-place", "10 steps in place", in_place_footsteps(5, gait), gait))
     scenarios.append(stepping_scenario(gait))
-    scenarios.append(stepping_scenario(replace(gait, step_duration=SHORT_STEP), name="stepping-short"))
+    short = replace(gait, step_duration=SHORT_STEP, double_support_duration=SHORT_DOUBLE_SUPPORT)
+    scenarios.append(stepping_scenario(short, name="stepping-short"))
 
     scenarios.append(
         footstep_scenario(

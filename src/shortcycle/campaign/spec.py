@@ -51,7 +51,7 @@ from typing import Any
 from shortcycle.exceptions import InputError
 from shortcycle.scenarios import Scenario
 from shortcycle.simulation.perturbation import LIMITS, Perturbation, parse_perturbation
-from shortcycle.simulation.pushes import MAX_IMPULSE, Push, parse_push
+from shortcycle.simulation.pushes import MAX_IMPULSE, Push, after_the_end, parse_push
 from shortcycle.tomlfile import read_toml
 
 #: The built-in campaigns' folder.
@@ -311,12 +311,9 @@ def _point(values: dict[str, Any], field: str, default_scenario: str, scenario_o
         values.get("scenario", default_scenario),
     )
     pushes = _pushes(values.get("push", ""), f"{field}.push")
-    for push in pushes:
-        if push.t >= scenario.duration:
-            raise CampaignError(
-                f"{field}.push",
-                f"comes at {push.t:g} s, after the scenario {scenario.name} ends ({scenario.duration:g} s)",
-            )
+    late = after_the_end(pushes, scenario.name, scenario.duration)
+    if late is not None:
+        raise CampaignError(f"{field}.push", late)
     perturbation = _perturbation(values, field)
     ptor = values.get("ptor")
     if ptor is not None and not 0.0 < ptor <= 0.2:

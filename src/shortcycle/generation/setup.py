@@ -148,7 +148,7 @@ def first_state(setup: GeneratorSetup, feet: dict[Side, Pose2D]) -> GeneratorSta
     refs, _ = body_references(setup, state, np.zeros(1), ())
     stage, com = setup.stage.initial_state(refs, np.array([mid.x, mid.y]))
     p = setup.params.preview
-    if not p.zh_min <= float(com[2]) <= p.zh_max:  # refused now, not at the first cycle
+    if not setup.table.contains(float(com[2])):  # refused now, not at the first cycle
         raise GainTableRangeError(
             f"the robot stands with its CoM {float(com[2]):.3f} m high, outside the gain table "
             f"[{p.zh_min:g}, {p.zh_max:g}] m (its pelvis_height, or com_height_range)"

@@ -47,7 +47,7 @@ class UpperLayer:
             return replace(self, pending=tuple(command.footsteps), velocity=None, stopping=False, fresh=True)
         if isinstance(command, VelocityCommand):
             return replace(self, pending=(), velocity=command, stopping=False)
-        timing = None
+        timing = self.closing_timing if self.stopping else None  # a second stop keeps the first's
         v = self.velocity
         if v is not None and (v.step_duration is not None or v.double_support is not None):
             timing = (

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from shortcycle.exceptions import GainTableRangeError
+from shortcycle.exceptions import GainTableRangeError, ShortcycleError
 from shortcycle.footsteps.footstep import Side
 from shortcycle.robot.description import RobotDescription
 from shortcycle.robot.model import ANKLE_ORDERS, HIP_ORDERS, RobotModel
@@ -82,10 +82,8 @@ def check_robot(robot: RobotDescription, report: Callable[[Check], None] | None 
         add(Check("CoM height", False, str(exc)))
         return checks
     p = gen.params.preview
-    zh = gen.com_height
-    covered = p.zh_min <= zh <= p.zh_max
-    found = f"{zh:.3f} m standing; the gain table covers [{p.zh_min}, {p.zh_max}] m"
-    add(Check("CoM height", covered, found))
+    found = f"{gen.com_height:.3f} m standing; the gain table covers [{p.zh_min}, {p.zh_max}] m"
+    add(Check("CoM height", True, found))  # outside it, the generator refuses to start (above)
     q0 = gen.last_configuration
     assert q0 is not None
     add(_standing_torques(robot, model, q0))
@@ -108,6 +106,8 @@ def _plans_a_walk(robot: RobotDescription) -> Check:
     log.setLevel(logging.ERROR)  # its events are counted here, not printed
     try:
         run = run_plan(load_scenario("forward", robot.parameters().gait, robot), robot=robot)
+    except ShortcycleError as exc:
+        return Check("plans a walk", False, f"forward: {exc}")
     finally:
         log.setLevel(level)
     clamped = [e for e in run.events if e.kind == EventKind.UNREACHABLE]

@@ -67,6 +67,15 @@ def parse_push(text: str) -> Push:
     return push
 
 
+def after_the_end(pushes: tuple[Push, ...], name: str, duration: float) -> str | None:
+    """What is wrong with ``pushes`` on the scenario ``name`` of ``duration`` [s]: the first
+    that comes after its end (a run would never feel it), or None."""
+    for push in pushes:
+        if push.t >= duration:
+            return f"comes at {push.t:g} s, after the scenario {name} ends ({duration:g} s)"
+    return None
+
+
 def push_profile(pushes: tuple[Push, ...]):
     """The force on the torso [N], world frame, as a function of time [s]: the sum of the
     pushes acting then."""

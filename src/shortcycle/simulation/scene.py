@@ -38,9 +38,10 @@ def see_through_feet(model: mujoco.MjModel, alpha: float = FOOT_ALPHA) -> None:
     feet |= {int(model.body_parentid[b]) for b in feet}
     for g in range(model.ngeom):
         if int(model.geom_bodyid[g]) in feet:
+            material = int(model.geom_matid[g])
+            if material >= 0:  # drawn in its own colour then (a material may be shared)
+                model.geom_rgba[g, :3] = model.mat_rgba[material, :3]
             model.geom_rgba[g, 3] = alpha
-            if model.geom_matid[g] >= 0:
-                model.mat_rgba[model.geom_matid[g], 3] = alpha
 
 
 @dataclass(frozen=True)
