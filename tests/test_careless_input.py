@@ -772,3 +772,12 @@ def test_a_footstep_list_is_taken_as_a_tuple_and_cannot_change_afterwards() -> N
     steps.append(Footstep(Side.RIGHT, Pose2D(0.4, -0.095), 0.8, 0.1))
     assert command.footsteps == (Footstep(Side.LEFT, Pose2D(0.2, 0.095), 0.8, 0.1),)
     validate_command(command, {})
+
+
+def test_a_campaign_robot_standing_beyond_the_gain_table_is_refused_before_the_pool(capsys, no_runs) -> None:
+    text = (SRC / "robots" / "jvrc1.toml").read_text()
+    path = no_runs / "tall.toml"
+    path.write_text(text.replace("pelvis_height = 0.82", "pelvis_height = 2.0"))
+    assert path.read_text() != text
+    line = refused(capsys, ["campaign", "side-push", "--robot", str(path)], "robot")
+    assert "outside the gain table" in line

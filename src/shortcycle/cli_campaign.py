@@ -39,6 +39,23 @@ def add_campaign(sub: Any, handler: object) -> None:
     campaign.set_defaults(func=handler)
 
 
+def _starts(robot_spec: str) -> None:
+    """Refuse now a robot the generator cannot start (standing beyond its gain table), which
+    the pool's first run would find.
+
+    Raises:
+        InputError: naming ``robot``.
+    """
+    from shortcycle.exceptions import GainTableRangeError
+    from shortcycle.generation.generator import PatternGenerator
+    from shortcycle.robot.description import load_robot
+
+    try:
+        PatternGenerator(robot=load_robot(robot_spec))
+    except GainTableRangeError as exc:
+        raise InputError("robot", str(exc)) from None
+
+
 def campaign_command(args: argparse.Namespace) -> int:
     """``campaign NAME|FILE [--out DIR] [--workers N] [--ray ADDRESS|local] [--robot R]``."""
     from shortcycle.campaign.spec import builtin_campaigns, load_campaign
@@ -61,6 +78,7 @@ def campaign_command(args: argparse.Namespace) -> int:
         import_ray()
         check_ray_address(args.ray.strip())
     campaign = load_campaign(args.campaign, robot=args.robot)
+    _starts(campaign.robot)
     out = out_folder(args.out, Path("out") / campaign.name)
     from shortcycle.campaign.report import has_map
     from shortcycle.campaign.runner import RUNS, header, read_done
