@@ -297,3 +297,23 @@ def test_robot_check_fails_knees_too_weak_to_stand(tmp_path, capsys) -> None:
     out = capsys.readouterr().out
     assert "FAIL torque limits" in out and "KNEE" in out
     assert "FAIL stands in MuJoCo" in out
+
+
+def test_robot_check_refuses_a_malformed_file_before_its_first_check(tmp_path, capsys) -> None:
+    """A joint no servo pattern matches, or a gait CoM height outside the gain table, is a
+    malformed file (exit 2, one line), not a check that fails after others passed."""
+    from shortcycle.cli import EXIT_USAGE, main
+
+    text = JVRC1_FILE.read_text()
+    for name, bad in (
+        ("servos", text.replace('match = "*"', 'match = "*NOSUCHJOINT*"')),
+        ("range", text.replace("com_height_range = [0.001, 1.0]", "com_height_range = [0.9, 1.0]")),
+    ):
+        assert bad != text
+        path = tmp_path / f"{name}.toml"
+        path.write_text(bad)
+        assert main(["robot", "check", str(path)]) == EXIT_USAGE
+        captured = capsys.readouterr()
+        assert captured.out == "" and len(captured.err.strip().splitlines()) == 1, (name, captured)
+        field = {"servos": "robot.servo", "range": "gait.com_height"}[name]
+        assert captured.err.startswith(f"shortcycle: error: {field}: "), captured.err

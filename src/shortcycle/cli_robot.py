@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from shortcycle.exceptions import InputError
-from shortcycle.robot.description import BUILTIN_ROBOTS, JVRC1, RobotDescription, load_robot
+from shortcycle.robot.description import BUILTIN_ROBOTS, JVRC1, RobotDescription, check_ready, load_robot
 
 #: Exit status of a robot that fails a check (as a run whose robot fell).
 EXIT_CHECK_FAILED = 1
@@ -42,6 +42,8 @@ def check_command(spec: str | None) -> int:
     if spec is None:
         raise InputError("robot check", "needs a robot: a built-in name (shortcycle robot list) or a file")
     robot = robot_of(spec)
+    robot.parameters()  # a malformed field is refused before the first check line
+    check_ready(robot)
 
     def report(check: Check) -> None:
         print(f"{'ok  ' if check.passed else 'FAIL'} {check.name}: {check.found}")
