@@ -699,15 +699,25 @@ def test_a_campaign_without_a_grid_or_a_bisection_is_refused(capsys, no_runs) ->
         refused(capsys, ["campaign", str(path)], "grid")
 
 
-def test_a_robot_a_worker_would_refuse_is_refused_before_the_pool(capsys, no_runs) -> None:
-    """A joint that no servo pattern matches was found by the pool's first run, whose error
-    could not come back from the worker (a traceback, BrokenProcessPool)."""
+@pytest.mark.parametrize(
+    ("old", "new", "field", "problem"),
+    [
+        ('match = "*"', 'match = "*NOSUCHJOINT*"', "robot.servo", "no entry matches the joint"),
+        ("pelvis_height = 0.82", "pelvis_height = 2.0", "robot", "outside the gain table"),
+    ],
+)
+def test_a_robot_a_worker_would_refuse_is_refused_before_the_pool(
+    capsys, no_runs, old, new, field, problem
+) -> None:
+    """A joint no servo pattern matches, or a robot standing beyond its gain table, was found
+    by the pool's first run (for the servos, an error that could not come back from the
+    worker: a traceback, BrokenProcessPool)."""
     text = (SRC / "robots" / "jvrc1.toml").read_text()
-    path = no_runs / "servos.toml"
-    path.write_text(text.replace('match = "*"', 'match = "*NOSUCHJOINT*"'))
+    path = no_runs / "robot.toml"
+    path.write_text(text.replace(old, new))
     assert path.read_text() != text
-    line = refused(capsys, ["campaign", "side-push", "--robot", str(path)], "robot.servo")
-    assert "no entry matches the joint" in line
+    line = refused(capsys, ["campaign", "side-push", "--robot", str(path)], field)
+    assert problem in line
 
 
 def test_input_errors_cross_a_process_boundary() -> None:
@@ -772,12 +782,3 @@ def test_a_footstep_list_is_taken_as_a_tuple_and_cannot_change_afterwards() -> N
     steps.append(Footstep(Side.RIGHT, Pose2D(0.4, -0.095), 0.8, 0.1))
     assert command.footsteps == (Footstep(Side.LEFT, Pose2D(0.2, 0.095), 0.8, 0.1),)
     validate_command(command, {})
-
-
-def test_a_campaign_robot_standing_beyond_the_gain_table_is_refused_before_the_pool(capsys, no_runs) -> None:
-    text = (SRC / "robots" / "jvrc1.toml").read_text()
-    path = no_runs / "tall.toml"
-    path.write_text(text.replace("pelvis_height = 0.82", "pelvis_height = 2.0"))
-    assert path.read_text() != text
-    line = refused(capsys, ["campaign", "side-push", "--robot", str(path)], "robot")
-    assert "outside the gain table" in line
