@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import enum
+import logging
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 
@@ -40,3 +43,16 @@ class GeneratorEvent:
     t: float
     kind: EventKind
     message: str
+
+
+@contextlib.contextmanager
+def unprinted() -> Iterator[None]:
+    """Within it, the generator's event lines are not printed (the ``shortcycle`` logger
+    passes errors only): where they are counted instead, or many runs' would interleave."""
+    log = logging.getLogger("shortcycle")
+    level = log.level
+    log.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        log.setLevel(level)

@@ -8,7 +8,6 @@ the pool and Ray give the same rows.
 from __future__ import annotations
 
 import functools
-import logging
 import math
 import time
 from dataclasses import dataclass
@@ -17,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from shortcycle.campaign.spec import Point
+from shortcycle.events import unprinted
 
 #: Metric columns of ``runs.csv``, after the grid's columns and the bisection's.
 METRICS = (
@@ -78,10 +78,7 @@ def run_one(task: Task) -> dict[str, Any]:
     start = time.perf_counter()
     robot = _robot(task.robot)
     point = task.point.with_value(task.key, task.value)
-    log = logging.getLogger("shortcycle")
-    level = log.level
-    log.setLevel(logging.ERROR)  # the generator's event lines of many runs would interleave
-    try:
+    with unprinted():  # the generator's event lines of many runs would interleave
         result, gen, _ = simulate(
             point.scenario,
             push=push_profile(point.pushes) if point.pushes else None,
@@ -92,8 +89,6 @@ def run_one(task: Task) -> dict[str, Any]:
             realtime=None if task.realtime is None else RealtimeOptions(worker=task.realtime),
             perturbation=point.perturbation,
         )
-    finally:
-        log.setLevel(level)
     whole = result.log.figures.summary()
     zmp: dict[str, float | None] = dict(whole["zmp_tracking_m"])  # type: ignore[call-overload]
     pattern = result.pattern.columns()

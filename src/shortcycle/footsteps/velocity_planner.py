@@ -39,6 +39,14 @@ def first_swing_side(command: VelocityCommand) -> Side:
     return Side.LEFT
 
 
+def step_timing(command: VelocityCommand, gait: GaitParameters) -> tuple[float, float]:
+    """Step duration and double support [s] of ``command``'s steps: its own, or ``gait``'s."""
+    return (
+        gait.step_duration if command.step_duration is None else command.step_duration,
+        gait.double_support_duration if command.double_support is None else command.double_support,
+    )
+
+
 def plan_velocity_footstep(
     support: Pose2D, swing_side: Side, command: VelocityCommand, gait: GaitParameters
 ) -> tuple[Footstep, bool]:
@@ -53,8 +61,7 @@ def plan_velocity_footstep(
     Returns:
         The footstep, and True if a stride limit clamped it.
     """
-    T = command.step_duration if command.step_duration is not None else gait.step_duration
-    ds = command.double_support if command.double_support is not None else gait.double_support_duration
+    T, ds = step_timing(command, gait)
     dx = command.vx * T
     lateral = 2.0 * command.vy * T if command.vy * swing_side.sign > 0.0 else 0.0
     dyaw = 2.0 * command.yaw_rate * T if command.yaw_rate * swing_side.sign > 0.0 else 0.0

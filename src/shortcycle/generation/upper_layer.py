@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 from shortcycle.footsteps.commands import FootstepCommand, StopCommand, VelocityCommand
 from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.footsteps.step import Step
-from shortcycle.footsteps.velocity_planner import first_swing_side, plan_velocity_footstep
+from shortcycle.footsteps.velocity_planner import first_swing_side, plan_velocity_footstep, step_timing
 from shortcycle.parameters import GaitParameters
 
 #: Feet closer than this to side by side need no closing step [m, rad].
@@ -47,13 +47,10 @@ class UpperLayer:
             return replace(self, pending=tuple(command.footsteps), velocity=None, stopping=False, fresh=True)
         if isinstance(command, VelocityCommand):
             return replace(self, pending=(), velocity=command, stopping=False)
-        timing = self.closing_timing if self.stopping else None  # a second stop keeps the first's
-        v = self.velocity
-        if v is not None and (v.step_duration is not None or v.double_support is not None):
-            timing = (
-                self.gait.step_duration if v.step_duration is None else v.step_duration,
-                self.gait.double_support_duration if v.double_support is None else v.double_support,
-            )
+        if self.velocity is not None:
+            timing: tuple[float, float] | None = step_timing(self.velocity, self.gait)
+        else:  # a second stop keeps the first's
+            timing = self.closing_timing if self.stopping else None
         return replace(self, pending=(), velocity=None, stopping=True, closing_timing=timing)
 
     def next_footstep(

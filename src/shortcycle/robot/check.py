@@ -10,7 +10,6 @@ under its servos (within the torque limits), without MuJoCo warnings.
 
 from __future__ import annotations
 
-import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -97,19 +96,15 @@ def _plans_a_walk(robot: RobotDescription) -> Check:
     """Whether the generator plans the built-in ``forward`` walk (10 steps of 0.2 m) with the
     legs reaching every pose of it: no leg pose clamped (a pelvis too high for the strides,
     a joint limit in the way), the multibody ZMP's largest error said."""
-    from shortcycle.events import EventKind
+    from shortcycle.events import EventKind, unprinted
     from shortcycle.planning import error_figures, run_plan
     from shortcycle.scenarios import load_scenario
 
-    log = logging.getLogger("shortcycle")
-    level = log.level
-    log.setLevel(logging.ERROR)  # its events are counted here, not printed
     try:
-        run = run_plan(load_scenario("forward", robot.parameters().gait, robot), robot=robot)
+        with unprinted():  # its events are counted here
+            run = run_plan(load_scenario("forward", robot.parameters().gait, robot), robot=robot)
     except ShortcycleError as exc:
         return Check("plans a walk", False, f"forward: {exc}")
-    finally:
-        log.setLevel(level)
     clamped = [e for e in run.events if e.kind == EventKind.UNREACHABLE]
     error = error_figures(run.pattern.stack("zmp_gen"), run.pattern.stack("zmp_ref"))
     found = (
