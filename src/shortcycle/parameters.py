@@ -178,6 +178,18 @@ class LandingParameters:
             form is exact).
         zmp_tolerance: ptor of eq. (20) [m].
         adjust: Adjust the landing to keep the ZMP error within ``zmp_tolerance``.
+        quicken: With ``adjust``, also adjust the step timing when moving the landings
+            leaves the error beyond ``quick_error`` (beyond the paper,
+            :mod:`shortcycle.generation.step_timing`).
+        quick_error: The ZMP error that the landings' moves left [m] beyond which the step
+            timing is adjusted.
+        quick_single_support: The shortest single support of a step whose touch-down is
+            brought forward in the air [s].
+        quick_lead: A touch-down brought forward comes this long after the decision at
+            the soonest [s].
+        quick_step_duration, quick_double_support: Duration and double support of the steps
+            that begin within ``quick_for`` of the decision, when shorter than commanded [s].
+        quick_for: See above [s]; zero: the steps not yet begun keep their timing.
     """
 
     radius: float = 0.25
@@ -191,14 +203,27 @@ class LandingParameters:
     retreat_step: tuple[float, float, float] = (0.0025, 0.0025, 0.025)
     zmp_tolerance: float = 0.02
     adjust: bool = True
+    quicken: bool = True
+    quick_error: float = 0.04
+    quick_single_support: float = 0.4
+    quick_lead: float = 0.15
+    quick_step_duration: float = 0.5
+    quick_double_support: float = 0.1
+    quick_for: float = 1.0
 
     prefix: ClassVar[str] = "landing"
     non_negative: ClassVar[frozenset[str]] = frozenset(
-        {"min_distance", "min_distance_per_yaw", "max_yaw_out", "max_yaw_in"}
+        {"min_distance", "min_distance_per_yaw", "max_yaw_out", "max_yaw_in", "quick_for"}
     )
 
     def __post_init__(self) -> None:
         _check_fields(self)
+        if self.quick_double_support >= self.quick_step_duration:
+            raise InputError(
+                "landing.quick_double_support",
+                f"must be shorter than quick_step_duration = {self.quick_step_duration} s, "
+                f"got {self.quick_double_support} s",
+            )
 
 
 @dataclass(frozen=True)

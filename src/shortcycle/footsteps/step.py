@@ -30,7 +30,7 @@ from shortcycle.swing.limits import (
     support_frame,
     within_limits,
 )
-from shortcycle.swing.trajectory import SwingPlan, Vector3, as_floats
+from shortcycle.swing.trajectory import Descent, SwingPlan, Vector3, as_floats, swing_height
 
 Array = NDArray[np.float64]
 
@@ -64,6 +64,8 @@ class Step:
             stays between the feet [s]: zero while walking; part of the start
             duration when the step starts a walk, so that preview control sees
             the ZMP shift coming before it begins.
+        descent: The way down of the swing foot if its touch-down was brought forward in
+            the air (:meth:`landing_sooner`), or None.
     """
 
     swing_side: Side
@@ -78,6 +80,7 @@ class Step:
     ts: float
     te: float
     zmp_hold: float = 0.0
+    descent: Descent | None = None
 
     @property
     def support_side(self) -> Side:
@@ -155,6 +158,58 @@ class Step:
             self.ts,
             self.te,
             self.zmp_hold,
+            self.descent,
+        )
+
+    def landing_sooner(
+        self, t_now: float, t_land: float, step_height: float, xy_end: float, limits: SwingLimits
+    ) -> Step | None:
+        """This step touching down at ``t_land`` [s] instead, decided at ``t_now`` [s], on the
+        same landing (beyond the paper: the step timing adjustment of
+        :mod:`shortcycle.generation.step_timing`).
+
+        The single support ends at ``t_land``; the horizontal motion reaches the landing at
+        ``te = t_lift + xy_end * single support`` (the design's fraction), replanned from the
+        foot's state at ``t_now`` (or designed again at rest if it has not begun); the sole
+        comes down from its height and vertical velocity at ``t_now`` on a cubic
+        (:class:`~shortcycle.swing.trajectory.Descent`). None if ``t_land`` is not sooner, if
+        ``te`` would not lie after ``t_now``, or if the replanned motion exceeds the free-leg
+        ``limits``.
+        """
+        if not t_now < t_land < self.t_land or self.descent is not None:
+            return None
+        single_support = t_land - self.t_lift
+        te = self.t_lift + xy_end * single_support
+        if te <= t_now:
+            return None
+        start, target = pose_tuple(self.swing_start), pose_tuple(self.target)
+        if t_now <= self.ts:
+            ts = max(t_now, self.t_lift + (self.ts - self.t_lift) * single_support / self.single_support)
+            plan = SwingPlan.pre_swing(ts, te, start, target)
+        else:
+            ts = self.ts
+            p0, v0 = self.plan.state(t_now)
+            plan = SwingPlan(SwingPlan.replan(t_now, te, p0, v0, target).cubic, before=self.plan)
+        if not within_limits(plan.cubic, self.support.yaw, limits, LIMIT_TOLERANCE):
+            return None
+        descent = None
+        if t_now > self.t_lift:
+            z, dz, _ = swing_height(np.array([t_now]), self.t_lift, self.t_land, step_height)
+            descent = Descent(t_now, float(z[0]), float(dz[0]), self.t_land)
+        return Step(
+            self.swing_side,
+            self.t_begin,
+            self.first_double_support,
+            single_support,
+            self.last_double_support,
+            self.support,
+            self.swing_start,
+            self.target,
+            plan,
+            ts,
+            te,
+            self.zmp_hold,
+            descent,
         )
 
     def with_target(

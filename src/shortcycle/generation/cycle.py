@@ -3,7 +3,8 @@
 :func:`generate` is Fig. 3 (a)-(i) from one start; :func:`cycle` adds the foot
 placement adjustment of Sec. 7, generating again from the same start with a landing
 moved (nothing of the start state changes, so a discarded attempt leaves no trace);
-:func:`continuation` continues the last plan when a generation fails or is late.
+:func:`continuation` continues the last plan when a generation fails or is late. After the
+adjustment, :mod:`.step_timing` may bring touch-downs forward (beyond the paper).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from shortcycle.generation.segment import CoMState, Segment, build_segment
 from shortcycle.generation.setup import GeneratorSetup
 from shortcycle.generation.stage_state import BodyReferences, WholeBodyResult
 from shortcycle.generation.state import CycleInputs, CycleReferences, GeneratorState
+from shortcycle.generation.step_timing import adjust_timing
 from shortcycle.preview.controller import PreviewResult
 from shortcycle.references.feet import FeetReference, feet_reference, phase_labels
 from shortcycle.references.timeline import Item, next_step
@@ -276,13 +278,18 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
     if not attempt.segment.is_finite():
         raise GenerationError(f"the pattern generated at t = {state.t:.2f} s is not finite")
     errors = attempt.zmp_errors
-    worst = 0.0 if errors is None else float(np.linalg.norm(worst_error(errors)))
+    worst_vector = np.zeros(2) if errors is None else worst_error(errors)
+    worst = float(np.linalg.norm(worst_vector))
     new = replace(attempt.state, zmp_error=worst if math.isfinite(worst) else 0.0)
     if shifts:
         event = GeneratorEvent(
             state.t, EventKind.ADJUSTED, _adjusted_message(setup, attempts[0], attempt, shifts)
         )
         new = replace(new, events=(*new.events, event))
+    if setup.stage is not None and math.isfinite(worst):
+        new, timed = adjust_timing(setup, new, worst_vector)
+        if timed:
+            new = replace(new, events=(*new.events, *timed))
     laps = {name: sum(a.laps.get(name, 0.0) for a in attempts) + unused.get(name, 0.0) for name in SECTIONS}
     return CycleResult(attempt.segment, new, len(attempts), laps)
 

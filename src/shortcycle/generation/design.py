@@ -25,6 +25,7 @@ from shortcycle.footsteps.step import Step
 from shortcycle.footsteps.velocity_planner import plan_velocity_footstep
 from shortcycle.generation.stage_state import BodyReferences
 from shortcycle.generation.state import CycleReferences, GeneratorState
+from shortcycle.generation.step_timing import quick_footstep
 from shortcycle.generation.whole_body_stage import COM_DIFFERENCE_STEP, LOOK_AHEAD
 from shortcycle.references.feet import FeetReference, feet_reference
 from shortcycle.references.posture import FIRST_JOINT, TORSO_PITCH, TORSO_ROLL
@@ -207,12 +208,14 @@ def _lookahead(setup: GeneratorSetup, state: GeneratorState, start: Resume) -> L
     """The steps after ``start`` for the commands of ``state``, from the memo or new.
 
     They depend on where they start, on the upper layer's velocity, footsteps, stop and gait
-    (by identity: these are values, kept alive in the entry) and on the book's adjustments."""
+    (by identity: these are values, kept alive in the entry), on the book's adjustments and
+    on the quick timing's end (:mod:`.step_timing`)."""
     upper = state.upper
     left, right = start.feet[Side.LEFT], start.feet[Side.RIGHT]
     key = (
         start.t, left.x, left.y, left.yaw, right.x, right.y, right.yaw, start.last_swing, start.walking,
         id(upper.velocity), id(upper.pending), upper.stopping, id(upper.gait), state.book.offsets,
+        state.quick_until,
     )  # fmt: skip
     known = setup.rules.memo.lookahead.get(key)
     if known is not None:
@@ -229,6 +232,8 @@ def _extend(setup: GeneratorSetup, state: GeneratorState, ahead: Lookahead) -> N
     if footstep is None:
         ahead.end = walk_end(ahead.t, ahead.feet, ahead.walking, g.stop_duration)
         return
+    if ahead.t < state.quick_until - 1e-9:
+        footstep = quick_footstep(footstep, setup.params.landing)
     offset = state.book.offset(setup.key(ahead.t))
     planned = plan_footstep(setup.rules, footstep, ahead.t, ahead.feet, ahead.walking, offset, g)
     ahead.steps.append(planned)

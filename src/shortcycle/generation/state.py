@@ -8,6 +8,7 @@ so an attempt that is discarded leaves no trace.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,6 +69,8 @@ class GeneratorState:
         leg_clamped: The last cycle clamped a leg pose (a clamp is reported when it begins).
         zmp_error: The worst ZMP error the foot placement adjustment checked in the last
             cycle [m] (0 without the whole-body model).
+        quick_until: The steps that begin before this time [s] are taken on the quick
+            timing of the step timing adjustment (:mod:`shortcycle.generation.step_timing`).
     """
 
     t: float
@@ -85,6 +88,7 @@ class GeneratorState:
     events: tuple[GeneratorEvent, ...] = ()
     leg_clamped: bool = False
     zmp_error: float = 0.0
+    quick_until: float = -math.inf
 
     @property
     def feet(self) -> dict[Side, Pose2D]:

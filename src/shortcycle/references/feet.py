@@ -48,7 +48,9 @@ def feet_reference(
     (:class:`~shortcycle.swing.trajectory.SwingPlan`, :func:`~shortcycle.swing.trajectory.swing_height`)
     strictly between lift-off and touch-down, and leaves it on its target from touch-down on.
     The samples are split, in time order, into the stretches where each foot rests or swings
-    on one cubic; each stretch is then filled at once, all swings evaluated together.
+    on one cubic; each stretch is then filled at once, all swings evaluated together. A
+    timeline with a swing whose touch-down was brought forward in the air (``Step.descent``,
+    only while the robot recovers from a push) is sampled item by item.
 
     Args:
         items: The timeline.
@@ -68,7 +70,7 @@ def feet_reference(
     for j, side in enumerate(SIDES):
         # a step that lifts off after the last sample changes no sample
         steps = [i for i in items if isinstance(i, Step) and i.swing_side is side and i.t_lift < t_last]
-        if not _in_sequence(steps):
+        if not _in_sequence(steps) or any(s.descent is not None for s in steps):
             return _feet_item_by_item(items, feet, t, step_height)
         rest, begin = feet[side], 0
         for step in steps:
@@ -202,7 +204,7 @@ def _feet_item_by_item(
             ti = t[inside]
             xyyaw = item.plan.position(ti)
             dxyyaw = item.plan.velocity(ti)
-            z, dz, _ = swing_height(ti, item.t_lift, item.t_land, step_height)
+            z, dz, _ = swing_height(ti, item.t_lift, item.t_land, step_height, item.descent)
             pose[inside, j, :] = np.column_stack([xyyaw[:, :2], z, xyyaw[:, 2]])
             velocity[inside, j, :] = np.column_stack([dxyyaw[:, :2], dz, dxyyaw[:, 2]])
     return FeetReference(pose=pose, velocity=velocity)

@@ -23,21 +23,50 @@ def as_floats(vector: Vector3) -> list[float]:
     return vector.tolist() if isinstance(vector, np.ndarray) else [float(v) for v in vector]
 
 
-def swing_height(t: Array, t_lift: float, t_land: float, height: float) -> tuple[Array, Array, Array]:
+@dataclass(frozen=True)
+class Descent:
+    """The way down of a swing whose touch-down was brought forward in the air.
+
+    Until ``t0`` the sole followed the profile of :func:`swing_height` for the touch-down
+    planned before, ``t_land_before``; from ``t0`` it comes down on the cubic from its height
+    ``z0`` [m] and vertical velocity ``dz0`` [m/s] then to rest on the floor at the new
+    touch-down.
+    """
+
+    t0: float
+    z0: float
+    dz0: float
+    t_land_before: float
+
+
+def swing_height(
+    t: Array, t_lift: float, t_land: float, height: float, descent: Descent | None = None
+) -> tuple[Array, Array, Array]:
     """Sole height during the swing: two cubics, up then down, zero velocity at the ends.
 
     Each half is the cubic with zero end velocities, ``h (3 s² - 2 s³)`` of the
-    normalised time ``s`` (mirrored for the way down).
+    normalised time ``s`` (mirrored for the way down). With ``descent``, the swing's
+    touch-down was brought forward to ``t_land`` in the air: the profile for the touch-down
+    before until ``descent.t0``, then the descent's cubic.
 
     Args:
         t: Times [s], shape (m,).
         t_lift: Lift-off time [s].
         t_land: Touch-down time [s].
         height: Peak height at mid-swing [m].
+        descent: See :class:`Descent`, or None.
 
     Returns:
         Height [m], vertical velocity [m/s] and acceleration [m/s²], each shape (m,).
     """
+    if descent is not None:
+        z, dz, ddz = swing_height(t, t_lift, descent.t_land_before, height)
+        down = hermite_floats(descent.t0, t_land, [descent.z0], [descent.dz0], [0.0], [0.0])
+        later = t >= descent.t0
+        for values, order in ((z, 0), (dz, 1), (ddz, 2)):
+            values[later] = evaluate_cubic(down, t[later], order)[:, 0]
+        outside = (t <= t_lift) | (t >= t_land)
+        return np.where(outside, 0.0, z), np.where(outside, 0.0, dz), np.where(outside, 0.0, ddz)
     half = 0.5 * (t_land - t_lift)
     if half <= 0.0:
         zero = np.zeros_like(t, dtype=float)

@@ -1,0 +1,185 @@
+"""The step timing adjustment: a touch-down brought forward in the air, the quick timing of the
+steps after a push, and when they act."""
+
+from __future__ import annotations
+
+import math
+import pickle
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from helpers import forward_command
+from shortcycle.events import EventKind
+from shortcycle.exceptions import InputError
+from shortcycle.feedback.tilt import predicted_deviation_state
+from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
+from shortcycle.footsteps.step import Step
+from shortcycle.generation.generator import PatternGenerator
+from shortcycle.generation.step_timing import quick_footstep, towards_swing_side
+from shortcycle.parameters import LandingParameters, Parameters
+from shortcycle.references.feet import feet_reference
+from shortcycle.swing.limits import SwingLimits
+from shortcycle.swing.trajectory import swing_height
+
+HEIGHT = 0.05  # swing height [m]
+LIMITS = SwingLimits.of((1.5, 0.5, 3.0), (15.0, 5.0, 30.0))  # Table 2
+
+
+def _side_step(t_begin: float = 1.0) -> Step:
+    """A right step of 0.8 s opening the feet by 5 cm, lifted at t_begin + 0.05 s."""
+    return Step.design(
+        Side.RIGHT,
+        t_begin,
+        0.05,
+        0.7,
+        0.05,
+        support=Pose2D(0.0, 0.095),
+        swing_start=Pose2D(0.0, -0.095),
+        target=Pose2D(0.02, -0.145),
+        xy_start=0.1,
+        xy_end=0.9,
+    )
+
+
+def _differences(t: np.ndarray, x: np.ndarray) -> np.ndarray:
+    return np.gradient(x, t)
+
+
+def test_a_descent_starts_where_the_swing_was_and_lands_at_rest() -> None:
+    step = _side_step()
+    t_now, t_land = 1.3, 1.6  # decided on the way up (the top at 1.4 s), touch-down 0.15 s sooner
+    sooner = step.landing_sooner(t_now, t_land, HEIGHT, 0.9, LIMITS)
+    assert sooner is not None and sooner.descent is not None
+    before, _, _ = swing_height(np.array([t_now]), step.t_lift, step.t_land, HEIGHT)
+    t = np.linspace(step.t_lift, t_land + 0.05, 4001)
+    z, dz, _ = swing_height(t, sooner.t_lift, sooner.t_land, HEIGHT, sooner.descent)
+    old, old_dz, _ = swing_height(t, step.t_lift, step.t_land, HEIGHT)
+    # until the decision the profile planned before; the height and its rate continuous there
+    early = t < t_now
+    np.testing.assert_allclose(z[early], old[early])
+    i = int(np.searchsorted(t, t_now))
+    assert abs(z[i] - before[0]) < 1e-4 and abs(dz[i] - old_dz[i]) < 1e-3
+    # the rate is the derivative of the height (finite differences, away from the ends)
+    inside = (t > step.t_lift + 0.01) & (t < t_land - 0.01)
+    np.testing.assert_allclose(dz[inside], _differences(t, z)[inside], atol=2e-3)
+    # on the floor from the new touch-down on, arriving with no vertical speed
+    assert np.all(z[t >= t_land] == 0.0)
+    z_end, dz_end, ddz_end = swing_height(
+        np.array([t_land - 1e-6]), step.t_lift, t_land, HEIGHT, sooner.descent
+    )
+    assert abs(dz_end[0]) < 1e-6 * abs(ddz_end[0]) + 1e-9  # the rate falls to zero with the time left
+    assert 0.0 <= z_end[0] < 1e-12 * abs(ddz_end[0]) + 1e-15  # z ≈ z'' τ² / 2, τ = 1 µs
+
+
+def test_the_foot_reaches_the_same_landing_sooner_within_the_limits() -> None:
+    step = _side_step()
+    t_now = 1.4
+    sooner = step.landing_sooner(t_now, 1.65, HEIGHT, 0.9, LIMITS)
+    assert sooner is not None
+    assert sooner.target == step.target and sooner.t_land == pytest.approx(1.65)
+    assert sooner.te == pytest.approx(step.t_lift + 0.9 * (1.65 - step.t_lift))
+    # the horizontal motion goes on from where it was, at the speed it had
+    p_old, v_old = step.plan.state(t_now)
+    p_new, v_new = sooner.plan.state(t_now + 1e-9)
+    np.testing.assert_allclose(p_new, p_old, atol=1e-8)
+    np.testing.assert_allclose(v_new, v_old, atol=1e-6)
+    # at the landing at te, at rest; within Table 2 by finite differences in the support frame
+    # (the support foot is not turned: the world axes)
+    t = np.linspace(t_now, sooner.te, 2001)
+    down = np.linspace(sooner.t_land - 0.1, sooner.t_land, 11)
+    xy = sooner.plan.position(t)
+    np.testing.assert_allclose(xy[-1], [step.target.x, step.target.y, step.target.yaw], atol=1e-9)
+    velocity = np.stack([_differences(t, xy[:, k]) for k in range(3)], axis=1)
+    acceleration = np.stack([_differences(t, velocity[:, k]) for k in range(3)], axis=1)
+    assert np.all(np.abs(velocity).max(axis=0) <= LIMITS.velocity * 1.01)
+    assert np.all(np.abs(acceleration[5:-5]).max(axis=0) <= LIMITS.acceleration * 1.01)
+    # the feet sampled item by item follow the new timing: down at 1.65 s
+    feet = feet_reference((sooner,), {Side.LEFT: step.support, Side.RIGHT: step.swing_start}, down, HEIGHT)
+    assert feet.pose[-1, 1, 2] == 0.0 and np.all(feet.pose[:-1, 1, 2] > 0.0)
+
+
+def test_no_sooner_touch_down_beyond_the_limits_or_later() -> None:
+    step = _side_step()
+    # 5 cm sideways left in 0.05 s asks for far more than 5 m/s²
+    assert step.landing_sooner(1.35, 1.4, HEIGHT, 0.9, LIMITS) is None
+    assert step.landing_sooner(1.35, step.t_land + 0.1, HEIGHT, 0.9, LIMITS) is None
+    sooner = step.landing_sooner(1.35, 1.6, HEIGHT, 0.9, LIMITS)
+    assert sooner is not None and sooner.landing_sooner(1.4, 1.5, HEIGHT, 0.9, LIMITS) is None  # once
+
+
+@pytest.mark.parametrize(
+    ("support_yaw", "error", "expected"),
+    [
+        (0.0, (0.0, -0.05), True),  # pushed right while the right foot swings
+        (0.0, (0.0, 0.05), False),  # pushed left: towards the support foot's outer edge
+        (0.0, (0.05, -0.01), False),  # mostly forward
+        (math.pi / 2, (0.05, 0.0), True),  # turned left: the foot's right is +x
+    ],
+)
+def test_the_swing_lands_sooner_only_when_the_zmp_must_go_to_its_side(support_yaw, error, expected) -> None:
+    step = replace(_side_step(), support=Pose2D(0.0, 0.095, support_yaw))
+    assert towards_swing_side(np.array(error), step) is expected
+
+
+def test_quick_timing_only_shortens() -> None:
+    landing = LandingParameters()
+    long = Footstep(Side.LEFT, Pose2D(0.0, 0.1), 0.8, 0.2)
+    quick = quick_footstep(long, landing)
+    assert (quick.duration, quick.double_support) == (0.5, 0.1) and quick.pose == long.pose
+    short = Footstep(Side.LEFT, Pose2D(0.0, 0.1), 0.25, 0.04)
+    assert quick_footstep(short, landing) is short
+    with pytest.raises(InputError, match=r"landing\.quick_double_support"):
+        LandingParameters(quick_double_support=0.5)
+    with pytest.raises(InputError, match=r"landing\.quick_error"):
+        LandingParameters(quick_error=-0.01)
+
+
+def _swinging(table, params: Parameters | None = None) -> PatternGenerator:
+    """A generator walking forward, the right foot early in its swing (after the first steps)."""
+    gen = PatternGenerator(params=params, table=table)
+    gen.submit(forward_command(8, 0.1))
+    for _ in range(400):
+        gen.cycle()
+        step = gen.committed[-1] if gen.committed else None
+        if isinstance(step, Step) and step.swing_side is Side.RIGHT and gen.t > 3.0 and step.t_lift < gen.t:
+            if gen.t < step.t_lift + 0.1:
+                return gen
+    raise AssertionError("no right swing found")
+
+
+def test_a_hard_push_towards_the_swing_side_brings_its_touch_down_forward(table) -> None:
+    gen = _swinging(table)
+    step = gen.committed[-1]
+    assert isinstance(step, Step)
+    calm = gen.fork()
+    deviation = predicted_deviation_state(np.array([0.0, -0.02]), np.array([0.0, -0.4]), 0.02)
+    n = len(gen.events)
+    gen.cycle(deviation)
+    quickened = [e for e in gen.events[n:] if e.kind is EventKind.QUICKENED]
+    assert quickened, [e.message for e in gen.events[n:]]
+    now = next(i for i in gen.committed if isinstance(i, Step) and i.t_begin == step.t_begin)
+    assert now.t_land < step.t_land - 0.1 and now.descent is not None
+    assert gen.state.quick_until > gen.t
+    # the state pickles with its quickened step, and the next cycles go on alike
+    copy = gen.fork()
+    copy.state = pickle.loads(pickle.dumps(gen.state))
+    np.testing.assert_array_equal(copy.cycle().zmp_gen, gen.cycle().zmp_gen)
+    for _ in range(round((now.t_land - gen.t) / 0.02) + 2):
+        segment = gen.cycle()
+        assert segment.is_finite()
+    assert segment.feet[0, 1, 2] == 0.0  # down since the new touch-down
+    # without the push, no step timing adjustment
+    calm.cycle()
+    assert not any(e.kind is EventKind.QUICKENED for e in calm.events)
+
+
+@pytest.mark.parametrize("landing", [LandingParameters(quicken=False), LandingParameters(adjust=False)])
+def test_the_step_timing_adjustment_can_be_turned_off(table, landing) -> None:
+    gen = _swinging(table, replace(Parameters(), landing=landing))
+    step = gen.committed[-1]
+    deviation = predicted_deviation_state(np.array([0.0, -0.02]), np.array([0.0, -0.4]), 0.02)
+    gen.cycle(deviation)
+    assert not any(e.kind is EventKind.QUICKENED for e in gen.events)
+    assert gen.committed[-1].t_land == step.t_land
