@@ -95,9 +95,34 @@ def test_the_foot_reaches_the_same_landing_sooner_within_the_limits() -> None:
     acceleration = np.stack([_differences(t, velocity[:, k]) for k in range(3)], axis=1)
     assert np.all(np.abs(velocity).max(axis=0) <= LIMITS.velocity * 1.01)
     assert np.all(np.abs(acceleration[5:-5]).max(axis=0) <= LIMITS.acceleration * 1.01)
-    # the feet sampled item by item follow the new timing: down at 1.65 s
+    # the feet follow the new timing: the height planned before until the decision, on from
+    # there without a jump, down at 1.65 s
+    around = np.array([t_now - 0.01, t_now - 1e-6, t_now + 1e-6, t_now + 0.01])
+    sampled = feet_reference(
+        (sooner,), {Side.LEFT: step.support, Side.RIGHT: step.swing_start}, around, HEIGHT
+    )
+    planned, _, _ = swing_height(around, step.t_lift, step.t_land, HEIGHT)
+    np.testing.assert_allclose(sampled.pose[:2, 1, 2], planned[:2])
+    assert abs(sampled.pose[2, 1, 2] - planned[1]) < 1e-6
+    assert sampled.pose[3, 1, 2] != pytest.approx(planned[3], abs=1e-5)  # its own way down
     feet = feet_reference((sooner,), {Side.LEFT: step.support, Side.RIGHT: step.swing_start}, down, HEIGHT)
     assert feet.pose[-1, 1, 2] == 0.0 and np.all(feet.pose[:-1, 1, 2] > 0.0)
+
+
+@pytest.mark.parametrize("decided", [0.02, 0.05, 0.1, 0.2])
+def test_a_touch_down_brought_forward_on_the_way_up_still_clears_the_floor(decided) -> None:
+    """Decided soon after lift-off, the foot still rises to the step height before it comes
+    down (halfway to the new touch-down), and its height stays within [0, step height]."""
+    step = _side_step()
+    t_now = step.t_lift + decided
+    sooner = step.landing_sooner(
+        t_now, step.t_lift + 0.5, HEIGHT, 0.9, SwingLimits.of((9, 9, 9), (99, 99, 99))
+    )
+    assert sooner is not None and sooner.descent is not None and sooner.descent.t_top is not None
+    t = np.linspace(step.t_lift, sooner.t_land, 2001)
+    z, _, _ = swing_height(t, sooner.t_lift, sooner.t_land, HEIGHT, sooner.descent)
+    assert z.max() == pytest.approx(HEIGHT, abs=1e-4)
+    assert np.all(z >= -1e-12) and np.all(z <= HEIGHT + 1e-4)
 
 
 def test_no_sooner_touch_down_beyond_the_limits_or_later() -> None:
@@ -136,15 +161,16 @@ def test_quick_timing_only_shortens() -> None:
         LandingParameters(quick_error=-0.01)
 
 
-def _swinging(table, params: Parameters | None = None) -> PatternGenerator:
-    """A generator walking forward, the right foot early in its swing (after the first steps)."""
+def _swinging(table, params: Parameters | None = None, after_lift: float = 0.0) -> PatternGenerator:
+    """A generator walking forward, the right foot in its swing (after the first steps),
+    within 0.1 s from ``after_lift`` [s] after its lift-off."""
     gen = PatternGenerator(params=params, table=table)
     gen.submit(forward_command(8, 0.1))
     for _ in range(400):
         gen.cycle()
         step = gen.committed[-1] if gen.committed else None
-        if isinstance(step, Step) and step.swing_side is Side.RIGHT and gen.t > 3.0 and step.t_lift < gen.t:
-            if gen.t < step.t_lift + 0.1:
+        if isinstance(step, Step) and step.swing_side is Side.RIGHT and gen.t > 3.0:
+            if step.t_lift + after_lift < gen.t < step.t_lift + after_lift + 0.1:
                 return gen
     raise AssertionError("no right swing found")
 
@@ -162,6 +188,14 @@ def test_a_hard_push_towards_the_swing_side_brings_its_touch_down_forward(table)
     now = next(i for i in gen.committed if isinstance(i, Step) and i.t_begin == step.t_begin)
     assert now.t_land < step.t_land - 0.1 and now.descent is not None
     assert gen.state.quick_until > gen.t
+    # the landing book forgot the records of the steps after it (they begin sooner now)
+    assert all(key < gen.setup.rules.key(step.t_end) for key, _ in gen.state.book.commanded)
+    # rule 2: the next cycle designs the steps beginning in the window on 0.5 s (the gait: 0.8 s)
+    gen.cycle()
+    begun = [i for i in gen.state.references.items if isinstance(i, Step) and i.t_begin >= now.t_end - 1e-9]
+    quick = [s for s in begun if s.t_begin < gen.state.quick_until]
+    assert quick and all(s.t_end - s.t_begin == pytest.approx(0.5) for s in quick)
+    assert all(s.t_end - s.t_begin == pytest.approx(0.8) for s in begun if s not in quick)
     # the state pickles with its quickened step, and the next cycles go on alike
     copy = gen.fork()
     copy.state = pickle.loads(pickle.dumps(gen.state))
@@ -175,11 +209,37 @@ def test_a_hard_push_towards_the_swing_side_brings_its_touch_down_forward(table)
     assert not any(e.kind is EventKind.QUICKENED for e in calm.events)
 
 
+def test_after_te_the_touch_down_stays_where_it_was(table) -> None:
+    gen = _swinging(table, after_lift=0.64)  # te: 90 % of the 0.7 s single support
+    step = gen.committed[-1]
+    assert isinstance(step, Step) and gen.t >= step.te
+    deviation = predicted_deviation_state(np.array([0.0, -0.02]), np.array([0.0, -0.4]), 0.02)
+    gen.cycle(deviation)
+    assert gen.state.zmp_error > gen.params.landing.quick_error
+    now = next(i for i in gen.committed if isinstance(i, Step) and i.t_begin == step.t_begin)
+    assert now.t_land == step.t_land and now.descent is None
+
+
+def test_pushed_towards_the_support_foot_the_swing_keeps_its_touch_down(table) -> None:
+    gen = _swinging(table)
+    step = gen.committed[-1]
+    assert isinstance(step, Step)
+    deviation = predicted_deviation_state(np.array([0.0, 0.02]), np.array([0.0, 0.4]), 0.02)
+    n = len(gen.events)
+    gen.cycle(deviation)
+    assert gen.state.zmp_error > gen.params.landing.quick_error
+    messages = [e.message for e in gen.events[n:] if e.kind is EventKind.QUICKENED]
+    assert len(messages) == 1 and "steps that begin before" in messages[0]  # rule 2 only
+    now = next(i for i in gen.committed if isinstance(i, Step) and i.t_begin == step.t_begin)
+    assert now.t_land == step.t_land and now.descent is None
+
+
 @pytest.mark.parametrize("landing", [LandingParameters(quicken=False), LandingParameters(adjust=False)])
 def test_the_step_timing_adjustment_can_be_turned_off(table, landing) -> None:
     gen = _swinging(table, replace(Parameters(), landing=landing))
     step = gen.committed[-1]
     deviation = predicted_deviation_state(np.array([0.0, -0.02]), np.array([0.0, -0.4]), 0.02)
     gen.cycle(deviation)
+    assert gen.state.zmp_error > gen.params.landing.quick_error  # the push would have triggered it
     assert not any(e.kind is EventKind.QUICKENED for e in gen.events)
     assert gen.committed[-1].t_land == step.t_land

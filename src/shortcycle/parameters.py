@@ -142,6 +142,10 @@ class GaitParameters:
             )
 
 
+#: The shortest single support the quick timing may leave [s] (that of the step commands).
+QUICK_SINGLE_SUPPORT = 0.2
+
+
 @dataclass(frozen=True)
 class LandingParameters:
     """Landing region (Fig. 7), free-leg limits (Table 2) and foot placement adjustment (Sec. 7).
@@ -218,11 +222,11 @@ class LandingParameters:
 
     def __post_init__(self) -> None:
         _check_fields(self)
-        if self.quick_double_support >= self.quick_step_duration:
+        if self.quick_step_duration - self.quick_double_support < QUICK_SINGLE_SUPPORT:
             raise InputError(
                 "landing.quick_double_support",
-                f"must be shorter than quick_step_duration = {self.quick_step_duration} s, "
-                f"got {self.quick_double_support} s",
+                f"must leave at least {QUICK_SINGLE_SUPPORT} s of single support in "
+                f"quick_step_duration = {self.quick_step_duration} s, got {self.quick_double_support} s",
             )
 
 

@@ -2,7 +2,8 @@
 added, and what was reported. A value: every change returns a new book.
 
 Steps are keyed by the sample index of their start time (``round(t_begin / T)``), which
-stays the same from cycle to cycle while the step's timing does.
+stays the same from cycle to cycle while the step's timing does (when a touch-down is brought
+forward, the records of the steps after it are dropped: :meth:`LandingBook.until`).
 """
 
 from __future__ import annotations
@@ -88,6 +89,15 @@ class LandingBook:
     def with_reported(self, key: int, kind: str) -> LandingBook:
         """The book with an event of ``kind`` reported for step ``key``."""
         return replace(self, reported=self.reported | {(key, kind)})
+
+    def until(self, key: int) -> LandingBook:
+        """The book without the records of steps that begin at sample ``key`` or later (a step
+        before them now ends sooner: they will begin at other times, under other keys)."""
+        return LandingBook(
+            tuple(p for p in self.commanded if p[0] < key),
+            tuple(p for p in self.offsets if p[0] < key),
+            frozenset(r for r in self.reported if r[0] < key),
+        )
 
     def pruned(self, first_key: int) -> LandingBook:
         """The book without the records of steps that began before sample ``first_key``."""

@@ -12,6 +12,7 @@ start duration when the step starts a walk from standing.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
@@ -30,7 +31,7 @@ from shortcycle.swing.limits import (
     support_frame,
     within_limits,
 )
-from shortcycle.swing.trajectory import Descent, SwingPlan, Vector3, as_floats, swing_height
+from shortcycle.swing.trajectory import Descent, SwingPlan, Vector3, as_floats
 
 Array = NDArray[np.float64]
 
@@ -169,12 +170,17 @@ class Step:
         :mod:`shortcycle.generation.step_timing`).
 
         The single support ends at ``t_land``; the horizontal motion reaches the landing at
-        ``te = t_lift + xy_end * single support`` (the design's fraction), replanned from the
-        foot's state at ``t_now`` (or designed again at rest if it has not begun); the sole
-        comes down from its height and vertical velocity at ``t_now`` on a cubic
-        (:class:`~shortcycle.swing.trajectory.Descent`). None if ``t_land`` is not sooner, if
-        ``te`` would not lie after ``t_now``, or if the replanned motion exceeds the free-leg
-        ``limits``.
+        ``te = t_lift + xy_end * single support`` (``xy_end``: the design's fraction of the
+        single support), replanned from the foot's state at ``t_now``, or designed again at
+        rest if it has not begun (from the same fraction of the shorter single support). In
+        the air, the sole goes on from its height and vertical velocity at ``t_now``
+        (:class:`~shortcycle.swing.trajectory.Descent`, ``step_height`` [m] its peak); before
+        lift-off the whole swing is the shorter one.
+
+        Returns:
+            The step, or None if ``t_land`` is not sooner, if ``te`` would not lie after
+            ``t_now``, if the replanned motion exceeds the free-leg ``limits``, or if the
+            touch-down was brought forward in the air already.
         """
         if not t_now < t_land < self.t_land or self.descent is not None:
             return None
@@ -182,34 +188,20 @@ class Step:
         te = self.t_lift + xy_end * single_support
         if te <= t_now:
             return None
-        start, target = pose_tuple(self.swing_start), pose_tuple(self.target)
+        target = pose_tuple(self.target)
         if t_now <= self.ts:
             ts = max(t_now, self.t_lift + (self.ts - self.t_lift) * single_support / self.single_support)
-            plan = SwingPlan.pre_swing(ts, te, start, target)
+            plan = SwingPlan.pre_swing(ts, te, pose_tuple(self.swing_start), target)
         else:
             ts = self.ts
-            p0, v0 = self.plan.state(t_now)
-            plan = SwingPlan(SwingPlan.replan(t_now, te, p0, v0, target).cubic, before=self.plan)
+            plan = self.plan.replanned(t_now, target, te=te)
         if not within_limits(plan.cubic, self.support.yaw, limits, LIMIT_TOLERANCE):
             return None
         descent = None
         if t_now > self.t_lift:
-            z, dz, _ = swing_height(np.array([t_now]), self.t_lift, self.t_land, step_height)
-            descent = Descent(t_now, float(z[0]), float(dz[0]), self.t_land)
-        return Step(
-            self.swing_side,
-            self.t_begin,
-            self.first_double_support,
-            single_support,
-            self.last_double_support,
-            self.support,
-            self.swing_start,
-            self.target,
-            plan,
-            ts,
-            te,
-            self.zmp_hold,
-            descent,
+            descent = Descent.at(t_now, self.t_lift, self.t_land, t_land, step_height)
+        return dataclasses.replace(
+            self, single_support=single_support, plan=plan, ts=ts, te=te, descent=descent
         )
 
     def with_target(

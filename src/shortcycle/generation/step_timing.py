@@ -8,26 +8,27 @@ its tries (:func:`shortcycle.generation.cycle.cycle`; 40 mm, twice ptor: planned
 20 mm, and a touch-down brought forward moves the ZMP reference suddenly, an error of its own
 that only a push is worth), two rules act, from the next cycle on:
 
-1. **The step in the air touches down sooner** if the error points to the side of the
-   support foot where the swing foot is (the ZMP must go where that foot will land, e.g. a
-   push to the right while the right foot swings): at ``quick_lead`` after the decision,
+1. **The next touch-down comes sooner** (the step in the air, or the one in its first double
+   support whose landing can still move, before ``te``) if the error points to the side of
+   the support foot where the swing foot is (the ZMP must go where that foot will land, e.g.
+   a push to the right while the right foot swings): at ``quick_lead`` after the decision,
    but not before ``quick_single_support`` after lift-off, on the landing it had, or at the
    first sample after that at which the free-leg limits let the foot reach that landing
    (:meth:`~shortcycle.footsteps.step.Step.landing_sooner`; the adjustment keeps moving it
-   as before). Landing sooner but short of the landing (the farthest the limits let the foot
-   reach by then) survived less: 28 / 23.5 / 16.5 / 13 N s against 27 / 24 / 19 / 13 at the
-   push map's four phases (pushed right while stepping). Pushed the other way, towards the outer edge
-   of the support foot, the swing foot landing sooner would carry the support away from
-   where the ZMP must go: its timing stays.
-2. **The steps that begin within** ``quick_for`` of the decision take
-   ``quick_step_duration`` with ``quick_double_support`` where their command asked for
-   longer (:func:`quick_footstep`): the steps that follow land sooner too. A velocity
-   command's strides stay those of its own timing, so the robot walks faster for them.
+   as before). Pushed the other way, towards the outer edge of the support foot, the swing
+   foot landing sooner would carry the support away from where the ZMP must go: its timing
+   stays. The landing book forgets the records of the steps after it (they begin sooner).
+2. **The steps that begin within** ``quick_for`` of the decision take at most
+   ``quick_step_duration``, their double support at most ``quick_double_support`` and their
+   single support no longer than their own (:func:`quick_footstep`): the steps that follow
+   land sooner too. A velocity command's strides stay those of its own timing, so the robot
+   walks faster for them. The window is not extended while it lasts (one event, and the
+   steps designed ahead stay the same from cycle to cycle); it is opened only if the
+   timeline has a step in it that it would shorten.
 
 Both are part of the foot placement adjustment (off with ``landing.adjust``) and can be
 turned off alone (``landing.quicken``). The plans of the README's scenarios and the sudden
-change are unchanged by them (byte for byte; ``quick-steps`` and ``quick-side`` trigger rule 2,
-but their 0.25 s steps are quicker already). Measured in the README's push map section.
+change are unchanged by them (byte for byte). Measured in the README's push map section.
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ from shortcycle.footsteps.footstep import Footstep
 from shortcycle.footsteps.step import Step
 from shortcycle.generation.state import GeneratorState
 from shortcycle.parameters import LandingParameters
+from shortcycle.swing.limits import support_frame
 
 if TYPE_CHECKING:  # the setup module builds the first state with the design, which uses this one
     from shortcycle.generation.setup import GeneratorSetup
@@ -59,58 +61,90 @@ SIDEWAYS = 0.5
 def towards_swing_side(error: Array, step: Step) -> bool:
     """Whether the ZMP error ``error`` (x, y) [m], world frame, points from the support foot
     to the side of the foot swinging in ``step`` (see :data:`SIDEWAYS`)."""
-    yaw = step.support.yaw
-    lateral = (-math.sin(yaw) * float(error[0]) + math.cos(yaw) * float(error[1])) * step.swing_side.sign
-    return lateral > SIDEWAYS * math.hypot(float(error[0]), float(error[1]))
+    _, lateral, _ = support_frame((float(error[0]), float(error[1]), 0.0), step.support.yaw)
+    return lateral * step.swing_side.sign > SIDEWAYS * math.hypot(float(error[0]), float(error[1]))
 
 
 def quick_footstep(footstep: Footstep, landing: LandingParameters) -> Footstep:
-    """``footstep`` on the quick timing of rule 2, where it is shorter than its own."""
-    duration = min(footstep.duration, landing.quick_step_duration)
-    double_support = min(footstep.double_support, landing.quick_double_support)
-    if duration == footstep.duration and double_support == footstep.double_support:
+    """``footstep`` on the quick timing of rule 2: its double support at most
+    ``quick_double_support``, its single support at most ``quick_step_duration`` less that
+    and at most its own [s]; unchanged if it is no longer than ``quick_step_duration``."""
+    if footstep.duration <= landing.quick_step_duration:
         return footstep
-    return Footstep(footstep.side, footstep.pose, duration, double_support)
+    double_support = min(footstep.double_support, landing.quick_double_support)
+    single_support = min(
+        footstep.duration - footstep.double_support, landing.quick_step_duration - double_support
+    )
+    return Footstep(footstep.side, footstep.pose, single_support + double_support, double_support)
 
 
 def adjust_timing(
     setup: GeneratorSetup, state: GeneratorState, worst: Array
 ) -> tuple[GeneratorState, tuple[GeneratorEvent, ...]]:
-    """The state after a cycle, ``state`` (at its connection time ``state.t``), with its step
-    timing adjusted for the worst ZMP error ``worst`` (x, y) [m] that cycle left (rules 1
+    """The state after a cycle, ``state`` (at its connection time ``state.t`` [s]), with its
+    step timing adjusted for the worst ZMP error ``worst`` (x, y) [m] that cycle left (rules 1
     and 2 of the module), and what was reported."""
-    lp, g, dt = setup.params.landing, setup.params.gait, setup.params.preview.dt
+    lp = setup.params.landing
     if not (lp.adjust and lp.quicken) or not math.hypot(float(worst[0]), float(worst[1])) > lp.quick_error:
         return state, ()
-    t = state.t
     events: list[GeneratorEvent] = []
-    if lp.quick_for > 0.0:
-        if state.quick_until <= t:
-            events.append(
-                GeneratorEvent(
-                    t,
-                    EventKind.QUICKENED,
-                    f"the steps that begin before {t + lp.quick_for:.2f} s take at most "
-                    f"{lp.quick_step_duration:g} s ({lp.quick_double_support:g} s double support)",
-                )
-            )
-        state = replace(state, quick_until=t + lp.quick_for)
+    state = _quicken_next_steps(setup, state, events)
     step = state.committed[-1] if state.committed else None
-    if isinstance(step, Step) and t < step.te and towards_swing_side(worst, step):
-        soonest = max(t + lp.quick_lead, step.t_lift + lp.quick_single_support)
-        t_land = math.ceil(soonest / dt - 1e-9) * dt  # on the sampling grid
-        sooner = None
-        while sooner is None and t_land < step.t_land - 0.5 * dt:  # the soonest the limits let it reach
-            sooner = step.landing_sooner(t, t_land, g.step_height, g.swing_xy_end, setup.rules.limits)
-            t_land += dt
-        if sooner is not None:
-            events.append(
-                GeneratorEvent(
-                    t,
-                    EventKind.QUICKENED,
-                    f"the {step.swing_side.value} foot touches down at {sooner.t_land:.2f} s "
-                    f"instead of {step.t_land:.2f} s",
-                )
-            )
-            state = replace(state, committed=(*state.committed[:-1], sooner))
+    if isinstance(step, Step) and state.t < step.te and towards_swing_side(worst, step):
+        state = _land_sooner(setup, state, step, events)
     return state, tuple(events)
+
+
+def _quicken_next_steps(
+    setup: GeneratorSetup, state: GeneratorState, events: list[GeneratorEvent]
+) -> GeneratorState:
+    """Rule 2: the window of the quick timing opened at ``state.t``, unless one is open or
+    the timeline has no step to shorten in it."""
+    lp, t = setup.params.landing, state.t
+    if state.quick_until > t or lp.quick_for <= 0.0 or state.references is None:
+        return state
+    until = t + lp.quick_for
+    if not any(
+        isinstance(item, Step)
+        and t <= item.t_begin < until
+        and item.t_end - item.t_begin > lp.quick_step_duration + 1e-9
+        for item in state.references.items
+    ):
+        return state
+    message = (
+        f"the steps that begin before {until:.2f} s take at most {lp.quick_step_duration:g} s "
+        f"({lp.quick_double_support:g} s double support)"
+    )
+    events.append(GeneratorEvent(t, EventKind.QUICKENED, message))
+    return replace(state, quick_until=until)
+
+
+def _land_sooner(
+    setup: GeneratorSetup, state: GeneratorState, step: Step, events: list[GeneratorEvent]
+) -> GeneratorState:
+    """Rule 1 for ``step``, the last committed item: the soonest touch-down the limits let it
+    reach its landing by, in the state's timeline, its last references and its landing book."""
+    lp, g, dt, t = setup.params.landing, setup.params.gait, setup.params.preview.dt, state.t
+    if step.descent is not None:
+        return state  # brought forward in the air already
+    first = math.ceil(max(t + lp.quick_lead, step.t_lift + lp.quick_single_support) / dt - 1e-9)
+    last = round(step.t_land / dt)  # the sample of the touch-down planned
+    for sample in range(first, last):
+        sooner = step.landing_sooner(t, sample * dt, g.step_height, g.swing_xy_end, setup.rules.limits)
+        if sooner is not None:
+            break
+    else:
+        return state
+    side = step.swing_side.value
+    message = f"the {side} foot touches down at {sooner.t_land:.2f} s instead of {step.t_land:.2f} s"
+    events.append(GeneratorEvent(t, EventKind.QUICKENED, message))
+    references = state.references
+    if references is not None:  # what a continuation plays
+        items = tuple(sooner if item is step else item for item in references.items)
+        references = replace(references, items=items)
+    return replace(
+        state,
+        committed=(*state.committed[:-1], sooner),
+        references=references,
+        book=state.book.until(setup.key(step.t_end - 0.5 * dt)),
+    )

@@ -25,18 +25,47 @@ def as_floats(vector: Vector3) -> list[float]:
 
 @dataclass(frozen=True)
 class Descent:
-    """The way down of a swing whose touch-down was brought forward in the air.
+    """The rest of a swing whose touch-down was brought forward in the air.
 
     Until ``t0`` the sole followed the profile of :func:`swing_height` for the touch-down
-    planned before, ``t_land_before``; from ``t0`` it comes down on the cubic from its height
-    ``z0`` [m] and vertical velocity ``dz0`` [m/s] then to rest on the floor at the new
-    touch-down.
+    planned before; from ``t0`` on, cubics from its height and vertical velocity then: if it
+    was still rising, up to the step height at rest at ``t_top`` (halfway to the new
+    touch-down: the foot clears the floor as a swing of that length would), then down to
+    rest on the floor at the new touch-down; otherwise straight down. Height and velocity are
+    continuous at ``t0``; the acceleration jumps there, as the horizontal motion's does at a
+    replan.
+
+    Attributes:
+        t0: When the touch-down was brought forward [s].
+        z0: Sole height then [m].
+        dz0: Its vertical velocity then [m/s].
+        t_land_before: The touch-down planned before [s].
+        t_top: When the sole reaches the step height [s], or None if it was coming down at
+            ``t0``.
     """
 
     t0: float
     z0: float
     dz0: float
     t_land_before: float
+    t_top: float | None = None
+
+    @staticmethod
+    def at(t0: float, t_lift: float, t_land_before: float, t_land: float, height: float) -> Descent:
+        """The descent of a swing from ``t_lift`` to ``t_land_before`` [s] brought forward at
+        ``t0`` [s] to touch down at ``t_land`` [s], ``height`` [m] its step height."""
+        z, dz, _ = swing_height(np.array([t0]), t_lift, t_land_before, height)
+        rising = float(dz[0]) > 0.0
+        return Descent(t0, float(z[0]), float(dz[0]), t_land_before, 0.5 * (t0 + t_land) if rising else None)
+
+    def cubics(self, t_land: float, height: float) -> tuple[tuple[float, Cubic], ...]:
+        """The cubics of the height from ``t0`` on, each with the time it begins [s]: to a
+        touch-down at ``t_land`` [s], through the step ``height`` [m] if rising."""
+        if self.t_top is None:
+            return ((self.t0, hermite_floats(self.t0, t_land, [self.z0], [self.dz0], [0.0], [0.0])),)
+        up = hermite_floats(self.t0, self.t_top, [self.z0], [self.dz0], [height], [0.0])
+        down = hermite_floats(self.t_top, t_land, [height], [0.0], [0.0], [0.0])
+        return ((self.t0, up), (self.t_top, down))
 
 
 def swing_height(
@@ -47,7 +76,7 @@ def swing_height(
     Each half is the cubic with zero end velocities, ``h (3 s² - 2 s³)`` of the
     normalised time ``s`` (mirrored for the way down). With ``descent``, the swing's
     touch-down was brought forward to ``t_land`` in the air: the profile for the touch-down
-    before until ``descent.t0``, then the descent's cubic.
+    before until ``descent.t0``, then the descent's cubics (:class:`Descent`).
 
     Args:
         t: Times [s], shape (m,).
@@ -61,10 +90,10 @@ def swing_height(
     """
     if descent is not None:
         z, dz, ddz = swing_height(t, t_lift, descent.t_land_before, height)
-        down = hermite_floats(descent.t0, t_land, [descent.z0], [descent.dz0], [0.0], [0.0])
-        later = t >= descent.t0
-        for values, order in ((z, 0), (dz, 1), (ddz, 2)):
-            values[later] = evaluate_cubic(down, t[later], order)[:, 0]
+        for begin, cubic in descent.cubics(t_land, height):
+            later = t >= begin
+            for values, order in ((z, 0), (dz, 1), (ddz, 2)):
+                values[later] = evaluate_cubic(cubic, t[later], order)[:, 0]
         outside = (t <= t_lift) | (t >= t_land)
         return np.where(outside, 0.0, z), np.where(outside, 0.0, dz), np.where(outside, 0.0, ddz)
     half = 0.5 * (t_land - t_lift)
@@ -108,12 +137,18 @@ class SwingPlan:
             hermite_floats(t, te, as_floats(position), as_floats(velocity), as_floats(target), _REST)
         )
 
-    def replanned(self, t: float, target: Vector3, state: tuple[Vector3, Vector3] | None = None) -> SwingPlan:
+    def replanned(
+        self,
+        t: float,
+        target: Vector3,
+        state: tuple[Vector3, Vector3] | None = None,
+        te: float | None = None,
+    ) -> SwingPlan:
         """This plan replanned at time ``t`` [s] to ``target``, from its position and velocity at ``t``
-        (``state``, if already evaluated)."""
+        (``state``, if already evaluated), reaching it at ``te`` [s] (default: when this plan does)."""
         if state is None:
             state = self.state(t)
-        plan = SwingPlan.replan(t, self.cubic.t1, state[0], state[1], target)
+        plan = SwingPlan.replan(t, self.cubic.t1 if te is None else te, state[0], state[1], target)
         return SwingPlan(plan.cubic, before=SwingPlan(self.cubic))
 
     @property
