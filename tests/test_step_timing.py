@@ -111,18 +111,21 @@ def test_the_foot_reaches_the_same_landing_sooner_within_the_limits() -> None:
 
 @pytest.mark.parametrize("decided", [0.02, 0.05, 0.1, 0.2])
 def test_a_touch_down_brought_forward_on_the_way_up_still_clears_the_floor(decided) -> None:
-    """Decided soon after lift-off, the foot still rises to the step height before it comes
-    down (halfway to the new touch-down), and its height stays within [0, step height]."""
+    """Decided soon after lift-off, the foot still rises to the clearance (2 cm) before it
+    comes down; its height stays within [0, step height] and only goes down after the top."""
     step = _side_step()
-    t_now = step.t_lift + decided
-    sooner = step.landing_sooner(
-        t_now, step.t_lift + 0.5, HEIGHT, 0.9, SwingLimits.of((9, 9, 9), (99, 99, 99))
-    )
-    assert sooner is not None and sooner.descent is not None and sooner.descent.t_top is not None
+    t_now, clearance = step.t_lift + decided, 0.02
+    fast = SwingLimits.of((9, 9, 9), (99, 99, 99))
+    sooner = step.landing_sooner(t_now, step.t_lift + 0.5, HEIGHT, 0.9, fast, clearance)
+    assert sooner is not None and sooner.descent is not None
     t = np.linspace(step.t_lift, sooner.t_land, 2001)
     z, _, _ = swing_height(t, sooner.t_lift, sooner.t_land, HEIGHT, sooner.descent)
-    assert z.max() == pytest.approx(HEIGHT, abs=1e-4)
-    assert np.all(z >= -1e-12) and np.all(z <= HEIGHT + 1e-4)
+    assert z.max() >= clearance - 1e-6
+    assert np.all(z >= -1e-12) and np.all(z <= HEIGHT + 1e-9)
+    top = int(np.argmax(z))
+    assert np.all(np.diff(z[:top]) >= -1e-12) and np.all(np.diff(z[top:]) <= 1e-12)
+    low = bool(swing_height(np.array([t_now]), step.t_lift, step.t_land, HEIGHT)[0][0] < clearance)
+    assert (sooner.descent.t_top is not None) is low  # rises first only from below the clearance
 
 
 def test_no_sooner_touch_down_beyond_the_limits_or_later() -> None:

@@ -191,6 +191,9 @@ class LandingParameters:
             brought forward in the air [s].
         quick_lead: A touch-down brought forward comes this long after the decision at
             the soonest [s].
+        quick_clearance: A sole brought down sooner while rising below this height goes up
+            to it first [m] (2 cm: a 4 mm bumpy floor's bumps and more; rising to the whole
+            step height instead costs most of the early gain, see the README).
         quick_step_duration, quick_double_support: Duration and double support of the steps
             that begin within ``quick_for`` of the decision, when shorter than commanded [s].
         quick_for: See above [s]; zero: the steps not yet begun keep their timing.
@@ -211,6 +214,7 @@ class LandingParameters:
     quick_error: float = 0.04
     quick_single_support: float = 0.4
     quick_lead: float = 0.15
+    quick_clearance: float = 0.02
     quick_step_duration: float = 0.5
     quick_double_support: float = 0.1
     quick_for: float = 1.0

@@ -163,7 +163,13 @@ class Step:
         )
 
     def landing_sooner(
-        self, t_now: float, t_land: float, step_height: float, xy_end: float, limits: SwingLimits
+        self,
+        t_now: float,
+        t_land: float,
+        step_height: float,
+        xy_end: float,
+        limits: SwingLimits,
+        clearance: float = 0.0,
     ) -> Step | None:
         """This step touching down at ``t_land`` [s] instead, decided at ``t_now`` [s], on the
         same landing (beyond the paper: the step timing adjustment of
@@ -174,8 +180,9 @@ class Step:
         single support), replanned from the foot's state at ``t_now``, or designed again at
         rest if it has not begun (from the same fraction of the shorter single support). In
         the air, the sole goes on from its height and vertical velocity at ``t_now``
-        (:class:`~shortcycle.swing.trajectory.Descent`, ``step_height`` [m] its peak); before
-        lift-off the whole swing is the shorter one.
+        (:class:`~shortcycle.swing.trajectory.Descent`, ``step_height`` [m] its peak, rising
+        to ``clearance`` [m] first if below it on the way up); before lift-off the whole swing
+        is the shorter one.
 
         Returns:
             The step, or None if ``t_land`` is not sooner, if ``te`` would not lie after
@@ -199,7 +206,7 @@ class Step:
             return None
         descent = None
         if t_now > self.t_lift:
-            descent = Descent.at(t_now, self.t_lift, self.t_land, t_land, step_height)
+            descent = Descent.at(t_now, self.t_lift, self.t_land, t_land, step_height, clearance)
         return dataclasses.replace(
             self, single_support=single_support, plan=plan, ts=ts, te=te, descent=descent
         )

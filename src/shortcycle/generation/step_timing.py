@@ -130,7 +130,9 @@ def _land_sooner(
     first = math.ceil(max(t + lp.quick_lead, step.t_lift + lp.quick_single_support) / dt - 1e-9)
     last = round(step.t_land / dt)  # the sample of the touch-down planned
     for sample in range(first, last):
-        sooner = step.landing_sooner(t, sample * dt, g.step_height, g.swing_xy_end, setup.rules.limits)
+        sooner = step.landing_sooner(
+            t, sample * dt, g.step_height, g.swing_xy_end, setup.rules.limits, lp.quick_clearance
+        )
         if sooner is not None:
             break
     else:

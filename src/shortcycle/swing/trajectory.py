@@ -29,42 +29,46 @@ class Descent:
 
     Until ``t0`` the sole followed the profile of :func:`swing_height` for the touch-down
     planned before; from ``t0`` on, cubics from its height and vertical velocity then: if it
-    was still rising, up to the step height at rest at ``t_top`` (halfway to the new
-    touch-down: the foot clears the floor as a swing of that length would), then down to
-    rest on the floor at the new touch-down; otherwise straight down. Height and velocity are
-    continuous at ``t0``; the acceleration jumps there, as the horizontal motion's does at a
-    replan.
+    was rising below ``clearance``, up to that height at rest at ``t_top`` (halfway to the
+    new touch-down), then down to rest on the floor at the new touch-down; otherwise straight
+    down. Height and velocity are continuous at ``t0``; the acceleration jumps there, as the
+    horizontal motion's does at a replan.
 
     Attributes:
         t0: When the touch-down was brought forward [s].
         z0: Sole height then [m].
         dz0: Its vertical velocity then [m/s].
         t_land_before: The touch-down planned before [s].
-        t_top: When the sole reaches the step height [s], or None if it was coming down at
-            ``t0``.
+        clearance: The height a sole still rising goes up to [m].
+        t_top: When it gets there [s], or None if it goes straight down.
     """
 
     t0: float
     z0: float
     dz0: float
     t_land_before: float
+    clearance: float = 0.0
     t_top: float | None = None
 
     @staticmethod
-    def at(t0: float, t_lift: float, t_land_before: float, t_land: float, height: float) -> Descent:
-        """The descent of a swing from ``t_lift`` to ``t_land_before`` [s] brought forward at
-        ``t0`` [s] to touch down at ``t_land`` [s], ``height`` [m] its step height."""
+    def at(
+        t0: float, t_lift: float, t_land_before: float, t_land: float, height: float, clearance: float
+    ) -> Descent:
+        """The descent of a swing from ``t_lift`` to ``t_land_before`` [s] (``height`` [m] its
+        step height) brought forward at ``t0`` [s] to touch down at ``t_land`` [s], rising to
+        ``clearance`` [m] first if below it on the way up."""
         z, dz, _ = swing_height(np.array([t0]), t_lift, t_land_before, height)
-        rising = float(dz[0]) > 0.0
-        return Descent(t0, float(z[0]), float(dz[0]), t_land_before, 0.5 * (t0 + t_land) if rising else None)
+        z0, dz0 = float(z[0]), float(dz[0])
+        rising = dz0 > 0.0 and z0 < clearance
+        return Descent(t0, z0, dz0, t_land_before, clearance, 0.5 * (t0 + t_land) if rising else None)
 
-    def cubics(self, t_land: float, height: float) -> tuple[tuple[float, Cubic], ...]:
-        """The cubics of the height from ``t0`` on, each with the time it begins [s]: to a
-        touch-down at ``t_land`` [s], through the step ``height`` [m] if rising."""
+    def cubics(self, t_land: float) -> tuple[tuple[float, Cubic], ...]:
+        """The cubics of the height from ``t0`` on to a touch-down at ``t_land`` [s], each with
+        the time it begins [s]."""
         if self.t_top is None:
             return ((self.t0, hermite_floats(self.t0, t_land, [self.z0], [self.dz0], [0.0], [0.0])),)
-        up = hermite_floats(self.t0, self.t_top, [self.z0], [self.dz0], [height], [0.0])
-        down = hermite_floats(self.t_top, t_land, [height], [0.0], [0.0], [0.0])
+        up = hermite_floats(self.t0, self.t_top, [self.z0], [self.dz0], [self.clearance], [0.0])
+        down = hermite_floats(self.t_top, t_land, [self.clearance], [0.0], [0.0], [0.0])
         return ((self.t0, up), (self.t_top, down))
 
 
@@ -90,7 +94,7 @@ def swing_height(
     """
     if descent is not None:
         z, dz, ddz = swing_height(t, t_lift, descent.t_land_before, height)
-        for begin, cubic in descent.cubics(t_land, height):
+        for begin, cubic in descent.cubics(t_land):
             later = t >= begin
             for values, order in ((z, 0), (dz, 1), (ddz, 2)):
                 values[later] = evaluate_cubic(cubic, t[later], order)[:, 0]
