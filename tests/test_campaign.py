@@ -130,15 +130,36 @@ seed = [1, 2, 3]
 def test_every_built_in_campaign_reads(tmp_path) -> None:
     sizes = {
         name: len(load_campaign(name).points)
-        for name in ("push-map", "robustness", "push-sweep", "side-push", "push-timing")
+        for name in ("push-map", "push-map-quick", "robustness", "push-sweep", "side-push", "push-timing")
     }
     assert sizes == {
         "push-map": 2 * 32 * 2,
+        "push-map-quick": 2 * 32,
         "robustness": 24 + 13 * 3,
         "push-sweep": 6,
         "side-push": 4,
         "push-timing": 16 * 2,
     }
+
+
+def test_the_quick_push_map_turns_the_step_timing_adjustment_on_in_its_runs(monkeypatch) -> None:
+    """``quicken`` reaches the generator of a campaign's run (the robot's default: off)."""
+    from shortcycle.campaign import run as run_module
+
+    campaign = load_campaign("push-map-quick")
+    assert all(p.quicken is True and p.adjust for p in campaign.points)
+    assert load_campaign("push-map").points[0].quicken is None
+    seen = []
+
+    def fake_simulate(scenario, **kwargs):
+        seen.append(kwargs["quicken"])
+        raise RuntimeError("stop here")
+
+    monkeypatch.setattr("shortcycle.walk_command.simulate", fake_simulate)
+    for point in (campaign.points[0], load_campaign("push-map").points[0]):
+        with pytest.raises(RuntimeError, match="stop here"):
+            run_module.run_one(run_module.Task(campaign.robot, point, "push.impulse", 10.0))
+    assert seen == [True, None]
 
 
 def test_push_timing_pushes_come_while_the_right_foot_swings_on_short_steps(table) -> None:

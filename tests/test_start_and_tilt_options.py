@@ -21,8 +21,6 @@ recomputed from ``pattern.csv`` (``helpers.zmp_from_csv``), inside the support p
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -34,7 +32,7 @@ from shortcycle.closed_loop import WalkingController
 from shortcycle.footsteps.footstep import Side
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import read_csv, write_csv
-from shortcycle.parameters import GaitParameters, LandingParameters, Parameters
+from shortcycle.parameters import GaitParameters, LandingParameters
 from shortcycle.planning import run_plan
 from shortcycle.robot.description import JVRC1
 from shortcycle.robot.model import RobotModel
@@ -105,10 +103,7 @@ def test_without_the_tilt_term_the_imu_tipping_changes_nothing(table, open_loop)
 
 def test_with_the_tilt_term_the_step_in_the_air_lands_behind_the_tipping(table, open_loop) -> None:
     backend = tipping_robot(open_loop)
-    # where the landing goes, without the step timing adjustment (which the 142 mm error of
-    # this tipping triggers: tested in test_step_timing.py)
-    landing = LandingParameters(quicken=False)
-    gen = PatternGenerator(params=replace(Parameters(), landing=landing), table=table)
+    gen = PatternGenerator(table=table)
     result = WalkingController(gen, backend, tilt_term=True, follow_floor=False).run(walk_scenario())
     assert not result.fell and result.failed_generations == 0
     adjusted = [e.t for e in gen.events if e.kind == "adjusted"]

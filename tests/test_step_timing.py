@@ -164,7 +164,11 @@ def test_quick_timing_only_shortens() -> None:
         LandingParameters(quick_error=-0.01)
 
 
-def _swinging(table, params: Parameters | None = None, after_lift: float = 0.0) -> PatternGenerator:
+#: The generator's parameters with the step timing adjustment on (off by default).
+QUICK = replace(Parameters(), landing=LandingParameters(quicken=True))
+
+
+def _swinging(table, params: Parameters = QUICK, after_lift: float = 0.0) -> PatternGenerator:
     """A generator walking forward, the right foot in its swing (after the first steps),
     within 0.1 s from ``after_lift`` [s] after its lift-off."""
     gen = PatternGenerator(params=params, table=table)
@@ -237,7 +241,7 @@ def test_pushed_towards_the_support_foot_the_swing_keeps_its_touch_down(table) -
     assert now.t_land == step.t_land and now.descent is None
 
 
-@pytest.mark.parametrize("landing", [LandingParameters(quicken=False), LandingParameters(adjust=False)])
+@pytest.mark.parametrize("landing", [LandingParameters(), LandingParameters(quicken=True, adjust=False)])
 def test_the_step_timing_adjustment_can_be_turned_off(table, landing) -> None:
     gen = _swinging(table, replace(Parameters(), landing=landing))
     step = gen.committed[-1]

@@ -184,7 +184,10 @@ class LandingParameters:
         adjust: Adjust the landing to keep the ZMP error within ``zmp_tolerance``.
         quicken: With ``adjust``, also adjust the step timing when moving the landings
             leaves the error beyond ``quick_error`` (beyond the paper,
-            :mod:`shortcycle.generation.step_timing`).
+            :mod:`shortcycle.generation.step_timing`). Off by default: it raises the
+            pushes survived towards the foot in the air, but walks in a world unlike the
+            model trigger it too and one of the robustness targets then falls (see the
+            README).
         quick_error: The ZMP error that the landings' moves left [m] beyond which the step
             timing is adjusted.
         quick_single_support: The shortest single support of a step whose touch-down is
@@ -210,7 +213,7 @@ class LandingParameters:
     retreat_step: tuple[float, float, float] = (0.0025, 0.0025, 0.025)
     zmp_tolerance: float = 0.02
     adjust: bool = True
-    quicken: bool = True
+    quicken: bool = False
     quick_error: float = 0.04
     quick_single_support: float = 0.4
     quick_lead: float = 0.15

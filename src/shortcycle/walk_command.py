@@ -39,6 +39,7 @@ def simulate(
     realtime: RealtimeOptions | None = None,
     stream_to: Path | None = None,
     perturbation: Perturbation | None = None,
+    quicken: bool | None = None,
 ) -> tuple[WalkResult, PatternGenerator, Any]:
     """Run a scenario in closed loop on the simulated ``robot`` (with its gait parameters).
 
@@ -51,12 +52,14 @@ def simulate(
             (see :meth:`WalkingController.run`).
         perturbation: How the simulated world differs from the model
             (:mod:`shortcycle.simulation.perturbation`); None: it does not.
+        quicken: The step timing adjustment on or off
+            (:mod:`shortcycle.generation.step_timing`); None: the robot's (off by default).
 
     Returns:
         The result, the generator (for its events) and the backend.
     """
     controller = walk_controller(
-        adjust, k1, table, visual_meshes, zmp_tolerance, tilt_term, robot, perturbation
+        adjust, k1, table, visual_meshes, zmp_tolerance, tilt_term, robot, perturbation, quicken
     )
     return run_controller(controller, scenario, push, progress, realtime, stream_to)
 
@@ -70,6 +73,7 @@ def walk_controller(
     tilt_term: bool = True,
     robot: RobotDescription = JVRC1,
     perturbation: Perturbation | None = None,
+    quicken: bool | None = None,
 ) -> WalkingController:
     """The closed loop of :func:`simulate`: the generator with ``robot``'s parameters, the
     MuJoCo backend and the controller."""
@@ -79,7 +83,9 @@ def walk_controller(
 
     base = robot.parameters()
     tolerance = base.landing.zmp_tolerance if zmp_tolerance is None else zmp_tolerance
-    params = replace(base, landing=replace(base.landing, adjust=adjust, zmp_tolerance=tolerance))
+    quick = base.landing.quicken if quicken is None else quicken
+    landing = replace(base.landing, adjust=adjust, zmp_tolerance=tolerance, quicken=quick)
+    params = replace(base, landing=landing)
     gen = PatternGenerator(params, robot, table=table or load_gain_table(params.preview))
     backend = MujocoBackend(
         robot, joint_names=gen.robot.joint_names, visual_meshes=visual_meshes, perturbation=perturbation

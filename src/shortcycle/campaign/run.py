@@ -88,6 +88,7 @@ def run_one(task: Task) -> dict[str, Any]:
             robot=robot,
             realtime=None if task.realtime is None else RealtimeOptions(worker=task.realtime),
             perturbation=point.perturbation,
+            quicken=point.quicken,
         )
     whole = result.log.figures.summary()
     zmp: dict[str, float | None] = dict(whole["zmp_tracking_m"])  # type: ignore[call-overload]

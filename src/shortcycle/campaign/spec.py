@@ -24,6 +24,8 @@ Grid keys (every one optional; a key left out takes its default for every run):
 * ``seed``: the perturbation's seed (an integer), beside the ``perturb`` text;
 * ``adjust``, ``tilt``: foot placement adjustment, its IMU tipping term (default true);
 * ``ptor``: the adjustment's ZMP tolerance [m] (default the robot's, 0.02);
+* ``quicken``: the step timing adjustment (default the robot's, off;
+  :mod:`shortcycle.generation.step_timing`);
 * ``scenario``: overrides the top-level scenario for its runs.
 
 ``[[grid]]`` (an array of tables) is the union of several such products, in order,
@@ -65,6 +67,7 @@ GRID_KEYS: dict[str, tuple[type, ...]] = {
     "adjust": (bool,),
     "tilt": (bool,),
     "ptor": (int, float),
+    "quicken": (bool,),
 }
 #: The largest number of grid points a campaign may have.
 MAX_POINTS = 100_000
@@ -127,6 +130,7 @@ class Point:
         perturbation: How its simulated world differs from the model.
         adjust, tilt: Foot placement adjustment and its tipping term on.
         ptor: ZMP tolerance of the adjustment [m] (None: the robot's).
+        quicken: The step timing adjustment on or off (None: the robot's).
     """
 
     values: tuple[tuple[str, Any], ...]
@@ -136,6 +140,7 @@ class Point:
     adjust: bool = True
     tilt: bool = True
     ptor: float | None = None
+    quicken: bool | None = None
 
     def with_value(self, key: str | None, value: float | None) -> Point:
         """This point with the bisection's ``key`` set to ``value`` (unchanged if None)."""
@@ -328,6 +333,7 @@ def _point(values: dict[str, Any], field: str, default_scenario: str, scenario_o
         adjust=values.get("adjust", True),
         tilt=values.get("tilt", True),
         ptor=None if ptor is None else float(ptor),
+        quicken=values.get("quicken"),
     )
 
 

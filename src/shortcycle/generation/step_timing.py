@@ -26,8 +26,10 @@ that only a push is worth), two rules act, from the next cycle on:
    steps designed ahead stay the same from cycle to cycle); it is opened only if the
    timeline has a step in it that it would shorten.
 
-Both are part of the foot placement adjustment (off with ``landing.adjust``) and can be
-turned off alone (``landing.quicken``). The plans of the README's scenarios and the sudden
+Off by default: ``landing.quicken = True`` turns them on, and only with the foot placement
+adjustment (``landing.adjust``). Walks in a world unlike the model reach 40 mm too, and with
+it on one of the robustness targets falls (the README's "Landing changes" item 4); a trigger
+that tells a push from a model error is not built. The plans of the README's scenarios and the sudden
 change are unchanged by them (byte for byte). Measured in the README's push map section.
 """
 
