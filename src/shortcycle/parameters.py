@@ -142,8 +142,9 @@ class GaitParameters:
             )
 
 
-#: The shortest single support the quick timing may leave [s] (that of the step commands).
-QUICK_SINGLE_SUPPORT = 0.2
+#: Shortest single support a step may have [s]: what a step command may ask for
+#: (:mod:`shortcycle.footsteps.commands`) and what the quick timing may leave.
+MIN_SINGLE_SUPPORT = 0.2
 
 
 @dataclass(frozen=True)
@@ -229,10 +230,10 @@ class LandingParameters:
 
     def __post_init__(self) -> None:
         _check_fields(self)
-        if self.quick_step_duration - self.quick_double_support < QUICK_SINGLE_SUPPORT:
+        if self.quick_step_duration - self.quick_double_support < MIN_SINGLE_SUPPORT:
             raise InputError(
                 "landing.quick_double_support",
-                f"must leave at least {QUICK_SINGLE_SUPPORT} s of single support in "
+                f"must leave at least {MIN_SINGLE_SUPPORT} s of single support in "
                 f"quick_step_duration = {self.quick_step_duration} s, got {self.quick_double_support} s",
             )
 

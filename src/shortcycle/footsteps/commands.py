@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 from shortcycle.exceptions import CommandError
 from shortcycle.footsteps.footstep import Footstep, Side
-from shortcycle.parameters import GaitParameters
+from shortcycle.parameters import MIN_SINGLE_SUPPORT, GaitParameters
 
 
 @dataclass(frozen=True)
@@ -102,8 +102,6 @@ def check_finite(name: str, value: object) -> float:
     return number
 
 
-#: Shortest single support a step may have [s].
-MIN_SINGLE_SUPPORT = 0.2
 #: Longest step a command may ask for [s].
 MAX_STEP_DURATION = 10.0
 #: Slack of the single-support check, so that 0.25 s - 0.05 s passes as 0.2 s [s].

@@ -29,8 +29,9 @@ that only a push is worth), two rules act, from the next cycle on:
 Off by default: ``landing.quicken = True`` turns them on, and only with the foot placement
 adjustment (``landing.adjust``). Walks in a world unlike the model reach 40 mm too, and with
 it on one of the robustness targets falls (the README's "Landing changes" item 4); a trigger
-that tells a push from a model error is not built. The plans of the README's scenarios and the sudden
-change are unchanged by them (byte for byte). Measured in the README's push map section.
+that tells a push from a model error is not built. The plans of the README's scenarios and
+the sudden change are unchanged by them (byte for byte). Measured in the README's push map
+section.
 """
 
 from __future__ import annotations
