@@ -103,6 +103,19 @@ def test_the_gait_and_landing_tables_set_the_parameters(tmp_path) -> None:
         load_robot(path)
 
 
+def test_the_landing_flags_are_true_or_false(tmp_path) -> None:
+    """``[landing] quicken = true`` (the README's way to turn the step timing adjustment on)
+    and ``adjust = false`` are taken; a number or a word for a flag is refused, named."""
+    path = tmp_path / "robot.toml"
+    path.write_text(JVRC1_FILE.read_text() + "\n[landing]\nquicken = true\nadjust = false\n")
+    landing = load_robot(path).parameters().landing
+    assert landing.quicken is True and landing.adjust is False
+    for value in ('"yes"', "1"):
+        path.write_text(JVRC1_FILE.read_text() + f"\n[landing]\nquicken = {value}\n")
+        with pytest.raises(InputError, match=r"robot\.landing\.quicken: must be true or false"):
+            load_robot(path)
+
+
 def test_servo_gains_are_taken_from_the_first_matching_pattern() -> None:
     assert JVRC1.servo_gains("L_KNEE") == (18000.0, 150.0)
     assert JVRC1.servo_gains("WAIST_Y") == (5000.0, 32.0)

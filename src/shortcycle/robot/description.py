@@ -13,7 +13,7 @@ import importlib.metadata
 import math
 import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import cached_property
 from pathlib import Path
 from types import MappingProxyType
@@ -349,7 +349,9 @@ def robot_from_data(data: Mapping[str, Any], folder: Path) -> RobotDescription:
         pelvis_height=_number(data, "pelvis_height"),
         nominal_joints=MappingProxyType({str(k): _number(nominal, k, "nominal_joints.") for k in nominal}),
         gait=MappingProxyType({str(k): _number(gait, k, "gait.") for k in gait}),
-        landing=MappingProxyType({str(k): _landing_value(landing[k], f"robot.landing.{k}") for k in landing}),
+        landing=MappingProxyType(
+            {str(k): _landing_value(landing[k], f"robot.landing.{k}", k in _FLAGS) for k in landing}
+        ),
         servo=_servo(data.get("servo")),
         torque_limit=_torque_limit(data.get("torque_limit")),
         com_height_range=_pair(data, "com_height_range") if "com_height_range" in data else (0.001, 1.0),
@@ -369,8 +371,17 @@ def _meshes(entry: object, folder: Path) -> object:
     return InstalledFile(_text(entry, "meshes.distribution"), _text(entry, "meshes.folder"))
 
 
-def _landing_value(value: object, name: str) -> object:
-    """A number, or a list of three numbers as a tuple (x, y, yaw)."""
+#: The fields of ``[landing]`` that are true or false (``adjust``, ``quicken``).
+_FLAGS = frozenset(f.name for f in fields(LandingParameters) if str(f.type) == "bool")
+
+
+def _landing_value(value: object, name: str, flag: bool = False) -> object:
+    """True or false for a ``flag``; otherwise a number, or a list of three numbers as a tuple
+    (x, y, yaw)."""
+    if flag:
+        if not isinstance(value, bool):
+            raise InputError(name, f"must be true or false, got {value!r}")
+        return value
     if isinstance(value, list):
         if len(value) != 3:
             raise InputError(name, f"must be a number or three numbers (x, y, yaw), got {value!r}")
