@@ -36,7 +36,8 @@ class LandingShift:
 
 def worst_error(errors: Array) -> Array:
     """The largest ZMP error (x, y) [m] of ``errors`` (m, 2), eq. (19)."""
-    return np.asarray(errors[int(np.argmax(np.linalg.norm(errors, axis=1)))])
+    # the norms as np.linalg.norm computes them, without its wrapper (every cycle)
+    return np.asarray(errors[int(np.sqrt(np.add.reduce(errors * errors, axis=1)).argmax())])
 
 
 def zmp_change(error: Array, tolerance: float) -> Array | None:

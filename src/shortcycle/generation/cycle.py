@@ -313,7 +313,7 @@ def adjustment_shift(setup: GeneratorSetup, attempt: Attempt) -> LandingShift | 
         return None
     p = setup.params
     zh = attempt.state.com_height
-    if not float(np.max(np.einsum("ij,ij->i", errors, errors))) > p.landing.zmp_tolerance**2:
+    if not float(np.add.reduce(errors * errors, axis=1).max()) > p.landing.zmp_tolerance**2:
         return None  # within ptor everywhere (NaN too: the cycle is refused as not finite)
     gains = setup.main.gains(zh)
     _, b, c = setup.main.cart_table(zh)

@@ -12,6 +12,9 @@ from shortcycle.generation.values import Refrozen, frozen
 
 Array = NDArray[np.float64]
 
+#: ``ndarray.sum`` without its Python wrapper (the same summation).
+_sum = np.add.reduce
+
 
 @dataclass(frozen=True, eq=False)
 class CoMState(Refrozen):
@@ -99,7 +102,7 @@ class Segment(Refrozen):
         total = 0.0
         for value in vars(self).values():
             if isinstance(value, np.ndarray):
-                total += float(value.sum())
+                total += float(_sum(value, axis=None))
         return math.isfinite(total)
 
 

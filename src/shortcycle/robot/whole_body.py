@@ -142,11 +142,8 @@ class WholeBody:
         over ``q`` locked (the same CoM, sooner)."""
         if locked is None:
             locked = self._still.for_batch(q)
-        model, data, q_kept = locked.model, locked.data, q[:, locked.q_index]
-        out = np.empty((q.shape[0], 3))
-        for k in range(q.shape[0]):
-            out[k] = pin.centerOfMass(model, data, q_kept[k], False)
-        return out
+        model, data, com = locked.model, locked.data, pin.centerOfMass
+        return np.array([com(model, data, row, False) for row in q[:, locked.q_index]]).reshape(-1, 3)
 
     def com_per_pelvis_shift(self, q: Array, e: float = 1e-3) -> Array:
         """How far the CoM moves per metre the pelvis moves with the soles and the upper-body
