@@ -287,7 +287,8 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
         )
         new = replace(new, events=(*new.events, event))
     if setup.stage is not None and math.isfinite(worst):
-        new, timed = adjust_timing(setup, new, worst_vector)
+        samples = 1 if errors is None else errors.shape[0]
+        new, timed = adjust_timing(setup, new, worst_vector, inputs.com_deviation, samples)
         if timed:
             new = replace(new, events=(*new.events, *timed))
     laps = {name: sum(a.laps.get(name, 0.0) for a in attempts) + unused.get(name, 0.0) for name in SECTIONS}

@@ -6,7 +6,9 @@ touch-down its timeline planned: up to the whole single support (0.7 s of JVRC-1
 When the worst ZMP error the adjustment checked is still beyond ``landing.quick_error`` after
 its tries (:func:`shortcycle.generation.cycle.cycle`; 40 mm, twice ptor: planned walks reach
 20 mm, and a touch-down brought forward moves the ZMP reference suddenly, an error of its own
-that only a push is worth), two rules act, from the next cycle on:
+that only a push is worth), and so is the measured tipping's share of the errors
+(:func:`tipping_error`, where the closed loop measures it: a push tips the robot, a model
+unlike the robot makes errors without tipping it much), two rules act, from the next cycle on:
 
 1. **The next touch-down comes sooner** (the step in the air, or the one in its first double
    support whose landing can still move, before ``te``) if the error points to the side of
@@ -82,13 +84,23 @@ def quick_footstep(footstep: Footstep, landing: LandingParameters) -> Footstep:
 
 
 def adjust_timing(
-    setup: GeneratorSetup, state: GeneratorState, worst: Array
+    setup: GeneratorSetup,
+    state: GeneratorState,
+    worst: Array,
+    com_deviation: Array | None = None,
+    samples: int = 1,
 ) -> tuple[GeneratorState, tuple[GeneratorEvent, ...]]:
     """The state after a cycle, ``state`` (at its connection time ``state.t`` [s]), with its
     step timing adjusted for the worst ZMP error ``worst`` (x, y) [m] that cycle left (rules 1
-    and 2 of the module), and what was reported."""
+    and 2 of the module), and what was reported.
+
+    With ``com_deviation``, the robot's measured tipping (:class:`CycleInputs`), its share of
+    the errors (the ZMP change preview control makes for it over the ``samples`` checked)
+    must be beyond ``quick_error`` too (:func:`tipping_error`)."""
     lp = setup.params.landing
     if not (lp.adjust and lp.quicken) or not math.hypot(float(worst[0]), float(worst[1])) > lp.quick_error:
+        return state, ()
+    if com_deviation is not None and not tipping_error(setup, state, com_deviation, samples) > lp.quick_error:
         return state, ()
     events: list[GeneratorEvent] = []
     state = _quicken_next_steps(setup, state, events)
@@ -96,6 +108,18 @@ def adjust_timing(
     if isinstance(step, Step) and state.t < step.te and towards_swing_side(worst, step):
         state = _land_sooner(setup, state, step, events)
     return state, tuple(events)
+
+
+def tipping_error(setup: GeneratorSetup, state: GeneratorState, com_deviation: Array, samples: int) -> float:
+    """The largest ZMP change [m] that preview control makes over ``samples`` samples for the
+    measured tipping ``com_deviation`` ([position m; velocity m/s; acceleration m/s²] x (x,
+    y), world frame) at the CoM height of ``state``: the robot's share of the ZMP errors, which
+    a push makes large and a model unlike the robot (heavier, softer servos) leaves small
+    (infinite when it is not finite, which the errors leave out too: they alone decide)."""
+    if not np.all(np.isfinite(com_deviation)):
+        return math.inf
+    response = setup.main.state_response(state.com_height, com_deviation, samples)
+    return float(np.sqrt(np.add.reduce(response * response, axis=1)).max())
 
 
 def _quicken_next_steps(
