@@ -191,6 +191,11 @@ class LandingParameters:
             README).
         quick_error: The ZMP error that the landings' moves left [m] beyond which the step
             timing is adjusted.
+        quick_tipping: ... and beyond which the measured tipping's share of that error must
+            be, where the closed loop measures it [m]: a push tips the robot, a model unlike
+            the robot mostly does not (measured on JVRC-1: a push of 18 N s to the right
+            while stepping, 66 to 227 mm; 6 mm floor bumps, 41 to 87 mm until the robot
+            began to fall).
         quick_single_support: The shortest single support of a step whose touch-down is
             brought forward in the air [s].
         quick_lead: A touch-down brought forward comes this long after the decision at
@@ -216,6 +221,7 @@ class LandingParameters:
     adjust: bool = True
     quicken: bool = False
     quick_error: float = 0.04
+    quick_tipping: float = 0.1
     quick_single_support: float = 0.4
     quick_lead: float = 0.15
     quick_clearance: float = 0.02

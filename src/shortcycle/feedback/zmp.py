@@ -58,12 +58,16 @@ def zmp_on_feet(sole_force_local: Array, sole_torque_local: Array, feet: Array) 
     Returns:
         (x, y), NaN when neither foot is loaded.
     """
-    force, torque = np.empty((2, 3)), np.empty((2, 3))
-    positions = np.zeros((2, 3))
-    for i in range(2):
-        c, s = np.cos(feet[i, 2]), np.sin(feet[i, 2])
-        f, n = sole_force_local[i], sole_torque_local[i]
-        force[i] = (c * f[0] - s * f[1], s * f[0] + c * f[1], f[2])
-        torque[i] = (c * n[0] - s * n[1], s * n[0] + c * n[1], n[2])
-        positions[i, :2] = feet[i, :2]
-    return measured_zmp(force, torque, positions)
+    # :func:`measured_zmp` of the wrenches turned by each sole's yaw, at z = 0, in Python
+    # floats (every 1 ms period); the same operations, so the same digits
+    fz = nx = ny = 0.0
+    wrenches = zip(sole_force_local.tolist(), sole_torque_local.tolist(), feet.tolist(), strict=True)
+    for (f0, f1, f2), (n0, n1, _), (x, y, yaw) in wrenches:
+        if f2 > LOADED:
+            c, s = float(np.cos(yaw)), float(np.sin(yaw))  # numpy's, as before
+            fz += f2
+            nx += (c * n0 - s * n1) + y * f2 - 0.0 * (s * f0 + c * f1)
+            ny += (s * n0 + c * n1) + 0.0 * (c * f0 - s * f1) - x * f2
+    if fz == 0.0:
+        return np.full(2, np.nan)
+    return np.array([-ny / fz, nx / fz])

@@ -6,9 +6,10 @@ touch-down its timeline planned: up to the whole single support (0.7 s of JVRC-1
 When the worst ZMP error the adjustment checked is still beyond ``landing.quick_error`` after
 its tries (:func:`shortcycle.generation.cycle.cycle`; 40 mm, twice ptor: planned walks reach
 20 mm, and a touch-down brought forward moves the ZMP reference suddenly, an error of its own
-that only a push is worth), and so is the measured tipping's share of the errors
-(:func:`tipping_error`, where the closed loop measures it: a push tips the robot, a model
-unlike the robot makes errors without tipping it much), two rules act, from the next cycle on:
+that only a push is worth), and the measured tipping's share of the errors is beyond
+``landing.quick_tipping`` (:func:`tipping_error`, 0.1 m, where the closed loop measures it:
+a push tips the robot, a model unlike the robot makes errors without tipping it as much), two
+rules act, from the next cycle on:
 
 1. **The next touch-down comes sooner** (the step in the air, or the one in its first double
    support whose landing can still move, before ``te``) if the error points to the side of
@@ -96,11 +97,12 @@ def adjust_timing(
 
     With ``com_deviation``, the robot's measured tipping (:class:`CycleInputs`), its share of
     the errors (the ZMP change preview control makes for it over the ``samples`` checked)
-    must be beyond ``quick_error`` too (:func:`tipping_error`)."""
+    must be beyond ``quick_tipping`` too (:func:`tipping_error`)."""
     lp = setup.params.landing
     if not (lp.adjust and lp.quicken) or not math.hypot(float(worst[0]), float(worst[1])) > lp.quick_error:
         return state, ()
-    if com_deviation is not None and not tipping_error(setup, state, com_deviation, samples) > lp.quick_error:
+    tipping = None if com_deviation is None else tipping_error(setup, state, com_deviation, samples)
+    if tipping is not None and not tipping > lp.quick_tipping:
         return state, ()
     events: list[GeneratorEvent] = []
     state = _quicken_next_steps(setup, state, events)
