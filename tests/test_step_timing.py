@@ -17,7 +17,8 @@ from shortcycle.feedback.tilt import predicted_deviation_state
 from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.footsteps.step import Step
 from shortcycle.generation.generator import PatternGenerator
-from shortcycle.generation.step_timing import quick_footstep, towards_swing_side
+from shortcycle.generation.step_timing import quick_footstep, tipping_error, towards_swing_side
+from shortcycle.generation.whole_body_stage import LOOK_AHEAD
 from shortcycle.parameters import LandingParameters, Parameters
 from shortcycle.references.feet import feet_reference
 from shortcycle.swing.limits import SwingLimits
@@ -250,3 +251,45 @@ def test_the_step_timing_adjustment_can_be_turned_off(table, landing) -> None:
     assert gen.state.zmp_error > gen.params.landing.quick_error  # the push would have triggered it
     assert not any(e.kind is EventKind.QUICKENED for e in gen.events)
     assert gen.committed[-1].t_land == step.t_land
+
+
+#: The samples the adjustment checks: the 20 ms and the next few.
+CHECKED = 2 + LOOK_AHEAD
+
+
+def _tipping(gen: PatternGenerator, deviation: np.ndarray) -> float:
+    """The tipping's share of the errors checked after the next cycle, from two runs of the main
+    preview pass (from the planned start state and from it moved by ``deviation``): the loop
+    is linear, so their difference is the response to the deviation alone."""
+    setup, state = gen.setup, gen.state
+    zh, n = state.com_height, CHECKED
+    reference = np.zeros((setup.main.n_reference, 2))  # any: the loop is linear
+    q0, u = np.asarray(state.com.q), np.asarray(state.com.u_prev)
+    moved = setup.main.run(zh, q0 + deviation, u, reference).p[:n]
+    planned = setup.main.run(zh, q0, u, reference).p[:n]
+    return float(np.linalg.norm(moved - planned, axis=1).max())
+
+
+def test_the_tipping_error_is_the_preview_loops_answer_to_the_deviation(table) -> None:
+    gen = _swinging(table)
+    deviation = predicted_deviation_state(np.array([0.0, -0.02]), np.array([0.0, -0.4]), 0.02)
+    expected = _tipping(gen, deviation)
+    assert tipping_error(gen.setup, gen.state, deviation, CHECKED) == pytest.approx(expected, rel=1e-9)
+    assert tipping_error(gen.setup, gen.state, np.full((3, 2), np.nan), 7) == math.inf  # left to the errors
+
+
+def test_errors_without_as_much_tipping_leave_the_timing(table) -> None:
+    """The errors beyond quick_error, but the robot's tipping's share of them below quick_tipping
+    (a model unlike the robot): no step timing adjustment; the same tipping made larger: one."""
+    gen = _swinging(table)
+    step = gen.committed[-1]
+    assert isinstance(step, Step)
+    unit = predicted_deviation_state(np.array([0.0, -0.02]), np.array([0.0, -0.4]), 0.02)
+    share = _tipping(gen, unit)
+    tipping = gen.params.landing.quick_tipping
+    for scale, quickened in ((0.7, False), (1.3, True)):
+        trial = gen.fork()
+        n = len(trial.events)
+        trial.cycle(unit * (scale * tipping / share))
+        assert trial.state.zmp_error > trial.params.landing.quick_error  # the errors alone would act
+        assert any(e.kind is EventKind.QUICKENED for e in trial.events[n:]) is quickened
