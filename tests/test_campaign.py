@@ -130,11 +130,11 @@ seed = [1, 2, 3]
 def test_every_built_in_campaign_reads(tmp_path) -> None:
     sizes = {
         name: len(load_campaign(name).points)
-        for name in ("push-map", "push-map-quick", "robustness", "push-sweep", "side-push", "push-timing")
+        for name in ("push-map", "push-map-paper", "robustness", "push-sweep", "side-push", "push-timing")
     }
     assert sizes == {
         "push-map": 2 * 32 * 2,
-        "push-map-quick": 2 * 32,
+        "push-map-paper": 2 * 32,
         "robustness": 24 + 13 * 3,
         "push-sweep": 6,
         "side-push": 4,
@@ -142,12 +142,12 @@ def test_every_built_in_campaign_reads(tmp_path) -> None:
     }
 
 
-def test_the_quick_push_map_turns_the_step_timing_adjustment_on_in_its_runs(monkeypatch) -> None:
-    """``quicken`` reaches the generator of a campaign's run (the robot's default: off)."""
+def test_the_papers_push_map_turns_the_step_timing_adjustment_off_in_its_runs(monkeypatch) -> None:
+    """``quicken`` reaches the generator of a campaign's run (the robot's default: on)."""
     from shortcycle.campaign import run as run_module
 
-    campaign = load_campaign("push-map-quick")
-    assert all(p.quicken is True and p.adjust for p in campaign.points)
+    campaign = load_campaign("push-map-paper")
+    assert all(p.quicken is False and p.adjust for p in campaign.points)
     assert load_campaign("push-map").points[0].quicken is None
     seen = []
 
@@ -159,7 +159,7 @@ def test_the_quick_push_map_turns_the_step_timing_adjustment_on_in_its_runs(monk
     for point in (campaign.points[0], load_campaign("push-map").points[0]):
         with pytest.raises(RuntimeError, match="stop here"):
             run_module.run_one(run_module.Task(campaign.robot, point, "push.impulse", 10.0))
-    assert seen == [True, None]
+    assert seen == [False, None]
 
 
 def test_push_timing_pushes_come_while_the_right_foot_swings_on_short_steps(table) -> None:

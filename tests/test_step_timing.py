@@ -242,7 +242,9 @@ def test_pushed_towards_the_support_foot_the_swing_keeps_its_touch_down(table) -
     assert now.t_land == step.t_land and now.descent is None
 
 
-@pytest.mark.parametrize("landing", [LandingParameters(), LandingParameters(quicken=True, adjust=False)])
+@pytest.mark.parametrize(
+    "landing", [LandingParameters(quicken=False), LandingParameters(quicken=True, adjust=False)]
+)
 def test_the_step_timing_adjustment_can_be_turned_off(table, landing) -> None:
     gen = _swinging(table, replace(Parameters(), landing=landing))
     step = gen.committed[-1]
@@ -287,7 +289,7 @@ def test_errors_without_as_much_tipping_leave_the_timing(table) -> None:
     unit = predicted_deviation_state(np.array([0.0, -0.02]), np.array([0.0, -0.4]), 0.02)
     share = _tipping(gen, unit)
     tipping = gen.params.landing.quick_tipping
-    for scale, quickened in ((0.7, False), (1.3, True)):
+    for scale, quickened in ((0.95, False), (1.3, True)):
         trial = gen.fork()
         n = len(trial.events)
         trial.cycle(unit * (scale * tipping / share))

@@ -185,17 +185,18 @@ class LandingParameters:
         adjust: Adjust the landing to keep the ZMP error within ``zmp_tolerance``.
         quicken: With ``adjust``, also adjust the step timing when moving the landings
             leaves the error beyond ``quick_error`` (beyond the paper,
-            :mod:`shortcycle.generation.step_timing`). Off by default: it raises the
-            pushes survived towards the foot in the air, but walks in a world unlike the
-            model trigger it too and one of the robustness targets then falls (see the
-            README).
+            :mod:`shortcycle.generation.step_timing`). On by default: it raises the
+            pushes survived towards the foot in the air (the README's push map); False
+            is the paper's adjustment alone.
         quick_error: The ZMP error that the landings' moves left [m] beyond which the step
             timing is adjusted.
         quick_tipping: ... and beyond which the measured tipping's share of that error must
             be, where the closed loop measures it [m]: a push tips the robot, a model unlike
             the robot mostly does not (measured on JVRC-1: a push of 18 N s to the right
             while stepping, 66 to 227 mm; 6 mm floor bumps, 41 to 87 mm until the robot
-            began to fall).
+            began to fall). 0.06 m: the pushes survived as with the errors alone but one,
+            and no fall in the robustness campaign (0.04 and 0.05 fell on bumps, 0.1 lost
+            pushes; the README's "Landing changes" item 4).
         quick_single_support: The shortest single support of a step whose touch-down is
             brought forward in the air [s].
         quick_lead: A touch-down brought forward comes this long after the decision at
@@ -219,9 +220,9 @@ class LandingParameters:
     retreat_step: tuple[float, float, float] = (0.0025, 0.0025, 0.025)
     zmp_tolerance: float = 0.02
     adjust: bool = True
-    quicken: bool = False
+    quicken: bool = True
     quick_error: float = 0.04
-    quick_tipping: float = 0.1
+    quick_tipping: float = 0.06
     quick_single_support: float = 0.4
     quick_lead: float = 0.15
     quick_clearance: float = 0.02

@@ -53,7 +53,7 @@ def simulate(
         perturbation: How the simulated world differs from the model
             (:mod:`shortcycle.simulation.perturbation`); None: it does not.
         quicken: The step timing adjustment on or off
-            (:mod:`shortcycle.generation.step_timing`); None: the robot's (off by default).
+            (:mod:`shortcycle.generation.step_timing`); None: the robot's (on by default).
 
     Returns:
         The result, the generator (for its events) and the backend.

@@ -24,7 +24,7 @@ Grid keys (every one optional; a key left out takes its default for every run):
 * ``seed``: the perturbation's seed (an integer), beside the ``perturb`` text;
 * ``adjust``, ``tilt``: foot placement adjustment, its IMU tipping term (default true);
 * ``ptor``: the adjustment's ZMP tolerance [m] (default the robot's, 0.02);
-* ``quicken``: the step timing adjustment (default the robot's, off;
+* ``quicken``: the step timing adjustment (default the robot's, on;
   :mod:`shortcycle.generation.step_timing`);
 * ``scenario``: overrides the top-level scenario for its runs.
 

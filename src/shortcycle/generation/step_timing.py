@@ -7,7 +7,7 @@ When the worst ZMP error the adjustment checked is still beyond ``landing.quick_
 its tries (:func:`shortcycle.generation.cycle.cycle`; 40 mm, twice ptor: planned walks reach
 20 mm, and a touch-down brought forward moves the ZMP reference suddenly, an error of its own
 that only a push is worth), and the measured tipping's share of the errors is beyond
-``landing.quick_tipping`` (:func:`tipping_error`, 0.1 m, where the closed loop measures it:
+``landing.quick_tipping`` (:func:`tipping_error`, 0.06 m, where the closed loop measures it:
 a push tips the robot, a model unlike the robot makes errors without tipping it as much), two
 rules act, from the next cycle on:
 
@@ -29,12 +29,13 @@ rules act, from the next cycle on:
    steps designed ahead stay the same from cycle to cycle); it is opened only if the
    timeline has a step in it that it would shorten.
 
-Off by default: ``landing.quicken = True`` turns them on, and only with the foot placement
-adjustment (``landing.adjust``). Walks in a world unlike the model reach 40 mm too, and with
-it on one of the robustness targets falls (the README's "Landing changes" item 4); a trigger
-that tells a push from a model error is not built. The plans of the README's scenarios and
-the sudden change are unchanged by them (byte for byte). Measured in the README's push map
-section.
+On by default, and only with the foot placement adjustment (``landing.adjust``);
+``landing.quicken = False`` leaves the paper's adjustment alone. Walks in a world unlike the
+model reach 40 mm of error too; the tipping's threshold keeps them from triggering it (with
+the errors alone, one of the robustness targets fell: the README's "Landing changes" item 4).
+The plans of the README's scenarios and the sudden change are unchanged by them (byte for
+byte: a plan measures no tipping, and its errors stay below 40 mm). Measured in the README's
+push map section.
 """
 
 from __future__ import annotations
