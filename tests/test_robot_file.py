@@ -104,7 +104,7 @@ def test_the_gait_and_landing_tables_set_the_parameters(tmp_path) -> None:
 
 
 def test_the_landing_flags_are_true_or_false(tmp_path) -> None:
-    """``[landing] quicken = true`` (the README's way to turn the step timing adjustment on)
+    """``[landing] quicken = true`` (``false``: the README's way to turn the step timing off)
     and ``adjust = false`` are taken; a number or a word for a flag is refused, named."""
     path = tmp_path / "robot.toml"
     path.write_text(JVRC1_FILE.read_text() + "\n[landing]\nquicken = true\nadjust = false\n")

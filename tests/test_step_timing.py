@@ -165,7 +165,7 @@ def test_quick_timing_only_shortens() -> None:
         LandingParameters(quick_error=-0.01)
 
 
-#: The generator's parameters with the step timing adjustment on (off by default).
+#: The generator's parameters with the step timing adjustment on (as by default).
 QUICK = replace(Parameters(), landing=LandingParameters(quicken=True))
 
 
@@ -255,8 +255,8 @@ def test_the_step_timing_adjustment_can_be_turned_off(table, landing) -> None:
     assert gen.committed[-1].t_land == step.t_land
 
 
-#: The samples the adjustment checks: the 20 ms and the next few.
-CHECKED = 2 + LOOK_AHEAD
+#: The samples the adjustment checks: the 20 ms (two samples) and the next few.
+CHECKED = round(Parameters().gait.cycle / Parameters().preview.dt) + LOOK_AHEAD
 
 
 def _tipping(gen: PatternGenerator, deviation: np.ndarray) -> float:
@@ -277,12 +277,13 @@ def test_the_tipping_error_is_the_preview_loops_answer_to_the_deviation(table) -
     deviation = predicted_deviation_state(np.array([0.0, -0.02]), np.array([0.0, -0.4]), 0.02)
     expected = _tipping(gen, deviation)
     assert tipping_error(gen.setup, gen.state, deviation, CHECKED) == pytest.approx(expected, rel=1e-9)
-    assert tipping_error(gen.setup, gen.state, np.full((3, 2), np.nan), 7) == math.inf  # left to the errors
+    assert tipping_error(gen.setup, gen.state, np.full((3, 2), np.nan), 7) == 0.0  # nothing measured
 
 
 def test_errors_without_as_much_tipping_leave_the_timing(table) -> None:
-    """The errors beyond quick_error, but the robot's tipping's share of them below quick_tipping
-    (a model unlike the robot): no step timing adjustment; the same tipping made larger: one."""
+    """The errors beyond quick_error, but the ZMP change of the robot's tipping alone below
+    quick_tipping: no step timing adjustment; the same tipping made larger: one (the threshold
+    acts, and in metres of ZMP)."""
     gen = _swinging(table)
     step = gen.committed[-1]
     assert isinstance(step, Step)
@@ -295,3 +296,18 @@ def test_errors_without_as_much_tipping_leave_the_timing(table) -> None:
         trial.cycle(unit * (scale * tipping / share))
         assert trial.state.zmp_error > trial.params.landing.quick_error  # the errors alone would act
         assert any(e.kind is EventKind.QUICKENED for e in trial.events[n:]) is quickened
+
+
+def test_without_a_measured_tipping_the_timing_stays(table) -> None:
+    """A plan, or the closed loop without its tilt term, measures no tipping: however large the
+    error, no step timing adjustment; the same error with a tipping beyond quick_tipping: one."""
+    from shortcycle.generation.step_timing import adjust_timing
+
+    gen = _swinging(table)
+    worst = np.array([0.0, -0.2])  # 200 mm, five times quick_error, towards the swing foot
+    state, events = adjust_timing(gen.setup, gen.state, worst, None, CHECKED)
+    assert state is gen.state and events == ()
+    unit = predicted_deviation_state(np.array([0.0, -0.02]), np.array([0.0, -0.4]), 0.02)
+    deviation = unit * (2.0 * gen.params.landing.quick_tipping / _tipping(gen, unit))
+    state, events = adjust_timing(gen.setup, gen.state, worst, deviation, CHECKED)
+    assert events and all(e.kind is EventKind.QUICKENED for e in events)

@@ -190,13 +190,14 @@ class LandingParameters:
             is the paper's adjustment alone.
         quick_error: The ZMP error that the landings' moves left [m] beyond which the step
             timing is adjusted.
-        quick_tipping: ... and beyond which the measured tipping's share of that error must
-            be, where the closed loop measures it [m]: a push tips the robot, a model unlike
-            the robot mostly does not (measured on JVRC-1: a push of 18 N s to the right
-            while stepping, 66 to 227 mm; 6 mm floor bumps, 41 to 87 mm until the robot
-            began to fall). 0.06 m: the pushes survived as with the errors alone but one,
-            and no fall in the robustness campaign (0.04 and 0.05 fell on bumps, 0.1 lost
-            pushes; the README's "Landing changes" item 4).
+        quick_tipping: ... and beyond which the ZMP change of the measured tipping alone must
+            be [m] (the closed loop measures it; without it the timing stays): a push tips
+            the robot, a model unlike the robot mostly less (measured on JVRC-1: a push of
+            18 N s to the right while stepping, 66 to 227 mm; 6 mm floor bumps, 41 to 87 mm
+            until the robot began to fall: they overlap). 0.06 m, chosen by campaign: the
+            pushes survived as with the errors alone but one, and no fall in the robustness
+            campaign (0.04 and 0.05 fell on bumps, 0.1 lost pushes; the README's "Landing
+            changes" item 4).
         quick_single_support: The shortest single support of a step whose touch-down is
             brought forward in the air [s].
         quick_lead: A touch-down brought forward comes this long after the decision at

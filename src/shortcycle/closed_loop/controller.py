@@ -106,8 +106,9 @@ class WalkingController:
         tilt_term: Give the generator the CoM deviation of the robot tipping about a
             sole edge, measured by the pelvis IMU at ``ts`` and carried to ``tu``, for
             its foot placement adjustment (beyond the paper; see
-            :mod:`shortcycle.feedback.tilt`). False: the adjustment sees only the
-            generated ZMP error, as in the paper.
+            :mod:`shortcycle.feedback.tilt`), and for the step timing adjustment, which
+            acts only on a measured tipping. False: the adjustment sees only the
+            generated ZMP error, as in the paper, and the step timing stays.
         follow_floor: Estimate the floor's inclination and lean the robot into it, and
             measure the tipping relative to the floor (beyond the paper, which walks on
             a level floor; :mod:`shortcycle.feedback.floor`). False: the floor is taken

@@ -61,7 +61,8 @@ def zmp_on_feet(sole_force_local: Array, sole_torque_local: Array, feet: Array) 
     # :func:`measured_zmp` of the wrenches turned by each sole's yaw, at z = 0, in Python
     # floats (every 1 ms period); the same operations, so the same digits
     fz = nx = ny = 0.0
-    wrenches = zip(sole_force_local.tolist(), sole_torque_local.tolist(), feet.tolist(), strict=True)
+    lists = (np.asarray(x).tolist() for x in (sole_force_local, sole_torque_local, feet))
+    wrenches = zip(*lists, strict=True)
     for (f0, f1, f2), (n0, n1, _), (x, y, yaw) in wrenches:
         if f2 > LOADED:
             c, s = float(np.cos(yaw)), float(np.sin(yaw))  # numpy's, as before

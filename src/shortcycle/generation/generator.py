@@ -226,7 +226,8 @@ class PatternGenerator:
         Args:
             com_deviation: Measured CoM deviation from the plan at the connection,
                 [position m; velocity m/s; acceleration m/s²] x (x, y), world frame, shape
-                (3, 2), for the foot placement adjustment only (see :class:`CycleInputs`).
+                (3, 2), for the foot placement and step timing adjustments only (see
+                :class:`CycleInputs`).
 
         Raises:
             InputError: ``com_deviation`` has not the shape (3, 2).

@@ -105,7 +105,7 @@ class CycleInputs:
         com_deviation: Measured CoM deviation from the plan predicted at the connection,
             [position m; velocity m/s; acceleration m/s²] x (x, y), world frame, or None:
             the tipping the closed loop measured (:mod:`shortcycle.feedback.tilt`), used by
-            the foot placement adjustment only.
+            the foot placement adjustment and the step timing adjustment's trigger only.
     """
 
     commands: tuple[Command, ...] = ()

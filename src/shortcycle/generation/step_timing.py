@@ -6,10 +6,10 @@ touch-down its timeline planned: up to the whole single support (0.7 s of JVRC-1
 When the worst ZMP error the adjustment checked is still beyond ``landing.quick_error`` after
 its tries (:func:`shortcycle.generation.cycle.cycle`; 40 mm, twice ptor: planned walks reach
 20 mm, and a touch-down brought forward moves the ZMP reference suddenly, an error of its own
-that only a push is worth), and the measured tipping's share of the errors is beyond
-``landing.quick_tipping`` (:func:`tipping_error`, 0.06 m, where the closed loop measures it:
-a push tips the robot, a model unlike the robot makes errors without tipping it as much), two
-rules act, from the next cycle on:
+that only a push is worth), and the ZMP change of the robot's measured tipping alone is beyond
+``landing.quick_tipping`` (:func:`tipping_error`, 0.06 m; only where the closed loop measures
+it: a push tips the robot, a model unlike the robot mostly makes errors without tipping it as
+much), two rules act, from the next cycle on:
 
 1. **The next touch-down comes sooner** (the step in the air, or the one in its first double
    support whose landing can still move, before ``te``) if the error points to the side of
@@ -29,13 +29,14 @@ rules act, from the next cycle on:
    steps designed ahead stay the same from cycle to cycle); it is opened only if the
    timeline has a step in it that it would shorten.
 
-On by default, and only with the foot placement adjustment (``landing.adjust``);
-``landing.quicken = False`` leaves the paper's adjustment alone. Walks in a world unlike the
-model reach 40 mm of error too; the tipping's threshold keeps them from triggering it (with
-the errors alone, one of the robustness targets fell: the README's "Landing changes" item 4).
-The plans of the README's scenarios and the sudden change are unchanged by them (byte for
-byte: a plan measures no tipping, and its errors stay below 40 mm). Measured in the README's
-push map section.
+On by default, and only with the foot placement adjustment (``landing.adjust``) and a
+measured tipping; ``landing.quicken = False`` leaves the paper's adjustment alone. Walks in a
+world unlike the model reach 40 mm of error too; the tipping's threshold keeps most of them
+from triggering it (with the errors alone, one of the robustness targets fell; with it, gyro
+noise of 0.05 rad/s still makes up enough tipping to trigger it: the README's "Landing
+changes" item 4, where 0.06 m was chosen by campaign: the tipping of bumps and of pushes
+overlap). Plans measure no tipping: they are unchanged by it. Measured in the README's push
+map section.
 """
 
 from __future__ import annotations
@@ -89,21 +90,21 @@ def adjust_timing(
     setup: GeneratorSetup,
     state: GeneratorState,
     worst: Array,
-    com_deviation: Array | None = None,
-    samples: int = 1,
+    com_deviation: Array | None,
+    samples: int,
 ) -> tuple[GeneratorState, tuple[GeneratorEvent, ...]]:
     """The state after a cycle, ``state`` (at its connection time ``state.t`` [s]), with its
     step timing adjusted for the worst ZMP error ``worst`` (x, y) [m] that cycle left (rules 1
     and 2 of the module), and what was reported.
 
-    With ``com_deviation``, the robot's measured tipping (:class:`CycleInputs`), its share of
-    the errors (the ZMP change preview control makes for it over the ``samples`` checked)
-    must be beyond ``quick_tipping`` too (:func:`tipping_error`)."""
+    The ZMP change of the robot's measured tipping ``com_deviation`` (:class:`CycleInputs`)
+    alone, over the ``samples`` checked (:func:`tipping_error`), must be beyond
+    ``quick_tipping`` too; without a measured tipping (None: a plan, or the closed loop
+    without its tilt term) the timing stays."""
     lp = setup.params.landing
     if not (lp.adjust and lp.quicken) or not math.hypot(float(worst[0]), float(worst[1])) > lp.quick_error:
         return state, ()
-    tipping = None if com_deviation is None else tipping_error(setup, state, com_deviation, samples)
-    if tipping is not None and not tipping > lp.quick_tipping:
+    if com_deviation is None or not tipping_error(setup, state, com_deviation, samples) > lp.quick_tipping:
         return state, ()
     events: list[GeneratorEvent] = []
     state = _quicken_next_steps(setup, state, events)
@@ -116,11 +117,12 @@ def adjust_timing(
 def tipping_error(setup: GeneratorSetup, state: GeneratorState, com_deviation: Array, samples: int) -> float:
     """The largest ZMP change [m] that preview control makes over ``samples`` samples for the
     measured tipping ``com_deviation`` ([position m; velocity m/s; acceleration m/s²] x (x,
-    y), world frame) at the CoM height of ``state``: the robot's share of the ZMP errors, which
-    a push makes large and a model unlike the robot (heavier, softer servos) leaves small
-    (infinite when it is not finite, which the errors leave out too: they alone decide)."""
+    y), world frame) at the CoM height of ``state``: the part of the ZMP errors the robot's
+    own tipping makes, large after a push and mostly smaller in a model unlike the robot
+    (heavier, softer servos); 0 when it is not finite (nothing measured: the errors leave it
+    out too)."""
     if not np.all(np.isfinite(com_deviation)):
-        return math.inf
+        return 0.0
     response = setup.main.state_response(state.com_height, com_deviation, samples)
     return float(np.sqrt(np.add.reduce(response * response, axis=1)).max())
 
