@@ -63,8 +63,10 @@ def campaign_command(args: argparse.Namespace) -> int:
     if args.list:
         if args.campaign is not None:
             raise InputError("--list", "takes no campaign")
-        for name, path in builtin_campaigns().items():
-            print(f"{name:<12}  {load_campaign(str(path)).description}")
+        builtins = builtin_campaigns()
+        width = max(map(len, builtins))
+        for name, path in builtins.items():
+            print(f"{name:<{width}}  {load_campaign(str(path)).description}")
         return 0
     if args.campaign is None:
         raise InputError(
