@@ -12,6 +12,8 @@ robot walking a circle drifted 4 mm from its plan in 60 s, 38 mm in 150 s, and f
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator, Sequence
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -32,17 +34,8 @@ def measured_zmp(sole_force: Array, sole_torque: Array, sole_position: Array) ->
     Returns:
         (x, y), NaN when neither foot is loaded.
     """
-    fz = nx = ny = 0.0
-    # a dozen scalars: Python floats are quicker than numpy's
-    forces, torques, positions = (np.asarray(x).tolist() for x in (sole_force, sole_torque, sole_position))
-    for f, tau, p in zip(forces, torques, positions, strict=True):
-        if f[2] > LOADED:
-            fz += f[2]
-            nx += tau[0] + p[1] * f[2] - p[2] * f[1]  # (n + p x f)_x
-            ny += tau[1] + p[2] * f[0] - p[0] * f[2]  # (n + p x f)_y
-    if fz == 0.0:
-        return np.full(2, np.nan)
-    return np.array([-ny / fz, nx / fz])
+    lists = (np.asarray(x).tolist() for x in (sole_force, sole_torque, sole_position))
+    return _zmp(zip(*lists, strict=True))
 
 
 def zmp_on_feet(sole_force_local: Array, sole_torque_local: Array, feet: Array) -> Array:
@@ -58,17 +51,29 @@ def zmp_on_feet(sole_force_local: Array, sole_torque_local: Array, feet: Array) 
     Returns:
         (x, y), NaN when neither foot is loaded.
     """
-    # :func:`measured_zmp` of the wrenches turned by each sole's yaw, at z = 0, in Python
-    # floats (every 1 ms period); the same operations, so the same digits
-    fz = nx = ny = 0.0
     lists = (np.asarray(x).tolist() for x in (sole_force_local, sole_torque_local, feet))
-    wrenches = zip(*lists, strict=True)
-    for (f0, f1, f2), (n0, n1, _), (x, y, yaw) in wrenches:
-        if f2 > LOADED:
-            c, s = float(np.cos(yaw)), float(np.sin(yaw))  # numpy's, as before
-            fz += f2
-            nx += (c * n0 - s * n1) + y * f2 - 0.0 * (s * f0 + c * f1)
-            ny += (s * n0 + c * n1) + 0.0 * (c * f0 - s * f1) - x * f2
+
+    def turned() -> Iterator[Wrench]:  # each sole's wrench turned by its yaw, at z = 0
+        for (f0, f1, f2), (n0, n1, n2), (x, y, yaw) in zip(*lists, strict=True):
+            c, s = float(np.cos(yaw)), float(np.sin(yaw))  # numpy's, as the arrays' were
+            yield (c * f0 - s * f1, s * f0 + c * f1, f2), (c * n0 - s * n1, s * n0 + c * n1, n2), (x, y, 0.0)
+
+    return _zmp(turned())
+
+
+#: A sole's force [N], torque [N m] and position [m], three Python floats each.
+Wrench = tuple[Sequence[float], Sequence[float], Sequence[float]]
+
+
+def _zmp(wrenches: Iterable[Wrench]) -> Array:
+    """:func:`measured_zmp` of the soles' wrenches, on Python floats (a dozen scalars every
+    1 ms period: quicker than numpy's)."""
+    fz = nx = ny = 0.0
+    for f, tau, p in wrenches:
+        if f[2] > LOADED:
+            fz += f[2]
+            nx += tau[0] + p[1] * f[2] - p[2] * f[1]  # (n + p x f)_x
+            ny += tau[1] + p[2] * f[0] - p[0] * f[2]  # (n + p x f)_y
     if fz == 0.0:
         return np.full(2, np.nan)
     return np.array([-ny / fz, nx / fz])

@@ -51,6 +51,7 @@ from numpy.typing import NDArray
 from shortcycle.events import EventKind, GeneratorEvent
 from shortcycle.footsteps.footstep import Footstep
 from shortcycle.footsteps.step import Step
+from shortcycle.generation.adjustment import worst_error
 from shortcycle.generation.state import GeneratorState
 from shortcycle.parameters import LandingParameters
 from shortcycle.swing.limits import support_frame
@@ -123,8 +124,8 @@ def tipping_error(setup: GeneratorSetup, state: GeneratorState, com_deviation: A
     out too)."""
     if not np.all(np.isfinite(com_deviation)):
         return 0.0
-    response = setup.main.state_response(state.com_height, com_deviation, samples)
-    return float(np.sqrt(np.add.reduce(response * response, axis=1)).max())
+    largest = worst_error(setup.main.state_response(state.com_height, com_deviation, samples))
+    return math.hypot(float(largest[0]), float(largest[1]))
 
 
 def _quicken_next_steps(
