@@ -82,7 +82,8 @@ def test_memoised_design_and_references_equal_fresh_ones_through_command_changes
         for planned in (warm.references, references):
             assert [item_values(i) for i in planned.items] == [item_values(i) for i in fresh.references.items]
             assert same_bits(planned.zmp_ref, fresh.references.zmp_ref)
-        assert warm.notes == fresh.notes and warm.velocity_clamped == fresh.velocity_clamped
+        assert warm.references.notes == fresh.references.notes
+        assert warm.references.velocity_clamped == fresh.references.velocity_clamped
         assert warm.state.book == fresh.state.book
         body, feet = body_references(setup, started, references.t, references.items)
         body_fresh, feet_fresh = body_references(fresh_setup, started, references.t, fresh.references.items)

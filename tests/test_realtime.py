@@ -99,6 +99,29 @@ def test_a_late_generation_is_dropped_and_the_continuation_plays(monkeypatch, ta
     assert np.abs(np.diff(base[:, :3], axis=0)).max() <= 4e-4  # no jump (0.37 mm per ms open loop)
 
 
+def test_the_first_cycle_made_before_the_clock_starts_is_not_held_to_the_deadline(
+    monkeypatch, table, open_loop
+) -> None:
+    """Nothing plays while the first cycle is generated: 30 ms there is no deadline miss
+    (on a busy machine it was counted, one more miss than continued cycles)."""
+    import time
+
+    original = PatternGenerator.cycle
+    calls = []
+
+    def slow_first(self, com_deviation=None):
+        calls.append(self.t)
+        if len(calls) == 1:
+            time.sleep(0.03)
+        return original(self, com_deviation)
+
+    monkeypatch.setattr(PatternGenerator, "cycle", slow_first)
+    _, result = run_sync(monkeypatch, table, perfect_robot(open_loop), scenario(), follow_floor=False)
+    assert calls == [0.0]  # the worker generates the others (it runs core.cycle itself)
+    assert result.deadline_misses == 0 and result.realtime["late_generations"] == 0
+    assert not result.fell
+
+
 def test_a_command_reaches_the_robot_at_the_next_ts_plus_one_cycle(monkeypatch, table, open_loop) -> None:
     """Received in the period that ends at 3.005 s, sent with the request at ts = 3.02 s,
     its cycle takes over at tu = 3.04 s: its first period ends at 3.041 s, 36 ms later."""

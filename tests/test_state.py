@@ -96,7 +96,7 @@ def test_state_arrays_are_read_only(table) -> None:
         gen.cycle()
     state = gen.state
     assert state.stage is not None
-    for array in (state.com.q, state.stage.q_previous, state.stage.torso.position, state.stage.plan[0]):
+    for array in (state.com.q, state.stage.q_previous, state.stage.torso.position, state.stage.plan.torso):
         with pytest.raises(ValueError):
             array[0] = 1.0
 

@@ -46,9 +46,11 @@ class GenerationGuard:
     misses: int = 0
     failures: list[str] = field(default_factory=list)
 
-    def next_segment(self, com_deviation: Array | None = None) -> Segment:
+    def next_segment(self, com_deviation: Array | None = None, on_deadline: bool = True) -> Segment:
         """The commands due by the generator's time are sent, then the next segment is
-        generated, or continued from the last plan if the generation fails.
+        generated, or continued from the last plan if the generation fails. With
+        ``on_deadline`` False (a cycle that nothing waits for, as the first one of a real-time
+        run, made before its clock starts) its time is recorded but not held to the deadline.
 
         Raises:
             GenerationError: Neither the generation nor the continuation worked.
@@ -70,6 +72,6 @@ class GenerationGuard:
                 ) from exc
         elapsed = time.perf_counter() - start
         self.generation_ms.append(1e3 * elapsed)
-        if elapsed > self.deadline:
+        if on_deadline and elapsed > self.deadline:
             self.misses += 1
         return segment

@@ -525,7 +525,7 @@ def run_realtime(
     gen, feedback = controller.gen, controller.feedback
     run = controller.start(scenario, stream_to)
     guard = GenerationGuard(gen, controller.deadline, list(scenario.commands))
-    current = guard.next_segment()  # the first cycle, before the clock starts
+    current = guard.next_segment(on_deadline=False)  # the first cycle, before the clock starts
     settings = PlaybackSettings(run.dt, run.steps_per_sample, run.periods, controller.torque_feedforward)
     planner = Planner(gen.setup, settings)
     playback = planner.playback(current, gen.state, run.previous_q)

@@ -25,6 +25,7 @@ from shortcycle.generation.design import (
     Design,
     body_references,
     commit,
+    commit_continued,
     design,
     first_step,
     posture_references,
@@ -530,7 +531,8 @@ def continuation(setup: GeneratorSetup, state: GeneratorState) -> tuple[Segment,
     n, t0 = setup.n_segment, state.t
     t: Array = np.asarray(t0 + p.dt * np.arange(n + 1), dtype=np.float64)
     body, feet = body_references(setup, state, t, references.items)
-    q, stage = setup.stage.continued(state.stage, body, t0, float(references.t[0]))
+    q, stage = setup.stage.continued(state.stage, body)
+    assert stage.plan is not None  # continued from one
     zmp = zmp_reference(references.items, t)
     zeros = np.zeros((n, 3))
     segment = build_segment(
@@ -552,16 +554,24 @@ def continuation(setup: GeneratorSetup, state: GeneratorState) -> tuple[Segment,
         zmp_main=zmp,
         correction=zeros[:, :2],
     )
+    events = [
+        GeneratorEvent(t0, EventKind.CONTINUED, "generation failed or was late: the previous plan goes on")
+    ]
+
+    def report(kind: EventKind, message: str) -> None:
+        events.append(GeneratorEvent(t0, kind, message))
+
+    state = commit_continued(setup, state, t0 + g.cycle - 0.5 * p.dt, report)
     state = retire(setup, state, t0 + g.cycle)
-    event = GeneratorEvent(
-        t0, EventKind.CONTINUED, "generation failed or was late: the previous plan goes on"
-    )
     return segment, replace(
         state,
         t=round((t0 + g.cycle) / p.dt) * p.dt,
         cycles=state.cycles + 1,
+        # the main pass starts from the jerk the plan had before the next cycle (its start
+        # state comes from the whole body, step (c)(d))
+        com=CoMState(q=state.com.q, u_prev=stage.plan.jerk[n - 1].copy()),
         stage=stage,
-        events=(event,),
+        events=tuple(events),
     )
 
 

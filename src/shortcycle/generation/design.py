@@ -136,16 +136,12 @@ class Design:
     """Step (b) of one cycle.
 
     Attributes:
-        references: Sample times, timeline, ZMP reference.
+        references: Sample times, timeline, ZMP reference, and the notes on its steps.
         state: The state with the landing book updated by the design.
-        notes: Clamp and limit messages per step key, reported when the step begins.
-        velocity_clamped: Whether the velocity planner clamped each footstep it gave, in order.
     """
 
     references: CycleReferences
     state: GeneratorState
-    notes: dict[int, str]
-    velocity_clamped: tuple[bool, ...]
 
 
 def design(setup: GeneratorSetup, state: GeneratorState) -> Design:
@@ -166,18 +162,18 @@ def design(setup: GeneratorSetup, state: GeneratorState) -> Design:
     commanded: list[tuple[int, Pose2D]] = []
     held: list[tuple[int, tuple[float, float]]] = []
     notes: dict[int, str] = {}
-    clamped: list[bool] = []
+    clamped: set[int] = set()
     t, taken = start.t, 0
     while t < t_until and len(items) < MAX_ITEMS:
         if taken == len(ahead.steps) and ahead.end is None:
             _extend(setup, state, ahead)
         if taken == len(ahead.steps):
             assert ahead.end is not None
-            clamped.append(False)  # the source had no more
             items += ahead.end
             break
         planned = ahead.steps[taken]
-        clamped.append(ahead.clamped[taken])
+        if ahead.clamped[taken]:
+            clamped.add(planned.key)
         commanded.append((planned.key, planned.commanded))
         if planned.held is not None:
             held.append((planned.key, planned.held))
@@ -189,9 +185,13 @@ def design(setup: GeneratorSetup, state: GeneratorState) -> Design:
     book = state.book.with_records(tuple(commanded), tuple(held))
     items_ = tuple(items)
     references = CycleReferences(
-        t=t_ref[: setup.n_generate + 1].copy(), items=items_, zmp_ref=zmp_reference(items_, t_ref)
+        t=t_ref[: setup.n_generate + 1].copy(),
+        items=items_,
+        zmp_ref=zmp_reference(items_, t_ref),
+        notes=notes,
+        velocity_clamped=frozenset(clamped),
     )
-    return Design(references, evolve(state, book=book), notes, tuple(clamped))
+    return Design(references, evolve(state, book=book))
 
 
 def first_step(setup: GeneratorSetup, state: GeneratorState) -> Step | None:
@@ -272,22 +272,50 @@ def commit(
     reported, and the footsteps they took leave the upper layer."""
     kept = tuple(item for item in state.committed if not _is_interruptible(item))
     new = [item for item in planned.references.items[len(kept) :] if item.t_begin < t_limit]
+    return _fix(setup, state, kept, new, planned.references, report)
+
+
+def commit_continued(
+    setup: GeneratorSetup, state: GeneratorState, t_limit: float, report: Report
+) -> GeneratorState:
+    """:func:`commit` for a cycle that continues the last plan (the generation failed or was
+    late): the items of that plan (``state.references``) that begin before ``t_limit`` [s]
+    and after the committed ones are fixed, as the cycle would have fixed them; otherwise the
+    next cycle would design anew a step the continued pattern has begun to play.
+
+    The committed items are the first items of the plan they came from (:func:`commit`
+    keeps that order), so "after" is by beginning time."""
+    references = state.references
+    if references is None:
+        return state
+    last = state.committed[-1].t_begin if state.committed else -math.inf
+    new = [item for item in references.items if last + 1e-9 < item.t_begin < t_limit]
+    return _fix(setup, state, state.committed, new, references, report)
+
+
+def _fix(
+    setup: GeneratorSetup,
+    state: GeneratorState,
+    kept: tuple[Item, ...],
+    new: list[Item],
+    references: CycleReferences,
+    report: Report,
+) -> GeneratorState:
+    """``state`` with ``kept`` then ``new`` committed: the notes of the steps in ``new``
+    reported, their footsteps gone from the upper layer."""
     upper, book = state.upper, state.book
-    source_index = 0
     for item in new:
         if isinstance(item, Step):
             key = setup.key(item.t_begin)
-            note = planned.notes.get(key)
+            note = references.notes.get(key)
             if note:
                 book = report_once(book, key, EventKind.CLAMPED, note, report)
-            if upper.velocity is not None and source_index < len(planned.velocity_clamped):
-                if planned.velocity_clamped[source_index]:
-                    report(
-                        EventKind.CLAMPED,
-                        f"velocity command clamped to the stride limits for the {item.swing_side.value} step",
-                    )
+            if upper.velocity is not None and key in references.velocity_clamped:
+                report(
+                    EventKind.CLAMPED,
+                    f"velocity command clamped to the stride limits for the {item.swing_side.value} step",
+                )
             upper = upper.consume()
-            source_index += 1
     return evolve(state, committed=(*kept, *new), upper=upper, book=book)
 
 

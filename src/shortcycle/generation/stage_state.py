@@ -44,6 +44,40 @@ class SampleReferences(Refrozen):
 
 
 @dataclass(frozen=True, eq=False)
+class StagePlan(Refrozen):
+    """The torso and the main pass of the last cycle, over its samples from the cycle's
+    start: what the next cycle starts its torso guess from, and what a continuation plays.
+
+    Attributes:
+        torso: Torso (x, y) [m], world frame, shape (K + 1, 2).
+        com: Preview CoM (x, y) of the main pass [m], world frame, shape (K + 1, 2).
+        jerk: CoM jerk of the main pass [m/s³], shape (K, 2).
+    """
+
+    torso: Array
+    com: Array
+    jerk: Array
+
+    def __post_init__(self) -> None:
+        for a in (self.torso, self.com, self.jerk):
+            frozen(a)
+
+    def moved(self, delta: Array) -> StagePlan:
+        """The plan with its torso moved by ``delta`` [m] (x, y)."""
+        return StagePlan(self.torso + delta, self.com, self.jerk)
+
+    def advanced(self, n: int) -> StagePlan:
+        """The plan seen from ``n`` samples later, as a continued cycle leaves it (its last
+        samples held, as the continuation holds the torso beyond the plan's end)."""
+        return StagePlan(*(_held(a, n) for a in (self.torso, self.com, self.jerk)))
+
+
+def _held(a: Array, n: int) -> Array:
+    """``a`` advanced by ``n`` rows, its last row repeated, shape kept."""
+    return np.concatenate([a[n:], np.repeat(a[-1:], min(n, a.shape[0]), axis=0)])[: a.shape[0]]
+
+
+@dataclass(frozen=True, eq=False)
 class StageState(Refrozen):
     """What the whole-body stage hands from one cycle to the next.
 
@@ -54,22 +88,19 @@ class StageState(Refrozen):
         last_sample: References of that sample (to solve it again for a torso shift).
         model_error: Multibody minus cart-table ZMP of the last cycle, shifted to the next
             [m], shape (K, 2), or None (module doc).
-        plan: Torso [m] and preview CoM [m] of the last cycle over its K + 1 samples, or None.
+        plan: The last cycle's torso and main pass, or None before the first cycle.
     """
 
     torso: TorsoState
     q_previous: Array
     last_sample: SampleReferences
     model_error: Array | None = None
-    plan: tuple[Array, Array] | None = None
+    plan: StagePlan | None = None
 
     def __post_init__(self) -> None:
         frozen(self.q_previous)
         if self.model_error is not None:
             frozen(self.model_error)
-        if self.plan is not None:
-            frozen(self.plan[0])
-            frozen(self.plan[1])
 
 
 @dataclass(frozen=True, eq=False)

@@ -72,6 +72,7 @@ from shortcycle.exceptions import GenerationError, InputError
 from shortcycle.generation.segment import CoMState
 from shortcycle.generation.stage_state import (
     BodyReferences,
+    StagePlan,
     StageState,
     StartState,
     TorsoState,
@@ -202,7 +203,7 @@ class WholeBodyStage:
         moved = last.torso + delta
         base = np.array([[moved[0], moved[1], state.q_previous[2]]])
         q = self.body.configurations(base, last.rpy[None, :], last.feet[None, :], last.upper[None, :]).q[0]
-        plan = None if state.plan is None else (state.plan[0] + delta, state.plan[1])
+        plan = None if state.plan is None else state.plan.moved(delta)
         return replace(
             state,
             torso=TorsoState(torso.position + delta, torso.velocity + added, torso.acceleration.copy()),
@@ -225,7 +226,7 @@ class WholeBodyStage:
             q_held, clamped = self._configurations(np.tile(X0, (K + 1, 1)), refs, slice(0, K + 1))
             com_held = self.body.coms(q_held)[:, :2]
             return np.asarray((Qh - com_held) / rho + X0), clamped
-        torso_old, Qh_old = (_shift(x, n) for x in state.plan)
+        torso_old, Qh_old = _shift(state.plan.torso, n), _shift(state.plan.com, n)
         guess = torso_old + (Qh - Qh_old) / rho
         return np.asarray(guess - (guess[0] - X0)), False
 
@@ -285,7 +286,7 @@ class WholeBodyStage:
         if self.enabled and self.feedforward:
             # what the cart-table model misses, for the next cycle's main pass (module doc)
             model_error_now = zmp_main - main.p[:K]
-            model_error = np.concatenate([model_error_now[n:], np.repeat(model_error_now[-1:], n, axis=0)])
+            model_error = _advanced(model_error_now, n)
         # (g) correction with zero initial state, previewing the error over s + tp2
         if self.enabled:
             error_ref = zmp_ref[:K] - zmp_main
@@ -321,7 +322,7 @@ class WholeBodyStage:
             q_previous=q_corr[n - 1].copy(),
             last_sample=refs.sample(n - 1, torso_corrected[n - 1]),
             model_error=model_error,
-            plan=(torso.copy(), Qh.copy()),
+            plan=StagePlan(torso.copy(), Qh.copy(), main.u.copy()),
         )
         return WholeBodyResult(
             q=q_corr[:n].copy(),
@@ -335,24 +336,21 @@ class WholeBodyStage:
             state=new_state,
         )
 
-    def continued(
-        self, state: StageState, refs: BodyReferences, t0: float, t_plan: float
-    ) -> tuple[Array, StageState]:
+    def continued(self, state: StageState, refs: BodyReferences) -> tuple[Array, StageState]:
         """The next cycle from the last plan's torso (for a failed or late generation): the
-        configurations of samples 0..n, and the stage's state after it.
+        configurations of samples 0..n, and the stage's state after it, whose plan, model
+        error and torso are those of the plan one cycle on (so that the cycle after a
+        continuation starts as it would after its own generation).
 
         Args:
-            state: The stage's state (its plan starts at ``t_plan``).
-            refs: Whole-body references at the samples from ``t0`` on.
-            t0: Start of the cycle [s].
-            t_plan: Time of the plan's first sample [s].
+            state: The stage's state (its plan starts one cycle before this one).
+            refs: Whole-body references at the samples of this cycle.
         """
         if state.plan is None:
             raise GenerationError("no previous plan to continue")
         n = self.n_segment
-        shift = round((t0 - t_plan) / self.dt)
-        torso_plan = state.plan[0]
-        rows = np.clip(np.arange(shift, shift + n + 2), 0, torso_plan.shape[0] - 1)
+        torso_plan = state.plan.torso
+        rows = np.clip(np.arange(n, 2 * n + 2), 0, torso_plan.shape[0] - 1)
         ahead = torso_plan[rows]
         torso = ahead[: n + 1]
         q, _ = self._configurations(torso, refs, slice(0, n + 1))
@@ -364,8 +362,16 @@ class WholeBodyStage:
             torso=TorsoState(torso[n].copy(), velocity, acceleration),
             q_previous=q[n - 1].copy(),
             last_sample=refs.sample(n - 1, torso[n - 1]),
+            model_error=None if state.model_error is None else _advanced(state.model_error, n),
+            plan=state.plan.advanced(n),
         )
         return q, new_state
+
+
+def _advanced(model_error: Array, n: int) -> Array:
+    """A model error over samples from a cycle's start, seen from the next cycle's start
+    ``n`` samples later: its first ``n`` rows dropped, its last repeated, shape kept."""
+    return np.concatenate([model_error[n:], np.repeat(model_error[-1:], n, axis=0)])
 
 
 def _around(row: int, extra: tuple[int, int], X: Array, V: Array, A: Array) -> tuple[Array, NDArray[np.int_]]:
