@@ -21,6 +21,7 @@ from fake_backend import KinematicBackend
 from helpers import SyncWorker, forward_command, open_loop_walk
 from shortcycle.closed_loop import WalkingController
 from shortcycle.closed_loop import realtime as rt
+from shortcycle.footsteps.footstep import Side
 from shortcycle.footsteps.step import Step
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.parameters import LandingParameters
@@ -49,6 +50,22 @@ def timeline(gen: PatternGenerator) -> list[tuple]:
             row += (item.swing_side, round(item.target.x, 9), round(item.target.y, 9))
         rows.append(row)
     return rows
+
+
+def commitments(gen: PatternGenerator) -> tuple:
+    """What the next cycles are bound to: the steps (side, times, target to 1 mm) and stop
+    periods begun and not ended (a standing rest is designed anew from each cycle's start,
+    its times are not), the number of footsteps still waiting and the stop request."""
+    rows: list[tuple] = []
+    for item in gen.state.committed:
+        if item.t_end <= gen.t:
+            continue
+        if isinstance(item, Step):
+            target = (round(item.target.x, 3), round(item.target.y, 3))
+            rows.append(("step", item.swing_side, round(item.t_begin, 9), round(item.t_end, 9), target))
+        elif item.is_stop:
+            rows.append(("stop", round(item.t_begin, 9), round(item.t_end, 9)))
+    return tuple(rows), len(gen.state.upper.pending), gen.state.upper.stopping
 
 
 @pytest.fixture(scope="module")
@@ -90,7 +107,67 @@ def test_a_step_that_begins_in_a_continued_cycle_is_fixed_as_a_generated_cycle_f
     assert steps[0] == steps[1]
     assert worst_error(after_generated) <= PTOR
     assert worst_error(after_continued) <= PTOR
-    assert not any(e.kind == "adjusted" for e in continued.events)
+    assert not any(e.kind == "adjusted" for e in continued.events[len(gen.events) :])
+
+
+@pytest.mark.parametrize("depth", [1, 4, 40])
+def test_continued_cycles_move_the_plan_on_by_their_samples(stepping, depth) -> None:
+    """After ``depth`` continued cycles the stage's plan, seen from the new start, is the
+    generated plan from ``depth`` cycles (n samples each) further on: torso and CoM rows
+    held past its end, the jerk zero there; the next main pass starts after the plan's jerk
+    of the sample before (the jerk a generated cycle would leave)."""
+    gen, _, _ = stepping
+    plan, n = gen.state.stage.plan, gen.setup.n_segment
+    branch = gen.fork()
+    for _ in range(depth):
+        branch.continuation()
+    moved = branch.state.stage.plan
+    rows = plan.torso.shape[0]
+    ahead = np.minimum(np.arange(rows) + depth * n, rows - 1)  # held past the end
+    np.testing.assert_array_equal(moved.torso, plan.torso[ahead])
+    np.testing.assert_array_equal(moved.com, plan.com[ahead])
+    inside = np.arange(plan.jerk.shape[0]) + depth * n < plan.jerk.shape[0]
+    np.testing.assert_array_equal(moved.jerk[inside], plan.jerk[depth * n :])
+    assert not moved.jerk[~inside].any()
+    before = depth * n - 1 + n  # the sample before the next start, in the generated plan
+    expected = plan.jerk[before] if before < plan.jerk.shape[0] else np.zeros(2)
+    np.testing.assert_array_equal(branch.state.com.u_prev, expected)
+
+
+@pytest.mark.parametrize("name", ["forward", "quick-steps"])
+def test_continued_cycles_bind_the_walk_as_generated_cycles_do(table, name) -> None:
+    """From every cycle of a footstep walk and of a velocity walk with its stop, 1, 3 and 10
+    cycles continued (60 from every tenth: 1.2 s) leave the steps, the stop periods, the
+    footsteps waiting and the stop request as that many generated cycles do; a run of
+    cycles in which a command arrives is skipped (a continuation leaves it queued). Some
+    runs cross the end of quick-steps' stop period, where a continuation leaves nothing
+    committed (choosing "after the last committed item" re-fixed the old stop and step there,
+    and the stop request was lost)."""
+    scenario = builtin_scenarios()[name]
+    gen, pending = PatternGenerator(table=table), list(scenario.commands)
+    arrivals = [c.t for c in scenario.commands]
+    submit_due(gen, pending)
+    gen.cycle()
+    cycles = round(scenario.duration / gen.params.gait.cycle) - 1
+    generated, branches = [], []
+    for _ in range(cycles):
+        generated.append(commitments(gen))
+        branches.append(gen.fork())
+        submit_due(gen, pending)
+        gen.cycle()
+    generated.append(commitments(gen))
+    compared = 0
+    for depth, stride in ((1, 1), (3, 1), (10, 1), (60, 10)):
+        for k in range(0, len(branches) - depth, stride):
+            start, t0 = branches[k], branches[k].t
+            if any(t0 - 1e-9 <= t < t0 + depth * gen.params.gait.cycle - 1e-9 for t in arrivals):
+                continue
+            branch = start.fork()
+            for _ in range(depth):
+                branch.continuation()
+            assert commitments(branch) == generated[k + depth], f"from t = {t0:.2f} s, {depth} continued"
+            compared += 1
+    assert compared > 2.5 * cycles  # most runs have no command in them
 
 
 @pytest.mark.parametrize("depth", [1, 2, 3])
@@ -100,7 +177,7 @@ def test_the_cycle_after_continued_cycles_stays_within_the_adjustment_bound(step
     gen, pending, t_begin = stepping
     base, worst = gen.fork(), []
     todo = list(pending)
-    while base.t < t_begin + 0.8:
+    while base.t < t_begin + base.params.gait.step_duration:
         branch = base.fork()
         for _ in range(depth):
             branch.continuation()
@@ -139,7 +216,8 @@ def test_in_real_time_four_late_generations_in_five_leave_the_walk_as_planned(
     hold = tuple(k for k in range(1, CYCLES + 1) if rng.random() < 0.8)
     monkeypatch.setattr(rt, "start_worker", lambda kind, planner: SyncWorker(planner, hold))
     gen = PatternGenerator(table=table)
-    walk = Scenario("fake-walk", "two steps", (TimedCommand(0.0, forward_command(2)),), DURATION)
+    command = forward_command(2)
+    walk = Scenario("fake-walk", "two steps", (TimedCommand(0.0, command),), DURATION)
     controller = WalkingController(gen, backend, follow_floor=False, tilt_term=False)
     result = controller.run(walk, realtime=rt.RealtimeOptions(pace=False))
     assert not result.fell and result.realtime is not None
@@ -147,4 +225,5 @@ def test_in_real_time_four_late_generations_in_five_leave_the_walk_as_planned(
     errors = [float(m) for e in gen.events for m in re.findall(r"ZMP error ([0-9.]+) mm", e.message)]
     assert max(errors, default=0.0) <= 50.0
     soles = backend.sole_positions()[:, :2]
-    np.testing.assert_allclose(soles, [(0.4, 0.095), (0.4, -0.095)], rtol=0, atol=0.03)
+    landed = {f.side: (f.pose.x, f.pose.y) for f in command.footsteps}  # the last of each foot
+    np.testing.assert_allclose(soles, [landed[Side.LEFT], landed[Side.RIGHT]], rtol=0, atol=0.03)

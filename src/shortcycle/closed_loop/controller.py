@@ -65,7 +65,8 @@ class WalkResult:
         pattern: The pattern played, 10 ms samples.
         log: The 1 ms log.
         fell: Whether the robot fell; ``fall_time`` when [s].
-        deadline_misses: Generations over the 20 ms budget.
+        deadline_misses: Generations over the 20 ms budget (not the first, made before the
+            loop starts: nothing waits for it), late ones in real time.
         failures: Why each failed generation failed (it was continued from the last plan).
         stop_reason: Why the run ended early without a fall, or None.
         wall_time, sim_time: Wall and simulated time of the run [s].
@@ -169,7 +170,7 @@ class WalkingController:
         gen = self.gen
         run = self.start(scenario, stream_to)
         guard = GenerationGuard(gen, self.deadline, list(scenario.commands))
-        current = guard.next_segment()
+        current = guard.next_segment(on_deadline=False)  # before the loop: nothing waits for it
         absorbed = np.zeros(2)
         start_of_cycle = np.zeros(2)
         stop_reason = None

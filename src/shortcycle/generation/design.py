@@ -188,7 +188,7 @@ def design(setup: GeneratorSetup, state: GeneratorState) -> Design:
         t=t_ref[: setup.n_generate + 1].copy(),
         items=items_,
         zmp_ref=zmp_reference(items_, t_ref),
-        notes=notes,
+        notes=tuple(notes.items()),
         velocity_clamped=frozenset(clamped),
     )
     return Design(references, evolve(state, book=book))
@@ -278,18 +278,21 @@ def commit(
 def commit_continued(
     setup: GeneratorSetup, state: GeneratorState, t_limit: float, report: Report
 ) -> GeneratorState:
-    """:func:`commit` for a cycle that continues the last plan (the generation failed or was
-    late): the items of that plan (``state.references``) that begin before ``t_limit`` [s]
-    and after the committed ones are fixed, as the cycle would have fixed them; otherwise the
-    next cycle would design anew a step the continued pattern has begun to play.
+    """:func:`commit` for a cycle that continues the last generated plan (the generation
+    failed or was late): the items of that plan (``state.references``) that begin in this
+    cycle, from half a sample before its start ``state.t`` to ``t_limit`` [s], are fixed, as
+    the cycle would have fixed them; otherwise the next cycle would design anew a step the
+    continued pattern has begun to play.
 
-    The committed items are the first items of the plan they came from (:func:`commit`
-    keeps that order), so "after" is by beginning time."""
+    Every item that begins earlier was fixed by the cycle before, generated or continued:
+    both fix up to half a sample before the next start. (By time, not by what is committed:
+    a continuation's retire may leave nothing committed, at the end of a stop period, or in
+    the gap a landing brought forward leaves before the next step.)"""
     references = state.references
     if references is None:
         return state
-    last = state.committed[-1].t_begin if state.committed else -math.inf
-    new = [item for item in references.items if last + 1e-9 < item.t_begin < t_limit]
+    t_from = state.t - 0.5 * setup.params.preview.dt
+    new = [item for item in references.items if t_from <= item.t_begin < t_limit]
     return _fix(setup, state, state.committed, new, references, report)
 
 
@@ -307,7 +310,7 @@ def _fix(
     for item in new:
         if isinstance(item, Step):
             key = setup.key(item.t_begin)
-            note = references.notes.get(key)
+            note = references.note(key)
             if note:
                 book = report_once(book, key, EventKind.CLAMPED, note, report)
             if upper.velocity is not None and key in references.velocity_clamped:

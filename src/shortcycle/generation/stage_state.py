@@ -67,14 +67,17 @@ class StagePlan(Refrozen):
         return StagePlan(self.torso + delta, self.com, self.jerk)
 
     def advanced(self, n: int) -> StagePlan:
-        """The plan seen from ``n`` samples later, as a continued cycle leaves it (its last
-        samples held, as the continuation holds the torso beyond the plan's end)."""
-        return StagePlan(*(_held(a, n) for a in (self.torso, self.com, self.jerk)))
+        """The plan seen from ``n`` samples later, as a continued cycle leaves it: beyond its
+        end the torso and the CoM are held, as the continuation holds the torso, so the jerk
+        there is zero."""
+        return StagePlan(advanced(self.torso, n), advanced(self.com, n), advanced(self.jerk, n, hold=False))
 
 
-def _held(a: Array, n: int) -> Array:
-    """``a`` advanced by ``n`` rows, its last row repeated, shape kept."""
-    return np.concatenate([a[n:], np.repeat(a[-1:], min(n, a.shape[0]), axis=0)])[: a.shape[0]]
+def advanced(a: Array, n: int, hold: bool = True) -> Array:
+    """Rows of ``a`` (one per sample) seen from ``n`` samples later: the first ``n`` dropped,
+    the last repeated after the end (``hold``) or zeros; the shape kept."""
+    pad = np.repeat(a[-1:], a.shape[0], axis=0) if hold else np.zeros_like(a)
+    return np.concatenate([a[min(n, a.shape[0]) :], pad[: min(n, a.shape[0])]])
 
 
 @dataclass(frozen=True, eq=False)

@@ -9,7 +9,7 @@ so an attempt that is discarded leaves no trace.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,8 +36,8 @@ class CycleReferences(Refrozen):
         t: Sample times of the generated interval s + tp2 [s], shape (K + 1,).
         items: The timeline.
         zmp_ref: ZMP reference over s + tp1 + tp2 [m], shape (K + N, 2).
-        notes: Clamp and limit messages of the designed steps, by step key, reported when
-            the step begins (by the cycle that commits it, or by a continuation).
+        notes: Clamp and limit messages of the designed steps, (step key, message) pairs,
+            reported when the step begins (by the cycle that commits it, or by a continuation).
         velocity_clamped: Keys of the designed steps whose footstep the velocity planner
             clamped to the stride limits (reported when the step begins).
     """
@@ -45,12 +45,16 @@ class CycleReferences(Refrozen):
     t: Array
     items: tuple[Item, ...]
     zmp_ref: Array
-    notes: dict[int, str] = field(default_factory=dict)
+    notes: tuple[tuple[int, str], ...] = ()
     velocity_clamped: frozenset[int] = frozenset()
 
     def __post_init__(self) -> None:
         frozen(self.t)
         frozen(self.zmp_ref)
+
+    def note(self, key: int) -> str | None:
+        """The note on the designed step of key ``key``, or None."""
+        return next((text for k, text in self.notes if k == key), None)
 
 
 @dataclass(frozen=True, eq=False)

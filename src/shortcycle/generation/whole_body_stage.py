@@ -77,6 +77,7 @@ from shortcycle.generation.stage_state import (
     StartState,
     TorsoState,
     WholeBodyResult,
+    advanced,
 )
 from shortcycle.preview.controller import PreviewController, PreviewResult
 from shortcycle.preview.table import GainTable
@@ -286,7 +287,7 @@ class WholeBodyStage:
         if self.enabled and self.feedforward:
             # what the cart-table model misses, for the next cycle's main pass (module doc)
             model_error_now = zmp_main - main.p[:K]
-            model_error = _advanced(model_error_now, n)
+            model_error = advanced(model_error_now, n)
         # (g) correction with zero initial state, previewing the error over s + tp2
         if self.enabled:
             error_ref = zmp_ref[:K] - zmp_main
@@ -362,16 +363,10 @@ class WholeBodyStage:
             torso=TorsoState(torso[n].copy(), velocity, acceleration),
             q_previous=q[n - 1].copy(),
             last_sample=refs.sample(n - 1, torso[n - 1]),
-            model_error=None if state.model_error is None else _advanced(state.model_error, n),
+            model_error=None if state.model_error is None else advanced(state.model_error, n),
             plan=state.plan.advanced(n),
         )
         return q, new_state
-
-
-def _advanced(model_error: Array, n: int) -> Array:
-    """A model error over samples from a cycle's start, seen from the next cycle's start
-    ``n`` samples later: its first ``n`` rows dropped, its last repeated, shape kept."""
-    return np.concatenate([model_error[n:], np.repeat(model_error[-1:], n, axis=0)])
 
 
 def _around(row: int, extra: tuple[int, int], X: Array, V: Array, A: Array) -> tuple[Array, NDArray[np.int_]]:
