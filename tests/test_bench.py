@@ -28,3 +28,30 @@ def test_bench_json_has_every_section(capsys) -> None:
     assert result["ratio"]["median"] == pytest.approx(cycle["median_ms"] / floor)
     assert result["ratio"]["p99"] == pytest.approx(cycle["p99_ms"] / floor)
     assert result["attempts"]["total"] >= result["cycles"]
+    # each generation of a cycle on its own: no longer than the cycles that hold them
+    each = result["generation"]
+    assert 0.0 < each["median_ms"] <= each["p99_ms"] <= each["max_ms"] <= cycle["max_ms"]
+
+
+def test_each_generation_of_an_adjusting_cycle_is_timed_within_the_cycle(table) -> None:
+    """On the quick side steps (cycles that try several landings): one wall time per
+    generation, each positive, together within the cycle's own wall time."""
+    import time
+
+    from shortcycle.generation.generator import PatternGenerator
+    from shortcycle.planning import submit_due
+    from shortcycle.scenarios import builtin_scenarios
+
+    scenario = builtin_scenarios()["quick-side"]
+    gen, pending = PatternGenerator(table=table), list(scenario.commands)
+    adjusting = 0
+    for _ in range(150):  # 3 s: the side steps adjust from the first ones on
+        submit_due(gen, pending)
+        start = time.perf_counter()
+        gen.cycle()
+        wall_ms = 1e3 * (time.perf_counter() - start)
+        assert len(gen.generation_ms) == gen.attempts  # none diverged here
+        assert all(ms > 0.0 for ms in gen.generation_ms)
+        assert sum(gen.generation_ms) <= wall_ms
+        adjusting += gen.attempts > 1
+    assert adjusting > 0

@@ -53,7 +53,9 @@ def run_bench(
 
     Returns:
         ``{"scenario", "cycles", "cpu", "sections": {name: {"median_ms", "p99_ms"}},
-        "robot", "cycle": {"median_ms", "p99_ms", "max_ms"}, "attempts": {"total", "max", "mean"},
+        "robot", "cycle": {"median_ms", "p99_ms", "max_ms"}, "generation": {"median_ms", "p99_ms",
+        "max_ms"} (each generation of a cycle on its own: the first and every adjustment's try),
+        "attempts": {"total", "max", "mean"},
         "floor": {"rnea72_ms"}, "ratio": {"median", "p99"}}`` (the cycle over the floor).
     """
     table = load_gain_table(robot.parameters().preview)
@@ -63,6 +65,7 @@ def run_bench(
     laps: dict[str, list[float]] = {s: [] for s in SECTIONS}
     totals: list[float] = []
     attempts: list[int] = []
+    generations: list[float] = []
     gen = PatternGenerator(robot=robot, table=table)
     pending: list[TimedCommand] = []
     k = 0
@@ -79,9 +82,10 @@ def run_bench(
             continue
         totals.append(elapsed)
         attempts.append(gen.attempts)
+        generations.extend(gen.generation_ms)
         for name in SECTIONS:
             laps[name].append(gen.timings.get(name, 0.0))
-    total = np.array(totals)
+    total, each = np.array(totals), np.array(generations)
     floor = rnea_floor_ms(gen)
     return {
         "scenario": scenario.name,
@@ -96,6 +100,11 @@ def run_bench(
             "median_ms": float(np.median(total)),
             "p99_ms": float(np.percentile(total, 99)),
             "max_ms": float(total.max()),
+        },
+        "generation": {
+            "median_ms": float(np.median(each)),
+            "p99_ms": float(np.percentile(each, 99)),
+            "max_ms": float(each.max()),
         },
         "attempts": {
             "total": int(sum(attempts)),
@@ -149,6 +158,9 @@ def format_bench(result: dict[str, Any]) -> str:
     lines.append(
         f"{'cycle':8s} {'whole cycle':34s} {c['median_ms']:10.3f} {c['p99_ms']:8.3f}   max {c['max_ms']:.3f}"
     )
+    e = result["generation"]
+    one = "one generation of it"
+    lines.append(f"{'':8s} {one:34s} {e['median_ms']:10.3f} {e['p99_ms']:8.3f}   max {e['max_ms']:.3f}")
     floor = f"{FLOOR_CALLS} RNEA calls (best of 7)"
     lines.append(
         f"{'floor':8s} {floor:34s} {result['floor']['rnea72_ms']:10.3f}"

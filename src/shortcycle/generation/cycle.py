@@ -150,12 +150,17 @@ class CycleResult:
         state: The state after it.
         attempts: Generations run (1 + the adjustments tried).
         laps: Wall time of each section summed over the attempts [ms].
+        generation_ms: Wall time of each generation [ms], in order: the first from taking
+            the commands, each try from its start state (its commands taken and its design
+            again, then the generation; one that diverged and was dropped too); a try the
+            limits made futile, given up before generating, is in no generation.
     """
 
     segment: Segment
     state: GeneratorState
     attempts: int
     laps: dict[str, float]
+    generation_ms: tuple[float, ...] = ()
 
 
 def take(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> Taken:
@@ -249,8 +254,10 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
     Raises:
         GenerationError: The pattern is not finite; ``state`` stays as it was.
     """
+    began = time.perf_counter()
     attempt = generate(setup, state, inputs)
     attempts = [attempt]
+    generation_ms = [1e3 * (time.perf_counter() - began)]
     shifts: list[LandingShift] = []
     unused: dict[str, float] = {}
     if setup.stage is not None and setup.params.landing.adjust:
@@ -260,6 +267,7 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
                 break
             if shifts and abs(shift.error - shifts[-1].error) < STALLED:
                 break  # the last generation again left the error where it was: moving on won't help
+            began = time.perf_counter()
             start = retry_state(setup, state, attempt, shift)
             taken = take(setup, start, inputs)
             moved = landing_moved(setup, attempt, taken, shift)
@@ -271,6 +279,7 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
                 unused = planned.laps
                 break  # the region and the limits leave the landings (nearly) where they were
             retry = generate(setup, start, inputs, planned)
+            generation_ms.append(1e3 * (time.perf_counter() - began))
             if not retry.segment.is_finite():
                 break  # a try that diverged is dropped: the last finite one stands
             shifts.append(shift)
@@ -293,7 +302,7 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
         if timed:
             new = replace(new, events=(*new.events, *timed))
     laps = {name: sum(a.laps.get(name, 0.0) for a in attempts) + unused.get(name, 0.0) for name in SECTIONS}
-    return CycleResult(attempt.segment, new, len(attempts), laps)
+    return CycleResult(attempt.segment, new, len(attempts), laps, tuple(generation_ms))
 
 
 def adjustment_shift(setup: GeneratorSetup, attempt: Attempt) -> LandingShift | None:
