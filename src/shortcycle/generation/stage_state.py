@@ -76,8 +76,9 @@ class StagePlan(Refrozen):
 def advanced(a: Array, n: int, hold: bool = True) -> Array:
     """Rows of ``a`` (one per sample) seen from ``n`` samples later: the first ``n`` dropped,
     the last repeated after the end (``hold``) or zeros; the shape kept."""
-    pad = np.repeat(a[-1:], a.shape[0], axis=0) if hold else np.zeros_like(a)
-    return np.concatenate([a[min(n, a.shape[0]) :], pad[: min(n, a.shape[0])]])
+    n = min(n, a.shape[0])
+    pad = np.repeat(a[-1:], n, axis=0) if hold else np.zeros((n, *a.shape[1:]))
+    return np.concatenate([a[n:], pad])
 
 
 @dataclass(frozen=True, eq=False)
