@@ -227,3 +227,42 @@ def test_in_real_time_four_late_generations_in_five_leave_the_walk_as_planned(
     soles = backend.sole_positions()[:, :2]
     landed = {f.side: (f.pose.x, f.pose.y) for f in command.footsteps}  # the last of each foot
     np.testing.assert_allclose(soles, [landed[Side.LEFT], landed[Side.RIGHT]], rtol=0, atol=0.03)
+
+
+@pytest.mark.slow
+def test_in_mujoco_the_robot_steps_on_with_four_generations_in_five_late(monkeypatch, tmp_path) -> None:
+    """``walk in-place --realtime`` in MuJoCo, 80 % of the generations late (seeded, the
+    clock not pacing: the machine's load plays no part): no fall, every late one counted.
+    Before the continuation fixed the steps begun in it and moved its plan on, this run fell
+    (at 8.4 s), and 4 of 9 did at 70 to 90 % late (3 seeds each)."""
+    import json
+
+    from shortcycle.cli import main
+
+    rng = random.Random(1)
+    hold = tuple(k for k in range(1, 600) if rng.random() < 0.8)
+    monkeypatch.setattr(rt, "start_worker", lambda kind, planner: LateWorker(planner, hold))
+
+    class Unpaced(rt.WallClock):
+        def __init__(self, dt: float, pace: bool = True) -> None:
+            super().__init__(dt, pace=False)
+
+    monkeypatch.setattr(rt, "WallClock", Unpaced)
+    assert main(["walk", "in-place", "--realtime", "--no-video", "--out", str(tmp_path)]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    cycles = summary["realtime"]["cycles"]
+    assert not summary["fell"] and cycles == round(summary["scenario"]["duration_s"] / 0.02)
+    assert summary["realtime"]["late_generations"] == sum(1 for k in hold if k <= cycles)
+
+
+class LateWorker(SyncWorker):
+    """:class:`SyncWorker` whose held tickets are late altogether: their current cycle joined
+    to the new one comes after ``tu`` too, as it does when a generation is slow (it is sent
+    just before the result)."""
+
+    def submit(self, request: rt.Request) -> None:
+        self.arrivals.extend(self.held)
+        self.held = []
+        for arrival in self.planner.serve(request):
+            late = arrival.kind in ("result", "joined") and request.ticket in self.hold
+            (self.held if late else self.arrivals).append(arrival)
