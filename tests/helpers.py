@@ -83,6 +83,9 @@ class SyncWorker:  # a generation worker for closed_loop/realtime.py, determinis
     """Serves each request when it is submitted; the results of the tickets in ``hold``
     arrive only with the next request (after their ``tu``: late)."""
 
+    #: What of a held ticket arrives late.
+    late_kinds: tuple[str, ...] = ("result",)
+
     def __init__(self, planner: rt.Planner, hold: tuple[int, ...] = ()) -> None:
         self.planner, self.hold = planner, set(hold)
         self.arrivals: list[rt.Arrival] = []
@@ -92,7 +95,7 @@ class SyncWorker:  # a generation worker for closed_loop/realtime.py, determinis
         self.arrivals.extend(self.held)
         self.held = []
         for arrival in self.planner.serve(request):
-            late = arrival.kind == "result" and request.ticket in self.hold
+            late = arrival.kind in self.late_kinds and request.ticket in self.hold
             (self.held if late else self.arrivals).append(arrival)
 
     def poll(self) -> rt.Arrival | None:
@@ -100,3 +103,11 @@ class SyncWorker:  # a generation worker for closed_loop/realtime.py, determinis
 
     def close(self) -> None:
         pass
+
+
+class LateWorker(SyncWorker):
+    """:class:`SyncWorker` whose held tickets are late altogether: their current cycle joined
+    to the new one comes after ``tu`` too, as it does when a generation is slow (it is sent
+    just before the result)."""
+
+    late_kinds: tuple[str, ...] = ("result", "joined")

@@ -28,30 +28,44 @@ def test_bench_json_has_every_section(capsys) -> None:
     assert result["ratio"]["median"] == pytest.approx(cycle["median_ms"] / floor)
     assert result["ratio"]["p99"] == pytest.approx(cycle["p99_ms"] / floor)
     assert result["attempts"]["total"] >= result["cycles"]
-    # each generation of a cycle on its own: no longer than the cycles that hold them
-    each = result["generation"]
+    # the cycles split by their tries: none longer than the longest cycle
+    each = result["try"]
     assert 0.0 < each["median_ms"] <= each["p99_ms"] <= each["max_ms"] <= cycle["max_ms"]
 
 
-def test_each_generation_of_an_adjusting_cycle_is_timed_within_the_cycle(table) -> None:
-    """On the quick side steps (cycles that try several landings): one wall time per
-    generation, each positive, together within the cycle's own wall time."""
+def test_the_cycle_is_split_by_its_tries_each_with_its_whole_work(table, monkeypatch) -> None:
+    """On the quick side steps (cycles that try several landings), with every take, design,
+    start state and generation made 2 ms longer: a cycle's tries add up to the cycle's own
+    wall time, and each adjustment's try holds at least its start state, its commands taken,
+    its design and its generation (8 ms), the first at least its take, design and generation
+    (6 ms; a sleep is never shorter than asked)."""
     import time
 
+    import shortcycle.generation.cycle as core
     from shortcycle.generation.generator import PatternGenerator
     from shortcycle.planning import submit_due
     from shortcycle.scenarios import builtin_scenarios
 
+    def slowed(f):
+        def slow(*args, **kwargs):
+            time.sleep(0.002)
+            return f(*args, **kwargs)
+
+        return slow
+
+    for name in ("take", "plan", "generate", "retry_state"):
+        monkeypatch.setattr(core, name, slowed(getattr(core, name)))
     scenario = builtin_scenarios()["quick-side"]
     gen, pending = PatternGenerator(table=table), list(scenario.commands)
     adjusting = 0
-    for _ in range(150):  # 3 s: the side steps adjust from the first ones on
+    for _ in range(100):  # 2 s: the side steps adjust from the first ones on
         submit_due(gen, pending)
         start = time.perf_counter()
         gen.cycle()
         wall_ms = 1e3 * (time.perf_counter() - start)
-        assert len(gen.generation_ms) == gen.attempts  # none diverged here
-        assert all(ms > 0.0 for ms in gen.generation_ms)
-        assert sum(gen.generation_ms) <= wall_ms
+        tries = gen.tries_ms
+        assert len(tries) == gen.attempts  # none diverged here
+        assert sum(tries) <= wall_ms <= sum(tries) + 2.0  # the facade's own work: far under 2 ms
+        assert tries[0] >= 6.0 and all(ms >= 8.0 for ms in tries[1:])
         adjusting += gen.attempts > 1
     assert adjusting > 0

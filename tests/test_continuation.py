@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from fake_backend import KinematicBackend
-from helpers import SyncWorker, forward_command, open_loop_walk
+from helpers import LateWorker, SyncWorker, forward_command, open_loop_walk
 from shortcycle.closed_loop import WalkingController
 from shortcycle.closed_loop import realtime as rt
 from shortcycle.footsteps.footstep import Side
@@ -253,16 +253,3 @@ def test_in_mujoco_the_robot_steps_on_with_four_generations_in_five_late(monkeyp
     cycles = summary["realtime"]["cycles"]
     assert not summary["fell"] and cycles == round(summary["scenario"]["duration_s"] / 0.02)
     assert summary["realtime"]["late_generations"] == sum(1 for k in hold if k <= cycles)
-
-
-class LateWorker(SyncWorker):
-    """:class:`SyncWorker` whose held tickets are late altogether: their current cycle joined
-    to the new one comes after ``tu`` too, as it does when a generation is slow (it is sent
-    just before the result)."""
-
-    def submit(self, request: rt.Request) -> None:
-        self.arrivals.extend(self.held)
-        self.held = []
-        for arrival in self.planner.serve(request):
-            late = arrival.kind in ("result", "joined") and request.ticket in self.hold
-            (self.held if late else self.arrivals).append(arrival)

@@ -53,8 +53,9 @@ def run_bench(
 
     Returns:
         ``{"scenario", "cycles", "cpu", "sections": {name: {"median_ms", "p99_ms"}},
-        "robot", "cycle": {"median_ms", "p99_ms", "max_ms"}, "generation": {"median_ms", "p99_ms",
-        "max_ms"} (each generation of a cycle on its own: the first and every adjustment's try),
+        "robot", "cycle": {"median_ms", "p99_ms", "max_ms"}, "try": {"median_ms", "p99_ms",
+        "max_ms"} (the cycles split by their tries, the first and each adjustment's: what one
+        try costs, a futile try and the checks counted with the try before them),
         "attempts": {"total", "max", "mean"},
         "floor": {"rnea72_ms"}, "ratio": {"median", "p99"}}`` (the cycle over the floor).
     """
@@ -65,7 +66,7 @@ def run_bench(
     laps: dict[str, list[float]] = {s: [] for s in SECTIONS}
     totals: list[float] = []
     attempts: list[int] = []
-    generations: list[float] = []
+    tries: list[float] = []
     gen = PatternGenerator(robot=robot, table=table)
     pending: list[TimedCommand] = []
     k = 0
@@ -82,10 +83,10 @@ def run_bench(
             continue
         totals.append(elapsed)
         attempts.append(gen.attempts)
-        generations.extend(gen.generation_ms)
+        tries.extend(gen.tries_ms)
         for name in SECTIONS:
             laps[name].append(gen.timings.get(name, 0.0))
-    total, each = np.array(totals), np.array(generations)
+    total, each = np.array(totals), np.array(tries)
     floor = rnea_floor_ms(gen)
     return {
         "scenario": scenario.name,
@@ -101,7 +102,7 @@ def run_bench(
             "p99_ms": float(np.percentile(total, 99)),
             "max_ms": float(total.max()),
         },
-        "generation": {
+        "try": {
             "median_ms": float(np.median(each)),
             "p99_ms": float(np.percentile(each, 99)),
             "max_ms": float(each.max()),
@@ -158,8 +159,8 @@ def format_bench(result: dict[str, Any]) -> str:
     lines.append(
         f"{'cycle':8s} {'whole cycle':34s} {c['median_ms']:10.3f} {c['p99_ms']:8.3f}   max {c['max_ms']:.3f}"
     )
-    e = result["generation"]
-    one = "one generation of it"
+    e = result["try"]
+    one = "one try of it (first or adjustment)"
     lines.append(f"{'':8s} {one:34s} {e['median_ms']:10.3f} {e['p99_ms']:8.3f}   max {e['max_ms']:.3f}")
     floor = f"{FLOOR_CALLS} RNEA calls (best of 7)"
     lines.append(

@@ -150,17 +150,19 @@ class CycleResult:
         state: The state after it.
         attempts: Generations run (1 + the adjustments tried).
         laps: Wall time of each section summed over the attempts [ms].
-        generation_ms: Wall time of each generation [ms], in order: the first from taking
-            the commands, each try from its start state (its commands taken and its design
-            again, then the generation; one that diverged and was dropped too); a try the
-            limits made futile, given up before generating, is in no generation.
+        tries_ms: The cycle's wall time split at the start of each try that generated [ms],
+            in order: the first from taking the commands, each adjustment's try from its
+            start state (its commands taken, its design again, its generation; one that
+            diverged and was dropped too), each up to the next one's start or the end of the
+            cycle (so a try the limits made futile, given up before generating, the checks
+            and the step timing count with the try before them); they add up to the cycle.
     """
 
     segment: Segment
     state: GeneratorState
     attempts: int
     laps: dict[str, float]
-    generation_ms: tuple[float, ...] = ()
+    tries_ms: tuple[float, ...] = ()
 
 
 def take(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> Taken:
@@ -254,10 +256,9 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
     Raises:
         GenerationError: The pattern is not finite; ``state`` stays as it was.
     """
-    began = time.perf_counter()
+    starts = [time.perf_counter()]  # of each try that generated
     attempt = generate(setup, state, inputs)
     attempts = [attempt]
-    generation_ms = [1e3 * (time.perf_counter() - began)]
     shifts: list[LandingShift] = []
     unused: dict[str, float] = {}
     if setup.stage is not None and setup.params.landing.adjust:
@@ -279,7 +280,7 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
                 unused = planned.laps
                 break  # the region and the limits leave the landings (nearly) where they were
             retry = generate(setup, start, inputs, planned)
-            generation_ms.append(1e3 * (time.perf_counter() - began))
+            starts.append(began)
             if not retry.segment.is_finite():
                 break  # a try that diverged is dropped: the last finite one stands
             shifts.append(shift)
@@ -302,7 +303,9 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
         if timed:
             new = replace(new, events=(*new.events, *timed))
     laps = {name: sum(a.laps.get(name, 0.0) for a in attempts) + unused.get(name, 0.0) for name in SECTIONS}
-    return CycleResult(attempt.segment, new, len(attempts), laps, tuple(generation_ms))
+    bounds = [*starts, time.perf_counter()]
+    tries_ms = tuple(float(ms) for ms in 1e3 * np.diff(bounds))
+    return CycleResult(attempt.segment, new, len(attempts), laps, tries_ms)
 
 
 def adjustment_shift(setup: GeneratorSetup, attempt: Attempt) -> LandingShift | None:

@@ -82,8 +82,8 @@ class PatternGenerator:
         self.timings: dict[str, float] = {}
         #: Generations the last cycle ran (1 + the foot placement adjustments tried).
         self.attempts = 0
-        #: Wall time of each generation of the last cycle [ms] (``CycleResult.generation_ms``).
-        self.generation_ms: tuple[float, ...] = ()
+        #: The last cycle's wall time split by its tries [ms] (``CycleResult.tries_ms``).
+        self.tries_ms: tuple[float, ...] = ()
 
     @classmethod
     def restored(cls, setup: GeneratorSetup, state: GeneratorState) -> PatternGenerator:
@@ -274,7 +274,7 @@ class PatternGenerator:
         del self._queue[: len(inputs.commands)]
         self._advance(result.state)
         self.timings, self.attempts = result.laps, result.attempts
-        self.generation_ms = result.generation_ms
+        self.tries_ms = result.tries_ms
         return result.segment
 
     def report_failure(self, exc: BaseException) -> None:
