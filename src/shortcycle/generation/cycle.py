@@ -531,7 +531,10 @@ def commanded_landings(
 def continuation(setup: GeneratorSetup, state: GeneratorState) -> tuple[Segment, GeneratorState]:
     """The next cycle from the last cycle's plan, for when a generation fails or is late:
     its torso over the 0.72 s ahead, the feet and upper body as designed then, the legs by
-    IK; the multibody ZMP is not recomputed (the reference stands in for it).
+    IK; the multibody ZMP is not recomputed (the reference stands in for it). The plan's
+    items that begin in the cycle are fixed (:func:`commit_continued`), and the stage's
+    plan, its model error and the main pass's jerk move on by the cycle, so that the cycle
+    after starts as it would after a generated one.
 
     Raises:
         GenerationError: There is no plan to continue.
