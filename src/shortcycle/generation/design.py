@@ -272,7 +272,7 @@ def commit(
     reported, and the footsteps they took leave the upper layer."""
     kept = tuple(item for item in state.committed if not _is_interruptible(item))
     new = [item for item in planned.references.items[len(kept) :] if item.t_begin < t_limit]
-    return _fix(setup, state, kept, new, planned.references, report)
+    return _commit_items(setup, state, kept, new, planned.references, report)
 
 
 def commit_continued(
@@ -293,10 +293,10 @@ def commit_continued(
         return state
     t_from = state.t - 0.5 * setup.params.preview.dt
     new = [item for item in references.items if t_from <= item.t_begin < t_limit]
-    return _fix(setup, state, state.committed, new, references, report)
+    return _commit_items(setup, state, state.committed, new, references, report)
 
 
-def _fix(
+def _commit_items(
     setup: GeneratorSetup,
     state: GeneratorState,
     kept: tuple[Item, ...],
