@@ -350,9 +350,8 @@ class WholeBodyStage:
         if state.plan is None:
             raise GenerationError("no previous plan to continue")
         n = self.n_segment
-        torso_plan = state.plan.torso
-        rows = np.clip(np.arange(n, 2 * n + 2), 0, torso_plan.shape[0] - 1)
-        ahead = torso_plan[rows]
+        plan = state.plan.advanced(n)  # this cycle's samples first, held past the plan's end
+        ahead = plan.torso[: n + 2]
         torso = ahead[: n + 1]
         q, _ = self._configurations(torso, refs, slice(0, n + 1))
         # the plan's torso velocity and acceleration at the next connection (central differences)
@@ -364,7 +363,7 @@ class WholeBodyStage:
             q_previous=q[n - 1].copy(),
             last_sample=refs.sample(n - 1, torso[n - 1]),
             model_error=None if state.model_error is None else advanced(state.model_error, n),
-            plan=state.plan.advanced(n),
+            plan=plan,
         )
         return q, new_state
 
