@@ -11,8 +11,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-import shortcycle.closed_loop.controller as controller_module
 from shortcycle.closed_loop import WalkingController
+from shortcycle.feedback import period as fp
 from shortcycle.feedback.attitude import K_P, Attitude, G, propagate
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.scenarios import builtin_scenarios
@@ -64,14 +64,14 @@ def test_the_estimate_follows_mujocos_orientation_while_walking(monkeypatch, tab
         return obs
 
     estimates: list[np.ndarray] = []
+    compiled = fp.period_feedback
 
-    def recorded(*args, **kwargs):
-        estimate = propagate(*args, **kwargs)
-        estimates.append(estimate.rotation)
-        return estimate
+    def recorded(p, m, s):
+        compiled(p, m, s)
+        estimates.append(s[fp.S_ROTATION].reshape(3, 3).copy())
 
     monkeypatch.setattr(backend, "step", observed)
-    monkeypatch.setattr(controller_module, "propagate", recorded)
+    monkeypatch.setattr(fp, "period_feedback", recorded)
     scenario = replace(builtin_scenarios()["forward"], duration=8.0)
     result = WalkingController(gen, backend).run(scenario)
     assert not result.fell and len(estimates) == len(truth) == 8000

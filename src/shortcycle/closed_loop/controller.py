@@ -30,11 +30,13 @@ from shortcycle.closed_loop.log import SimLog
 from shortcycle.closed_loop.playback import Playback, prepare_playback
 from shortcycle.closed_loop.timing import METHODS, connect, measured_deviation
 from shortcycle.exceptions import GenerationError, InputError
-from shortcycle.feedback.attitude import ALIGN_TIME, K_ALIGN, K_P, TRUST, TRUST_ALIGN, Attitude, propagate
-from shortcycle.feedback.floor import Floor, flat_on_floor, follow, lean, relative_to_floor
-from shortcycle.feedback.soles import SoleKinematics, reference_sole, soles_on_floor
+from shortcycle.feedback import attitude, floor
+from shortcycle.feedback import period as fp
+from shortcycle.feedback.attitude import Attitude
+from shortcycle.feedback.floor import Floor, relative_to_floor
+from shortcycle.feedback.soles import SoleKinematics
 from shortcycle.feedback.torso import TorsoFeedback
-from shortcycle.feedback.zmp import zmp_on_feet
+from shortcycle.feedback.zmp import LOADED
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import CsvStream, Pattern
 from shortcycle.generation.segment import Segment
@@ -231,9 +233,30 @@ class WalkingController:
             periods=periods,
             cycles=cycles,
             previous_q=q0.copy(),
-            attitude=Attitude.from_quaternion_wxyz(np.array([q0[6], q0[3], q0[4], q0[5]])),
+            estimates=fp.estimates(Attitude.from_quaternion_wxyz(q0[[6, 3, 4, 5]]).rotation),
             com_per_pelvis=self.body.com_per_pelvis_shift(q0),
         )
+
+    def settings(self, dt: float, com_per_pelvis: Array) -> Array:
+        """The feedback's settings for a cycle's periods of ``dt`` [s]
+        (:mod:`shortcycle.feedback.period`): the estimates' constants, eq. (13)'s gain and
+        limit, and the lean's CoM height and ``com_per_pelvis`` (:class:`LoopRun`)."""
+        p = np.empty(fp.SETTINGS)
+        p[fp.P_DT] = dt
+        p[fp.P_LOW_PASS] = dt / attitude.TAU_A
+        p[fp.P_G] = attitude.G
+        p[fp.P_K_P], p[fp.P_TRUST] = attitude.K_P, attitude.TRUST
+        p[fp.P_K_ALIGN], p[fp.P_TRUST_ALIGN] = attitude.K_ALIGN, attitude.TRUST_ALIGN
+        p[fp.P_ALIGN_TIME] = attitude.ALIGN_TIME
+        p[fp.P_FOLLOW] = 1.0 if self.follow_floor else 0.0
+        p[fp.P_HALF_X], p[fp.P_HALF_Y] = self.sole_half
+        p[fp.P_INNER], p[fp.P_LOADED] = floor.INNER, LOADED
+        p[fp.P_FLOOR_RATE] = dt / floor.TAU
+        p[fp.P_STILL], p[fp.P_COS_STEEPEST] = floor.STILL, math.cos(floor.STEEPEST)
+        p[fp.P_K1], p[fp.P_LIMIT] = self.feedback.k1, self.feedback.limit
+        p[fp.P_COM_HEIGHT] = self.gen.com_height
+        p[fp.P_COM_PER_PELVIS_X], p[fp.P_COM_PER_PELVIS_Y] = com_per_pelvis
+        return p
 
     def deviation(self, run: LoopRun, current: Segment) -> Array | None:
         """The measured tipping handed to the generator at ts (None without the tilt term)."""
@@ -252,51 +275,41 @@ class WalkingController:
         """Play one cycle, period by period: command, step, measured ZMP, feedback, log;
         ``after_period`` (with the simulated time [s]) ends each period, and may hand back
         the playback for the periods still to come. True if the robot fell."""
-        backend, period, log = self.backend, run.period, run.log
-        zc = self.gen.com_height
-        for i in range(run.periods):
-            offset = lean(run.floor, zc) / run.com_per_pelvis if self.follow_floor else run.no_lean
-            command = playback.command(i, self.feedback.correction + offset, run.last, period) or run.last
-            assert command is not None
-            run.last = command
-            obs = run.obs
-            if push is None:
-                force = run.no_push
-                obs = backend.step(command)
-            else:  # at the end of this period
-                force = push(obs.t + period if obs is not None else period)
-                obs = backend.step(command, force)
-            run.obs = obs
-            run.attitude = propagate(
-                run.attitude,
-                obs.gyro,
-                obs.accelerometer,
-                period,
-                playback.com_acceleration[i],
-                *((K_ALIGN, TRUST_ALIGN) if obs.t < ALIGN_TIME else (K_P, TRUST)),
-            )
-            planned = playback.feet[i]
-            loaded = reference_sole(planned, playback.zmp[i])
-            left, right = self.soles.placements(obs.joint_positions)
-            feet = soles_on_floor(planned, left.actInv(right), loaded)
-            if (
-                self.follow_floor
-                and obs.t >= ALIGN_TIME
-                and flat_on_floor(obs.sole_force_local[loaded], obs.sole_torque_local[loaded], self.sole_half)
-            ):
-                R = run.attitude.rotation
-                rate = R @ obs.gyro
-                sole = R @ (left if loaded == 0 else right).rotation
-                run.floor = follow(run.floor, sole, math.hypot(rate[0], rate[1]), period)
-            zmp = zmp_on_feet(obs.sole_force_local, obs.sole_torque_local, feet)
-            reference = playback.zmp_reference(i)
-            correction = self.feedback.update(zmp, reference)
-            log.add(obs, zmp, correction, force, reference)
-            if obs.base_position[2] < FALL_HEIGHT or (i == 0 and _other_contact(backend)):
-                run.fall_time = obs.t
-                return True
-            if after_period is not None:
-                playback = after_period(obs.t) or playback
+        backend, dt, log = self.backend, run.period, run.log
+        p, m, s = self.settings(dt, run.com_per_pelvis), run.measurements, run.estimates
+        s[fp.S_CORRECTION] = self.feedback.correction
+        fp.shift_of(p, s)
+        feet, zmp_reference = playback.feet, playback.zmp
+        left, right = m[fp.IN_LEFT], m[fp.IN_RIGHT]
+        try:
+            for i in range(run.periods):
+                command = playback.command(i, s[fp.S_SHIFT], run.last, dt) or run.last
+                assert command is not None
+                run.last = command
+                obs = run.obs
+                if push is None:
+                    force = run.no_push
+                    obs = backend.step(command)
+                else:  # at the end of this period
+                    force = push(obs.t + dt if obs is not None else dt)
+                    obs = backend.step(command, force)
+                run.obs = obs
+                m[fp.IN_GYRO], m[fp.IN_ACC] = obs.gyro, obs.accelerometer
+                m[fp.IN_COM_ACC] = playback.com_acceleration[i]
+                m[fp.IN_FEET], m[fp.IN_ZMP_REF] = feet[i].ravel(), zmp_reference[i]
+                m[fp.IN_FORCE], m[fp.IN_TORQUE] = obs.sole_force_local.ravel(), obs.sole_torque_local.ravel()
+                self.soles.homogeneous(obs.joint_positions, left, right)
+                m[fp.IN_T] = obs.t
+                fp.period_feedback(p, m, s)
+                log.add(obs, s[fp.S_ZMP], s[fp.S_CORRECTION], force, zmp_reference[i])
+                if obs.base_position[2] < FALL_HEIGHT or (i == 0 and _other_contact(backend)):
+                    run.fall_time = obs.t
+                    return True
+                if after_period is not None:
+                    playback = after_period(obs.t) or playback
+                    feet, zmp_reference = playback.feet, playback.zmp
+        finally:
+            self.feedback.correction = s[fp.S_CORRECTION].copy()
         return False
 
 
@@ -311,11 +324,13 @@ class LoopRun:
         steps_per_sample, periods, cycles: Control periods per sample and per cycle, and
             the cycles of the run.
         previous_q: The last configuration played (pinocchio order).
-        attitude: The pelvis orientation estimated from the IMU
-            (:mod:`shortcycle.feedback.attitude`), updated every period.
+        estimates: What the feedback estimates, moved on every period in place
+            (:mod:`shortcycle.feedback.period`): the pelvis orientation from the IMU
+            (:attr:`attitude`), the floor's inclination (:attr:`floor`), the torso
+            correction, the measured ZMP.
         com_per_pelvis: How far the CoM moves per metre the torso correction moves the pelvis
             (x, y): the lean into a slope is a CoM offset.
-        floor: The floor's estimated inclination (:mod:`shortcycle.feedback.floor`).
+        measurements: The current period's measurements, gathered for the feedback.
         last: The last joint command, obs: the last observation.
         fall_time: When the robot fell [s], or None.
     """
@@ -329,15 +344,26 @@ class LoopRun:
     periods: int
     cycles: int
     previous_q: Array
-    attitude: Attitude
+    estimates: Array
     com_per_pelvis: Array
-    floor: Floor = field(default_factory=Floor.level)
-    no_lean: Array = field(default_factory=lambda: np.zeros(2))
+    measurements: Array = field(default_factory=lambda: np.zeros(fp.INPUTS))
     last: JointCommand | None = None
     obs: Observation | None = None
     fall_time: float | None = None
     no_push: Array = field(default_factory=lambda: np.zeros(3))
     wall: float = field(default_factory=time.perf_counter)
+
+    @property
+    def attitude(self) -> Attitude:
+        """The pelvis orientation estimated so far (:mod:`shortcycle.feedback.attitude`)."""
+        s = self.estimates
+        force = s[fp.S_FORCE]
+        return Attitude(s[fp.S_ROTATION].reshape(3, 3).copy(), None if np.isnan(force[0]) else force.copy())
+
+    @property
+    def floor(self) -> Floor:
+        """The floor's inclination estimated so far (:mod:`shortcycle.feedback.floor`)."""
+        return Floor(self.estimates[fp.S_NORMAL].copy())
 
     def result(
         self, guard: GenerationGuard, stop_reason: str | None, realtime: dict[str, Any] | None = None

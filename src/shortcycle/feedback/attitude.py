@@ -21,12 +21,13 @@ as on a real robot.
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
+
+from shortcycle.feedback.period import attitude_step
 
 Array = NDArray[np.float64]
 
@@ -89,29 +90,17 @@ def propagate(
         k_p: Gain of the accelerometer's correction [1/s].
         trust: The accelerometer corrects only while its reading is within this fraction
             of g (``math.inf``: always).
+
+    The arithmetic is compiled: :func:`shortcycle.feedback.period.attitude_step`.
     """
-    # three-vectors in Python floats: quicker than numpy's small arrays, every 1 ms period
-    R = attitude.rotation
-    rows = R.tolist()
-    wx, wy, wz = (float(c) for c in gyro)
-    ax, ay, az = (float(c) for c in accelerometer)
-    if acceleration is not None:  # a - R^T acceleration
-        bx, by, bz = (float(c) for c in acceleration)
-        ax -= rows[0][0] * bx + rows[1][0] * by + rows[2][0] * bz
-        ay -= rows[0][1] * bx + rows[1][1] * by + rows[2][1] * bz
-        az -= rows[0][2] * bx + rows[1][2] * by + rows[2][2] * bz
-    ux, uy, uz = rows[2]  # world z in the pelvis frame: the third row of R
-    # the low-pass starts from what the estimate expects at rest (g up)
-    fx, fy, fz = (
-        (G * ux, G * uy, G * uz) if attitude.specific_force is None else attitude.specific_force.tolist()
-    )
-    w = dt / TAU_A
-    fx, fy, fz = fx + w * (ax - fx), fy + w * (ay - fy), fz + w * (az - fz)
-    norm = math.sqrt(fx * fx + fy * fy + fz * fz)
-    if abs(norm - G) < trust * G:
-        mx, my, mz = fx / norm, fy / norm, fz / norm  # measured up, pelvis frame
-        wx += k_p * (my * uz - mz * uy)  # k_p (measured up x estimated up)
-        wy += k_p * (mz * ux - mx * uz)
-        wz += k_p * (mx * uy - my * ux)
-    step = pin.exp3(np.array([wx * dt, wy * dt, wz * dt]))
-    return Attitude(R @ step, np.array([fx, fy, fz]))
+    R_out, f_out = np.empty((3, 3)), np.empty(3)
+    f = np.full(3, np.nan) if attitude.specific_force is None else _vector(attitude.specific_force)
+    a = np.zeros(3) if acceleration is None else _vector(acceleration)
+    rotation = np.asarray(attitude.rotation, dtype=np.float64)
+    gyro, accelerometer = _vector(gyro), _vector(accelerometer)
+    attitude_step(rotation, f, gyro, accelerometer, a, dt, dt / TAU_A, G, k_p, trust, R_out, f_out)
+    return Attitude(R_out, f_out)
+
+
+def _vector(x: Array) -> Array:
+    return np.asarray(x, dtype=np.float64)

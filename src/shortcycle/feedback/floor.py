@@ -30,6 +30,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from shortcycle.feedback.period import flat, floor_step
 from shortcycle.feedback.zmp import LOADED
 
 Array = NDArray[np.float64]
@@ -71,21 +72,18 @@ def flat_on_floor(force: Array, torque: Array, half_size: tuple[float, float]) -
     [N m] about the sole frame origin, its centre): loaded, and its centre of pressure
     within :data:`INNER` of its half length and width (a sole tipping about an edge has
     it on the edge)."""
-    fz = float(force[2])
-    if fz <= LOADED:
-        return False
-    cop_x, cop_y = -float(torque[1]) / fz, float(torque[0]) / fz
-    return abs(cop_x) < INNER * half_size[0] and abs(cop_y) < INNER * half_size[1]
+    return bool(
+        flat(float(force[2]), float(torque[0]), float(torque[1]), half_size[0], half_size[1], LOADED, INNER)
+    )
 
 
 def follow(floor: Floor, sole_rotation: Array, pelvis_rate_xy: float, dt: float, tau: float = TAU) -> Floor:
     """The estimate one period later, from the loaded sole's orientation ``sole_rotation``
     (gravity frame, (3, 3)) and the pelvis' roll and pitch rate ``pelvis_rate_xy`` [rad/s]."""
-    normal = sole_rotation[:, 2]
-    if pelvis_rate_xy >= STILL or normal[2] < math.cos(STEEPEST):
-        return floor
-    blended = floor.normal + (dt / tau) * (normal - floor.normal)
-    return Floor(blended / np.linalg.norm(blended))
+    n = np.array(floor.normal, dtype=np.float64)
+    nx, ny, nz = (float(v) for v in sole_rotation[:, 2])
+    moved = floor_step(n, nx, ny, nz, pelvis_rate_xy, dt / tau, STILL, math.cos(STEEPEST))
+    return Floor(n) if moved else floor
 
 
 def lean(floor: Floor, com_height: float) -> Array:

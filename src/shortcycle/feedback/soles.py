@@ -13,12 +13,11 @@ placed where the soles are.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from shortcycle.feedback.period import loaded_sole, place_soles
 from shortcycle.footsteps.footstep import Side
 from shortcycle.robot.model import RobotModel
 
@@ -59,6 +58,15 @@ class SoleKinematics:
         right = pin.updateFramePlacement(self._model, self._data, self._frames[1])
         return left.copy(), right.copy()
 
+    def homogeneous(self, joint_positions: Array, left: Array, right: Array) -> None:
+        """:meth:`placements` as 4 x 4 homogeneous matrices, row by row, into ``left`` and
+        ``right`` (16,)."""
+        q = self._q
+        q[7:] = joint_positions[self._columns]
+        pin.forwardKinematics(self._model, self._data, q)
+        for out, frame in zip((left, right), self._frames, strict=True):
+            out.reshape(4, 4)[:] = pin.updateFramePlacement(self._model, self._data, frame).homogeneous
+
     def relative(self, joint_positions: Array) -> pin.SE3:
         """The right sole frame in the left sole frame, from ``joint_positions`` [rad]."""
         left, right = self.placements(joint_positions)
@@ -68,9 +76,7 @@ class SoleKinematics:
 def reference_sole(feet: Array, zmp: Array) -> int:
     """The sole the plan loads: 0 (left) or 1 (right), the nearer to the ZMP ``zmp`` [m]
     of the planned soles ``feet`` (x, y, yaw) [m, rad], shape (2, 3)."""
-    dl = (feet[0, 0] - zmp[0]) ** 2 + (feet[0, 1] - zmp[1]) ** 2
-    dr = (feet[1, 0] - zmp[0]) ** 2 + (feet[1, 1] - zmp[1]) ** 2
-    return 0 if dl <= dr else 1
+    return int(loaded_sole(np.asarray(feet, dtype=np.float64), np.asarray(zmp, dtype=np.float64)))
 
 
 def soles_on_floor(planned: Array, right_in_left: pin.SE3, reference: int) -> Array:
@@ -78,12 +84,7 @@ def soles_on_floor(planned: Array, right_in_left: pin.SE3, reference: int) -> Ar
     right) where the plan puts it (``planned``, shape (2, 3)), the other from it by
     ``right_in_left`` (:meth:`SoleKinematics.relative`), both flat on the floor."""
     T = right_in_left if reference == 0 else right_in_left.inverse()
-    x, y, yaw = (float(v) for v in planned[reference])
-    c, s = math.cos(yaw), math.sin(yaw)
-    px, py = float(T.translation[0]), float(T.translation[1])
-    R = T.rotation
-    other_yaw = yaw + math.atan2(float(R[1, 0]), float(R[0, 0]))
+    R, p = T.rotation, T.translation
     feet = np.empty((2, 3))
-    feet[reference] = (x, y, yaw)
-    feet[1 - reference] = (x + c * px - s * py, y + s * px + c * py, other_yaw)
+    place_soles(np.asarray(planned, dtype=np.float64), reference, R[0, 0], R[1, 0], p[0], p[1], feet)
     return feet

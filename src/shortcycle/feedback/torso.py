@@ -3,11 +3,12 @@ generation through the start state, eq. (15) with method 1."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
+
+from shortcycle.feedback.period import torso_step
 
 Array = NDArray[np.float64]
 
@@ -33,13 +34,10 @@ class TorsoFeedback:
 
     def update(self, zmp_measured: Array, zmp_reference: Array) -> Array:
         """One control period; a NaN measurement (no foot loaded) leaves ΔXh as it is."""
-        (mx, my), (rx, ry) = np.asarray(zmp_measured).tolist(), np.asarray(zmp_reference).tolist()
-        if math.isfinite(mx + my + rx + ry):
-            k1, limit = self.k1, self.limit
-            cx, cy = self.correction.tolist()
-            x = cx + k1 * (mx - rx)
-            y = cy + k1 * (my - ry)
-            self.correction = np.array([min(max(x, -limit), limit), min(max(y, -limit), limit)])
+        correction = np.array(self.correction, dtype=np.float64)
+        measured, reference = (np.asarray(z, dtype=np.float64) for z in (zmp_measured, zmp_reference))
+        torso_step(correction, measured, reference, self.k1, self.limit)
+        self.correction = correction
         return self.correction
 
     def predicted(self) -> Array:

@@ -12,10 +12,12 @@ robot walking a circle drifted 4 mm from its plan in 60 s, 38 mm in 150 s, and f
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
+
+from shortcycle.feedback.period import zmp_of_soles
 
 Array = NDArray[np.float64]
 
@@ -51,14 +53,10 @@ def zmp_on_feet(sole_force_local: Array, sole_torque_local: Array, feet: Array) 
     Returns:
         (x, y), NaN when neither foot is loaded.
     """
-    lists = (np.asarray(x).tolist() for x in (sole_force_local, sole_torque_local, feet))
-
-    def turned() -> Iterator[Wrench]:  # each sole's wrench turned by its yaw, at z = 0
-        for (f0, f1, f2), (n0, n1, n2), (x, y, yaw) in zip(*lists, strict=True):
-            c, s = float(np.cos(yaw)), float(np.sin(yaw))  # numpy's, as the arrays' were
-            yield (c * f0 - s * f1, s * f0 + c * f1, f2), (c * n0 - s * n1, s * n0 + c * n1, n2), (x, y, 0.0)
-
-    return _zmp(turned())
+    wrench = (np.asarray(x, dtype=np.float64) for x in (sole_force_local, sole_torque_local, feet))
+    out = np.empty(2)
+    zmp_of_soles(*wrench, LOADED, out)
+    return out
 
 
 #: A sole's force [N], torque [N m] and position [m], three Python floats each.
@@ -66,8 +64,7 @@ Wrench = tuple[Sequence[float], Sequence[float], Sequence[float]]
 
 
 def _zmp(wrenches: Iterable[Wrench]) -> Array:
-    """:func:`measured_zmp` of the soles' wrenches, on Python floats (a dozen scalars every
-    1 ms period: quicker than numpy's)."""
+    """:func:`measured_zmp` of the soles' wrenches (world frame), on Python floats."""
     fz = nx = ny = 0.0
     for f, tau, p in wrenches:
         if f[2] > LOADED:
