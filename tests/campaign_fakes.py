@@ -32,3 +32,13 @@ def slow_fake_run(task) -> dict:
     """:func:`fake_run` after 0.3 s, so that a campaign can be killed half-way."""
     time.sleep(0.3)
     return fake_run(task)
+
+
+def failing_fake_run(task) -> dict:
+    """:func:`fake_run`, but the pushes towards -90 degrees raise (after the others had time
+    to finish on a pool); the others take 0.2 s."""
+    if task.point.pushes[0].direction == -90.0:
+        time.sleep(0.05)
+        raise ZeroDivisionError("a bug in the run")
+    time.sleep(0.2)
+    return fake_run(task)

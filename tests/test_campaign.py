@@ -19,14 +19,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from campaign_fakes import fake_run, threshold
-from shortcycle.campaign.executors import PoolExecutor, SerialExecutor
+from campaign_fakes import failing_fake_run, fake_run, threshold
+from shortcycle.campaign.executors import VERSION, PoolExecutor, SerialExecutor
 from shortcycle.campaign.launch import launch
 from shortcycle.campaign.report import point_result, summarise, survival_maps
 from shortcycle.campaign.run import Task, push_phase
-from shortcycle.campaign.runner import RUNS, run_campaign
-from shortcycle.campaign.spec import Bisection, CampaignError, load_campaign
+from shortcycle.campaign.runner import RUNS, CampaignRunError, run_campaign
+from shortcycle.campaign.spec import WIDE_ENOUGH, Bisection, CampaignError, load_campaign
 from shortcycle.cli import main
+from shortcycle.exceptions import OutputError
 
 TESTS = Path(__file__).parent
 DIRECTIONS = [0, 90, 180, -90]
@@ -83,12 +84,27 @@ def test_the_bisection_brackets_a_known_limit(limit, low, width, tolerance) -> N
         outcomes[value] = value <= limit
     assert len(outcomes) <= search.most_runs()
     answer = search.answer(outcomes)
+    check_answer(answer, limit, low, high, tolerance, outcomes)
+
+
+@pytest.mark.parametrize("limit", [0.0, 0.35, 0.45, 0.55, 0.65, 1.0])
+def test_a_bisection_of_decimal_bounds_takes_no_run_beyond_its_bound(limit) -> None:
+    # 0.7 - 0.3 is 0.39999999999999997 and its halvings miss 0.1 by rounding
+    search = Bisection("perturb.friction", 0.3, 0.7, 0.1)
+    outcomes: dict[float, bool] = {}
+    while (value := search.next_value(outcomes)) is not None:
+        outcomes[value] = value <= limit
+    assert len(outcomes) <= search.most_runs() == 3
+    check_answer(search.answer(outcomes), limit, 0.3, 0.7, 0.1, outcomes)
+
+
+def check_answer(answer, limit, low, high, tolerance, outcomes) -> None:
     if limit >= high:
         assert answer == high and len(outcomes) == 1
     elif limit < low:
         assert answer == low and not any(outcomes.values())
-    else:  # the largest survived value found is within one tolerance below the limit
-        assert limit - tolerance <= answer <= limit
+    else:  # the largest survived value found is within one tolerance (to rounding) below the limit
+        assert limit - tolerance * WIDE_ENOUGH <= answer <= limit
 
 
 # -- the campaign file -----------------------------------------------------------------------
@@ -224,6 +240,13 @@ def test_push_timing_pushes_come_while_the_right_foot_swings_on_short_steps(tabl
             "bisect",
         ),
         ('scenario = "in-place"\nrealtime = 3\n[grid]\nadjust = [true]', "realtime"),
+        # "" and a key left out read back the same from runs.csv: one point twice
+        (
+            'scenario = "in-place"\n[[grid]]\nperturb = ["", "friction=0.5"]\n'
+            '[[grid]]\npush = ["", "5.9:8:0"]',
+            "grid",
+        ),
+        ('scenario = "in-place"\n[grid]\nseed = [3000000000]', "grid.seed"),
         ("scenario = [", "c.toml"),
     ],
 )
@@ -401,6 +424,91 @@ def test_the_pool_gives_the_rows_of_this_process(tmp_path) -> None:
         }
 
     assert keyed(serial) == keyed(pool)
+
+
+# -- runs made otherwise, runs that fail ----------------------------------------------------
+
+
+def test_a_folder_of_runs_made_otherwise_is_refused(tmp_path) -> None:
+    grid = '[grid]\npush = ["5.9:8:0"]\n'
+    out = tmp_path / "out"
+    out.mkdir()
+
+    def run(head: str) -> None:
+        campaign = load_campaign(str(write(tmp_path, 'name = "c"\n' + head + grid)))
+        run_campaign(campaign, out, SerialExecutor(fake_run), progress=False)
+
+    run('scenario = "in-place"\n')
+    rows = (out / RUNS).read_text()
+    for head, what in [
+        ('scenario = "stepping"\n', "top-level scenario"),  # the same grid cells
+        ('scenario = "in-place"\nrobot = "talos"\n', "robot"),
+        ('scenario = "in-place"\nrealtime = true\n', "realtime"),
+    ]:
+        with pytest.raises(OutputError) as info:
+            run(head)
+        assert info.value.field == "--out" and what in info.value.problem
+        assert (out / RUNS).read_text() == rows  # nothing lost, nothing run
+    run('scenario = "in-place"\n')  # as it was: resumed, nothing to run
+    assert (out / RUNS).read_text() == rows
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_run_that_raises_stops_the_campaign_on_one_line_and_loses_no_other_run(tmp_path, workers) -> None:
+    # two points: the one pushed towards -90 raises at once, the other takes 0.2 s; on the
+    # pool both start together and the other one finishes after the failure
+    text = 'scenario = "in-place"\n[grid]\npush = ["5.9:8:0", "5.9:8:-90"]\n'
+    campaign = load_campaign(str(write(tmp_path, text)))
+    executor = SerialExecutor(failing_fake_run) if workers == 1 else PoolExecutor(failing_fake_run, workers)
+    with pytest.raises(CampaignRunError) as info:
+        run_campaign(campaign, tmp_path, executor, progress=False)
+    message = str(info.value)
+    assert "\n" not in message and "ZeroDivisionError: a bug in the run" in message and "5.9:8:-90" in message
+    assert [r["push"] for r in rows_of(tmp_path / RUNS)] == ["5.9:8:0"]
+    resumed: list[Task] = []
+
+    def counting(task):
+        resumed.append(task)
+        return fake_run(task)
+
+    run_campaign(campaign, tmp_path, SerialExecutor(counting), progress=False)
+    assert [t.point for t in resumed] == [campaign.points[1]]  # only the failed one again
+
+
+class OtherVersion(SerialExecutor):
+    """An executor whose worker runs another shortcycle (a Ray node installed apart)."""
+
+    def wait(self):
+        tag, result = super().wait()
+        return tag, {**result, VERSION: "0.0.0"}
+
+
+def test_a_worker_of_another_version_stops_the_campaign(tmp_path) -> None:
+    campaign = load_campaign(str(bisected(tmp_path)))
+    with pytest.raises(CampaignRunError, match=r"runs shortcycle 0\.0\.0"):
+        run_campaign(campaign, tmp_path, OtherVersion(fake_run), progress=False)
+    assert rows_of(tmp_path / RUNS) == []
+
+
+def test_a_bisection_value_that_is_not_a_number_is_refused_naming_out(tmp_path) -> None:
+    campaign = load_campaign(str(bisected(tmp_path)))
+    run_campaign(campaign, tmp_path, SerialExecutor(fake_run), progress=False)
+    lines = (tmp_path / RUNS).read_text().splitlines()
+    lines[1] = lines[1].replace(",64.0,", ",lots,")
+    (tmp_path / RUNS).write_text("\n".join(lines) + "\n")
+    with pytest.raises(OutputError, match=r"push\.impulse must be a number"):
+        run_campaign(campaign, tmp_path, SerialExecutor(fake_run), progress=False)
+
+
+def test_a_refused_out_keeps_the_other_campaigns_files(capsys, monkeypatch, tmp_path) -> None:
+    monkeypatch.chdir(tmp_path)
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / RUNS).write_text("point,speed,fell\n")
+    (other / "map.png").write_bytes(b"a map")
+    assert main(["campaign", "side-push", "--out", str(other)]) == 2
+    assert "another campaign" in capsys.readouterr().err
+    assert (other / "map.png").read_bytes() == b"a map"
 
 
 # -- the report ------------------------------------------------------------------------------

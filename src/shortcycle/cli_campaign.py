@@ -12,7 +12,7 @@ from shortcycle.exceptions import InputError
 from shortcycle.output import out_folder, prepare_output
 
 #: What ``campaign`` writes (``map.png`` only for pushes bisected on their impulse).
-CAMPAIGN_OUTPUTS = ("runs.csv", "summary.json", "table.md", "map.png")
+CAMPAIGN_OUTPUTS = ("runs.csv", "campaign.json", "summary.json", "table.md", "map.png")
 #: The most workers accepted.
 MAX_WORKERS = 4096
 
@@ -81,13 +81,16 @@ def campaign_command(args: argparse.Namespace) -> int:
         check_ray_address(args.ray.strip())
     campaign = load_campaign(args.campaign, robot=args.robot)
     _starts(campaign.robot)
-    out = out_folder(args.out, Path("out") / campaign.name)
+    default = campaign.name if args.robot is None else f"{campaign.name}-{Path(args.robot).stem}"
+    out = out_folder(args.out, Path("out") / default)
     from shortcycle.campaign.report import has_map
-    from shortcycle.campaign.runner import RUNS, header, read_done
+    from shortcycle.campaign.runner import RUNS, check_setup, header, read_done, setup_of
 
+    # refused now, before anything in the folder changes, if it holds other runs
+    check_setup(out, setup_of(campaign))
+    read_done(out / RUNS, header(campaign))
     writes = [n for n in CAMPAIGN_OUTPUTS if n != "map.png" or has_map(campaign)]
     prepare_output(out, writes, CAMPAIGN_OUTPUTS)
-    read_done(out / RUNS, header(campaign))  # refused now if another campaign's
     summary = run_campaign_command(campaign, out, args.workers, args.ray)
     print((out / "table.md").read_text(), end="")
     print(

@@ -22,7 +22,7 @@ EXPERIMENT_OUTPUTS = {
     "sudden-change": ("pattern.csv", "summary.json", "sudden_change.png"),
     "stepping": ("pattern.csv", "sim.csv", "summary.json", "fig5_zmp_torso.png", "fig6_torso_correction.png"),
     "push": ("pattern.csv", "sim.csv", "summary.json", "push.png", "push.mp4"),
-    "push-sweep": ("runs.csv", "summary.json", "sweep.md", "sweep.png"),
+    "push-sweep": ("runs.csv", "campaign.json", "summary.json", "sweep.md", "sweep.png"),
 }
 #: Optional flags of ``experiment`` (argparse destinations) that each experiment reads.
 EXPERIMENT_FLAGS = {

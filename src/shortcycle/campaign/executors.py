@@ -14,16 +14,36 @@ and a robot file at the same path (built-in robots need nothing more).
 
 from __future__ import annotations
 
+import functools
 import os
+import traceback
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor
 from concurrent.futures import wait as wait_futures
+from pathlib import Path
 from typing import Any, Protocol
 
 from shortcycle.exceptions import InputError
 
 #: A function of one task returning its row's metrics (``run.run_one`` but in tests).
 RunFunction = Callable[[Any], dict[str, Any]]
+#: Keys every executor adds to a result: the error of a run that raised (its metrics are
+#: then missing), and the version of shortcycle that ran it.
+ERROR, VERSION = "error", "version"
+
+
+def guarded(run: RunFunction, task: Any) -> dict[str, Any]:
+    """``run(task)`` with the version that ran it; a run that raises gives its error, on
+    one line with where it was raised, instead of its metrics (the campaign keeps the
+    other runs and stops; an exception crossing a process would end it on the spot)."""
+    from shortcycle import __version__
+
+    try:
+        result = run(task)
+    except Exception as exc:  # a run's own failure, whatever it is: reported by the campaign
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        return {ERROR: f"{type(exc).__name__}: {exc} ({Path(where.filename).name}:{where.lineno})"}
+    return {**result, VERSION: __version__}
 
 
 class Executor(Protocol):
@@ -35,7 +55,8 @@ class Executor(Protocol):
         """Start ``task``; ``tag`` comes back with its result."""
 
     def wait(self) -> tuple[Any, dict[str, Any]]:
-        """The tag and the result of a finished task (blocks until one finishes)."""
+        """The tag and the result of a finished task (blocks until one finishes): its
+        metrics and :data:`VERSION`, or :data:`ERROR` if it raised (:func:`guarded`)."""
 
     def close(self) -> None:
         """Stop the workers (running tasks are abandoned)."""
@@ -47,7 +68,7 @@ class SerialExecutor:
     capacity = 1
 
     def __init__(self, run: RunFunction) -> None:
-        self._run = run
+        self._run = functools.partial(guarded, run)
         self._queue: list[tuple[Any, Any]] = []
 
     def submit(self, tag: Any, task: Any) -> None:
@@ -66,7 +87,7 @@ class PoolExecutor:
 
     def __init__(self, run: RunFunction, workers: int) -> None:
         self.capacity = workers
-        self._run = run
+        self._run = functools.partial(guarded, run)
         self._pool = ProcessPoolExecutor(max_workers=workers)
         self._pending: dict[Future[dict[str, Any]], Any] = {}
 
@@ -108,7 +129,8 @@ class RayExecutor:
                 raise InputError("--ray", f"cannot reach a Ray cluster at {address!r}: {exc}") from None
         cpus = int(ray.cluster_resources().get("CPU", 1))
         self.capacity = max(1, min(workers or cpus, cpus))
-        self._remote = ray.remote(num_cpus=1)(run)
+        self._run = functools.partial(guarded, run)
+        self._remote = ray.remote(num_cpus=1)(_call)  # Ray takes functions, not partials
         self._check_version()
         self._pending: dict[Any, Any] = {}
 
@@ -123,7 +145,7 @@ class RayExecutor:
             )
 
     def submit(self, tag: Any, task: Any) -> None:
-        self._pending[self._remote.remote(task)] = tag
+        self._pending[self._remote.remote(self._run, task)] = tag
 
     def wait(self) -> tuple[Any, dict[str, Any]]:
         (ref,), _ = self._ray.wait(list(self._pending), num_returns=1)
@@ -135,6 +157,10 @@ class RayExecutor:
         self._pending.clear()
         if self._started:
             self._ray.shutdown()
+
+
+def _call(run: RunFunction, task: Any) -> dict[str, Any]:
+    return run(task)
 
 
 def _version() -> str:

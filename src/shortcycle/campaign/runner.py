@@ -8,41 +8,42 @@ finishes, so a campaign killed at any moment loses only the runs under way. Star
 again with the same output folder, the rows found there are taken as done (a torn last
 line is dropped) and only the rest is run: the bisections go on from their recorded
 outcomes, and the result is the same as one uninterrupted campaign's.
+
+A row is known by its grid values; what every row shares besides them is kept beside it
+in ``campaign.json`` (:func:`setup_of`: the version, the robot, the scenarios, real time
+or not), and a folder whose runs were made otherwise is refused rather than resumed.
+
+A run that raises (a bug, a node without the robot's files) loses nothing either: no new
+run starts, the runs under way finish and are written, and the campaign then stops with
+the run's error on one line (it is run again on resuming).
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
+import json
+import os
 import sys
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from shortcycle.campaign.executors import Executor
+from shortcycle.campaign.executors import ERROR, VERSION, Executor
 from shortcycle.campaign.run import METRICS, Task
-from shortcycle.campaign.spec import Campaign, Point
-from shortcycle.exceptions import OutputError
+from shortcycle.campaign.spec import Campaign, Point, cell, grid_cells
+from shortcycle.exceptions import OutputError, ShortcycleError
 
 #: The file of the runs, in the output folder.
 RUNS = "runs.csv"
+#: What the runs of the folder share (:func:`setup_of`), beside them.
+SETUP = "campaign.json"
 
 
-def cell(value: Any) -> str:
-    """A value as ``runs.csv`` writes it: text as is, true/false, numbers by ``repr`` (so
-    that they read back exactly), nothing for None."""
-    if value is None:
-        return ""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float | np.floating):
-        return repr(float(value))
-    if isinstance(value, np.integer):
-        return str(int(value))
-    return str(value)
+class CampaignRunError(ShortcycleError, RuntimeError):
+    """A run of the campaign raised; the other runs are in ``runs.csv``."""
 
 
 def header(campaign: Campaign) -> list[str]:
@@ -54,11 +55,6 @@ def header(campaign: Campaign) -> list[str]:
 def metrics(campaign: Campaign) -> list[str]:
     """The metric columns (``seed`` is the grid's column where the grid has one)."""
     return [m for m in METRICS if m not in campaign.grid_keys]
-
-
-def grid_cells(point: Point) -> tuple[str, ...]:
-    """The grid values of ``point`` as ``runs.csv`` writes them: its identity there."""
-    return tuple(cell(v) for _, v in point.values)
 
 
 @dataclass
@@ -79,18 +75,86 @@ class PointState:
         return value is not None, value
 
 
+def setup_of(campaign: Campaign) -> dict[str, Any]:
+    """What every run of ``campaign`` depends on besides its grid values: shortcycle's
+    version, the robot (its name or file, and a digest of everything its file says), real
+    time or lock-step, and per scenario text of the grid ("" for the top-level one) a
+    digest of its commands."""
+    from shortcycle import __version__
+    from shortcycle.robot.description import load_robot
+
+    scenarios: dict[str, str] = {}
+    for point in campaign.points:
+        text = str(dict(point.values).get("scenario") or "")
+        scenarios.setdefault(text, _digest(point.scenario))
+    return {
+        "version": __version__,
+        "robot": campaign.robot,
+        "robot_digest": _digest(load_robot(campaign.robot)),
+        "realtime": campaign.realtime,
+        "scenarios": scenarios,
+    }
+
+
+def _digest(value: Any) -> str:
+    return hashlib.sha256(repr(value).encode()).hexdigest()[:16]
+
+
+def check_setup(out: Path, setup: dict[str, Any]) -> None:
+    """Refuse, naming ``--out``, a folder whose runs were made with another setup than
+    ``setup`` (:func:`setup_of`); scenarios new to the grid are welcome.
+
+    Raises:
+        OutputError: naming what differs.
+    """
+    path = out / SETUP
+    if not path.exists():
+        return
+    try:
+        before = json.loads(path.read_text())
+        if not isinstance(before, dict):
+            raise ValueError("not a table")
+    except (OSError, ValueError) as exc:
+        problem = f"{path} cannot be read ({exc}); remove it or give another --out"
+        raise OutputError("--out", problem) from None
+    what = {"version": "shortcycle", "robot": "robot", "robot_digest": "robot file", "realtime": "realtime"}
+    for key, name in what.items():
+        if before.get(key) != setup[key]:
+            raise OutputError(
+                "--out",
+                f"{out} holds runs made with another {name} ({before.get(key)!r}, now {setup[key]!r}); "
+                "give another --out or remove it",
+            )
+    old = before.get("scenarios", {})
+    for text, digest in setup["scenarios"].items():
+        if text in old and old[text] != digest:
+            label = f"scenario {text!r}" if text else "top-level scenario"
+            raise OutputError(
+                "--out", f"{out} holds runs of the {label} as it was before; give another --out or remove it"
+            )
+
+
+def write_setup(out: Path, setup: dict[str, Any]) -> None:
+    """Record ``setup`` beside the runs (the scenarios of earlier grids kept)."""
+    path = out / SETUP
+    old = json.loads(path.read_text()).get("scenarios", {}) if path.exists() else {}
+    path.write_text(json.dumps({**setup, "scenarios": {**old, **setup["scenarios"]}}, indent=2) + "\n")
+
+
 def read_done(path: Path, columns: list[str]) -> list[dict[str, str]]:
     """The complete rows of an earlier ``runs.csv`` (a torn last line is cut off the file).
 
     Raises:
-        OutputError: naming ``--out``, if the file has other columns (another campaign's).
+        OutputError: naming ``--out``, if the file has other columns (another campaign's),
+            or a row's outcome is not what the campaign wrote.
     """
     if not path.exists():
         return []
-    text = path.read_text()
-    if text and not text.endswith("\n"):  # killed while writing: drop the torn line
-        text = text[: text.rfind("\n") + 1]
-        path.write_text(text)
+    data = path.read_bytes()
+    if data and not data.endswith(b"\n"):  # killed while writing: drop the torn line
+        data = data[: data.rfind(b"\n") + 1]
+        os.truncate(path, len(data))  # the rows before it stay on disk meanwhile
+    text = data.decode()
     reader = csv.DictReader(io.StringIO(text))
     if text and reader.fieldnames != columns:
         raise OutputError(
@@ -99,11 +163,19 @@ def read_done(path: Path, columns: list[str]) -> list[dict[str, str]]:
             "give another --out or remove the file",
         )
     rows = list(reader)
+    bisected = [c for c in columns if "." in c]  # the bisection's: push.impulse, perturb.KEY
     for line, row in enumerate(rows, start=2):
         if row.get("fell") not in ("true", "false"):  # what decides a bisection
             raise OutputError(
                 "--out", f"{path} line {line}: fell must be true or false, got {row.get('fell')!r}"
             )
+        for key in bisected:
+            try:
+                float(row[key] or "")
+            except ValueError:
+                raise OutputError(
+                    "--out", f"{path} line {line}: {key} must be a number, got {row[key]!r}"
+                ) from None
     return rows
 
 
@@ -117,11 +189,20 @@ def run_campaign(
 
     Returns:
         Every point's state (its outcomes and rows), in the campaign's order.
+
+    Raises:
+        OutputError: ``out`` holds another campaign's runs, or runs made otherwise
+            (:func:`check_setup`).
+        CampaignRunError: a run raised (the others finished and were written first).
     """
     from tqdm import tqdm
 
+    from shortcycle import __version__
+
     columns, measured = header(campaign), metrics(campaign)
     path = out / RUNS
+    setup = setup_of(campaign)
+    check_setup(out, setup)
     states = [PointState(p) for p in campaign.points]
     by_key = {grid_cells(state.point): i for i, state in enumerate(states)}
     for row in read_done(path, columns):
@@ -137,6 +218,8 @@ def run_campaign(
         bar_format="{l_bar}{bar}| {n}/{total} runs [{elapsed}<{remaining}]",
     )
     new_file = not path.exists() or path.stat().st_size == 0
+    write_setup(out, setup)
+    failure = None
     with path.open("a", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=columns)
         if new_file:
@@ -145,7 +228,8 @@ def run_campaign(
         running = 0
         try:
             while True:
-                for i, value in _due(states, campaign, executor.capacity - running):
+                free = executor.capacity - running if failure is None else 0  # none after a failure
+                for i, value in _due(states, campaign, free):
                     states[i].running = True
                     task = Task(campaign.robot, states[i].point, _key(campaign), value, campaign.realtime)
                     executor.submit((i, value), task)
@@ -156,6 +240,9 @@ def run_campaign(
                 running -= 1
                 state = states[i]
                 state.running = False
+                if ERROR in result or result.get(VERSION) != __version__:
+                    failure = failure or _failed(campaign, i, value, result, __version__)
+                    continue
                 row = {"point": str(i), **dict(zip(campaign.grid_keys, grid_cells(state.point), strict=True))}
                 if campaign.bisect is not None:
                     row[campaign.bisect.key] = cell(value)
@@ -172,7 +259,17 @@ def run_campaign(
         finally:
             executor.close()
             bar.close()
+    if failure is not None:
+        raise CampaignRunError(f"{failure}; the finished runs are in {path} (run again to resume)")
     return states
+
+
+def _failed(campaign: Campaign, i: int, value: float | None, result: dict[str, Any], version: str) -> str:
+    """What went wrong with the run of point ``i`` at ``value``, on one line."""
+    values = ", ".join(f"{k} = {v!r}" for k, v in campaign.points[i].values)
+    at = "" if value is None else f" at {campaign.bisect.key if campaign.bisect else ''} = {value:g}"
+    what = result.get(ERROR) or f"its worker runs shortcycle {result.get(VERSION)}, this machine {version}"
+    return f"the run of point {i} ({values}){at} failed: {what}"
 
 
 def _key(campaign: Campaign) -> str | None:

@@ -50,6 +50,8 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from shortcycle.exceptions import InputError
 from shortcycle.scenarios import Scenario
 from shortcycle.simulation.perturbation import LIMITS, Perturbation, parse_perturbation
@@ -69,6 +71,9 @@ GRID_KEYS: dict[str, tuple[type, ...]] = {
     "ptor": (int, float),
     "quicken": (bool,),
 }
+#: A bisection's interval is narrow enough within this factor of its tolerance: halvings of
+#: decimal bounds land on it only to rounding (0.3 to 0.7 by 0.1 would take one more).
+WIDE_ENOUGH = 1.0 + 1e-9
 #: The largest number of grid points a campaign may have.
 MAX_POINTS = 100_000
 
@@ -106,7 +111,7 @@ class Bisection:
         if outcomes[self.high]:
             return self.high, None
         low, high = self.low, self.high
-        while high - low > self.tolerance:
+        while high - low > self.tolerance * WIDE_ENOUGH:
             mid = 0.5 * (low + high)
             if mid not in outcomes:
                 return low, mid
@@ -115,7 +120,7 @@ class Bisection:
 
     def most_runs(self) -> int:
         """Simulations of one point at most."""
-        return 1 + max(0, math.ceil(math.log2((self.high - self.low) / self.tolerance)))
+        return 1 + max(0, math.ceil(math.log2((self.high - self.low) / (self.tolerance * WIDE_ENOUGH))))
 
 
 @dataclass(frozen=True)
@@ -175,6 +180,25 @@ class Campaign:
     grid_keys: tuple[str, ...]
     bisect: Bisection | None = None
     realtime: str | None = None
+
+
+def cell(value: Any) -> str:
+    """A value as ``runs.csv`` writes it: text as is, true/false, numbers by ``repr`` (so
+    that they read back exactly), nothing for None."""
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float | np.floating):
+        return repr(float(value))
+    if isinstance(value, np.integer):
+        return str(int(value))
+    return str(value)
+
+
+def grid_cells(point: Point) -> tuple[str, ...]:
+    """The grid values of ``point`` as ``runs.csv`` writes them: its identity there."""
+    return tuple(cell(v) for _, v in point.values)
 
 
 def builtin_campaigns() -> dict[str, Path]:
@@ -259,11 +283,12 @@ def parse_campaign(
                 raise CampaignError("grid", f"has more than {MAX_POINTS} points")
     order = [k for k in GRID_KEYS if k in keys]
     points = [replace(p, values=tuple((k, dict(p.values).get(k)) for k in order)) for p in points]
-    seen: set[tuple[tuple[str, Any], ...]] = set()
+    seen: set[tuple[str, ...]] = set()
     for p in points:
-        if p.values in seen:
-            raise CampaignError("grid", f"has the point {dict(p.values)} twice")
-        seen.add(p.values)
+        identity = grid_cells(p)  # "" and a key left out read back the same from runs.csv
+        if identity in seen:
+            raise CampaignError("grid", f"has the point {dict(zip(order, identity, strict=True))} twice")
+        seen.add(identity)
     realtime = data.get("realtime", False)
     if realtime not in (False, True, "process", "thread"):
         raise CampaignError("realtime", f'must be true, false, "process" or "thread", got {realtime!r}')
@@ -356,8 +381,9 @@ def _perturbation(values: Mapping[str, Any], field: str) -> Perturbation:
     if "seed" in values:
         if "seed=" in text.replace(" ", ""):
             raise CampaignError(f"{field}.seed", "is given twice: also in perturb")
-        if values["seed"] < 0:
-            raise CampaignError(f"{field}.seed", f"must not be negative, got {values['seed']}")
+        low, high = LIMITS["seed"]
+        if not low <= values["seed"] <= high:  # the perturbation's own bounds, named here
+            raise CampaignError(f"{field}.seed", f"must be in [{low:.0f}, {high:.0f}], got {values['seed']}")
         perturbation = replace(perturbation, seed=values["seed"])
     return perturbation
 
