@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass, fields
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from shortcycle.footsteps.footstep import Side
@@ -29,8 +30,28 @@ Array = NDArray[np.float64]
 #: Torso displacement used to linearise the leg IK in the correction [m].
 IK_SLOPE_STEP = 1e-3
 
-#: ``ndarray.sum`` without its Python wrapper (the same summation).
-_sum = np.add.reduce
+
+@njit(cache=True)
+def _joint_targets(
+    joints: Array,
+    slopes: Array,
+    correction: Array,
+    before: Array,
+    at_rest: bool,
+    dt: float,
+    positions: Array,
+    velocities: Array,
+) -> bool:
+    """One period's targets into ``positions`` (``joints`` with the legs moved by ``slopes``
+    (n, 2) times the torso ``correction`` (2,) [m]) and ``velocities`` (by difference with
+    the command ``before`` over ``dt`` [s]; zero ``at_rest``); whether they are finite."""
+    total = 0.0
+    for k in range(joints.shape[0]):
+        p = joints[k] + (slopes[k, 0] * correction[0] + slopes[k, 1] * correction[1])
+        v = 0.0 if at_rest else (p - before[k]) / dt
+        positions[k], velocities[k] = p, v
+        total += p + v
+    return math.isfinite(total)
 
 
 @dataclass(frozen=True)
@@ -79,9 +100,12 @@ class Playback:
         """Joint targets at period ``i`` of the cycle, with the torso moved by ``correction``
         [m] (the legs follow linearly), velocities by difference with ``last`` over ``dt`` [s];
         None if not finite (the caller keeps the last command)."""
-        positions = self.joints[i] + self.slopes[i] @ correction
-        velocities = np.zeros_like(positions) if last is None else (positions - last.positions) / dt
-        if not math.isfinite(float(_sum(positions)) + float(_sum(velocities))):
+        n = self.joints.shape[1]
+        positions, velocities = np.empty(n), np.empty(n)
+        at_rest = last is None
+        before = positions if last is None else last.positions
+        joints, slopes = self.joints[i], self.slopes[i]
+        if not _joint_targets(joints, slopes, correction, before, at_rest, dt, positions, velocities):
             return None
         return JointCommand(positions, velocities, None if self.torques is None else self.torques[i])
 

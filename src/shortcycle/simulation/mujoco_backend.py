@@ -9,6 +9,7 @@ import math
 
 import mujoco
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from shortcycle.exceptions import InputError
@@ -26,8 +27,49 @@ from shortcycle.simulation.scene import (
 
 Array = NDArray[np.float64]
 
-#: ``ndarray.sum`` without its Python wrapper (the same summation).
-_sum = np.add.reduce
+#: No feed-forward torques.
+_NO_TORQUES = np.zeros(0)
+
+
+@njit(cache=True)
+def _targets(
+    ctrl: Array,
+    act: NDArray[np.intp],
+    positions: Array,
+    velocities: Array,
+    torques: Array,
+    lead: Array,
+    compliance: Array,
+) -> bool:
+    """The servos' targets ``ctrl[act] = positions + lead velocities (+ compliance
+    torques)`` [rad] (``torques`` empty: none); False, and nothing set, if the command is
+    not finite."""
+    n = positions.shape[0]
+    total = 0.0
+    for k in range(n):
+        total += positions[k] + velocities[k]
+    if not math.isfinite(total):
+        return False
+    for k in range(n):
+        target = positions[k] + lead[k] * velocities[k]
+        if torques.shape[0]:
+            target += compliance[k] * torques[k]
+        ctrl[act[k]] = target
+    return True
+
+
+@njit(cache=True)
+def _count_torques(
+    force: Array, act: NDArray[np.intp], at_limit: Array, periods_at_limit: NDArray[np.int64], peak: Array
+) -> None:
+    """One period of the servos' torques ``force[act]`` [N m]: the periods at their limit
+    and the peak of each, counted in place."""
+    for k in range(act.shape[0]):
+        torque = abs(force[act[k]])
+        if torque >= at_limit[k]:
+            periods_at_limit[k] += 1
+        if torque > peak[k]:
+            peak[k] = torque
 
 
 class MujocoBackend:
@@ -166,13 +208,10 @@ class MujocoBackend:
 
     def step(self, command: JointCommand, push_force: Array | None = None) -> Observation:
         """One period with the joint targets, and an optional push on the torso [N], world frame."""
+        torques = _NO_TORQUES if command.torques is None else command.torques
         positions, velocities = command.positions, command.velocities
-        if not math.isfinite(float(_sum(positions)) + float(_sum(velocities))):
+        if not _targets(self._ctrl, self._act, positions, velocities, torques, self._lead, self._compliance):
             raise InputError("command", "non-finite joint positions or velocities refused")
-        if command.torques is None:
-            self._ctrl[self._act] = positions + self._lead * velocities
-        else:
-            self._ctrl[self._act] = positions + self._lead * velocities + self._compliance * command.torques
         xfrc = self._xfrc_applied
         xfrc[self._base] = 0.0
         if push_force is not None and (push_force[0] or push_force[1] or push_force[2]):
@@ -180,9 +219,8 @@ class MujocoBackend:
             xfrc[self._base, :3] = push_force
             xfrc[self._base, 3:] = np.cross(lever, push_force)
         mujoco.mj_step(self.model, self.data)
-        torque = np.abs(self._actuator_force[self._act])
-        self._periods_at_limit += torque >= self._at_limit
-        np.maximum(self._peak_torque, torque, out=self._peak_torque)
+        at_limit, peak = self._periods_at_limit, self._peak_torque
+        _count_torques(self._actuator_force, self._act, self._at_limit, at_limit, peak)
         return self.observe()
 
     def torque_limit_report(self) -> dict[str, object]:
