@@ -782,3 +782,99 @@ def test_a_footstep_list_is_taken_as_a_tuple_and_cannot_change_afterwards() -> N
     steps.append(Footstep(Side.RIGHT, Pose2D(0.4, -0.095), 0.8, 0.1))
     assert command.footsteps == (Footstep(Side.LEFT, Pose2D(0.2, 0.095), 0.8, 0.1),)
     validate_command(command, {})
+
+
+# -- found by a newcomer's trial ----------------------------------------------------------
+
+
+@pytest.mark.parametrize(("value", "field"), [("glfw", "DISPLAY"), ("glx", "DISPLAY"), ("off", "MUJOCO_GL")])
+def test_a_video_that_mujoco_gl_cannot_draw_is_refused_before_simulating(
+    capsys, no_runs, monkeypatch, value, field
+) -> None:
+    monkeypatch.setenv("MUJOCO_GL", value)
+    monkeypatch.delenv("DISPLAY", raising=False)
+    line = refused(capsys, ["walk", "forward"], field)
+    assert "egl or osmesa" in line
+    refused(capsys, ["experiment", "push", "--video"], field)
+
+
+def test_without_the_video_a_display_renderer_is_no_matter(monkeypatch) -> None:
+    from shortcycle.simulation.environment import check_video_renderer
+
+    check_video_renderer({"MUJOCO_GL": "egl"})
+    check_video_renderer({"MUJOCO_GL": "osmesa"})
+    with pytest.raises(InputError) as info:
+        check_video_renderer({"MUJOCO_GL": "glfw"})
+    assert info.value.field == "DISPLAY"
+
+
+def test_a_key_script_beyond_the_longest_drive_is_refused(capsys, no_runs) -> None:
+    (no_runs / "k.toml").write_text('[[press]]\nt = 1e9\nkey = "w"\n')
+    refused(capsys, ["drive", "--keys", "k.toml"], "keys.press[0].t")
+    (no_runs / "k.toml").write_text('[[press]]\nt = 1\nkey = "w"\nhold = 1e6\n')
+    refused(capsys, ["drive", "--keys", "k.toml"], "keys.press[0].hold")
+    (no_runs / "k.toml").write_text('[[press]]\nt = 86000\nkey = "w"\nhold = 399\n')
+    refused(capsys, ["drive", "--keys", "k.toml"], "--keys")  # with the 2 s after the last key
+
+
+def test_a_push_that_lasts_beyond_the_scenario_is_refused(capsys, no_runs) -> None:
+    line = refused(capsys, ["walk", "forward", "--no-video", "--push", "12.3:10:90:1"], "--push")
+    assert "only part of its impulse" in line
+
+
+def test_a_pool_of_more_workers_than_cores_is_refused(capsys, no_runs) -> None:
+    more = str((os.cpu_count() or 1) + 1)
+    line = refused(capsys, ["campaign", "side-push", "--workers", more], "--workers")
+    assert "cores" in line
+
+
+def test_the_sweeps_ptor_is_the_flags_not_a_grid_field(capsys, no_runs) -> None:
+    refused(capsys, ["experiment", "push-sweep", "--ptor", "1.5"], "--ptor")
+
+
+def test_a_broken_symbolic_link_as_out_is_named_so(capsys, no_runs) -> None:
+    (no_runs / "gone").symlink_to(no_runs / "nowhere")
+    line = refused(capsys, ["walk", "forward", "--no-video", "--out", "gone"], "--out")
+    assert "symbolic link to nothing" in line
+
+
+def test_a_robot_file_without_legs_says_they_are_missing(capsys, no_runs) -> None:
+    text = (SRC / "robots" / "jvrc1.toml").read_text()
+    start = text.index("[legs]")
+    end = text.index("[ankle_frames]")
+    (no_runs / "r.toml").write_text(text[:start] + text[end:])
+    line = refused(capsys, ["robot", "check", "r.toml"], "robot.legs")
+    assert "is missing" in line
+
+
+def test_an_unknown_robot_in_a_campaign_is_named_as_written(capsys, no_runs) -> None:
+    (no_runs / "cp").mkdir()
+    text = 'scenario = "in-place"\nrobot = "nosuch"\n[grid]\nadjust = [true]\n'
+    (no_runs / "cp" / "c.toml").write_text(text)
+    line = refused(capsys, ["campaign", "cp/c.toml"], "robot")
+    assert "'nosuch'" in line
+
+
+def test_an_interrupted_walk_says_its_files_are_partial(capsys, monkeypatch, tmp_path) -> None:
+    import shortcycle.walk_command
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(shortcycle.walk_command, "simulate", interrupted)
+    assert main(["walk", "forward", "--no-video", "--out", str(tmp_path)]) == 130
+    assert "up to the interruption" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("n", "noun", "text"),
+    [
+        (0, "deadline miss", "0 deadline misses"),
+        (1, "deadline miss", "1 deadline miss"),
+        (3, "adjustment", "3 adjustments"),
+    ],
+)
+def test_counts_are_said_in_the_singular_for_one(n, noun, text) -> None:
+    from shortcycle.output import counted
+
+    assert counted(n, noun) == text

@@ -37,7 +37,6 @@ from shortcycle.cli_checks import (
     EXPERIMENT_OUTPUTS,
     MAX_BENCH_CYCLES,
     MAX_IMPULSE,
-    MAX_PTOR,
     PLAN_OUTPUTS,
     WALK_OUTPUTS,
     check_range,
@@ -46,7 +45,8 @@ from shortcycle.cli_checks import (
 )
 from shortcycle.cli_robot import robot_command, robot_of
 from shortcycle.exceptions import GainTableRangeError, InputError, ShortcycleError
-from shortcycle.output import out_folder, prepare_output, remove_stale
+from shortcycle.output import counted, out_folder, prepare_output, remove_stale
+from shortcycle.parameters import MAX_PTOR
 
 if TYPE_CHECKING:
     from shortcycle.parameters import Parameters
@@ -213,7 +213,7 @@ def realtime_of(args: argparse.Namespace) -> Any:
 def _cmd_experiment(args: argparse.Namespace) -> int:
     check_experiment_flags(args)
     if args.name != "sudden-change":
-        _check_mujoco_environment(view=False)
+        _check_mujoco_environment(view=False, video=bool(getattr(args, "video", False)))
     outputs = EXPERIMENT_OUTPUTS[args.name]
     writes = tuple(name for name in outputs if name != "push.mp4" or args.video)
     out = prepare_output(experiment_out(args), writes, outputs)
@@ -234,7 +234,7 @@ def _sudden_change(args: argparse.Namespace, out: Path) -> int:
     print(
         f"sudden-change ({'without' if args.no_adjust else 'with'} adjustment): "
         "ZMP error after the change "
-        f"max {1e3 * err['max_x']:.1f} mm in x, {summary['adjustments']} adjustments"
+        f"max {1e3 * err['max_x']:.1f} mm in x, {counted(summary['adjustments'], 'adjustment')}"
     )
     _print_wrote(out, EXPERIMENT_OUTPUTS["sudden-change"])
     return EXIT_OK
@@ -275,7 +275,7 @@ def _push(args: argparse.Namespace, out: Path) -> int:
     outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "survived"
     print(
         f"push of {impulse:g} N s backwards ({'without' if args.no_adjust else 'with'} adjustment): "
-        f"{outcome}, {summary['adjustments']} adjustments"
+        f"{outcome}, {counted(summary['adjustments'], 'adjustment')}"
     )
     _print_wrote(out, [n for n in EXPERIMENT_OUTPUTS["push"] if n != "push.mp4" or video])
     return EXIT_FELL if summary["fell"] else EXIT_OK
@@ -312,7 +312,7 @@ def _cmd_walk(args: argparse.Namespace) -> int:
         ):
             if given:
                 raise InputError(flag, "does not go with --view, which replays the run and writes no files")
-    _check_mujoco_environment(view=args.view)
+    _check_mujoco_environment(view=args.view, video=not args.no_video)
     robot = robot_of(args.robot)
     scenario = load_scenario(args.scenario, robot.parameters().gait, robot)
     if args.view:
@@ -355,20 +355,26 @@ def _walk(
     from shortcycle.simulation.pushes import push_profile
     from shortcycle.walk_command import simulate, write_walk
 
-    result, gen, backend = simulate(
-        scenario,
-        progress=True,
-        robot=robot or JVRC1,
-        realtime=realtime,
-        stream_to=out,
-        perturbation=perturbation,
-        push=push_profile(pushes) if pushes else None,
-    )
+    try:
+        result, gen, backend = simulate(
+            scenario,
+            progress=True,
+            robot=robot or JVRC1,
+            realtime=realtime,
+            stream_to=out,
+            perturbation=perturbation,
+            push=push_profile(pushes) if pushes else None,
+        )
+    except KeyboardInterrupt:
+        partial = f"{out}/pattern.csv and sim.csv hold the run up to the interruption"
+        print(f"shortcycle: {partial}", file=sys.stderr)
+        raise
     extra = {"pushes": [{**vars(p), "force_n": p.force.tolist()} for p in pushes]}
     summary = write_walk(result, gen, backend, scenario, out, video=video, extra=extra)
     written = _video_written(summary, "walk.mp4", out)
     zmp = summary["zmp_tracking_m"]
     outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "no fall"
+    misses = counted(summary["deadline_misses"], "deadline miss")
     print(
         f"{scenario.name}: {outcome}, "
         f"{summary['displacement_m']:.2f} m from the start ({summary['distance_walked_m']:.2f} m of pelvis "
@@ -377,7 +383,7 @@ def _walk(
         + (
             _realtime_line(summary["realtime"])
             if summary.get("realtime")
-            else f"{summary['real_time_factor']:.1f}x real time, {summary['deadline_misses']} deadline misses"
+            else f"{summary['real_time_factor']:.1f}x real time, {misses}"
         )
     )
     skipped = set() if written else {"walk.mp4"}
@@ -409,13 +415,16 @@ def _video_written(summary: dict[str, Any], name: str, out: Path) -> bool:
     return written
 
 
-def _check_mujoco_environment(view: bool) -> None:
-    """MUJOCO_GL (and, for the viewer, the display) before anything imports MuJoCo."""
-    from shortcycle.simulation.environment import check_display, check_mujoco_gl
+def _check_mujoco_environment(view: bool, video: bool = False) -> None:
+    """MUJOCO_GL (and, for the viewer, the display; for a video, its renderer) before
+    anything imports MuJoCo."""
+    from shortcycle.simulation.environment import check_display, check_mujoco_gl, check_video_renderer
 
     check_mujoco_gl()
     if view:
         check_display()
+    elif video:
+        check_video_renderer()
 
 
 def _view(scenario: Any, robot: RobotDescription) -> int:

@@ -4,6 +4,7 @@ or a Ray cluster, resumable (:mod:`shortcycle.campaign`)."""
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 from typing import Any
 
@@ -72,8 +73,10 @@ def campaign_command(args: argparse.Namespace) -> int:
         raise InputError(
             "campaign", "give a campaign: a built-in name (shortcycle campaign --list) or a file"
         )
-    if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
-        raise InputError("--workers", f"must be from 1 to {MAX_WORKERS}, got {args.workers}")
+    most = MAX_WORKERS if args.ray is not None else (os.cpu_count() or 1)  # a pool: this machine's cores
+    if args.workers is not None and not 1 <= args.workers <= most:
+        where = "" if args.ray is not None else " (this machine's cores; --ray takes a cluster's)"
+        raise InputError("--workers", f"must be from 1 to {most}{where}, got {args.workers}")
     if args.ray is not None:
         from shortcycle.campaign.executors import check_ray_address, import_ray
 

@@ -14,15 +14,13 @@ from shortcycle.output import out_folder, prepare_output
 
 #: What ``drive`` writes.
 DRIVE_OUTPUTS = ("pattern.csv", "sim.csv", "summary.json", "zmp.png", "torso.png", "feet.png", "realtime.png")
-#: Longest drive accepted [s] (a day).
-MAX_DURATION = 86400.0
 #: Live driving lasts this long by default [s]; a key script, until 2 s after its last key.
 LIVE_DURATION, AFTER_SCRIPT = 300.0, 2.0
 
 
 def drive_command(args: argparse.Namespace) -> int:
     """``drive [--robot R] [--keys FILE] [--duration S] [--out DIR] [--worker W]``."""
-    from shortcycle.drive import load_key_script, run_drive
+    from shortcycle.drive import MAX_DURATION, load_key_script, run_drive
 
     presses = None if args.keys is None else load_key_script(args.keys)
     if presses is None:
@@ -40,6 +38,9 @@ def drive_command(args: argparse.Namespace) -> int:
             )
     elif presses:
         duration = max(p.t + p.hold for p in presses) + AFTER_SCRIPT
+        if duration > MAX_DURATION:
+            longest = f"beyond the longest drive ({MAX_DURATION:g} s)"
+            raise InputError("--keys", f"the script lasts {duration:g} s, {longest}")
     else:
         duration = LIVE_DURATION if presses is None else AFTER_SCRIPT
     duration = math.ceil(duration / 0.02) * 0.02  # whole cycles

@@ -43,6 +43,8 @@ MOTION_KEYS = {
 KEYS = (*MOTION_KEYS, "space", "p")
 #: How long a key of a script is held by default [s].
 DEFAULT_HOLD = 0.1
+#: The longest drive [s] (a day): ``--duration`` and a key script's presses stay within it.
+MAX_DURATION = 86400.0
 #: The push of ``p``: impulse [N s] over duration [s].
 PUSH_IMPULSE, PUSH_DURATION = 15.0, 0.1
 
@@ -114,8 +116,8 @@ def load_key_script(path: str | Path) -> tuple[Press, ...]:
 def _seconds(value: object, name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
         raise InputError(name, f"must be a number of seconds, got {value!r}")
-    if value < 0.0:
-        raise InputError(name, f"must not be negative, got {value}")
+    if not 0.0 <= value <= MAX_DURATION:
+        raise InputError(name, f"must be in [0, {MAX_DURATION:g}] s, got {value:g}")
     return float(value)
 
 

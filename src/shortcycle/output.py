@@ -17,6 +17,13 @@ from pathlib import Path
 from shortcycle.exceptions import OutputError
 
 
+def counted(n: int, noun: str) -> str:
+    """``n`` and ``noun``, plural unless one (``1 adjustment``, ``3 deadline misses``)."""
+    if n == 1:
+        return f"1 {noun}"
+    return f"{n} {noun}es" if noun.endswith(("s", "sh", "ch", "x")) else f"{n} {noun}s"
+
+
 def out_folder(given: str | None, default: str | Path, field: str = "--out") -> Path:
     """The folder of ``--out``: ``given``, or ``default`` when the flag was not given.
 
@@ -85,6 +92,9 @@ def _create(folder: Path, field: str) -> None:
             else f"{folder} cannot be a folder: {blocker} is a file"
         )
         raise OutputError(field, why)
+    dangling = next((p for p in (folder, *folder.parents) if p.is_symlink() and not p.exists()), None)
+    if dangling is not None:
+        raise OutputError(field, f"{dangling} is a symbolic link to nothing ({dangling.readlink()})")
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -17,6 +17,11 @@ from shortcycle.exceptions import InputError
 _WHOLE_TOLERANCE = 1e-6
 
 
+#: Largest ZMP tolerance ptor accepted from a user [m] (beyond it the adjustment never acts:
+#: see ``adjust``), on the command line and in a campaign's grid.
+MAX_PTOR = 1.0
+
+
 @dataclass(frozen=True)
 class PreviewParameters:
     """ZMP preview control (paper Sec. 3, eqs. 1-8).

@@ -53,6 +53,7 @@ from typing import Any
 import numpy as np
 
 from shortcycle.exceptions import InputError
+from shortcycle.parameters import MAX_PTOR
 from shortcycle.scenarios import Scenario
 from shortcycle.simulation.perturbation import LIMITS, Perturbation, parse_perturbation
 from shortcycle.simulation.pushes import MAX_IMPULSE, Push, after_the_end, parse_push
@@ -238,7 +239,7 @@ def parse_campaign(
             raise CampaignError(key, f"is not a campaign field (fields: {', '.join(sorted(known))})")
     name = _text(data, "name", default_name)
     robot_spec = _text(data, "robot", "jvrc1")
-    if robot_spec not in BUILTIN_ROBOTS:
+    if robot_spec not in BUILTIN_ROBOTS and (robot_spec.endswith(".toml") or "/" in robot_spec):
         robot_path = Path(robot_spec) if robot_given else base / robot_spec
         robot_spec = str(robot_path.resolve())
     try:
@@ -330,6 +331,8 @@ def _grid_lists(table: Mapping[str, Any], field: str) -> dict[str, list[Any]]:
             if wrong_bool or not isinstance(value, types):
                 kinds = " or ".join("true/false" if t is bool else t.__name__ for t in types)
                 raise CampaignError(f"{field}.{key}[{j}]", f"must be {kinds}, got {value!r}")
+            if key == "perturb":  # named here with its place in the list
+                _perturbation({"perturb": value}, field, f"[{j}]")
         lists[key] = values
     return lists
 
@@ -346,8 +349,8 @@ def _point(values: dict[str, Any], field: str, default_scenario: str, scenario_o
         raise CampaignError(f"{field}.push", late)
     perturbation = _perturbation(values, field)
     ptor = values.get("ptor")
-    if ptor is not None and not 0.0 < ptor <= 0.2:
-        raise CampaignError(f"{field}.ptor", f"must be in (0, 0.2] m, got {ptor!r}")
+    if ptor is not None and not 0.0 < ptor <= MAX_PTOR:
+        raise CampaignError(f"{field}.ptor", f"must be in (0, {MAX_PTOR:g}] m, got {ptor!r}")
     if bisect is not None and bisect.key == "push.impulse" and not pushes:
         raise CampaignError("bisect.key", "is push.impulse, but a grid point has no push")
     return Point(
@@ -372,12 +375,14 @@ def _pushes(text: str, field: str) -> tuple[Push, ...]:
     return tuple(pushes)
 
 
-def _perturbation(values: Mapping[str, Any], field: str) -> Perturbation:
+def _perturbation(values: Mapping[str, Any], field: str, index: str = "") -> Perturbation:
     text = values.get("perturb", "")
     try:
         perturbation = parse_perturbation(text) if text else Perturbation()
     except InputError as exc:
-        raise CampaignError(f"{field}.perturb", exc.problem) from None
+        key = exc.field.removeprefix("--perturb").strip()  # the perturbation's key, if named
+        problem = f"{key}: {exc.problem}" if key else exc.problem
+        raise CampaignError(f"{field}.perturb{index}", problem) from None
     if "seed" in values:
         if "seed=" in text.replace(" ", ""):
             raise CampaignError(f"{field}.seed", "is given twice: also in perturb")

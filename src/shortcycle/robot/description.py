@@ -446,6 +446,8 @@ def _table(data: Mapping[str, Any], key: str, required: bool = True) -> Mapping[
     if not isinstance(value, dict):
         if isinstance(value, str) and key == "urdf":
             return {}
+        if value is None:
+            raise InputError(f"robot.{key}", f"is missing: the robot file needs a [{key}] table")
         raise InputError(f"robot.{key}", f"must be a table, got {value!r}")
     return value
 

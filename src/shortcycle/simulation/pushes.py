@@ -69,10 +69,16 @@ def parse_push(text: str) -> Push:
 
 def after_the_end(pushes: tuple[Push, ...], name: str, duration: float) -> str | None:
     """What is wrong with ``pushes`` on the scenario ``name`` of ``duration`` [s]: the first
-    that comes after its end (a run would never feel it), or None."""
+    that comes after its end (a run would never feel it) or lasts beyond it (a run would
+    feel only part of its impulse), or None."""
     for push in pushes:
         if push.t >= duration:
             return f"comes at {push.t:g} s, after the scenario {name} ends ({duration:g} s)"
+        if push.t + push.duration > duration + 1e-9:
+            return (
+                f"at {push.t:g} s lasts {push.duration:g} s, beyond the end of the scenario {name} "
+                f"({duration:g} s): only part of its impulse would act"
+            )
     return None
 
 
