@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 from shortcycle.closed_loop.guard import GenerationGuard
 from shortcycle.closed_loop.log import SimLog
 from shortcycle.closed_loop.playback import Playback, prepare_playback
+from shortcycle.closed_loop.playback import warm_up as warm_up_playback
 from shortcycle.closed_loop.timing import METHODS, connect, measured_deviation
 from shortcycle.exceptions import GenerationError, InputError
 from shortcycle.feedback import attitude, floor
@@ -55,7 +56,8 @@ FALL_HEIGHT = 0.5
 #: Rows of the log allocated before the run, at most (4.4 simulated minutes at 1 ms; a longer
 #: run's log grows as it goes).
 LOG_ROWS_AT_FIRST = 1 << 18
-#: Rows of a streamed log written at a time (10 simulated seconds).
+#: Rows of a streamed log written at a time (10 simulated seconds; 12 ms to write: real time
+#: writes smaller blocks, :data:`shortcycle.closed_loop.realtime.REALTIME_LOG_BLOCK`).
 LOG_BLOCK = 10_000
 
 
@@ -142,6 +144,8 @@ class WalkingController:
         self.method = method
         self.tilt_term = tilt_term
         self.soles = SoleKinematics(generator.robot_model)
+        fp.warm_up()  # the loop's kernels loaded now, not in its first periods
+        warm_up_playback()
         self.follow_floor = follow_floor
         self.sole_half = generator.robot.sole_half_size
 
@@ -209,9 +213,10 @@ class WalkingController:
             current, absorbed = nxt, prediction.offset
         return run.result(guard, stop_reason)
 
-    def start(self, scenario: Scenario, stream_to: Path | None = None) -> LoopRun:
+    def start(self, scenario: Scenario, stream_to: Path | None = None, block: int = LOG_BLOCK) -> LoopRun:
         """Put the robot at the generator's first configuration and set up a run (streaming
-        its pattern and log into ``stream_to`` if given)."""
+        its pattern and log into ``stream_to`` if given, ``block`` rows of the log at a
+        time and the pattern's segments of as long)."""
         gen = self.gen
         q0 = gen.last_configuration
         assert q0 is not None
@@ -222,9 +227,9 @@ class WalkingController:
         names = gen.robot.joint_names
         pattern_stream = None if stream_to is None else CsvStream(stream_to / "pattern.csv")
         log_stream = None if stream_to is None else CsvStream(stream_to / "sim.csv")
-        rows = min(cycles * periods, LOG_ROWS_AT_FIRST if stream_to is None else LOG_BLOCK)
+        rows = min(cycles * periods, LOG_ROWS_AT_FIRST if stream_to is None else block)
         return LoopRun(
-            pattern=Pattern(names, pattern_stream),
+            pattern=Pattern(names, pattern_stream, keep=max(1, block // periods)),
             log=SimLog(capacity=rows, stream=log_stream, joint_names=names),
             cycle=cycle,
             dt=dt,

@@ -239,3 +239,14 @@ def contact_weights(feet: Array, zmp: Array) -> dict[Side, float]:
         s = min(max(s, 0.05), 0.95)
         return {Side.LEFT: s, Side.RIGHT: 1.0 - s}
     return {Side.LEFT: 1.0 if left_down else 0.0, Side.RIGHT: 1.0 if right_down else 0.0}
+
+
+def warm_up() -> None:
+    """Call :meth:`Playback.command`'s kernel once with the loop's types (read-only rows, a
+    writable correction): see :func:`shortcycle.feedback.period.warm_up`."""
+    joints, slopes = np.zeros((1, 1)), np.zeros((1, 1, 2))
+    for a in (joints, slopes):
+        a.setflags(write=False)
+    out = np.zeros(1)
+    for at_rest in (True, False):
+        _joint_targets(joints[0], slopes[0], np.zeros(2), out, at_rest, 0.001, out, np.zeros(1))

@@ -56,6 +56,9 @@ if TYPE_CHECKING:
 Array = NDArray[np.float64]
 log = logging.getLogger("shortcycle")
 
+#: Rows of the log streamed at a time, written within one control period (0.5 s: about 0.4
+#: ms, the pattern's 25 segments as much; lock-step's 10 000 rows would hold the loop 12 ms).
+REALTIME_LOG_BLOCK = 500
 #: Seconds before a deadline that the pacer spins instead of sleeping.
 SPIN = 3e-4
 #: Kinds of generation worker.
@@ -523,7 +526,7 @@ def run_realtime(
     if not even that arrived, the loop continues the plan itself.
     """
     gen, feedback = controller.gen, controller.feedback
-    run = controller.start(scenario, stream_to)
+    run = controller.start(scenario, stream_to, REALTIME_LOG_BLOCK)
     guard = GenerationGuard(gen, controller.deadline, list(scenario.commands))
     current = guard.next_segment(on_deadline=False)  # the first cycle, before the clock starts
     settings = PlaybackSettings(run.dt, run.steps_per_sample, run.periods, controller.torque_feedforward)

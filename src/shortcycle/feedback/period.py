@@ -307,3 +307,12 @@ def period_feedback(p: Array, m: Array, s: Array) -> None:
     zmp_of_soles(force, torque, feet, p[P_LOADED], s[17:19])
     torso_step(s[15:17], s[17:19], m[15:17], p[P_K1], p[P_LIMIT])
     shift_of(p, s)
+
+
+def warm_up() -> None:
+    """Call the loop's kernels once on vectors of the loop's types: the first call of a
+    compiled function loads it from numba's cache (tenths of a second), which a real-time
+    loop would otherwise pay in its first period."""
+    p, m, s = np.zeros(SETTINGS), np.zeros(INPUTS), estimates(np.eye(3))
+    period_feedback(p, m, s)
+    shift_of(p, s)

@@ -58,6 +58,17 @@ def _targets(
     return True
 
 
+def _warm_up() -> None:
+    """Call the step's kernels once with its types (feed-forward torques a read-only row, or
+    none), so that the first period does not load them from numba's cache."""
+    ctrl, act, x = np.zeros(1), np.zeros(1, dtype=np.intp), np.zeros(1)
+    row = np.zeros(1)
+    row.setflags(write=False)
+    for torques in (row, _NO_TORQUES):
+        _targets(ctrl, act, x, x, torques, x, x)
+    _count_torques(x, act, x, np.zeros(1, dtype=np.int64), np.zeros(1))
+
+
 @njit(cache=True)
 def _count_torques(
     force: Array, act: NDArray[np.intp], at_limit: Array, periods_at_limit: NDArray[np.int64], peak: Array
@@ -101,6 +112,7 @@ class MujocoBackend:
     ) -> None:
         self.description = description
         self.perturbation = perturbation or Perturbation()
+        _warm_up()
         if self.perturbation.floor_bumps:
             params = dataclasses.replace(
                 params or SceneParameters(),
