@@ -15,7 +15,7 @@ from tests.fake_backend import KinematicBackend
 from shortcycle.closed_loop import WalkingController
 from shortcycle.feedback import period as fp
 from shortcycle.feedback.attitude import ALIGN_TIME, K_ALIGN, K_P, TRUST, TRUST_ALIGN, Attitude, G, propagate
-from shortcycle.feedback.floor import Floor, flat_on_floor, follow, lean
+from shortcycle.feedback.floor import STEEPEST, Floor, flat_on_floor, follow, lean
 from shortcycle.feedback.soles import reference_sole, soles_on_floor
 from shortcycle.feedback.torso import TorsoFeedback
 from shortcycle.feedback.zmp import zmp_on_feet
@@ -79,7 +79,7 @@ def test_one_compiled_period_is_the_feedbacks_functions_one_by_one(table, follow
     q0 = gen.last_configuration
     assert q0 is not None
     legs = np.concatenate([robot.leg_q[side] for side in robot.leg_q]) - 7
-    followed = loaded_twice = unloaded = 0
+    followed = loaded_twice = unloaded = steep = 0
     for trial in range(400):
         s = fp.estimates(pin.exp3(rng.normal(0.0, 0.05, 3)))
         if trial % 3:
@@ -88,6 +88,8 @@ def test_one_compiled_period_is_the_feedbacks_functions_one_by_one(table, follow
         s[fp.S_CORRECTION] = rng.uniform(-0.06, 0.06, 2)  # beyond the limit too
         q = q0[7:].copy()
         q[legs] += rng.normal(0.0, 0.05, legs.size)  # the legs near their walking angles
+        if trial % 5 == 0:  # a foot on edge: its sole steeper than the floor's estimate takes
+            q[legs] += rng.choice([-1.0, 1.0], legs.size) * rng.uniform(0.15, 0.4, legs.size)
         m = np.zeros(fp.INPUTS)
         m[fp.IN_GYRO] = rng.normal(0.0, 0.08, 3)  # under and over the floor's STILL
         up = np.array([0.0, 0.0, G]) * rng.choice([0.5, 1.0, 1.2, 1.6])  # trusted and not
@@ -110,9 +112,12 @@ def test_one_compiled_period_is_the_feedbacks_functions_one_by_one(table, follow
         fp.period_feedback(p, m, s)
         np.testing.assert_allclose(s, expected, rtol=0, atol=1e-12, err_msg=f"trial {trial}")
         followed += not np.array_equal(s[fp.S_NORMAL], before[fp.S_NORMAL])
+        loaded = fp.loaded_sole(m[fp.IN_FEET].reshape(2, 3), m[fp.IN_ZMP_REF])
+        placement = m[fp.IN_LEFT if loaded == 0 else fp.IN_RIGHT].reshape(4, 4)
+        steep += bool((s[fp.S_ROTATION].reshape(3, 3) @ placement[:3, 2])[2] < math.cos(STEEPEST))
         loaded_twice += bool((weight > 20).all())
         unloaded += bool(np.isnan(s[fp.S_ZMP]).all())
     # the draws reach every branch: the floor followed (or never, not following it), both
     # soles loaded, neither
     assert (followed > 10) if follow_floor else followed == 0
-    assert loaded_twice > 10 and unloaded > 10
+    assert loaded_twice > 10 and unloaded > 10 and steep > 10

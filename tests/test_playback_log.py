@@ -65,3 +65,24 @@ def test_the_log_grows_past_its_first_capacity_and_keeps_every_row() -> None:
 def test_an_empty_log_has_no_rows() -> None:
     log = SimLog()
     assert len(log) == 0 and log.t.shape == (0,) and log.base.shape == (0, 7)
+
+
+def test_a_playback_comes_back_from_a_worker_read_only() -> None:
+    # a worker process sends its playbacks pickled; the loop's compiled kernels are loaded
+    # for read-only rows, and the playback promises them
+    import pickle
+
+    from shortcycle.closed_loop.playback import Playback
+
+    rows = {"joints": np.zeros((20, 3)), "slopes": np.zeros((20, 3, 2)), "zmp": np.zeros((20, 2))}
+    playback = Playback(
+        **rows,
+        feet=np.zeros((20, 2, 3)),
+        torques=np.zeros((20, 3)),
+        com_acceleration=np.zeros((20, 3)),
+        last_configuration=np.zeros(10),
+    )
+    back = pickle.loads(pickle.dumps(playback))
+    for name in ("joints", "slopes", "zmp", "feet", "torques", "com_acceleration", "last_configuration"):
+        assert not getattr(back, name).flags.writeable, name
+        np.testing.assert_array_equal(getattr(back, name), getattr(playback, name))

@@ -47,6 +47,14 @@ def test_scene_builds_and_stands_a_second_without_warnings(standing) -> None:
     assert not backend.non_sole_floor_contact()
     with pytest.raises(ValueError, match="non-finite"):
         backend.step(JointCommand(np.full(q0.shape[0] - 7, math.nan), np.zeros(q0.shape[0] - 7)))
+    n = q0.shape[0] - 7
+    for positions, velocities, torques in [
+        (np.zeros(n - 3), np.zeros(n - 3), None),  # three servos would keep stale targets
+        (np.zeros(n + 3), np.zeros(n + 3), None),  # beyond the actuators
+        (np.zeros(n), np.zeros(n), np.zeros(n - 1)),
+    ]:
+        with pytest.raises(ValueError, match=f"must have {n} joints"):
+            backend.step(JointCommand(positions, velocities, torques))
 
 
 def test_sensor_zmp_equals_zmp_of_the_contact_forces(standing) -> None:

@@ -92,6 +92,11 @@ class Playback:
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
 
+    def __reduce__(self) -> tuple[type[Playback], tuple[object, ...]]:
+        """Unpickled through the constructor, read-only again (a worker's playbacks then
+        have the types of the loop's own, which its compiled kernels expect)."""
+        return (Playback, tuple(getattr(self, f.name) for f in fields(self)))
+
     def zmp_reference(self, i: int) -> Array:
         """The feedback's ZMP reference at period ``i`` of the cycle [m], shape (2,)."""
         return self.zmp[i]

@@ -532,6 +532,9 @@ def run_realtime(
     settings = PlaybackSettings(run.dt, run.steps_per_sample, run.periods, controller.torque_feedforward)
     planner = Planner(gen.setup, settings)
     playback = planner.playback(current, gen.state, run.previous_q)
+    # the continuation's path once, its result dropped (the state is a value): what it calls
+    # first is loaded now, here and in the worker forked after, not in the first cycles
+    planner.continued(core.shift_torso(gen.setup, gen.state, np.zeros(2)), run.previous_q)
     worker = start_worker(options.worker, planner)
     clock = WallClock(run.period, options.pace)
     base: str | Planned = Planned(current, gen.state, playback, None, run.previous_q)

@@ -222,6 +222,10 @@ class MujocoBackend:
         """One period with the joint targets, and an optional push on the torso [N], world frame."""
         torques = _NO_TORQUES if command.torques is None else command.torques
         positions, velocities = command.positions, command.velocities
+        n = self._act.shape[0]
+        if positions.shape != (n,) or velocities.shape != (n,) or torques.shape not in ((0,), (n,)):
+            shapes = f"{positions.shape}, {velocities.shape}, {torques.shape}"
+            raise InputError("command", f"must have {n} joints (positions, velocities, torques): {shapes}")
         if not _targets(self._ctrl, self._act, positions, velocities, torques, self._lead, self._compliance):
             raise InputError("command", "non-finite joint positions or velocities refused")
         xfrc = self._xfrc_applied
