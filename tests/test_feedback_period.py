@@ -10,8 +10,8 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-from tests.fake_backend import KinematicBackend
 
+from fake_backend import KinematicBackend
 from shortcycle.closed_loop import WalkingController
 from shortcycle.feedback import period as fp
 from shortcycle.feedback.attitude import ALIGN_TIME, K_ALIGN, K_P, TRUST, TRUST_ALIGN, Attitude, G, propagate
