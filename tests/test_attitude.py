@@ -70,10 +70,11 @@ def test_the_estimate_follows_mujocos_orientation_while_walking(monkeypatch, tab
         compiled(p, m, s)
         estimates.append(s[fp.S_ROTATION].reshape(3, 3).copy())
 
+    controller = WalkingController(gen, backend)  # its kernels warmed up: not periods
     monkeypatch.setattr(backend, "step", observed)
     monkeypatch.setattr(fp, "period_feedback", recorded)
     scenario = replace(builtin_scenarios()["forward"], duration=8.0)
-    result = WalkingController(gen, backend).run(scenario)
+    result = controller.run(scenario)
     assert not result.fell and len(estimates) == len(truth) == 8000
     errors = np.array(
         [
