@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from shortcycle.closed_loop import realtime as rt
+from shortcycle.closed_loop import worker as wk
 from shortcycle.footsteps.commands import FootstepCommand
 from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.generation.pattern import read_csv
@@ -86,19 +86,19 @@ class SyncWorker:  # a generation worker for closed_loop/realtime.py, determinis
     #: What of a held ticket arrives late.
     late_kinds: tuple[str, ...] = ("result",)
 
-    def __init__(self, planner: rt.Planner, hold: tuple[int, ...] = ()) -> None:
+    def __init__(self, planner: wk.Planner, hold: tuple[int, ...] = ()) -> None:
         self.planner, self.hold = planner, set(hold)
-        self.arrivals: list[rt.Arrival] = []
-        self.held: list[rt.Arrival] = []
+        self.arrivals: list[wk.Arrival] = []
+        self.held: list[wk.Arrival] = []
 
-    def submit(self, request: rt.Request) -> None:
+    def submit(self, request: wk.Request) -> None:
         self.arrivals.extend(self.held)
         self.held = []
         for arrival in self.planner.serve(request):
             late = arrival.kind in self.late_kinds and request.ticket in self.hold
             (self.held if late else self.arrivals).append(arrival)
 
-    def poll(self) -> rt.Arrival | None:
+    def poll(self) -> wk.Arrival | None:
         return self.arrivals.pop(0) if self.arrivals else None
 
     def close(self) -> None:

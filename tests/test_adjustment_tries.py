@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from shortcycle.generation import cycle as core
+from shortcycle.generation import tries
 from shortcycle.generation.adjustment import worst_error
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.planning import submit_due
@@ -50,32 +51,32 @@ def test_a_skipped_try_would_not_have_moved_the_error_by_the_stall_limit(table) 
         submit_due(gen, pending)
         setup, state, inputs = gen.setup, gen.state, gen.inputs()
         attempt = core.generate(setup, state, inputs)
-        shift = core.adjustment_shift(setup, attempt)
+        shift = tries.adjustment_shift(setup, attempt)
         if shift is not None:
-            start = core.retry_state(setup, state, attempt, shift)
+            start = tries.retry_state(setup, state, attempt, shift)
             taken = core.take(setup, start, inputs)
             planned = core.plan(setup, taken)
-            after = core.planned_move(setup, attempt, planned)
+            after = tries.planned_move(setup, attempt, planned)
             assert after.size < 1.0  # the limits hold these landings back (the test's premise)
-            predicted.append(core.expected_change(setup, state, attempt, start, after.reference))
-            moved = core.landing_moved(setup, attempt, taken, shift)
+            predicted.append(tries.expected_change(setup, state, attempt, start, after.reference))
+            moved = tries.landing_moved(setup, attempt, taken, shift)
             one_step.append(
                 np.nan
                 if moved is None
-                else core.expected_change(setup, state, attempt, start, moved.reference)
+                else tries.expected_change(setup, state, attempt, start, moved.reference)
             )
             retry = core.generate(setup, start, inputs, planned)
             actual.append(worst(retry) - worst(attempt))
         gen.cycle()
     predicted_, one_step_, actual_ = np.array(predicted), np.array(one_step), np.array(actual)
     assert len(actual_) > 50  # the ZMP error leaves ptor in most single supports of this walk
-    skipped = np.abs(predicted_) < core.STALLED
+    skipped = np.abs(predicted_) < tries.STALLED
     assert skipped.sum() > 0.5 * len(actual_)  # the limits hold most of these landings
     # The premise of the skip: those tries would have changed the worst error by less than
     # STALLED (measured: 0.66 mm at most).
-    assert np.all(np.abs(actual_[skipped]) < core.STALLED)
-    held = ~np.isnan(one_step_) & (np.abs(one_step_) < core.STALLED)
-    assert np.all(np.abs(actual_[held]) < core.STALLED)
+    assert np.all(np.abs(actual_[skipped]) < tries.STALLED)
+    held = ~np.isnan(one_step_) & (np.abs(one_step_) < tries.STALLED)
+    assert np.all(np.abs(actual_[held]) < tries.STALLED)
     # The linear response leaves out the multibody share of a barely moved swing (measured
     # 0.03 mm apart at the median).
     assert np.median(np.abs(predicted_ - actual_)) < 1e-4

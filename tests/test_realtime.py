@@ -20,6 +20,7 @@ from fake_backend import KinematicBackend
 from helpers import SyncWorker, forward_command, open_loop_walk
 from shortcycle.closed_loop import WalkingController
 from shortcycle.closed_loop import realtime as rt
+from shortcycle.closed_loop import worker as wk
 from shortcycle.footsteps.commands import VelocityCommand
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.scenarios import Scenario, TimedCommand
@@ -203,7 +204,7 @@ class SlowPlanner:
         import time
 
         time.sleep(0.05)
-        yield rt.Arrival(request.ticket, "result", None, "x" * 1_000_000, time.monotonic())
+        yield wk.Arrival(request.ticket, "result", None, "x" * 1_000_000, time.monotonic())
 
 
 @pytest.mark.parametrize("kind", ["process", "thread"])
@@ -219,7 +220,7 @@ def test_large_requests_piling_up_neither_block_the_loop_nor_get_served_stale(ki
     def loop() -> None:
         big = np.zeros(125_000)  # 1 MB
         for ticket in range(10):
-            worker.submit(rt.Request(ticket, "result", big, big, None, big))  # type: ignore[arg-type]
+            worker.submit(wk.Request(ticket, "result", big, big, None, big))  # type: ignore[arg-type]
         while not served or served[-1] != 9:
             arrival = worker.poll()
             if arrival is not None:

@@ -11,8 +11,8 @@ import pytest
 from fake_backend import KinematicBackend
 from helpers import forward_command
 from shortcycle.closed_loop import WalkingController
+from shortcycle.closed_loop.clock import Durations
 from shortcycle.closed_loop.controller import LOG_BLOCK
-from shortcycle.closed_loop.realtime import Durations
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import CsvStream, read_csv, write_csv
 from shortcycle.scenarios import Scenario, TimedCommand

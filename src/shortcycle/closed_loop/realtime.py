@@ -5,18 +5,8 @@ and goes on playing the current pattern; the new pattern is used at ``tu = ts + 
 only if it has arrived by then; otherwise the previous plan goes on (the continuation,
 computed at ``ts`` from the same state) and the late result is dropped when it comes.
 
-Two pieces live here:
-
-- :class:`WallClock` paces the loop: period ``k`` may not end before ``t0 + (k + 1) dt``
-  of the monotonic clock. It sleeps when ahead (the last :data:`SPIN` seconds spinning,
-  since a sleep wakes up to about 0.1 ms late), and counts the periods that ended after
-  their deadline (overruns); a late loop does not sleep until it has caught up.
-- A generation worker (:class:`ProcessWorker`, :class:`ThreadWorker`) runs
-  :func:`shortcycle.generation.cycle.cycle` on ``(state, inputs)`` and hands back the
-  result with the monotonic time it was done. The process worker is forked once with the
-  generator's setup (gain table, models) and receives only the state and the inputs each
-  cycle (about 14 kB pickled, 0.2 ms there and back); the thread worker shares the
-  interpreter, and so the GIL, with the loop.
+The loop (:func:`run_realtime`) uses two pieces: the wall clock that paces it
+(:mod:`.clock`) and the generation worker beside it (:mod:`.worker`).
 
 A real robot whose ``Backend.step`` blocks until its own next control period needs no
 :class:`WallClock` (pass ``pace=False``): the robot's clock paces the loop.
@@ -26,27 +16,31 @@ from __future__ import annotations
 
 import gc
 import logging
-import multiprocessing
-import os
-import queue
-import threading
 import time
-from collections.abc import Callable, Iterator
-from dataclasses import dataclass, replace
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
+from shortcycle.closed_loop.clock import Durations, WallClock
 from shortcycle.closed_loop.guard import GenerationGuard
-from shortcycle.closed_loop.playback import Playback, prepare_playback
+from shortcycle.closed_loop.playback import Playback
 from shortcycle.closed_loop.timing import connect
+from shortcycle.closed_loop.worker import (
+    WORKERS,
+    Arrival,
+    Planned,
+    Planner,
+    PlaybackSettings,
+    Request,
+    start_worker,
+)
 from shortcycle.exceptions import CommandError, GenerationError, InputError
-from shortcycle.generation import cycle as core
+from shortcycle.generation import continuation as continued
 from shortcycle.generation.segment import Segment
-from shortcycle.generation.setup import GeneratorSetup
-from shortcycle.generation.state import CycleInputs, GeneratorState
 
 if TYPE_CHECKING:
     from shortcycle.closed_loop.controller import PushProfile, WalkingController, WalkResult
@@ -59,10 +53,6 @@ log = logging.getLogger("shortcycle")
 #: Rows of the log streamed at a time, written within one control period (0.5 s: about 0.4
 #: ms, the pattern's 25 segments as much; lock-step's 10 000 rows would hold the loop 12 ms).
 REALTIME_LOG_BLOCK = 500
-#: Seconds before a deadline that the pacer spins instead of sleeping.
-SPIN = 3e-4
-#: Kinds of generation worker.
-WORKERS = ("process", "thread")
 
 
 class CommandSource(Protocol):
@@ -96,392 +86,6 @@ class RealtimeOptions:
     def __post_init__(self) -> None:
         if self.worker not in WORKERS:
             raise InputError("worker", f"must be one of {', '.join(WORKERS)}, got {self.worker!r}")
-
-
-class Durations:
-    """Durations [ms] in bounded memory, for runs of any length: a histogram of 0.01 ms bins
-    up to 100 ms (the last bin holds everything above) gives the median and the p99 to
-    0.01 ms, the largest is kept exactly, and the largest of every ``span`` values makes a
-    series for the plot (the span doubles whenever the series reaches :attr:`POINTS`)."""
-
-    BIN, TOP, POINTS = 0.01, 100.0, 10_000
-
-    def __init__(self) -> None:
-        self.counts = np.zeros(round(self.TOP / self.BIN) + 1, dtype=np.int64)
-        self.count = 0
-        self.largest = 0.0
-        self.span = 1
-        self.series: list[float] = []  # the largest of each span
-        self._pending = 0.0
-        self._in_span = 0
-
-    def add(self, value: float) -> None:
-        """One duration [ms]."""
-        self.counts[min(int(value / self.BIN), self.counts.shape[0] - 1)] += 1
-        self.count += 1
-        self.largest = max(self.largest, value)
-        self._pending = max(self._pending, value)
-        self._in_span += 1
-        if self._in_span == self.span:
-            self.series.append(self._pending)
-            self._pending, self._in_span = 0.0, 0
-            if len(self.series) >= self.POINTS:
-                pairs = self.series
-                self.series = [max(pairs[i], pairs[i + 1]) for i in range(0, len(pairs) - 1, 2)]
-                self.span *= 2
-
-    def points(self) -> list[float]:
-        """The series for the plot, with the span still being filled at its end."""
-        return self.series + ([self._pending] if self._in_span else [])
-
-    def quantile(self, q: float) -> float | None:
-        """The ``q`` quantile [ms] (the middle of its bin), or None without values."""
-        if not self.count:
-            return None
-        index = int(np.searchsorted(np.cumsum(self.counts), q * self.count))
-        return min((index + 0.5) * self.BIN, self.largest)
-
-    def figures(self) -> dict[str, float | None]:
-        """Median, p99 and max [ms]."""
-        return {
-            "median": self.quantile(0.5),
-            "p99": self.quantile(0.99),
-            "max": self.largest if self.count else None,
-        }
-
-
-class WallClock:
-    """Paces periods of ``dt`` [s] on the monotonic clock and records how long each took
-    (:class:`Durations`: bounded, a run may last hours).
-
-    Args:
-        dt: The control period [s].
-        pace: Sleep until each deadline (False: only record, the backend paces).
-    """
-
-    def __init__(self, dt: float, pace: bool = True) -> None:
-        self.dt = dt
-        self.pace = pace
-        self.t0 = self.last = time.monotonic()
-        self.periods = 0
-        self.durations = Durations()
-        self.overruns = 0
-
-    def start(self) -> None:
-        """Period 0 starts now."""
-        self.t0 = self.last = time.monotonic()
-        self.periods = 0
-        self.durations = Durations()
-        self.overruns = 0
-
-    def wait(self) -> float:
-        """End the current period: wait for its deadline (when pacing); returns the monotonic
-        time it ended [s]."""
-        deadline = self.t0 + (self.periods + 1) * self.dt
-        now = time.monotonic()
-        if self.pace:
-            if now > deadline:
-                self.overruns += 1
-            else:
-                if deadline - now > SPIN:
-                    time.sleep(deadline - now - SPIN)
-                while True:
-                    now = time.monotonic()
-                    if now >= deadline:
-                        break
-        self.durations.add(1e3 * (now - self.last))  # from the end of the one before
-        self.last = now
-        self.periods += 1
-        return now
-
-
-@dataclass(frozen=True)
-class PlaybackSettings:
-    """What preparing a playback needs besides the segments (see :func:`prepare_playback`).
-
-    Attributes:
-        dt: Sampling period T of the pattern [s].
-        steps_per_sample: Control periods per sample.
-        periods: Control periods per cycle.
-        torque_feedforward: Compute the feed-forward torques.
-    """
-
-    dt: float
-    steps_per_sample: int
-    periods: int
-    torque_feedforward: bool
-
-
-@dataclass(frozen=True)
-class Request:
-    """What the loop hands the generation at ``ts``.
-
-    Attributes:
-        ticket: The request's number.
-        base: The cycle playing now, whose end state the new one starts from: a
-            :class:`Planned`, or "result" / "fallback" for the one the worker made for the
-            previous request (it keeps both, so they need not be sent back).
-        offset, velocity: The torso correction predicted for ``tu`` (eq. 15) [m], [m/s],
-            world frame, shape (2,) each.
-        inputs: The commands received and the measured tipping.
-        previous_q: The configuration played last before the new cycle, in its frame
-            (pinocchio order).
-    """
-
-    ticket: int
-    base: str | Planned
-    offset: Array
-    velocity: Array
-    inputs: CycleInputs
-    previous_q: Array
-
-
-@dataclass(frozen=True)
-class Planned:
-    """A cycle ready to play: its segment, the state after it, its playback (joined to the
-    cycle's own continuation, as the paper's pattern goes on beyond the cycle), the
-    generation's result (None for a continuation), and the configuration played before it
-    (pinocchio order)."""
-
-    segment: Segment
-    state: GeneratorState
-    playback: Playback
-    result: core.CycleResult | None
-    previous_q: Array
-
-
-@dataclass(frozen=True)
-class Arrival:
-    """What the worker hands back for a request: first the continuation of the plan (the
-    fallback), then the current cycle joined to the new one, then the new cycle ready to
-    play; or, after the fallback, why the generation failed.
-
-    Attributes:
-        ticket: The request's number.
-        kind: "fallback", "joined", "result" or "failed".
-        planned: The cycle (None when failed).
-        error: Why the generation failed ("ExceptionType: message"), or None.
-        done: Monotonic time at which the worker finished it [s].
-        joined: With kind "joined", sent as soon as the cycle is generated: the playback of
-            the cycle playing now joined to the new cycle's first sample, as the lock-step
-            loop plays it; the loop takes it for the periods still to come.
-    """
-
-    ticket: int
-    kind: str
-    planned: Planned | None
-    error: str | None
-    done: float
-    joined: Playback | None = None
-
-
-class Planner:
-    """Serves requests: the torso correction applied, the continuation and the generation of
-    the next cycle, each with its playback. Keeps the two states of its last request.
-
-    Args:
-        setup: The generator's setup.
-        settings: How the playbacks are prepared.
-    """
-
-    def __init__(self, setup: GeneratorSetup, settings: PlaybackSettings) -> None:
-        if setup.stage is None or setup.model is None:
-            raise InputError("generator", "real time needs the whole-body generator")
-        self.setup, self.settings = setup, settings
-        self.body, self.model = setup.stage.body, setup.model
-        self.kept: dict[str, Planned] = {}
-
-    def serve(self, request: Request) -> Iterator[Arrival]:
-        """The fallback as soon as it is ready, then the result."""
-        setup, ticket = self.setup, request.ticket
-        playing = request.base if isinstance(request.base, Planned) else self.kept[request.base]
-        state = core.shift_torso(setup, playing.state, request.offset, request.velocity)
-        fallback = self.continued(state, request.previous_q)
-        self.kept = {"fallback": fallback}
-        yield Arrival(ticket, "fallback", fallback, None, time.monotonic())
-        try:
-            result = core.cycle(setup, state, request.inputs)
-        except Exception as exc:  # reported to the loop, which plays the fallback
-            yield Arrival(ticket, "failed", None, f"{type(exc).__name__}: {exc}", time.monotonic())
-            return
-        # first what the cycle playing now needs: its end joined to the new cycle
-        joined = self.prepare(playing.segment, result.segment, request.offset, playing.previous_q)
-        yield Arrival(ticket, "joined", None, None, time.monotonic(), joined)
-        playback = self.playback(result.segment, result.state, request.previous_q)
-        planned = Planned(result.segment, result.state, playback, result, request.previous_q)
-        self.kept["result"] = planned
-        yield Arrival(ticket, "result", planned, None, time.monotonic())
-
-    def continued(self, state: GeneratorState, previous_q: Array) -> Planned:
-        """The cycle after ``state`` continued from its plan, with its playback."""
-        segment, after = core.continuation(self.setup, state)
-        return Planned(segment, after, self.playback(segment, after, previous_q), None, previous_q)
-
-    def playback(self, segment: Segment, after: GeneratorState, previous_q: Array) -> Playback:
-        """The playback of ``segment``, joined to the continuation of ``after`` (the state
-        the segment leads to, not yet corrected: nothing absorbed).
-
-        The multibody ZMP of the next generation at ``tu`` is not known yet; the feedback's
-        reference goes towards the ZMP reference there plus the error the segment's last
-        sample had (the corrected multibody ZMP minus the reference changes little in 10 ms;
-        a continuation has no error: its reference stands in for its ZMP)."""
-        ahead, _ = core.continuation(self.setup, after)
-        if segment.zmp_gen is not None:
-            error = segment.zmp_gen[-1] - segment.zmp_ref[-1]
-            ahead = replace(ahead, zmp_gen=ahead.zmp_ref + error)
-        return self.prepare(segment, ahead, np.zeros(2), previous_q)
-
-    def prepare(self, segment: Segment, ahead: Segment, absorbed: Array, previous_q: Array) -> Playback:
-        """:func:`prepare_playback` of ``segment`` joined to ``ahead``, which absorbed
-        ``absorbed`` [m] of torso correction."""
-        s = self.settings
-        return prepare_playback(
-            self.body,
-            self.model,
-            segment,
-            ahead,
-            absorbed,
-            previous_q,
-            s.dt,
-            s.steps_per_sample,
-            s.periods,
-            s.torque_feedforward,
-        )
-
-
-class GenerationWorker(Protocol):
-    """Serves requests beside the loop, one at a time, in order."""
-
-    def submit(self, request: Request) -> None:
-        """Hand over a request; returns at once."""
-        ...
-
-    def poll(self) -> Arrival | None:
-        """The next arrival if there is one (never waits), else None."""
-        ...
-
-    def close(self) -> None:
-        """Stop the worker."""
-        ...
-
-
-class ThreadWorker:
-    """Requests served in a thread of this process (it shares the GIL with the loop)."""
-
-    def __init__(self, planner: Planner) -> None:
-        self._planner = planner
-        self._requests: queue.Queue[Request | None] = queue.Queue()
-        self._arrivals: queue.Queue[Arrival] = queue.Queue()
-        self._thread = threading.Thread(target=self._serve, name="shortcycle-generator", daemon=True)
-        self._thread.start()
-
-    def _serve(self) -> None:
-        while (request := newest(self._requests)) is not None:
-            for arrival in self._planner.serve(request):
-                self._arrivals.put(arrival)
-
-    def submit(self, request: Request) -> None:
-        self._requests.put(request)
-
-    def poll(self) -> Arrival | None:
-        try:
-            return self._arrivals.get_nowait()
-        except queue.Empty:
-            return None
-
-    def close(self) -> None:
-        self._requests.put(None)
-        self._thread.join(timeout=5.0)
-
-
-def newest(requests: queue.Queue[Request | None]) -> Request | None:
-    """The newest of the requests waiting (waits for one): a request superseded before it
-    was started is skipped, its cycle is late anyway (the loop has continued the plan, and
-    the next request carries what it played); None once the worker is closed."""
-    request = requests.get()
-    while request is not None:
-        try:
-            request = requests.get_nowait()
-        except queue.Empty:
-            break
-    return request
-
-
-def _serve_process(planner: Planner, connection: Any, cpus: set[int] | None) -> None:
-    """The worker process: serves requests until ``None``. A thread receives them as they
-    come, so the loop's send never waits for a generation: were both ends to send large
-    messages into full pipes (a continued plan goes with each request after a late cycle),
-    neither would read again."""
-    if cpus:
-        os.sched_setaffinity(0, cpus)
-    requests: queue.Queue[Request | None] = queue.Queue()
-
-    def receive() -> None:
-        while True:
-            try:
-                request = connection.recv()
-            except (EOFError, OSError):
-                request = None
-            requests.put(request)
-            if request is None:
-                return
-
-    threading.Thread(target=receive, name="shortcycle-requests", daemon=True).start()
-    while (request := newest(requests)) is not None:
-        for arrival in planner.serve(request):
-            connection.send(arrival)
-
-
-class ProcessWorker:
-    """Requests served by a process forked with the planner (the generator's setup is
-    inherited, not sent)."""
-
-    def __init__(self, planner: Planner) -> None:
-        context = multiprocessing.get_context("fork")
-        self._connection, child = context.Pipe()
-        # the loop and the generator on CPUs of their own where there are two: woken by a
-        # message, the generator would otherwise often preempt the loop on its CPU
-        self._cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
-        split = len(self._cpus) >= 2
-        worker_cpus = set(self._cpus[1:]) if split else None
-        self._process = context.Process(
-            target=_serve_process,
-            args=(planner, child, worker_cpus),
-            name="shortcycle-generator",
-            daemon=True,
-        )
-        self._process.start()
-        child.close()
-        if split:
-            os.sched_setaffinity(0, {self._cpus[0]})
-
-    def submit(self, request: Request) -> None:
-        self._connection.send(request)
-
-    def poll(self) -> Arrival | None:
-        if not self._connection.poll():
-            return None
-        arrival: Arrival = self._connection.recv()
-        return arrival
-
-    def close(self) -> None:
-        try:
-            self._connection.send(None)
-        except (BrokenPipeError, OSError):
-            pass
-        self._process.join(timeout=5.0)
-        if self._process.is_alive():
-            self._process.kill()
-        self._connection.close()
-        if len(self._cpus) >= 2:
-            os.sched_setaffinity(0, set(self._cpus))
-
-
-def start_worker(kind: str, planner: Planner) -> GenerationWorker:
-    """A worker of ``kind`` (:data:`WORKERS`) serving with ``planner``."""
-    if kind == "thread":
-        return ThreadWorker(planner)
-    return ProcessWorker(planner)
 
 
 @dataclass
@@ -534,7 +138,7 @@ def run_realtime(
     playback = planner.playback(current, gen.state, run.previous_q)
     # the continuation's path once, its result dropped (the state is a value): what it calls
     # first is loaded now, here and in the worker forked after, not in the first cycles
-    planner.continued(core.shift_torso(gen.setup, gen.state, np.zeros(2)), run.previous_q)
+    planner.continued(continued.shift_torso(gen.setup, gen.state, np.zeros(2)), run.previous_q)
     worker = start_worker(options.worker, planner)
     clock = WallClock(run.period, options.pace)
     base: str | Planned = Planned(current, gen.state, playback, None, run.previous_q)
@@ -627,7 +231,7 @@ def run_realtime(
                     late += 1
                 if fallback is None or fallback.planned is None:  # not even that came: continue here
                     try:
-                        shifted = core.shift_torso(
+                        shifted = continued.shift_torso(
                             gen.setup, gen.state, prediction.offset, prediction.velocity
                         )
                         planned = planner.continued(shifted, previous_q)

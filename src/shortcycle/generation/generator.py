@@ -24,6 +24,7 @@ from shortcycle.exceptions import CommandError, InputError
 from shortcycle.footsteps.commands import Command, PostureCommand, validate_command
 from shortcycle.footsteps.footstep import Pose2D, Side
 from shortcycle.footsteps.step import Step
+from shortcycle.generation import continuation as continued
 from shortcycle.generation import cycle as core
 from shortcycle.generation.segment import Segment
 from shortcycle.generation.setup import GeneratorSetup, build_setup, first_state
@@ -218,7 +219,7 @@ class PatternGenerator:
         Raises:
             InputError: Not two finite numbers each, or no whole-body model.
         """
-        self._state = core.shift_torso(self.setup, self._state, delta_xy, velocity_xy)
+        self._state = continued.shift_torso(self.setup, self._state, delta_xy, velocity_xy)
 
     # -- the cycle ------------------------------------------------------------------------------
 
@@ -283,13 +284,13 @@ class PatternGenerator:
 
     def continuation(self) -> Segment:
         """The next cycle from the previous cycle's plan, for when a generation fails or is
-        late (see :func:`shortcycle.generation.cycle.continuation`); advances by one cycle
+        late (see :func:`shortcycle.generation.continuation.continuation`); advances by one cycle
         like :meth:`cycle`; the queued commands wait for the next cycle."""
-        return self.accept_continuation(*core.continuation(self.setup, self._state))
+        return self.accept_continuation(*continued.continuation(self.setup, self._state))
 
     def accept_continuation(self, segment: Segment, state: GeneratorState) -> Segment:
         """Take the continuation ``(segment, state)`` that
-        :func:`shortcycle.generation.cycle.continuation` computed from :attr:`state`
+        :func:`shortcycle.generation.continuation.continuation` computed from :attr:`state`
         (beforehand, for when the generation is late); the queued commands wait.
 
         Raises:

@@ -120,3 +120,13 @@ class CycleInputs:
 
     commands: tuple[Command, ...] = ()
     com_deviation: Array | None = None
+
+
+def main_reference(zmp_ref: Array, state: GeneratorState) -> Array:
+    """The main pass's ZMP reference: the target less the last cycle's model error."""
+    if state.stage is None or state.stage.model_error is None:
+        return zmp_ref
+    d = state.stage.model_error
+    reference = zmp_ref.copy()
+    reference[: d.shape[0]] -= d
+    return reference
