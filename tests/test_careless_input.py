@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 import shortcycle
-from shortcycle.cli import EXIT_BROKEN_PIPE, build_parser, experiment_out, main
+from shortcycle.cli import EXIT_BROKEN_PIPE, build_parser, main
+from shortcycle.cli_experiment import experiment_out
 from shortcycle.exceptions import CommandError, GenerationError, InputError, ShortcycleError
 from shortcycle.footsteps.commands import FootstepCommand, VelocityCommand, validate_command
 from shortcycle.footsteps.footstep import Footstep, Pose2D, Side

@@ -33,31 +33,30 @@ import numpy as np
 
 from shortcycle import cli_parser
 from shortcycle.cli_checks import (
-    EXPERIMENT_FLAGS,
-    EXPERIMENT_OUTPUTS,
+    EXIT_BROKEN_PIPE,
+    EXIT_FAILED,
+    EXIT_FELL,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    EXIT_USAGE,
     MAX_BENCH_CYCLES,
-    MAX_IMPULSE,
     PLAN_OUTPUTS,
     WALK_OUTPUTS,
-    check_range,
+    check_mujoco_environment,
     check_zh,
+    perturbation_of,
     preview_samples,
+    realtime_of,
 )
+from shortcycle.cli_experiment import experiment_command
 from shortcycle.cli_robot import robot_command, robot_of
 from shortcycle.exceptions import GainTableRangeError, InputError, ShortcycleError
-from shortcycle.output import counted, out_folder, prepare_output, remove_stale
-from shortcycle.parameters import MAX_PTOR
+from shortcycle.output import counted, out_folder, prepare_output, print_wrote, video_written
 
 if TYPE_CHECKING:
     from shortcycle.parameters import Parameters
     from shortcycle.robot.description import RobotDescription
 
-EXIT_OK = 0
-EXIT_FELL = 1
-EXIT_USAGE = 2
-EXIT_FAILED = 3
-EXIT_INTERRUPTED = 130
-EXIT_BROKEN_PIPE = 141
 
 # -- commands -------------------------------------------------------------------------------
 
@@ -121,7 +120,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         f"{summary['distance_m']:.2f} m; "
         f"{zmp}; generation median {summary['generation_ms']['median']:.3f} ms"
     )
-    _print_wrote(out, PLAN_OUTPUTS)
+    print_wrote(out, PLAN_OUTPUTS)
     return EXIT_OK
 
 
@@ -159,147 +158,6 @@ def _run_plan(
     return write_plan(run, out, uncorrected)
 
 
-def experiment_out(args: argparse.Namespace) -> Path:
-    """The output folder of an experiment: ``--out``, or ``out/<experiment name>``."""
-    return out_folder(args.out, Path("out") / args.name)
-
-
-def check_experiment_flags(args: argparse.Namespace) -> None:
-    """Refuse flags the experiment does not read, and out-of-range numbers."""
-    allowed = EXPERIMENT_FLAGS[args.name]
-    for flag in ("impulse", "ptor", "no_adjust", "no_tilt", "video", "realtime", "worker", "perturb"):
-        value = getattr(args, flag)
-        if value not in (None, False) and flag not in allowed:
-            if flag in ("realtime", "worker", "perturb"):
-                raise InputError(
-                    "--" + flag,
-                    f"does not apply to experiment {args.name}: it runs the "
-                    "generator alone, without a control loop or a simulated world",
-                )
-            users = [name for name, flags in EXPERIMENT_FLAGS.items() if flag in flags]
-            raise InputError(
-                "--" + flag.replace("_", "-"),
-                f"does not apply to experiment {args.name} (only to {' and '.join(users)})",
-            )
-    if args.impulse is not None:
-        check_range("--impulse", args.impulse, 0.0, MAX_IMPULSE, "N s")
-    if args.ptor is not None:
-        check_range("--ptor", args.ptor, 0.0, MAX_PTOR, "m", low_open=True)
-    perturbation_of(args)  # refused now if malformed
-
-
-def perturbation_of(args: argparse.Namespace) -> Any:
-    """The perturbation of ``--perturb``, every one given (None: the world is the model)."""
-    from shortcycle.simulation.perturbation import parse_perturbation
-
-    if args.perturb is None:
-        return None
-    if not all(text.strip() for text in args.perturb):
-        raise InputError("--perturb", "is empty; give KEY=VALUE[,KEY=VALUE...]")
-    return parse_perturbation(",".join(args.perturb))
-
-
-def realtime_of(args: argparse.Namespace) -> Any:
-    """The real-time options of ``--realtime`` and ``--worker`` (None: lock-step)."""
-    if args.worker is not None and not args.realtime:
-        raise InputError("--worker", "goes with --realtime")
-    if not args.realtime:
-        return None
-    from shortcycle.closed_loop.realtime import RealtimeOptions
-
-    return RealtimeOptions(worker=args.worker or "process")
-
-
-def _cmd_experiment(args: argparse.Namespace) -> int:
-    check_experiment_flags(args)
-    if args.name != "sudden-change":
-        _check_mujoco_environment(view=False, video=bool(getattr(args, "video", False)))
-    outputs = EXPERIMENT_OUTPUTS[args.name]
-    writes = tuple(name for name in outputs if name != "push.mp4" or args.video)
-    out = prepare_output(experiment_out(args), writes, outputs)
-    run = {
-        "sudden-change": _sudden_change,
-        "stepping": _stepping,
-        "push": _push,
-        "push-sweep": _push_sweep,
-    }[args.name]
-    return run(args, out)
-
-
-def _sudden_change(args: argparse.Namespace, out: Path) -> int:
-    from shortcycle.experiments.sudden_change import write_sudden_change
-
-    summary = write_sudden_change(out, adjust=not args.no_adjust, robot=robot_of(args.robot))
-    err = summary["zmp_error_after_change_m"]
-    print(
-        f"sudden-change ({'without' if args.no_adjust else 'with'} adjustment): "
-        "ZMP error after the change "
-        f"max {1e3 * err['max_x']:.1f} mm in x, {counted(summary['adjustments'], 'adjustment')}"
-    )
-    _print_wrote(out, EXPERIMENT_OUTPUTS["sudden-change"])
-    return EXIT_OK
-
-
-def _stepping(args: argparse.Namespace, out: Path) -> int:
-    from shortcycle.experiments.stepping import run_stepping
-
-    summary = run_stepping(
-        out, robot_of(args.robot), realtime=realtime_of(args), perturbation=perturbation_of(args)
-    )
-    zmp = summary["zmp_tracking_m"]
-    print(
-        f"stepping: {'FELL' if summary['fell'] else 'no fall'}, ZMP tracking RMS "
-        f"{1e3 * zmp['rms_x']:.1f} / {1e3 * zmp['rms_y']:.1f} mm (x / y)"
-    )
-    _print_wrote(out, EXPERIMENT_OUTPUTS["stepping"])
-    return EXIT_FELL if summary["fell"] else EXIT_OK
-
-
-def _push(args: argparse.Namespace, out: Path) -> int:
-    from shortcycle.experiments.push import run_push
-
-    robot = robot_of(args.robot)
-    impulse = robot.push_impulse if args.impulse is None else args.impulse
-    summary = run_push(
-        out,
-        impulse=impulse,
-        adjust=not args.no_adjust,
-        ptor=args.ptor,
-        tilt_term=not args.no_tilt,
-        video=args.video,
-        robot=robot,
-        realtime=realtime_of(args),
-        perturbation=perturbation_of(args),
-    )
-    video = _video_written(summary, "push.mp4", out)
-    outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "survived"
-    print(
-        f"push of {impulse:g} N s backwards ({'without' if args.no_adjust else 'with'} adjustment): "
-        f"{outcome}, {counted(summary['adjustments'], 'adjustment')}"
-    )
-    _print_wrote(out, [n for n in EXPERIMENT_OUTPUTS["push"] if n != "push.mp4" or video])
-    return EXIT_FELL if summary["fell"] else EXIT_OK
-
-
-def _push_sweep(args: argparse.Namespace, out: Path) -> int:
-    from shortcycle.experiments.push import run_sweep
-
-    robot_of(args.robot)  # refused now if malformed or not installed
-    realtime = realtime_of(args)
-    run_sweep(
-        out,
-        ptor=args.ptor,
-        tilt_term=not args.no_tilt,
-        robot=args.robot or "jvrc1",
-        realtime=realtime,
-        jobs=1 if realtime is not None else None,  # one run at a time: each paces a loop and a generator
-        perturbation=perturbation_of(args),
-    )
-    print((out / "sweep.md").read_text(), end="")
-    _print_wrote(out, EXPERIMENT_OUTPUTS["push-sweep"])
-    return EXIT_OK
-
-
 def _cmd_walk(args: argparse.Namespace) -> int:
     from shortcycle.scenarios import load_scenario
 
@@ -312,7 +170,7 @@ def _cmd_walk(args: argparse.Namespace) -> int:
         ):
             if given:
                 raise InputError(flag, "does not go with --view, which replays the run and writes no files")
-    _check_mujoco_environment(view=args.view, video=not args.no_video)
+    check_mujoco_environment(view=args.view, video=not args.no_video)
     robot = robot_of(args.robot)
     scenario = load_scenario(args.scenario, robot.parameters().gait, robot)
     if args.view:
@@ -371,7 +229,7 @@ def _walk(
         raise
     extra = {"pushes": [{**vars(p), "force_n": p.force.tolist()} for p in pushes]}
     summary = write_walk(result, gen, backend, scenario, out, video=video, extra=extra)
-    written = _video_written(summary, "walk.mp4", out)
+    written = video_written(summary, "walk.mp4", out)
     zmp = summary["zmp_tracking_m"]
     outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "no fall"
     misses = counted(summary["deadline_misses"], "deadline miss")
@@ -389,7 +247,7 @@ def _walk(
     skipped = set() if written else {"walk.mp4"}
     if realtime is None:
         skipped.add("realtime.png")
-    _print_wrote(out, [n for n in WALK_OUTPUTS if n not in skipped])
+    print_wrote(out, [n for n in WALK_OUTPUTS if n not in skipped])
     if summary.get("stop_reason"):
         print(f"shortcycle: error: the run stopped early: {summary['stop_reason']}", file=sys.stderr)
         return EXIT_FAILED
@@ -405,26 +263,6 @@ def _realtime_line(figures: dict[str, Any]) -> str:
         f"{period['p99']:.2f} ms, {figures['late_generations']} of {figures['cycles']} generations late"
         f"{command}"
     )
-
-
-def _video_written(summary: dict[str, Any], name: str, out: Path) -> bool:
-    """Whether the run wrote the video ``name``; if it did not, an older one is removed."""
-    written = str(summary.get("video") or "").startswith(name)
-    if not written:
-        remove_stale(out, [name])
-    return written
-
-
-def _check_mujoco_environment(view: bool, video: bool = False) -> None:
-    """MUJOCO_GL (and, for the viewer, the display; for a video, its renderer) before
-    anything imports MuJoCo."""
-    from shortcycle.simulation.environment import check_display, check_mujoco_gl, check_video_renderer
-
-    check_mujoco_gl()
-    if view:
-        check_display()
-    elif video:
-        check_video_renderer()
 
 
 def _view(scenario: Any, robot: RobotDescription) -> int:
@@ -462,21 +300,17 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _print_wrote(out: Path, names: Sequence[str]) -> None:
-    print(f"wrote {out}/{names[0]}" + "".join(f", {name}" for name in names[1:]))
-
-
 def _cmd_drive(args: argparse.Namespace) -> int:
     from shortcycle.cli_drive import drive_command
 
-    _check_mujoco_environment(view=False)
+    check_mujoco_environment(view=False)
     return drive_command(args)
 
 
 def _cmd_campaign(args: argparse.Namespace) -> int:
     from shortcycle.cli_campaign import campaign_command
 
-    _check_mujoco_environment(view=False)
+    check_mujoco_environment(view=False)
     return campaign_command(args)
 
 
@@ -490,7 +324,7 @@ def build_parser() -> argparse.ArgumentParser:
             "gains": _cmd_gains,
             "plan": _cmd_plan,
             "walk": _cmd_walk,
-            "experiment": _cmd_experiment,
+            "experiment": experiment_command,
             "bench": _cmd_bench,
             "robot": robot_command,
             "drive": _cmd_drive,

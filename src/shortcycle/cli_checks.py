@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import argparse
 import math
+from typing import Any
 
 from shortcycle.exceptions import InputError
 
@@ -80,3 +82,46 @@ def check_zh(value: float, zh_min: float, zh_max: float, step: float) -> float:
     if not zh_min - 0.5 * step <= value <= zh_max + 0.5 * step:
         raise InputError("--zh", f"{value:g} m is outside the gain table [{zh_min:g}, {zh_max:g}] m")
     return value
+
+
+#: Exit statuses of the command (see :mod:`shortcycle.cli`).
+EXIT_OK = 0
+EXIT_FELL = 1
+EXIT_USAGE = 2
+EXIT_FAILED = 3
+EXIT_INTERRUPTED = 130
+EXIT_BROKEN_PIPE = 141
+
+
+def perturbation_of(args: argparse.Namespace) -> Any:
+    """The perturbation of ``--perturb``, every one given (None: the world is the model)."""
+    from shortcycle.simulation.perturbation import parse_perturbation
+
+    if args.perturb is None:
+        return None
+    if not all(text.strip() for text in args.perturb):
+        raise InputError("--perturb", "is empty; give KEY=VALUE[,KEY=VALUE...]")
+    return parse_perturbation(",".join(args.perturb))
+
+
+def realtime_of(args: argparse.Namespace) -> Any:
+    """The real-time options of ``--realtime`` and ``--worker`` (None: lock-step)."""
+    if args.worker is not None and not args.realtime:
+        raise InputError("--worker", "goes with --realtime")
+    if not args.realtime:
+        return None
+    from shortcycle.closed_loop.realtime import RealtimeOptions
+
+    return RealtimeOptions(worker=args.worker or "process")
+
+
+def check_mujoco_environment(view: bool, video: bool = False) -> None:
+    """MUJOCO_GL (and, for the viewer, the display; for a video, its renderer) before
+    anything imports MuJoCo."""
+    from shortcycle.simulation.environment import check_display, check_mujoco_gl, check_video_renderer
+
+    check_mujoco_gl()
+    if view:
+        check_display()
+    elif video:
+        check_video_renderer()

@@ -11,8 +11,9 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
-from collections.abc import Collection
+from collections.abc import Collection, Sequence
 from pathlib import Path
+from typing import Any
 
 from shortcycle.exceptions import OutputError
 
@@ -128,3 +129,16 @@ def _probe(folder: Path, field: str) -> None:
 def _reason(exc: OSError) -> str:
     """The system's words for ``exc`` (e.g. "Read-only file system")."""
     return exc.strerror or str(exc)
+
+
+def print_wrote(out: Path, names: Sequence[str]) -> None:
+    """One line naming the files written in ``out``."""
+    print(f"wrote {out}/{names[0]}" + "".join(f", {name}" for name in names[1:]))
+
+
+def video_written(summary: dict[str, Any], name: str, out: Path) -> bool:
+    """Whether the run wrote the video ``name``; if it did not, an older one is removed."""
+    written = str(summary.get("video") or "").startswith(name)
+    if not written:
+        remove_stale(out, [name])
+    return written
