@@ -11,7 +11,7 @@ from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.generation.pattern import read_csv
 from shortcycle.parameters import GaitParameters
 from shortcycle.robot.model import RobotModel
-from shortcycle.scenarios import straight_footsteps
+from shortcycle.scenario_library import straight_footsteps
 
 
 def forward_command(n: int = 10, length: float = 0.2) -> FootstepCommand:

@@ -15,7 +15,7 @@ from shortcycle.closed_loop import WalkingController
 from shortcycle.feedback import period as fp
 from shortcycle.feedback.attitude import K_P, Attitude, G, propagate
 from shortcycle.generation.generator import PatternGenerator
-from shortcycle.scenarios import builtin_scenarios
+from shortcycle.scenario_library import builtin_scenarios
 from shortcycle.simulation.mujoco_backend import MujocoBackend
 
 

@@ -44,7 +44,7 @@ def test_the_cycle_is_split_by_its_tries_each_with_its_whole_work(table, monkeyp
     import shortcycle.generation.cycle as core
     from shortcycle.generation.generator import PatternGenerator
     from shortcycle.planning import submit_due
-    from shortcycle.scenarios import builtin_scenarios
+    from shortcycle.scenario_library import builtin_scenarios
 
     def slowed(f):
         def slow(*args, **kwargs):

@@ -184,7 +184,8 @@ def test_push_timing_pushes_come_while_the_right_foot_swings_on_short_steps(tabl
     back)."""
     from shortcycle.generation.generator import PatternGenerator
     from shortcycle.planning import submit_due
-    from shortcycle.scenarios import SHORT_STEP, load_scenario
+    from shortcycle.scenario_library import SHORT_STEP
+    from shortcycle.scenarios import load_scenario
 
     campaign = load_campaign("push-timing")
     scenario = load_scenario("stepping-short")

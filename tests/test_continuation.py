@@ -26,7 +26,8 @@ from shortcycle.footsteps.step import Step
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.parameters import LandingParameters
 from shortcycle.planning import submit_due
-from shortcycle.scenarios import Scenario, TimedCommand, builtin_scenarios
+from shortcycle.scenario_library import builtin_scenarios
+from shortcycle.scenarios import Scenario, TimedCommand
 
 #: The adjustment's bound on the ZMP error, ptor of eq. (20) [m]: the plan continued for a
 #: few cycles must leave the next generation within it (measured at most 10.4 mm on the

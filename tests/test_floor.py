@@ -15,7 +15,7 @@ import pytest
 from shortcycle.closed_loop import WalkingController
 from shortcycle.feedback.floor import INNER, STILL, TAU, Floor, flat_on_floor, follow, lean, relative_to_floor
 from shortcycle.generation.generator import PatternGenerator
-from shortcycle.scenarios import builtin_scenarios
+from shortcycle.scenario_library import builtin_scenarios
 from shortcycle.simulation.mujoco_backend import MujocoBackend
 from shortcycle.simulation.perturbation import Perturbation
 

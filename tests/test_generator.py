@@ -18,7 +18,7 @@ from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import Pattern
 from shortcycle.parameters import LandingParameters, Parameters
 from shortcycle.planning import run_plan
-from shortcycle.scenarios import builtin_scenarios
+from shortcycle.scenario_library import builtin_scenarios
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,8 @@ from shortcycle.exceptions import ScenarioError
 from shortcycle.footsteps.commands import FootstepCommand, PostureCommand, StopCommand, VelocityCommand
 from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.parameters import GaitParameters
-from shortcycle.scenarios import builtin_scenarios, check_timing, cycle_taking, load_scenario
+from shortcycle.scenario_library import builtin_scenarios
+from shortcycle.scenarios import check_timing, cycle_taking, load_scenario
 
 GOOD = """
 name = "demo"
@@ -211,7 +212,7 @@ def test_the_short_stepping_has_its_own_timing_whatever_the_robots_gait() -> Non
     """A robot whose double support (0.5 s) is as long as the short steps still loads every
     built-in scenario: ``stepping-short`` brings its own double support."""
     from shortcycle.parameters import GaitParameters
-    from shortcycle.scenarios import SHORT_DOUBLE_SUPPORT, SHORT_STEP, builtin_scenarios
+    from shortcycle.scenario_library import SHORT_DOUBLE_SUPPORT, SHORT_STEP, builtin_scenarios
 
     slow = GaitParameters(step_duration=1.2, double_support_duration=0.5)
     steps = builtin_scenarios(slow)["stepping-short"].commands[0].command.footsteps  # type: ignore[union-attr]

@@ -194,7 +194,8 @@ def test_walk_writes_a_video_where_a_renderer_exists(tmp_path) -> None:
 @pytest.mark.slow
 def test_a_failed_generation_is_counted_and_the_robot_keeps_stepping(table) -> None:
     from shortcycle.closed_loop import WalkingController
-    from shortcycle.scenarios import Scenario, builtin_scenarios
+    from shortcycle.scenario_library import builtin_scenarios
+    from shortcycle.scenarios import Scenario
 
     gen = PatternGenerator(table=table)
     calls = {"n": 0}
@@ -298,7 +299,8 @@ def test_backward_push_survived_with_adjustment_is_one_and_a_half_times_that_wit
 @pytest.mark.slow
 def test_method_2_steps_in_place_with_the_papers_lower_gain(table) -> None:
     from shortcycle.closed_loop import WalkingController
-    from shortcycle.scenarios import Scenario, builtin_scenarios
+    from shortcycle.scenario_library import builtin_scenarios
+    from shortcycle.scenarios import Scenario
 
     gen = PatternGenerator(table=table)
     controller = WalkingController(gen, MujocoBackend(joint_names=gen.robot.joint_names), k1=2e-4, method=2)

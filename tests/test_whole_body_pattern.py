@@ -14,7 +14,7 @@ from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import read_csv, write_csv
 from shortcycle.planning import run_plan
 from shortcycle.robot.model import RobotModel
-from shortcycle.scenarios import builtin_scenarios
+from shortcycle.scenario_library import builtin_scenarios
 
 
 @pytest.fixture(scope="module")

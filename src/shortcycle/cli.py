@@ -93,7 +93,8 @@ def _cmd_gains(args: argparse.Namespace) -> int:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
-    from shortcycle.scenarios import builtin_scenarios, load_scenario
+    from shortcycle.scenario_library import builtin_scenarios
+    from shortcycle.scenarios import load_scenario
 
     if args.list:
         _refuse_with_list(args)

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from shortcycle import scenarios
+from shortcycle import scenario_library
 from shortcycle.closed_loop.realtime import RealtimeOptions
 from shortcycle.preview.table import GainTable
 from shortcycle.robot.description import JVRC1, RobotDescription, load_robot
@@ -54,7 +54,7 @@ DEFAULT_IMPULSE = 24.0
 
 def stepping_scenario(duration: float = DURATION, robot: RobotDescription = JVRC1) -> Scenario:
     """Stepping in place for the whole run, with ``robot``'s gait (the ``stepping`` scenario)."""
-    return scenarios.stepping_scenario(robot.parameters().gait, duration)
+    return scenario_library.stepping_scenario(robot.parameters().gait, duration)
 
 
 def push_profile(impulse: float, direction: Array):

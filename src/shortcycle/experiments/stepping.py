@@ -16,7 +16,7 @@ import numpy as np
 
 from shortcycle.closed_loop.realtime import RealtimeOptions
 from shortcycle.robot.description import JVRC1, RobotDescription
-from shortcycle.scenarios import builtin_scenarios
+from shortcycle.scenario_library import builtin_scenarios
 from shortcycle.simulation.perturbation import Perturbation
 from shortcycle.walk_command import simulate, write_logs
 
