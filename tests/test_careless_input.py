@@ -755,7 +755,7 @@ def test_a_drive_shorter_than_its_key_script_is_refused(capsys, no_runs) -> None
 
 
 def test_a_single_number_field_is_shown_as_a_number(tmp_path) -> None:
-    from shortcycle.robot.description import load_robot
+    from shortcycle.robot.robot_file import load_robot
 
     path = tmp_path / "hips.toml"
     text = (SRC / "robots" / "jvrc1.toml").read_text()

@@ -35,8 +35,8 @@ import pytest
 from helpers import forward_command
 from shortcycle.footsteps.footstep import Side
 from shortcycle.generation.generator import PatternGenerator
-from shortcycle.robot.description import JVRC1
 from shortcycle.robot.feedforward import contact_torques
+from shortcycle.robot.robot_file import JVRC1
 from shortcycle.simulation.scene import SOLE_SITE, SceneParameters, build_scene
 
 T = 0.01  # pattern sampling period [s]

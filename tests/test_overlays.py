@@ -12,7 +12,7 @@ import pytest
 
 from helpers import forward_command
 from shortcycle.generation.generator import PatternGenerator
-from shortcycle.robot.description import JVRC1
+from shortcycle.robot.robot_file import JVRC1
 from shortcycle.simulation.overlays import draw_markers, next_landings, overlay_markers, support_polygon
 from shortcycle.simulation.scene import build_scene
 

@@ -12,8 +12,8 @@ import pytest
 
 from shortcycle.exceptions import InputError
 from shortcycle.generation.generator import PatternGenerator
-from shortcycle.robot.description import JVRC1
 from shortcycle.robot.model import RobotModel
+from shortcycle.robot.robot_file import JVRC1
 from shortcycle.simulation.backend import JointCommand
 from shortcycle.simulation.mujoco_backend import MujocoBackend
 from shortcycle.simulation.perturbation import Perturbation, parse_perturbation

@@ -14,8 +14,8 @@ from shortcycle.exceptions import InputError
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import read_csv
 from shortcycle.planning import run_plan, write_plan
-from shortcycle.robot.description import BUILTIN_ROBOTS, JVRC1, load_robot
 from shortcycle.robot.model import RobotModel
+from shortcycle.robot.robot_file import BUILTIN_ROBOTS, JVRC1, load_robot
 from shortcycle.scenarios import load_scenario
 
 JVRC1_FILE = Path(__file__).resolve().parent.parent / "src" / "shortcycle" / "robots" / "jvrc1.toml"
@@ -241,7 +241,7 @@ def test_a_robot_standing_beyond_the_gain_table_is_refused_before_the_first_cycl
     from shortcycle.cli import EXIT_FELL, EXIT_USAGE, main
     from shortcycle.exceptions import GainTableRangeError
     from shortcycle.generation.generator import PatternGenerator
-    from shortcycle.robot.description import load_robot
+    from shortcycle.robot.robot_file import load_robot
 
     path = tmp_path / "tall.toml"
     text = JVRC1_FILE.read_text()

@@ -14,7 +14,7 @@ from shortcycle.feedback.torso import TorsoFeedback
 from shortcycle.feedback.zmp import measured_zmp, zmp_on_feet
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import read_csv
-from shortcycle.robot.description import JVRC1
+from shortcycle.robot.robot_file import JVRC1
 from shortcycle.simulation.backend import JointCommand
 from shortcycle.simulation.mujoco_backend import MujocoBackend
 from shortcycle.simulation.scene import build_scene

@@ -11,8 +11,8 @@ import pytest
 
 from shortcycle.feedback.soles import SoleKinematics, reference_sole, soles_on_floor
 from shortcycle.footsteps.footstep import Side
-from shortcycle.robot.description import JVRC1
 from shortcycle.robot.model import RobotModel
+from shortcycle.robot.robot_file import JVRC1
 from shortcycle.simulation.scene import SOLE_SITE, build_scene
 
 

@@ -34,8 +34,8 @@ from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import read_csv, write_csv
 from shortcycle.parameters import GaitParameters, LandingParameters
 from shortcycle.planning import run_plan
-from shortcycle.robot.description import JVRC1
 from shortcycle.robot.model import RobotModel
+from shortcycle.robot.robot_file import JVRC1
 from shortcycle.scenarios import Scenario, TimedCommand
 
 DURATION = 5.0  # start (1.6 s), two steps of 0.8 s, the closing step, standing [s]

@@ -12,7 +12,7 @@ import pytest
 
 from shortcycle.exceptions import InputError
 from shortcycle.generation.generator import PatternGenerator
-from shortcycle.robot.description import JVRC1, load_robot
+from shortcycle.robot.robot_file import JVRC1, load_robot
 from shortcycle.simulation.backend import JointCommand
 from shortcycle.simulation.mujoco_backend import MujocoBackend
 

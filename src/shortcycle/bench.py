@@ -14,7 +14,8 @@ from shortcycle.generation.cycle import SECTIONS
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.planning import submit_due
 from shortcycle.preview.table import load_gain_table
-from shortcycle.robot.description import JVRC1, RobotDescription
+from shortcycle.robot.description import RobotDescription
+from shortcycle.robot.robot_file import JVRC1
 from shortcycle.scenarios import Scenario, TimedCommand, load_scenario
 
 #: What each section of Fig. 3 covers, for the printed table.

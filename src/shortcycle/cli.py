@@ -210,7 +210,7 @@ def _walk(
     pushes: tuple[Any, ...] = (),
 ) -> int:
     """Simulate ``scenario``, write its files in ``out`` and report; EXIT_FELL if it fell."""
-    from shortcycle.robot.description import JVRC1
+    from shortcycle.robot.robot_file import JVRC1
     from shortcycle.simulation.pushes import push_profile
     from shortcycle.walk_command import simulate, write_walk
 

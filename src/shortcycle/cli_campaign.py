@@ -49,7 +49,7 @@ def _starts(robot_spec: str) -> None:
     """
     from shortcycle.exceptions import GainTableRangeError
     from shortcycle.generation.generator import PatternGenerator
-    from shortcycle.robot.description import load_robot
+    from shortcycle.robot.robot_file import load_robot
 
     try:
         PatternGenerator(robot=load_robot(robot_spec))

@@ -6,7 +6,8 @@ import argparse
 import sys
 
 from shortcycle.exceptions import InputError
-from shortcycle.robot.description import BUILTIN_ROBOTS, JVRC1, RobotDescription, check_ready, load_robot
+from shortcycle.robot.description import RobotDescription
+from shortcycle.robot.robot_file import BUILTIN_ROBOTS, JVRC1, check_ready, load_robot
 
 #: Exit status of a robot that fails a check (as a run whose robot fell).
 EXIT_CHECK_FAILED = 1

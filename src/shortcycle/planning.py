@@ -18,7 +18,8 @@ from shortcycle.exceptions import CommandError
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import Pattern, write_csv
 from shortcycle.parameters import Parameters
-from shortcycle.robot.description import JVRC1, RobotDescription
+from shortcycle.robot.description import RobotDescription
+from shortcycle.robot.robot_file import JVRC1
 from shortcycle.scenarios import Scenario, TimedCommand
 
 Array = NDArray[np.float64]

@@ -71,7 +71,8 @@ from shortcycle.footsteps.commands import (
 )
 from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.parameters import GaitParameters
-from shortcycle.robot.description import JVRC1, RobotDescription
+from shortcycle.robot.description import RobotDescription
+from shortcycle.robot.robot_file import JVRC1
 from shortcycle.tomlfile import read_toml
 
 

@@ -18,7 +18,8 @@ from shortcycle.closed_loop.realtime import RealtimeOptions
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import read_csv, write_csv
 from shortcycle.preview.table import GainTable, load_gain_table
-from shortcycle.robot.description import JVRC1, RobotDescription
+from shortcycle.robot.description import RobotDescription
+from shortcycle.robot.robot_file import JVRC1
 from shortcycle.scenarios import Scenario
 from shortcycle.simulation.perturbation import Perturbation
 

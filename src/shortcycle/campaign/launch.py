@@ -35,7 +35,7 @@ def launch(
     """Run what is left of ``campaign`` into ``out`` (see :mod:`shortcycle.campaign.runner`);
     an interruption leaves ``runs.csv`` to resume from, and says so on stderr."""
     from shortcycle.preview.table import load_gain_table
-    from shortcycle.robot.description import load_robot
+    from shortcycle.robot.robot_file import load_robot
 
     load_gain_table(load_robot(campaign.robot).parameters().preview)  # built once, before the workers
     if campaign.realtime is not None:

@@ -57,7 +57,7 @@ class Task:
 @functools.lru_cache(maxsize=4)
 def _robot(spec: str) -> Any:
     """The robot of ``spec``, read once per worker process."""
-    from shortcycle.robot.description import load_robot
+    from shortcycle.robot.robot_file import load_robot
 
     return load_robot(spec)
 

@@ -81,7 +81,7 @@ def setup_of(campaign: Campaign) -> dict[str, Any]:
     time or lock-step, and per scenario text of the grid ("" for the top-level one) a
     digest of its commands."""
     from shortcycle import __version__
-    from shortcycle.robot.description import load_robot
+    from shortcycle.robot.robot_file import load_robot
 
     scenarios: dict[str, str] = {}
     for point in campaign.points:

@@ -230,7 +230,7 @@ def parse_campaign(
     data: Mapping[str, Any], default_name: str, base: Path, robot_given: bool = False
 ) -> Campaign:
     """The campaign of the TOML table ``data``; relative files are read from ``base``."""
-    from shortcycle.robot.description import BUILTIN_ROBOTS, check_ready, load_robot
+    from shortcycle.robot.robot_file import BUILTIN_ROBOTS, check_ready, load_robot
     from shortcycle.scenarios import load_scenario
 
     known = {"name", "description", "scenario", "robot", "grid", "bisect", "realtime"}

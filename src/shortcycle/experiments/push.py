@@ -28,7 +28,8 @@ from numpy.typing import NDArray
 from shortcycle import scenario_library
 from shortcycle.closed_loop.realtime import RealtimeOptions
 from shortcycle.preview.table import GainTable
-from shortcycle.robot.description import JVRC1, RobotDescription, load_robot
+from shortcycle.robot.description import RobotDescription
+from shortcycle.robot.robot_file import JVRC1, load_robot
 from shortcycle.scenarios import Scenario
 from shortcycle.simulation.perturbation import Perturbation
 from shortcycle.walk_command import simulate, write_logs, write_video

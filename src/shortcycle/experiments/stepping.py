@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 
 from shortcycle.closed_loop.realtime import RealtimeOptions
-from shortcycle.robot.description import JVRC1, RobotDescription
+from shortcycle.robot.description import RobotDescription
+from shortcycle.robot.robot_file import JVRC1
 from shortcycle.scenario_library import builtin_scenarios
 from shortcycle.simulation.perturbation import Perturbation
 from shortcycle.walk_command import simulate, write_logs

@@ -25,7 +25,8 @@ from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import Pattern, write_csv
 from shortcycle.planning import error_figures
 from shortcycle.preview.table import GainTable, load_gain_table
-from shortcycle.robot.description import JVRC1, RobotDescription
+from shortcycle.robot.description import RobotDescription
+from shortcycle.robot.robot_file import JVRC1
 
 Array = NDArray[np.float64]
 

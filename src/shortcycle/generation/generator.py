@@ -33,8 +33,9 @@ from shortcycle.generation.upper_layer import UpperLayer
 from shortcycle.parameters import Parameters
 from shortcycle.preview.table import GainTable, load_gain_table
 from shortcycle.references.timeline import Item
-from shortcycle.robot.description import JVRC1, RobotDescription
+from shortcycle.robot.description import RobotDescription
 from shortcycle.robot.model import RobotModel
+from shortcycle.robot.robot_file import JVRC1
 from shortcycle.robot.whole_body import WholeBody
 
 Array = NDArray[np.float64]

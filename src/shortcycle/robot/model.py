@@ -16,7 +16,8 @@ from numpy.typing import NDArray
 
 from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Side
-from shortcycle.robot.description import JVRC1, RobotDescription
+from shortcycle.robot.description import RobotDescription
+from shortcycle.robot.robot_file import JVRC1
 
 Array = NDArray[np.float64]
 

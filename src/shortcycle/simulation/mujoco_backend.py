@@ -14,7 +14,8 @@ from numpy.typing import NDArray
 
 from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Side
-from shortcycle.robot.description import JVRC1, RobotDescription
+from shortcycle.robot.description import RobotDescription
+from shortcycle.robot.robot_file import JVRC1
 from shortcycle.simulation.backend import JointCommand, Observation
 from shortcycle.simulation.perturbation import Perturbation, apply_to_model
 from shortcycle.simulation.scene import (
