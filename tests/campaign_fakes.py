@@ -42,3 +42,15 @@ def failing_fake_run(task) -> dict:
         raise ZeroDivisionError("a bug in the run")
     time.sleep(0.2)
     return fake_run(task)
+
+
+def dying_fake_run(task) -> dict:
+    """:func:`fake_run`, but the worker process running a push towards -90 degrees dies
+    after 0.3 s (a crash, the out-of-memory killer); the others take 0.05 s."""
+    import os
+
+    if task.point.pushes[0].direction == -90.0:
+        time.sleep(0.3)
+        os._exit(1)
+    time.sleep(0.05)
+    return fake_run(task)

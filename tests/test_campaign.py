@@ -19,7 +19,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from campaign_fakes import failing_fake_run, fake_run, threshold
+from campaign_fakes import dying_fake_run, failing_fake_run, fake_run, threshold
 from shortcycle.campaign.executors import VERSION, PoolExecutor, SerialExecutor
 from shortcycle.campaign.launch import launch
 from shortcycle.campaign.report import point_result, summarise, survival_maps
@@ -474,6 +474,59 @@ def test_a_run_that_raises_stops_the_campaign_on_one_line_and_loses_no_other_run
 
     run_campaign(campaign, tmp_path, SerialExecutor(counting), progress=False)
     assert [t.point for t in resumed] == [campaign.points[1]]  # only the failed one again
+
+
+def test_a_worker_process_that_dies_stops_the_campaign_on_one_line(tmp_path) -> None:
+    text = 'scenario = "in-place"\n[grid]\npush = ["5.9:8:0", "5.9:8:-90"]\n'
+    campaign = load_campaign(str(write(tmp_path, text)))
+    with pytest.raises(CampaignRunError, match="BrokenProcessPool") as info:
+        run_campaign(campaign, tmp_path, PoolExecutor(dying_fake_run, 2), progress=False)
+    assert "\n" not in str(info.value)
+    assert [r["push"] for r in rows_of(tmp_path / RUNS)] == ["5.9:8:0"]  # finished before it died
+
+
+def test_the_cli_exits_1_when_a_run_raised(capsys, monkeypatch, tmp_path) -> None:
+    import shortcycle.walk_command
+
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("a bug in the run")
+
+    monkeypatch.setattr(shortcycle.walk_command, "simulate", broken)
+    path = write(tmp_path, 'scenario = "in-place"\n[grid]\npush = ["5.9:8:0"]\n')
+    assert main(["campaign", str(path), "--workers", "1", "--out", str(tmp_path / "o")]) == 1
+    captured = capsys.readouterr().err
+    said = [line for line in captured.splitlines() if line.startswith("shortcycle")]  # not the bars
+    assert "Traceback" not in captured
+    assert len(said) == 1 and "ZeroDivisionError: a bug in the run" in said[0]
+
+
+def test_a_folder_whose_rows_lost_their_setup_or_are_not_text_is_refused(tmp_path) -> None:
+    campaign = load_campaign(str(bisected(tmp_path)))
+    run_campaign(campaign, tmp_path, SerialExecutor(fake_run), progress=False)
+    (tmp_path / "campaign.json").unlink()
+    with pytest.raises(OutputError, match=r"no campaign\.json"):
+        run_campaign(campaign, tmp_path, SerialExecutor(fake_run), progress=False)
+    (tmp_path / "campaign.json").write_text('{"scenarios": [1]}')
+    with pytest.raises(OutputError, match="cannot be read"):
+        run_campaign(campaign, tmp_path, SerialExecutor(fake_run), progress=False)
+    (tmp_path / "campaign.json").unlink()
+    (tmp_path / RUNS).write_bytes(b"\xff\xfe not text\n")
+    with pytest.raises(OutputError, match="not text"):
+        run_campaign(campaign, tmp_path, SerialExecutor(fake_run), progress=False)
+
+
+def test_a_scenario_file_whose_description_alone_changed_resumes(tmp_path) -> None:
+    command = '[[command]]\nt = 0.0\ntype = "velocity"\nvx = 0.1\n'
+    walk = write(tmp_path, 'name = "w"\ndescription = "one"\nduration = 8.0\n' + command, "w.toml")
+    text = 'scenario = "w.toml"\n[grid]\npush = ["5.9:8:0"]\n'
+    out = tmp_path / "out"
+    out.mkdir()
+    run_campaign(load_campaign(str(write(tmp_path, text))), out, SerialExecutor(fake_run), progress=False)
+    walk.write_text('name = "w"\ndescription = "two"\nduration = 8.0\n' + command)
+    run_campaign(load_campaign(str(write(tmp_path, text))), out, SerialExecutor(fake_run), progress=False)
+    walk.write_text('name = "w"\ndescription = "two"\nduration = 9.0\n' + command)  # other runs
+    with pytest.raises(OutputError, match="as it was before"):
+        run_campaign(load_campaign(str(write(tmp_path, text))), out, SerialExecutor(fake_run), progress=False)
 
 
 class OtherVersion(SerialExecutor):

@@ -233,7 +233,7 @@ def test_stale_video_is_removed_when_this_run_writes_none(capsys, monkeypatch, t
     _fake_walk(monkeypatch, fell=False, video=None)
     assert main(["walk", "--no-video", "--out", str(out)]) == 0
     assert not (out / "walk.mp4").exists()
-    assert (out / "sim.csv").exists() and (out / "notes.txt").exists()  # rewritten / not ours
+    assert (out / "notes.txt").exists()  # not ours (sim.csv is this run's: the fake writes none)
     (out / "walk.mp4").write_text("old")
     _fake_walk(monkeypatch, fell=False, video="not written: no renderer")
     assert main(["walk", "--out", str(out)]) == 0
@@ -735,11 +735,12 @@ def test_input_errors_cross_a_process_boundary() -> None:
 
 
 def test_a_runs_file_whose_outcome_is_not_true_or_false_is_refused(capsys, no_runs) -> None:
-    from shortcycle.campaign.runner import RUNS, header
+    from shortcycle.campaign.runner import RUNS, header, setup_of, write_setup
     from shortcycle.campaign.spec import load_campaign
 
     out = no_runs / "c"
     out.mkdir()
+    write_setup(out, setup_of(load_campaign("side-push")))  # the runs were made so
     columns = header(load_campaign("side-push"))
     row = {c: "" for c in columns} | {"fell": "maybe"}
     (out / RUNS).write_text(",".join(columns) + "\n" + ",".join(row[c] for c in columns) + "\n")
@@ -856,15 +857,25 @@ def test_an_unknown_robot_in_a_campaign_is_named_as_written(capsys, no_runs) -> 
     assert "'nosuch'" in line
 
 
-def test_an_interrupted_walk_says_its_files_are_partial(capsys, monkeypatch, tmp_path) -> None:
-    import shortcycle.walk_command
+def test_an_interrupted_walk_writes_its_files_up_to_the_interruption(capsys, monkeypatch, tmp_path) -> None:
+    from shortcycle.simulation.mujoco_backend import MujocoBackend
 
-    def interrupted(*args, **kwargs):
-        raise KeyboardInterrupt
+    (tmp_path / "sim.csv").write_text("an earlier run's\n")
+    step, periods = MujocoBackend.step, [0]
 
-    monkeypatch.setattr(shortcycle.walk_command, "simulate", interrupted)
+    def interrupted(self, command, push_force=None):
+        periods[0] += 1
+        if periods[0] > 1500:  # Ctrl-C 1.5 s in
+            raise KeyboardInterrupt
+        return step(self, command, push_force)
+
+    monkeypatch.setattr(MujocoBackend, "step", interrupted)
     assert main(["walk", "forward", "--no-video", "--out", str(tmp_path)]) == 130
     assert "up to the interruption" in capsys.readouterr().err
+    rows = (tmp_path / "sim.csv").read_text().splitlines()
+    assert rows[0].startswith("t,") and len(rows) == 1 + 1500  # every period played
+    assert len((tmp_path / "pattern.csv").read_text().splitlines()) > 100  # 10 ms samples
+    assert not list(tmp_path.glob(".*.spool"))
 
 
 @pytest.mark.parametrize(
@@ -879,3 +890,23 @@ def test_counts_are_said_in_the_singular_for_one(n, noun, text) -> None:
     from shortcycle.output import counted
 
     assert counted(n, noun) == text
+
+
+def test_every_mujoco_gl_the_video_check_lets_through_is_tried_for_the_video(monkeypatch) -> None:
+    import mujoco
+
+    from shortcycle.simulation.environment import MUJOCO_GL_OFF, accepted_mujoco_gl
+    from shortcycle.simulation.video import renderer_available
+
+    class Drawn:  # stands for a renderer that works (the machine's may not)
+        def __init__(self, *args) -> None:
+            pass
+
+        def close(self) -> None:
+            pass
+
+    monkeypatch.setattr(mujoco, "Renderer", Drawn)
+    for value in accepted_mujoco_gl():
+        monkeypatch.setenv("MUJOCO_GL", value)
+        works, why = renderer_available()
+        assert works == (value not in MUJOCO_GL_OFF), (value, why)

@@ -51,7 +51,7 @@ from shortcycle.cli_checks import (
 from shortcycle.cli_experiment import experiment_command
 from shortcycle.cli_robot import robot_command, robot_of
 from shortcycle.exceptions import GainTableRangeError, InputError, ShortcycleError
-from shortcycle.output import counted, out_folder, prepare_output, print_wrote, video_written
+from shortcycle.output import counted, out_folder, prepare_output, print_wrote, remove_stale, video_written
 
 if TYPE_CHECKING:
     from shortcycle.parameters import Parameters
@@ -214,6 +214,7 @@ def _walk(
     from shortcycle.simulation.pushes import push_profile
     from shortcycle.walk_command import simulate, write_walk
 
+    remove_stale(out, ["pattern.csv", "sim.csv"])  # an earlier run's, not to be taken for this one's
     try:
         result, gen, backend = simulate(
             scenario,
@@ -225,8 +226,9 @@ def _walk(
             push=push_profile(pushes) if pushes else None,
         )
     except KeyboardInterrupt:
-        partial = f"{out}/pattern.csv and sim.csv hold the run up to the interruption"
-        print(f"shortcycle: {partial}", file=sys.stderr)
+        if (out / "sim.csv").exists():  # written by the loop as it stopped
+            partial = f"{out}/pattern.csv and sim.csv hold the run up to the interruption"
+            print(f"shortcycle: {partial}", file=sys.stderr)
         raise
     extra = {"pushes": [{**vars(p), "force_n": p.force.tolist()} for p in pushes]}
     summary = write_walk(result, gen, backend, scenario, out, video=video, extra=extra)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -94,7 +95,13 @@ def campaign_command(args: argparse.Namespace) -> int:
     read_done(out / RUNS, header(campaign))
     writes = [n for n in CAMPAIGN_OUTPUTS if n != "map.png" or has_map(campaign)]
     prepare_output(out, writes, CAMPAIGN_OUTPUTS)
-    summary = run_campaign_command(campaign, out, args.workers, args.ray)
+    from shortcycle.campaign.runner import CampaignRunError
+
+    try:
+        summary = run_campaign_command(campaign, out, args.workers, args.ray)
+    except CampaignRunError as exc:
+        print(f"shortcycle: error: {exc}", file=sys.stderr)
+        return 1  # a run failed; the others are kept (exit 2 is for bad input)
     print((out / "table.md").read_text(), end="")
     print(
         f"{summary['runs']} runs of {summary['points']} points "

@@ -96,8 +96,13 @@ class PoolExecutor:
 
     def wait(self) -> tuple[Any, dict[str, Any]]:
         done, _ = wait_futures(self._pending, return_when=FIRST_COMPLETED)
-        future = next(iter(done))
-        return self._pending.pop(future), future.result()
+        # the runs that finished first: a broken pool fails every run still pending with them
+        future = min(done, key=lambda f: f.exception() is not None)
+        tag = self._pending.pop(future)
+        exc = future.exception()
+        if exc is not None:  # the pool's, not the run's (guarded): a worker process died
+            return tag, {ERROR: f"{type(exc).__name__}: {exc or 'its worker process died'}"}
+        return tag, future.result()
 
     def close(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=True)

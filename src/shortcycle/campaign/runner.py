@@ -86,7 +86,7 @@ def setup_of(campaign: Campaign) -> dict[str, Any]:
     scenarios: dict[str, str] = {}
     for point in campaign.points:
         text = str(dict(point.values).get("scenario") or "")
-        scenarios.setdefault(text, _digest(point.scenario))
+        scenarios.setdefault(text, _digest((point.scenario.commands, point.scenario.duration)))
     return {
         "version": __version__,
         "robot": campaign.robot,
@@ -109,13 +109,20 @@ def check_setup(out: Path, setup: dict[str, Any]) -> None:
     """
     path = out / SETUP
     if not path.exists():
+        runs = out / RUNS
+        if runs.exists() and runs.stat().st_size and len(runs.read_bytes().splitlines()) > 1:
+            raise OutputError(
+                "--out",
+                f"{runs} has runs but no {SETUP} beside it (what they were made with is unknown); "
+                "give another --out or remove the runs",
+            )
         return
     try:
         before = json.loads(path.read_text())
-        if not isinstance(before, dict):
-            raise ValueError("not a table")
+        if not isinstance(before, dict) or not isinstance(before.get("scenarios", {}), dict):
+            raise ValueError("not a table of the setup")
     except (OSError, ValueError) as exc:
-        problem = f"{path} cannot be read ({exc}); remove it or give another --out"
+        problem = f"{path} cannot be read ({exc}); give another --out or remove its runs and {SETUP}"
         raise OutputError("--out", problem) from None
     what = {"version": "shortcycle", "robot": "robot", "robot_digest": "robot file", "realtime": "realtime"}
     for key, name in what.items():
@@ -154,7 +161,10 @@ def read_done(path: Path, columns: list[str]) -> list[dict[str, str]]:
     if data and not data.endswith(b"\n"):  # killed while writing: drop the torn line
         data = data[: data.rfind(b"\n") + 1]
         os.truncate(path, len(data))  # the rows before it stay on disk meanwhile
-    text = data.decode()
+    try:
+        text = data.decode()
+    except UnicodeDecodeError:
+        raise OutputError("--out", f"{path} is not a runs.csv (not text); give another --out") from None
     reader = csv.DictReader(io.StringIO(text))
     if text and reader.fieldnames != columns:
         raise OutputError(

@@ -239,9 +239,11 @@ def parse_campaign(
             raise CampaignError(key, f"is not a campaign field (fields: {', '.join(sorted(known))})")
     name = _text(data, "name", default_name)
     robot_spec = _text(data, "robot", "jvrc1")
-    if robot_spec not in BUILTIN_ROBOTS and (robot_spec.endswith(".toml") or "/" in robot_spec):
+    if robot_spec not in BUILTIN_ROBOTS:
         robot_path = Path(robot_spec) if robot_given else base / robot_spec
-        robot_spec = str(robot_path.resolve())
+        # a bare name that is no file is reported as written (not as the campaign's folder's)
+        if robot_path.exists() or robot_spec.endswith(".toml") or "/" in robot_spec:
+            robot_spec = str(robot_path.resolve())
     try:
         robot = load_robot(robot_spec)
         check_ready(robot)  # what a worker would find only when its run starts

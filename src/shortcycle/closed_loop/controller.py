@@ -180,37 +180,41 @@ class WalkingController:
         absorbed = np.zeros(2)
         start_of_cycle = np.zeros(2)
         stop_reason = None
-        for _ in range(run.cycles):
-            run.pattern.append(current)
-            # ts: the current pattern takes over; the next one, connecting at tu, starts
-            # from the predicted correction (eq. 15)
-            prediction = connect(self.feedback, absorbed, start_of_cycle, self.method, run.cycle)
-            run.previous_q[:2] += absorbed  # the last sample played, in this pattern's frame
-            gen.apply_torso_correction(prediction.offset, prediction.velocity)
-            start_of_cycle = self.feedback.correction.copy()
-            try:
-                nxt = guard.next_segment(self.deviation(run, current))
-            except GenerationError as exc:
-                stop_reason = str(exc)
-                break
-            playback = prepare_playback(
-                self.body,
-                gen.robot_model,
-                current,
-                nxt,
-                prediction.offset,
-                run.previous_q,
-                run.dt,
-                run.steps_per_sample,
-                run.periods,
-                self.torque_feedforward,
-            )
-            run.previous_q = playback.last_configuration.copy()
-            if self.play(run, playback, push):
-                break
-            if progress is not None:
-                progress(run.obs.t if run.obs is not None else 0.0)
-            current, absorbed = nxt, prediction.offset
+        try:
+            for _ in range(run.cycles):
+                run.pattern.append(current)
+                # ts: the current pattern takes over; the next one, connecting at tu, starts
+                # from the predicted correction (eq. 15)
+                prediction = connect(self.feedback, absorbed, start_of_cycle, self.method, run.cycle)
+                run.previous_q[:2] += absorbed  # the last sample played, in this pattern's frame
+                gen.apply_torso_correction(prediction.offset, prediction.velocity)
+                start_of_cycle = self.feedback.correction.copy()
+                try:
+                    nxt = guard.next_segment(self.deviation(run, current))
+                except GenerationError as exc:
+                    stop_reason = str(exc)
+                    break
+                playback = prepare_playback(
+                    self.body,
+                    gen.robot_model,
+                    current,
+                    nxt,
+                    prediction.offset,
+                    run.previous_q,
+                    run.dt,
+                    run.steps_per_sample,
+                    run.periods,
+                    self.torque_feedforward,
+                )
+                run.previous_q = playback.last_configuration.copy()
+                if self.play(run, playback, push):
+                    break
+                if progress is not None:
+                    progress(run.obs.t if run.obs is not None else 0.0)
+                current, absorbed = nxt, prediction.offset
+        except BaseException:  # an interruption too: what was logged reaches the files
+            run.abandon()
+            raise
         return run.result(guard, stop_reason)
 
     def start(self, scenario: Scenario, stream_to: Path | None = None, block: int = LOG_BLOCK) -> LoopRun:
@@ -369,6 +373,12 @@ class LoopRun:
     def floor(self) -> Floor:
         """The floor's inclination estimated so far (:mod:`shortcycle.feedback.floor`)."""
         return Floor(self.estimates[fp.S_NORMAL].copy())
+
+    def abandon(self) -> None:
+        """The run ends early (an exception, Ctrl-C): its streams, if any, are written with
+        what was logged so far."""
+        self.pattern.finish()
+        self.log.finish()
 
     def result(
         self, guard: GenerationGuard, stop_reason: str | None, realtime: dict[str, Any] | None = None

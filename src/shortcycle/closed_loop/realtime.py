@@ -244,6 +244,9 @@ def run_realtime(
                 current = gen.accept_continuation(planned.segment, planned.state)
                 playback = planned.playback
             absorbed = prediction.offset
+    except BaseException:  # an interruption too: what was logged reaches the files
+        run.abandon()
+        raise
     finally:
         worker.close()
         gc.unfreeze()

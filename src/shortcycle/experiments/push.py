@@ -195,13 +195,10 @@ def run_sweep(
     """
     from shortcycle.campaign.launch import launch
     from shortcycle.campaign.report import point_result
-    from shortcycle.campaign.runner import RUNS, SETUP
     from shortcycle.plotting import plot_sweep
 
     campaign = sweep_campaign(robot, ptor, tilt_term, perturbation, realtime)
     out.mkdir(parents=True, exist_ok=True)
-    for name in (RUNS, SETUP):  # a sweep starts afresh (``shortcycle campaign`` resumes)
-        (out / name).unlink(missing_ok=True)
     done = launch(campaign, out, jobs)
     names = {f"{PUSH_TIME:g}:0:{deg:g}": name for name, deg in SWEEP_DIRECTIONS_DEG.items()}
     found = {}

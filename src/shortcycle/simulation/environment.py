@@ -150,7 +150,7 @@ def _xdpyinfo_problem(display: str) -> str | None:
 #: MUJOCO_GL values whose renderer draws in a window system's context (glfw: also the
 #: "enable" family) and so needs a display even for a video; and those that turn it off.
 _MUJOCO_GL_DISPLAY = ("glfw", "glx", "enable", "enabled", "on", "true", "1")
-_MUJOCO_GL_OFF = ("disable", "disabled", "off", "false", "0")
+MUJOCO_GL_OFF = ("disable", "disabled", "off", "false", "0")
 
 
 def check_video_renderer(environ: Mapping[str, str] | None = None) -> None:
@@ -163,7 +163,7 @@ def check_video_renderer(environ: Mapping[str, str] | None = None) -> None:
     env = os.environ if environ is None else environ
     value = env.get("MUJOCO_GL", "").lower().strip()
     instead = "use MUJOCO_GL=egl or osmesa, or run without the video"
-    if value in _MUJOCO_GL_OFF:
+    if value in MUJOCO_GL_OFF:
         raise InputError("MUJOCO_GL", f"is {value!r}: no video can be drawn ({instead})")
     if value in _MUJOCO_GL_DISPLAY:
         check_display(env, needs=f"MUJOCO_GL={value} draws the video on a display ({instead})")

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from shortcycle.simulation.environment import keep_log_off_disk
+from shortcycle.simulation.environment import MUJOCO_GL_OFF, accepted_mujoco_gl, keep_log_off_disk
 
 Array = NDArray[np.float64]
 
@@ -19,8 +19,9 @@ Array = NDArray[np.float64]
 def renderer_available() -> tuple[bool, str]:
     """Whether offscreen rendering works here, and why not if it does not."""
     backend = os.environ.get("MUJOCO_GL", "").lower().strip()
-    if backend not in ("egl", "osmesa", "glfw"):
-        return False, "set MUJOCO_GL=egl or MUJOCO_GL=osmesa before starting (no renderer configured)"
+    if backend in MUJOCO_GL_OFF or backend not in accepted_mujoco_gl():
+        hint = "set MUJOCO_GL=egl or MUJOCO_GL=osmesa before starting"
+        return False, f"{hint} (MUJOCO_GL={backend!r} draws nothing)"
     try:
         import mujoco
 
