@@ -19,7 +19,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from campaign_fakes import dying_fake_run, failing_fake_run, fake_run, threshold
+from campaign_fakes import dying_fake_run, failing_fake_run, fake_run, slow_fake_run, threshold
 from shortcycle.campaign.executors import VERSION, PoolExecutor, SerialExecutor
 from shortcycle.campaign.launch import launch
 from shortcycle.campaign.report import point_result, summarise, survival_maps
@@ -527,6 +527,39 @@ def test_a_scenario_file_whose_description_alone_changed_resumes(tmp_path) -> No
     walk.write_text('name = "w"\ndescription = "two"\nduration = 9.0\n' + command)  # other runs
     with pytest.raises(OutputError, match="as it was before"):
         run_campaign(load_campaign(str(write(tmp_path, text))), out, SerialExecutor(fake_run), progress=False)
+
+
+def test_a_runs_csv_with_garbage_numbers_or_no_header_line_is_refused(tmp_path) -> None:
+    campaign = load_campaign(str(bisected(tmp_path)))
+    run_campaign(campaign, tmp_path, SerialExecutor(fake_run), progress=False)
+    lines = (tmp_path / RUNS).read_text().splitlines()
+    header = lines[0].split(",")
+    row = lines[1].split(",")
+    row[header.index("distance_m")] = "zz"
+    (tmp_path / RUNS).write_text("\n".join([lines[0], ",".join(row), *lines[2:]]) + "\n")
+    with pytest.raises(OutputError, match=r"line 2: distance_m must be a number, got 'zz'"):
+        run_campaign(campaign, tmp_path, SerialExecutor(fake_run), progress=False)
+    (tmp_path / RUNS).write_bytes(b"\x01\x02\x03")  # not even a header line: not overwritten
+    with pytest.raises(OutputError, match="no header line"):
+        run_campaign(campaign, tmp_path, SerialExecutor(fake_run), progress=False)
+    assert (tmp_path / RUNS).read_bytes() == b"\x01\x02\x03"
+
+
+class Interrupted(PoolExecutor):
+    """A pool whose campaign is interrupted (Ctrl-C) when its first run comes back."""
+
+    def wait(self):
+        super().wait()
+        raise KeyboardInterrupt
+
+
+def test_an_interrupted_pool_leaves_no_worker_running(tmp_path) -> None:
+    import multiprocessing
+
+    campaign = load_campaign(str(bisected(tmp_path)))
+    with pytest.raises(KeyboardInterrupt):
+        run_campaign(campaign, tmp_path, Interrupted(slow_fake_run, 2), progress=False)
+    assert multiprocessing.active_children() == []  # the run under way was not waited for
 
 
 class OtherVersion(SerialExecutor):

@@ -800,6 +800,14 @@ def test_a_video_that_mujoco_gl_cannot_draw_is_refused_before_simulating(
     refused(capsys, ["experiment", "push", "--video"], field)
 
 
+def test_an_empty_mujoco_gl_is_taken_as_unset(capsys, no_runs, monkeypatch) -> None:
+    monkeypatch.setenv("MUJOCO_GL", "")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    with pytest.raises(AssertionError, match="a computation started"):  # checked, then the run
+        main(["walk", "forward"])
+    assert os.environ["MUJOCO_GL"] == "egl"
+
+
 def test_without_the_video_a_display_renderer_is_no_matter(monkeypatch) -> None:
     from shortcycle.simulation.environment import check_video_renderer
 
@@ -860,7 +868,8 @@ def test_an_unknown_robot_in_a_campaign_is_named_as_written(capsys, no_runs) -> 
 def test_an_interrupted_walk_writes_its_files_up_to_the_interruption(capsys, monkeypatch, tmp_path) -> None:
     from shortcycle.simulation.mujoco_backend import MujocoBackend
 
-    (tmp_path / "sim.csv").write_text("an earlier run's\n")
+    for name in ("sim.csv", "summary.json", "zmp.png"):
+        (tmp_path / name).write_text("an earlier run's\n")
     step, periods = MujocoBackend.step, [0]
 
     def interrupted(self, command, push_force=None):
@@ -876,6 +885,7 @@ def test_an_interrupted_walk_writes_its_files_up_to_the_interruption(capsys, mon
     assert rows[0].startswith("t,") and len(rows) == 1 + 1500  # every period played
     assert len((tmp_path / "pattern.csv").read_text().splitlines()) > 100  # 10 ms samples
     assert not list(tmp_path.glob(".*.spool"))
+    assert not (tmp_path / "summary.json").exists() and not (tmp_path / "zmp.png").exists()  # not this run's
 
 
 @pytest.mark.parametrize(

@@ -214,7 +214,7 @@ def _walk(
     from shortcycle.simulation.pushes import push_profile
     from shortcycle.walk_command import simulate, write_walk
 
-    remove_stale(out, ["pattern.csv", "sim.csv"])  # an earlier run's, not to be taken for this one's
+    remove_stale(out, WALK_OUTPUTS)  # an earlier run's, not to be taken for this one's if it stops
     try:
         result, gen, backend = simulate(
             scenario,
@@ -338,7 +338,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``shortcycle`` command; returns the exit status (see the module doc)."""
-    os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; must precede importing mujoco
+    if not os.environ.get("MUJOCO_GL", "").strip():  # unset or empty: offscreen rendering
+        os.environ["MUJOCO_GL"] = "egl"  # (before anything imports mujoco)
     logging.basicConfig(level=logging.WARNING, format="shortcycle: %(message)s")
     try:
         status = _run(argv)

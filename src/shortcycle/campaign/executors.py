@@ -15,6 +15,7 @@ and a robot file at the same path (built-in robots need nothing more).
 from __future__ import annotations
 
 import functools
+import multiprocessing
 import os
 import traceback
 from collections.abc import Callable
@@ -105,7 +106,16 @@ class PoolExecutor:
         return tag, future.result()
 
     def close(self) -> None:
+        abandoned = any(not f.done() for f in self._pending)
         self._pool.shutdown(wait=False, cancel_futures=True)
+        if abandoned:  # interrupted: the runs under way are not waited for (a second Ctrl-C
+            # during that wait left the campaign hanging); this process's children are the pool's
+            children = multiprocessing.active_children()
+            for child in children:
+                child.terminate()
+            for child in children:
+                child.join(timeout=5.0)
+        self._pending.clear()
 
 
 class RayExecutor:

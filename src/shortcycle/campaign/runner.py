@@ -38,6 +38,11 @@ from shortcycle.exceptions import OutputError, ShortcycleError
 
 #: The file of the runs, in the output folder.
 RUNS = "runs.csv"
+#: The columns read back as numbers (empty where a run had none, e.g. no fall time).
+NUMBERS = frozenset(
+    {"point", "fall_time_s", "distance_m", "displacement_m", "zmp_rms_x_m", "zmp_rms_y_m"}
+    | {"push_phase", "adjustments", "seed", "wall_s"}
+)
 #: What the runs of the folder share (:func:`setup_of`), beside them.
 SETUP = "campaign.json"
 
@@ -84,15 +89,18 @@ def setup_of(campaign: Campaign) -> dict[str, Any]:
     from shortcycle.robot.robot_file import load_robot
 
     scenarios: dict[str, str] = {}
+    names: dict[str, str] = {}
     for point in campaign.points:
         text = str(dict(point.values).get("scenario") or "")
         scenarios.setdefault(text, _digest((point.scenario.commands, point.scenario.duration)))
+        names.setdefault(text, point.scenario.name)
     return {
         "version": __version__,
         "robot": campaign.robot,
         "robot_digest": _digest(load_robot(campaign.robot)),
         "realtime": campaign.realtime,
         "scenarios": scenarios,
+        "scenario_names": names,
     }
 
 
@@ -119,8 +127,11 @@ def check_setup(out: Path, setup: dict[str, Any]) -> None:
         return
     try:
         before = json.loads(path.read_text())
-        if not isinstance(before, dict) or not isinstance(before.get("scenarios", {}), dict):
+        if not isinstance(before, dict) or not isinstance(before.get("scenarios"), dict):
             raise ValueError("not a table of the setup")
+        missing = [k for k in ("version", "robot", "robot_digest", "realtime") if k not in before]
+        if missing:
+            raise ValueError(f"no {missing[0]}")
     except (OSError, ValueError) as exc:
         problem = f"{path} cannot be read ({exc}); give another --out or remove its runs and {SETUP}"
         raise OutputError("--out", problem) from None
@@ -132,20 +143,23 @@ def check_setup(out: Path, setup: dict[str, Any]) -> None:
                 f"{out} holds runs made with another {name} ({before.get(key)!r}, now {setup[key]!r}); "
                 "give another --out or remove it",
             )
-    old = before.get("scenarios", {})
+    old, old_names = before["scenarios"], before.get("scenario_names", {})
     for text, digest in setup["scenarios"].items():
         if text in old and old[text] != digest:
             label = f"scenario {text!r}" if text else "top-level scenario"
+            was, now = old_names.get(text), setup["scenario_names"][text]
+            change = f"{was!r}, now {now!r}" if was not in (None, now) else "as it was before"
             raise OutputError(
-                "--out", f"{out} holds runs of the {label} as it was before; give another --out or remove it"
+                "--out", f"{out} holds runs of the {label} {change}; give another --out or remove it"
             )
 
 
 def write_setup(out: Path, setup: dict[str, Any]) -> None:
     """Record ``setup`` beside the runs (the scenarios of earlier grids kept)."""
     path = out / SETUP
-    old = json.loads(path.read_text()).get("scenarios", {}) if path.exists() else {}
-    path.write_text(json.dumps({**setup, "scenarios": {**old, **setup["scenarios"]}}, indent=2) + "\n")
+    before = json.loads(path.read_text()) if path.exists() else {}
+    merged = {key: {**before.get(key, {}), **setup[key]} for key in ("scenarios", "scenario_names")}
+    path.write_text(json.dumps({**setup, **merged}, indent=2) + "\n")
 
 
 def read_done(path: Path, columns: list[str]) -> list[dict[str, str]]:
@@ -158,6 +172,8 @@ def read_done(path: Path, columns: list[str]) -> list[dict[str, str]]:
     if not path.exists():
         return []
     data = path.read_bytes()
+    if data and b"\n" not in data:  # every runs.csv begins with its header line, written at once
+        raise OutputError("--out", f"{path} is not a runs.csv (no header line); give another --out")
     if data and not data.endswith(b"\n"):  # killed while writing: drop the torn line
         data = data[: data.rfind(b"\n") + 1]
         os.truncate(path, len(data))  # the rows before it stay on disk meanwhile
@@ -174,14 +190,18 @@ def read_done(path: Path, columns: list[str]) -> list[dict[str, str]]:
         )
     rows = list(reader)
     bisected = [c for c in columns if "." in c]  # the bisection's: push.impulse, perturb.KEY
+    numbers = [c for c in columns if c in NUMBERS]
     for line, row in enumerate(rows, start=2):
         if row.get("fell") not in ("true", "false"):  # what decides a bisection
             raise OutputError(
                 "--out", f"{path} line {line}: fell must be true or false, got {row.get('fell')!r}"
             )
-        for key in bisected:
+        for key in bisected + numbers:
+            value = row[key]
+            if value == "" and key in numbers:  # none (no fall time); a bisection's never empty
+                continue
             try:
-                float(row[key] or "")
+                float(value)
             except ValueError:
                 raise OutputError(
                     "--out", f"{path} line {line}: {key} must be a number, got {row[key]!r}"
