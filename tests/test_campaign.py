@@ -546,20 +546,33 @@ def test_a_runs_csv_with_garbage_numbers_or_no_header_line_is_refused(tmp_path) 
 
 
 class Interrupted(PoolExecutor):
-    """A pool whose campaign is interrupted (Ctrl-C) when its first run comes back."""
+    """A pool whose campaign is interrupted (Ctrl-C) while its first runs are under way."""
 
     def wait(self):
-        super().wait()
+        time.sleep(0.1)  # the workers started, the runs (0.3 s) not done
         raise KeyboardInterrupt
 
 
+def running(pid: int) -> bool:
+    """Whether the process ``pid`` runs (not gone, not a zombie), from /proc: a worker reaped
+    by the pool's own thread may still look alive to its Process object."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
 def test_an_interrupted_pool_leaves_no_worker_running(tmp_path) -> None:
     import multiprocessing
 
     campaign = load_campaign(str(bisected(tmp_path)))
+    others = set(multiprocessing.active_children())  # children of other tests, not the pool's
     with pytest.raises(KeyboardInterrupt):
         run_campaign(campaign, tmp_path, Interrupted(slow_fake_run, 2), progress=False)
-    assert multiprocessing.active_children() == []  # the run under way was not waited for
+    workers = set(multiprocessing.active_children()) - others
+    assert not any(running(w.pid) for w in workers if w.pid)  # the runs under way were not waited for
+    assert all(child.is_alive() for child in others)  # and nothing but the pool's was stopped
 
 
 class OtherVersion(SerialExecutor):

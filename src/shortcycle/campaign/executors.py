@@ -89,6 +89,7 @@ class PoolExecutor:
     def __init__(self, run: RunFunction, workers: int) -> None:
         self.capacity = workers
         self._run = functools.partial(guarded, run)
+        self._children_before = set(multiprocessing.active_children())  # not the pool's
         self._pool = ProcessPoolExecutor(max_workers=workers)
         self._pending: dict[Future[dict[str, Any]], Any] = {}
 
@@ -109,12 +110,15 @@ class PoolExecutor:
         abandoned = any(not f.done() for f in self._pending)
         self._pool.shutdown(wait=False, cancel_futures=True)
         if abandoned:  # interrupted: the runs under way are not waited for (a second Ctrl-C
-            # during that wait left the campaign hanging); this process's children are the pool's
-            children = multiprocessing.active_children()
+            # during that wait left the campaign hanging): the children started since the pool
+            children = [c for c in multiprocessing.active_children() if c not in self._children_before]
             for child in children:
                 child.terminate()
             for child in children:
-                child.join(timeout=5.0)
+                child.join(timeout=1.0)
+                if child.is_alive():  # caught in its start-up, where SIGTERM is held back
+                    child.kill()
+                    child.join(timeout=1.0)
         self._pending.clear()
 
 
