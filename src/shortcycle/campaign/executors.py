@@ -148,8 +148,8 @@ class RayExecutor:
                 raise InputError("--ray", f"cannot reach a Ray cluster at {address!r}: {exc}") from None
         cpus = int(ray.cluster_resources().get("CPU", 1))
         self.capacity = max(1, min(workers or cpus, cpus))
-        self._run = functools.partial(guarded, run)
-        self._remote = ray.remote(num_cpus=1)(_call)  # Ray takes functions, not partials
+        self._run = run
+        self._remote = ray.remote(num_cpus=1)(guarded)  # Ray takes functions, not partials
         self._check_version()
         self._pending: dict[Any, Any] = {}
 
@@ -176,10 +176,6 @@ class RayExecutor:
         self._pending.clear()
         if self._started:
             self._ray.shutdown()
-
-
-def _call(run: RunFunction, task: Any) -> dict[str, Any]:
-    return run(task)
 
 
 def _version() -> str:

@@ -232,6 +232,7 @@ class WalkingController:
         pattern_stream = None if stream_to is None else CsvStream(stream_to / "pattern.csv")
         log_stream = None if stream_to is None else CsvStream(stream_to / "sim.csv")
         rows = min(cycles * periods, LOG_ROWS_AT_FIRST if stream_to is None else block)
+        com_per_pelvis = self.body.com_per_pelvis_shift(q0)
         return LoopRun(
             pattern=Pattern(names, pattern_stream, keep=max(1, block // periods)),
             log=SimLog(capacity=rows, stream=log_stream, joint_names=names),
@@ -243,7 +244,8 @@ class WalkingController:
             cycles=cycles,
             previous_q=q0.copy(),
             estimates=fp.estimates(Attitude.from_quaternion_wxyz(q0[[6, 3, 4, 5]]).rotation),
-            com_per_pelvis=self.body.com_per_pelvis_shift(q0),
+            com_per_pelvis=com_per_pelvis,
+            settings=self.settings(period, com_per_pelvis),
         )
 
     def settings(self, dt: float, com_per_pelvis: Array) -> Array:
@@ -285,7 +287,8 @@ class WalkingController:
         ``after_period`` (with the simulated time [s]) ends each period, and may hand back
         the playback for the periods still to come. True if the robot fell."""
         backend, dt, log = self.backend, run.period, run.log
-        p, m, s = self.settings(dt, run.com_per_pelvis), run.measurements, run.estimates
+        p, m, s = run.settings, run.measurements, run.estimates
+        p[fp.P_COM_HEIGHT] = self.gen.com_height  # the one setting a cycle may change
         s[fp.S_CORRECTION] = self.feedback.correction
         fp.shift_of(p, s)
         feet, zmp_reference = playback.feet, playback.zmp
@@ -340,6 +343,7 @@ class LoopRun:
         com_per_pelvis: How far the CoM moves per metre the torso correction moves the pelvis
             (x, y): the lean into a slope is a CoM offset.
         measurements: The current period's measurements, gathered for the feedback.
+        settings: The feedback's settings (:meth:`WalkingController.settings`).
         last: The last joint command, obs: the last observation.
         fall_time: When the robot fell [s], or None.
     """
@@ -355,6 +359,7 @@ class LoopRun:
     previous_q: Array
     estimates: Array
     com_per_pelvis: Array
+    settings: Array
     measurements: Array = field(default_factory=lambda: np.zeros(fp.INPUTS))
     last: JointCommand | None = None
     obs: Observation | None = None

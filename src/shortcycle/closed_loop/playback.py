@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from shortcycle.footsteps.footstep import Side
 from shortcycle.generation.segment import Segment
+from shortcycle.generation.values import Refrozen
 from shortcycle.robot.feedforward import contact_torques
 from shortcycle.robot.model import RobotModel
 from shortcycle.robot.whole_body import WholeBody
@@ -54,8 +55,8 @@ def _joint_targets(
     return math.isfinite(total)
 
 
-@dataclass(frozen=True)
-class Playback:
+@dataclass(frozen=True, eq=False)
+class Playback(Refrozen):
     """One cycle's pattern, ready to be played at the control period.
 
     Period ``i`` of the cycle lies ``w`` of the way from sample ``k`` to ``k + 1`` of three
@@ -85,17 +86,6 @@ class Playback:
     torques: Array | None
     com_acceleration: Array
     last_configuration: Array
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, np.ndarray):
-                value.setflags(write=False)
-
-    def __reduce__(self) -> tuple[type[Playback], tuple[object, ...]]:
-        """Unpickled through the constructor, read-only again (a worker's playbacks then
-        have the types of the loop's own, which its compiled kernels expect)."""
-        return (Playback, tuple(getattr(self, f.name) for f in fields(self)))
 
     def zmp_reference(self, i: int) -> Array:
         """The feedback's ZMP reference at period ``i`` of the cycle [m], shape (2,)."""

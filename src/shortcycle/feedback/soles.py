@@ -51,21 +51,23 @@ class SoleKinematics:
     def placements(self, joint_positions: Array) -> tuple[pin.SE3, pin.SE3]:
         """The left and right sole frames in the pelvis frame, from ``joint_positions``
         [rad] (the robot's joint order)."""
-        q = self._q
-        q[7:] = joint_positions[self._columns]
-        pin.forwardKinematics(self._model, self._data, q)
-        left = pin.updateFramePlacement(self._model, self._data, self._frames[0])
-        right = pin.updateFramePlacement(self._model, self._data, self._frames[1])
+        left, right = self._soles(joint_positions)
         return left.copy(), right.copy()
 
     def homogeneous(self, joint_positions: Array, left: Array, right: Array) -> None:
         """:meth:`placements` as 4 x 4 homogeneous matrices, row by row, into ``left`` and
         ``right`` (16,)."""
+        for out, sole in zip((left, right), self._soles(joint_positions), strict=True):
+            out.reshape(4, 4)[:] = sole.homogeneous
+
+    def _soles(self, joint_positions: Array) -> tuple[pin.SE3, pin.SE3]:
+        """The forward kinematics of ``joint_positions``: the sole frames as pinocchio
+        holds them (overwritten by the next call)."""
         q = self._q
         q[7:] = joint_positions[self._columns]
         pin.forwardKinematics(self._model, self._data, q)
-        for out, frame in zip((left, right), self._frames, strict=True):
-            out.reshape(4, 4)[:] = pin.updateFramePlacement(self._model, self._data, frame).homogeneous
+        left, right = (pin.updateFramePlacement(self._model, self._data, frame) for frame in self._frames)
+        return left, right
 
     def relative(self, joint_positions: Array) -> pin.SE3:
         """The right sole frame in the left sole frame, from ``joint_positions`` [rad]."""

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from shortcycle.generation.values import Refrozen, frozen
+from shortcycle.generation.values import Refrozen
 
 Array = NDArray[np.float64]
 
@@ -27,10 +27,6 @@ class CoMState(Refrozen):
 
     q: Array
     u_prev: Array
-
-    def __post_init__(self) -> None:
-        frozen(self.q)
-        frozen(self.u_prev)
 
     @staticmethod
     def at_rest(x: float, y: float) -> CoMState:
@@ -86,12 +82,6 @@ class Segment(Refrozen):
     zmp_main: Array | None = None
     correction: Array | None = None
     landings: Array | None = None
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, np.ndarray):
-                value.setflags(write=False)
 
     def __len__(self) -> int:
         return int(self.t.shape[0])

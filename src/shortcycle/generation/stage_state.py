@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from shortcycle.generation.segment import CoMState
-from shortcycle.generation.values import Refrozen, frozen
+from shortcycle.generation.values import Refrozen
 from shortcycle.robot.still_joints import LockedModel
 
 Array = NDArray[np.float64]
@@ -23,10 +23,6 @@ class TorsoState(Refrozen):
     velocity: Array
     acceleration: Array
 
-    def __post_init__(self) -> None:
-        for a in (self.position, self.velocity, self.acceleration):
-            frozen(a)
-
 
 @dataclass(frozen=True, eq=False)
 class SampleReferences(Refrozen):
@@ -37,10 +33,6 @@ class SampleReferences(Refrozen):
     rpy: Array
     feet: Array
     upper: Array
-
-    def __post_init__(self) -> None:
-        for a in (self.torso, self.rpy, self.feet, self.upper):
-            frozen(a)
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,10 +49,6 @@ class StagePlan(Refrozen):
     torso: Array
     com: Array
     jerk: Array
-
-    def __post_init__(self) -> None:
-        for a in (self.torso, self.com, self.jerk):
-            frozen(a)
 
     def moved(self, delta: Array) -> StagePlan:
         """The plan with its torso moved by ``delta`` [m] (x, y)."""
@@ -100,11 +88,6 @@ class StageState(Refrozen):
     last_sample: SampleReferences
     model_error: Array | None = None
     plan: StagePlan | None = None
-
-    def __post_init__(self) -> None:
-        frozen(self.q_previous)
-        if self.model_error is not None:
-            frozen(self.model_error)
 
 
 @dataclass(frozen=True, eq=False)

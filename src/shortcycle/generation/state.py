@@ -21,7 +21,7 @@ from shortcycle.footsteps.landing_book import LandingBook
 from shortcycle.generation.segment import CoMState
 from shortcycle.generation.stage_state import StageState
 from shortcycle.generation.upper_layer import UpperLayer
-from shortcycle.generation.values import Refrozen, frozen
+from shortcycle.generation.values import Refrozen
 from shortcycle.references.posture import PostureReference
 from shortcycle.references.timeline import Item
 
@@ -47,10 +47,6 @@ class CycleReferences(Refrozen):
     zmp_ref: Array
     notes: tuple[tuple[int, str], ...] = ()
     velocity_clamped: frozenset[int] = frozenset()
-
-    def __post_init__(self) -> None:
-        frozen(self.t)
-        frozen(self.zmp_ref)
 
     def note(self, key: int) -> str | None:
         """The note on the designed step of key ``key``, or None."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import fields
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -14,12 +16,23 @@ def frozen(a: Array) -> Array:
     return a
 
 
-class Refrozen:
-    """A value whose arrays are made read-only in ``__post_init__``, again when unpickled or
-    copied (pickle restores an object's dict without calling ``__init__``)."""
+#: The field names of each :class:`Refrozen` class.
+_FIELDS: dict[type, tuple[str, ...]] = {}
 
-    def __post_init__(self) -> None:  # overridden
-        pass
+
+class Refrozen:
+    """A dataclass value whose array fields are made read-only when it is made, and again
+    when unpickled or copied (pickle restores an object's dict without calling
+    ``__init__``)."""
+
+    def __post_init__(self) -> None:
+        names = _FIELDS.get(type(self))
+        if names is None:  # once per class: the cycle makes many of these
+            names = _FIELDS[type(self)] = tuple(f.name for f in fields(self))  # type: ignore[arg-type]
+        for name in names:
+            value = getattr(self, name)
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
 
     def __setstate__(self, state: dict[str, object]) -> None:
         self.__dict__.update(state)
