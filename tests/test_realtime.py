@@ -103,17 +103,22 @@ def test_a_late_generation_is_dropped_and_the_continuation_plays(monkeypatch, ta
 def test_the_first_cycle_made_before_the_clock_starts_is_not_held_to_the_deadline(
     monkeypatch, table, open_loop
 ) -> None:
-    """Nothing plays while the first cycle is generated: 30 ms there is no deadline miss
-    (on a busy machine it was counted, one more miss than continued cycles)."""
+    """Nothing plays while the first cycle is generated: 0.3 s there is no deadline miss
+    (on a busy machine it was counted, one more miss than continued cycles), and it is not
+    paced time: ``wall_over_simulated`` is the paced periods' (a first run that loaded the
+    compiled kernels there reported 1.45 for a loop that kept 1 ms periods)."""
     import time
+
+    from shortcycle.walk_command import _realtime_summary
 
     original = PatternGenerator.cycle
     calls = []
+    slow = 0.3  # [s]: 6 % of the walk's 5 s
 
     def slow_first(self, com_deviation=None):
         calls.append(self.t)
         if len(calls) == 1:
-            time.sleep(0.03)
+            time.sleep(slow)
         return original(self, com_deviation)
 
     monkeypatch.setattr(PatternGenerator, "cycle", slow_first)
@@ -121,6 +126,13 @@ def test_the_first_cycle_made_before_the_clock_starts_is_not_held_to_the_deadlin
     assert calls == [0.0]  # the worker generates the others (it runs core.cycle itself)
     assert result.deadline_misses == 0 and result.realtime["late_generations"] == 0
     assert not result.fell
+    figures = result.realtime
+    assert figures["prepared_s"] >= slow
+    # the two parts make the run's wall time, up to what follows the last period (the result)
+    assert 0.0 <= result.wall_time - (figures["prepared_s"] + figures["paced_s"]) < 0.1
+    summary = _realtime_summary(result)
+    assert summary is not None
+    assert summary["wall_over_simulated"] == pytest.approx(figures["paced_s"] / result.sim_time, rel=1e-12)
 
 
 def test_a_command_reaches_the_robot_at_the_next_ts_plus_one_cycle(monkeypatch, table, open_loop) -> None:

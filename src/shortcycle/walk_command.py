@@ -175,8 +175,8 @@ def _realtime_summary(result: WalkResult) -> dict[str, Any] | None:
     if result.realtime is None:
         return None
     figures = {k: v for k, v in result.realtime.items() if not isinstance(v, list)}
-    if result.sim_time:
-        figures["wall_over_simulated"] = result.wall_time / result.sim_time
+    if result.sim_time:  # the paced periods only: before the clock starts nothing is paced
+        figures["wall_over_simulated"] = figures.get("paced_s", result.wall_time) / result.sim_time
     return figures
 
 

@@ -195,6 +195,7 @@ def run_realtime(
     # collector's sight, so that its full collections are short (28 ms over everything)
     gc.collect()
     gc.freeze()
+    prepared_s = time.perf_counter() - run.wall  # the first cycle, warm-ups, the worker's start
     clock.start()
     try:
         for _ in range(run.cycles):
@@ -257,6 +258,8 @@ def run_realtime(
     periods = clock.durations
     figures_of_run = {
         "worker": options.worker,
+        "prepared_s": prepared_s,
+        "paced_s": clock.last - clock.t0,
         "loop_period_ms": periods.figures(),
         "overruns": clock.overruns,
         "generation_latency_ms": latency_ms.figures(),
