@@ -94,3 +94,32 @@ def test_tries_held_by_the_limits_are_not_generated(table) -> None:
         gen.cycle()
         attempts.append(gen.attempts)
     assert np.mean(attempts) < 1.05
+
+
+def test_no_try_starts_that_would_end_past_the_deadline(table) -> None:
+    """The cycles of ``quick-side`` whose adjustment tries again: with a deadline already
+    past, only the first generation is made and the event says why; with one far ahead,
+    the cycle is bit for bit the one without a deadline."""
+    import dataclasses
+    import time
+
+    scenario = load_scenario("quick-side")
+    gen = PatternGenerator(table=table)
+    pending = list(scenario.commands)
+    checked = 0
+    for _ in range(round(scenario.duration / 0.02)):
+        submit_due(gen, pending)
+        setup, state, inputs = gen.setup, gen.state, gen.inputs()
+        free = core.cycle(setup, state, inputs)
+        if free.attempts > 1 and checked < 3:
+            checked += 1
+            past = core.cycle(setup, state, dataclasses.replace(inputs, deadline=time.monotonic() - 1.0))
+            assert past.attempts == 1
+            events = [e.message for e in past.state.events if e.kind == "adjusted"]
+            assert len(events) == 1 and events[0].endswith("no more tries before the deadline")
+            ahead = core.cycle(setup, state, dataclasses.replace(inputs, deadline=time.monotonic() + 60.0))
+            assert ahead.attempts == free.attempts
+            for name in ("joints", "base_pose", "zmp_gen", "feet"):
+                np.testing.assert_array_equal(getattr(ahead.segment, name), getattr(free.segment, name))
+        gen.cycle()
+    assert checked == 3  # the walk's adjusting cycles try again (up to three times)

@@ -51,8 +51,8 @@ def scenario(*extra: TimedCommand) -> Scenario:
     return Scenario("fake-walk", "two steps", tuple(sorted(commands, key=lambda c: c.t)), DURATION)
 
 
-def run_sync(monkeypatch, table, backend, walk, hold=(), pace=False, follow_floor=True):
-    monkeypatch.setattr(rt, "start_worker", lambda kind, planner: SyncWorker(planner, hold))
+def run_sync(monkeypatch, table, backend, walk, hold=(), pace=False, follow_floor=True, worker=SyncWorker):
+    monkeypatch.setattr(rt, "start_worker", lambda kind, planner: worker(planner, hold))
     gen = PatternGenerator(table=table)
     controller = WalkingController(gen, backend, follow_floor=follow_floor)
     result = controller.run(walk, realtime=rt.RealtimeOptions(pace=pace))
@@ -137,14 +137,27 @@ def test_the_first_cycle_made_before_the_clock_starts_is_not_held_to_the_deadlin
 
 def test_a_command_reaches_the_robot_at_the_next_ts_plus_one_cycle(monkeypatch, table, open_loop) -> None:
     """Received in the period that ends at 3.005 s, sent with the request at ts = 3.02 s,
-    its cycle takes over at tu = 3.04 s: its first period ends at 3.041 s, 36 ms later."""
+    its cycle takes over at tu = 3.04 s: its first period ends at 3.041 s, 36 ms later.
+    Paced, each request is due at its ``tu`` on the wall clock, one cycle after the last's."""
+    import time
+
+    sent: list[tuple[float, float | None]] = []
+
+    class Recording(SyncWorker):
+        def submit(self, request) -> None:
+            sent.append((time.monotonic(), request.due))
+            super().submit(request)
+
     backend = perfect_robot(open_loop)
     walk = scenario(TimedCommand(3.005, VelocityCommand(0.1, 0.0, 0.0)))
-    _, result = run_sync(monkeypatch, table, backend, walk, pace=True)
+    _, result = run_sync(monkeypatch, table, backend, walk, pace=True, worker=Recording)
     latency = result.realtime["command_latency_ms"]
     assert list(latency["simulated_per_command"].values()) == [pytest.approx(36.0, abs=1e-6)]
     (wall,) = latency["per_command"].values()
     assert wall > 0.0 and latency["median"] == wall
+    due = np.array([d for _, d in sent], dtype=float)
+    assert len(sent) == CYCLES  # one at each ts (the first cycle was made before the clock)
+    np.testing.assert_allclose(np.diff(due), 0.02, rtol=0, atol=1e-9)
 
 
 @pytest.mark.slow

@@ -210,7 +210,9 @@ def run_realtime(
             period_in_cycle = 0
             velocity = np.zeros(2) if prediction.velocity is None else prediction.velocity
             submitted[ticket] = time.monotonic()
-            worker.submit(Request(ticket, base, prediction.offset, velocity, inputs, previous_q))
+            # tu, when the loop looks for the result (unpaced, the wall clock means nothing)
+            due = clock.t0 + (clock.periods + run.periods) * run.period if options.pace else None
+            worker.submit(Request(ticket, base, prediction.offset, velocity, inputs, previous_q, due))
             if controller.play(run, playback, push, after_period):
                 break
             if progress is not None:

@@ -68,6 +68,9 @@ class Request:
         inputs: The commands received and the measured tipping.
         previous_q: The configuration played last before the new cycle, in its frame
             (pinocchio order).
+        due: Monotonic time [s] by which the result must have arrived (``tu``), or None:
+            the cycle's deadline (``CycleInputs.deadline``) is set from it, less the time the
+            playbacks after the cycle took last time.
     """
 
     ticket: int
@@ -76,6 +79,7 @@ class Request:
     velocity: Array
     inputs: CycleInputs
     previous_q: Array
+    due: float | None = None
 
 
 @dataclass(frozen=True)
@@ -132,6 +136,7 @@ class Planner:
         self.setup, self.settings = setup, settings
         self.body, self.model = setup.stage.body, setup.model
         self.kept: dict[str, Planned] = {}
+        self.finishing_s = 0.0  # what the playbacks after the last cycle took [s]
 
     def serve(self, request: Request) -> Iterator[Arrival]:
         """The fallback as soon as it is ready, then the result."""
@@ -141,18 +146,24 @@ class Planner:
         fallback = self.continued(state, request.previous_q)
         self.kept = {"fallback": fallback}
         yield Arrival(ticket, "fallback", fallback, None, time.monotonic())
+        inputs = request.inputs
+        if request.due is not None:
+            inputs = replace(inputs, deadline=request.due - self.finishing_s)
         try:
-            result = core.cycle(setup, state, request.inputs)
+            result = core.cycle(setup, state, inputs)
         except Exception as exc:  # reported to the loop, which plays the fallback
             yield Arrival(ticket, "failed", None, f"{type(exc).__name__}: {exc}", time.monotonic())
             return
         # first what the cycle playing now needs: its end joined to the new cycle
+        finishing = time.monotonic()
         joined = self.prepare(playing.segment, result.segment, request.offset, playing.previous_q)
         yield Arrival(ticket, "joined", None, None, time.monotonic(), joined)
         playback = self.playback(result.segment, result.state, request.previous_q)
         planned = Planned(result.segment, result.state, playback, result, request.previous_q)
         self.kept["result"] = planned
-        yield Arrival(ticket, "result", planned, None, time.monotonic())
+        done = time.monotonic()
+        self.finishing_s = done - finishing
+        yield Arrival(ticket, "result", planned, None, done)
 
     def continued(self, state: GeneratorState, previous_q: Array) -> Planned:
         """The cycle after ``state`` continued from its plan, with its playback."""

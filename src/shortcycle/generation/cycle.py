@@ -231,7 +231,10 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
     landing region and the free-leg limits let move less than :data:`SMALL_MOVE` is
     generated only if it is expected to change the error by :data:`STALLED`
     (:func:`expected_change`): where the limits hold the landing, the paper's generation
-    again would give the same pattern.
+    again would give the same pattern. With ``inputs.deadline``, no try is started that
+    would end after it if it took as long as the longest try so far (the adjusting cycles of
+    ``quick-side`` try up to four generations, 12-24 ms on a slow machine); the event says
+    so.
 
     Raises:
         GenerationError: The pattern is not finite; ``state`` stays as it was.
@@ -241,6 +244,7 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
     attempts = [attempt]
     shifts: list[LandingShift] = []
     unused: dict[str, float] = {}
+    stopped = False  # by the deadline
     if setup.stage is not None and setup.params.landing.adjust:
         for _ in range(MAX_ADJUSTMENTS):
             shift = adjustment_shift(setup, attempt)
@@ -248,6 +252,9 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
                 break
             if shifts and abs(shift.error - shifts[-1].error) < STALLED:
                 break  # the last generation again left the error where it was: moving on won't help
+            if _past_deadline(inputs.deadline, starts):
+                stopped = True
+                break
             began = time.perf_counter()
             start = retry_state(setup, state, attempt, shift)
             taken = take(setup, start, inputs)
@@ -272,11 +279,12 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
     worst_vector = np.zeros(2) if errors is None else worst_error(errors)
     worst = float(np.linalg.norm(worst_vector))
     new = replace(attempt.state, zmp_error=worst if math.isfinite(worst) else 0.0)
-    if shifts:
-        event = GeneratorEvent(
-            state.t, EventKind.ADJUSTED, adjusted_message(setup, attempts[0], attempt, shifts)
-        )
-        new = replace(new, events=(*new.events, event))
+    if shifts or stopped:
+        first = f"ZMP error {1e3 * worst:.1f} mm: no landing moved"
+        message = adjusted_message(setup, attempts[0], attempt, shifts) if shifts else first
+        if stopped:
+            message += "; no more tries before the deadline"
+        new = replace(new, events=(*new.events, GeneratorEvent(state.t, EventKind.ADJUSTED, message)))
     if setup.stage is not None and math.isfinite(worst):
         samples = 1 if errors is None else errors.shape[0]
         new, timed = adjust_timing(setup, new, worst_vector, inputs.com_deviation, samples)
@@ -286,6 +294,17 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
     bounds = [*starts, time.perf_counter()]
     tries_ms = tuple(float(ms) for ms in 1e3 * np.diff(bounds))
     return CycleResult(attempt.segment, new, len(attempts), laps, tries_ms)
+
+
+def _past_deadline(deadline: float | None, starts: list[float]) -> bool:
+    """Whether a try started now would end after ``deadline`` (monotonic [s]) if it took as
+    long as the longest so far (``starts``: when each began, perf_counter [s]; the last one
+    runs up to now)."""
+    if deadline is None:
+        return False
+    now = time.perf_counter()
+    longest = max(b - a for a, b in zip(starts, [*starts[1:], now], strict=True))
+    return time.monotonic() + longest > deadline
 
 
 def _segment(

@@ -112,10 +112,16 @@ class CycleInputs:
             [position m; velocity m/s; acceleration m/s²] x (x, y), world frame, or None:
             the tipping the closed loop measured (:mod:`shortcycle.feedback.tilt`), used by
             the foot placement adjustment and the step timing adjustment's trigger only.
+        deadline: Monotonic time (``time.monotonic()``, the same clock in every process of
+            the machine) [s] by which the cycle should be done, or None (no deadline: the
+            lock-step loop, plans, benchmarks). The foot placement adjustment starts no try
+            that the longest try so far would carry past it (:func:`cycle`): in real time a
+            cycle with fewer tries beats a late one, which the continuation replaces.
     """
 
     commands: tuple[Command, ...] = ()
     com_deviation: Array | None = None
+    deadline: float | None = None
 
 
 def main_reference(zmp_ref: Array, state: GeneratorState) -> Array:
