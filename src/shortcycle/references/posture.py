@@ -3,7 +3,11 @@
 A posture command starts a cubic from the current reference value and rate to
 the target, reached with zero rate after the gait's posture transition time,
 so references stay continuous in value and rate when commands follow each
-other quickly.
+other quickly. Before the command the reference is the one it replaced: the
+cycle's start state differentiates the whole body across its start (eqs. 10-11),
+and a reference held still before the command made a kink there (a second
+posture command during a transition read as a CoM acceleration of tens of m/s²,
+and metres of ZMP error).
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ class PostureReference:
     """
 
     cubic: Cubic
+    before: Cubic | None = None
 
     @property
     def target(self) -> Array:
@@ -50,12 +55,21 @@ class PostureReference:
         end = self.target.copy()
         for index, value in targets.items():
             end[index] = value
-        return PostureReference(hermite_cubic(t_now, t_now + duration, current, rate, end))
+        return PostureReference(hermite_cubic(t_now, t_now + duration, current, rate, end), self.cubic)
 
     def value(self, t: Array) -> Array:
-        """All channels at times ``t`` -> shape (len(t), n)."""
-        return evaluate_cubic(self.cubic, t, 0)
+        """All channels at times ``t`` [s] -> shape (len(t), n) [rad]."""
+        return self._evaluate(t, 0)
 
     def rate(self, t: Array) -> Array:
-        """Time derivatives at times ``t`` -> shape (len(t), n)."""
-        return evaluate_cubic(self.cubic, t, 1)
+        """Time derivatives at times ``t`` [s] -> shape (len(t), n) [rad/s]."""
+        return self._evaluate(t, 1)
+
+    def _evaluate(self, t: Array, order: int) -> Array:
+        """Derivative ``order`` at times ``t``: on the cubic replaced before this one began."""
+        out = evaluate_cubic(self.cubic, t, order)
+        if self.before is not None:
+            earlier = t < self.cubic.t0
+            if earlier.any():
+                out[earlier] = evaluate_cubic(self.before, t[earlier], order)
+        return out
