@@ -111,7 +111,10 @@ def _plans_a_walk(robot: RobotDescription) -> Check:
         f"forward: multibody ZMP error max {1e3 * error['max_x']:.1f} / {1e3 * error['max_y']:.1f} mm (x / y)"
     )
     if clamped:
-        found += f"; the legs could not reach the pattern from t = {clamped[0].t:.2f} s (a pelvis too high?)"
+        found += (
+            f"; the legs could not reach the pattern from t = {clamped[0].t:.2f} s (out of reach: "
+            "the pelvis too high for the strides; or at a joint limit: too low, the knees bent past theirs)"
+        )
     return Check("plans a walk", not clamped, found)
 
 

@@ -61,6 +61,13 @@ def _check_names(model: pin.Model, description: RobotDescription) -> None:
         frame = description.ankle_frames[side]
         if not model.existFrame(frame):
             raise InputError(f"robot.ankle_frames.{side.value}", f"no frame {frame!r} in the URDF")
+    base = description.base_frame
+    if not model.existBodyName(base):
+        raise InputError("robot.base_frame", f"no link {base!r} in the URDF")
+    if model.frames[model.getBodyId(base)].parentJoint != 1:  # 1: the free flyer at the root
+        raise InputError(
+            "robot.base_frame", f"{base!r} must be fixed to the URDF's root link (the floating base)"
+        )
     for name, angle in description.nominal_joints.items():
         if not model.existJointName(name):
             raise InputError(f"robot.nominal_joints.{name}", "no such joint in the URDF")
