@@ -253,6 +253,36 @@ def test_stale_push_video_is_removed_without_video(capsys, monkeypatch, tmp_path
     assert not (out / "push.mp4").exists()
 
 
+def test_another_commands_outputs_are_removed_and_a_campaigns_runs_refused(
+    capsys, monkeypatch, tmp_path
+) -> None:
+    """A walk into a folder of plan outputs removes the plan's figure; a plan into a
+    walk's folder removes the walk's files; nothing removes a campaign's runs: the folder is
+    refused before anything changes in it."""
+    from shortcycle.cli_checks import EXIT_USAGE
+    from shortcycle.output import prepare_output
+
+    out = tmp_path / "out"
+    out.mkdir()
+    for name in ("pattern.png", "sim.csv", "walk.mp4", "notes.txt"):
+        (out / name).write_text("old")
+    _fake_walk(monkeypatch, fell=False, video=None)
+    assert main(["walk", "--no-video", "--out", str(out)]) == 0
+    assert not (out / "pattern.png").exists() and not (out / "walk.mp4").exists()
+    assert (out / "notes.txt").exists()  # not a command's
+    for name in ("sim.csv", "zmp.png", "realtime.png"):
+        (out / name).write_text("old")
+    from shortcycle.cli_checks import EVERY_OUTPUT, PLAN_OUTPUTS
+
+    prepare_output(out, PLAN_OUTPUTS, EVERY_OUTPUT)  # what plan does before planning
+    assert not any((out / n).exists() for n in ("sim.csv", "zmp.png", "realtime.png"))
+    (out / "runs.csv").write_text("push,fell\n")
+    (out / "sim.csv").write_text("old")
+    assert main(["walk", "--no-video", "--out", str(out)]) == EXIT_USAGE
+    assert "holds a campaign's runs (runs.csv)" in capsys.readouterr().err
+    assert (out / "runs.csv").exists() and (out / "sim.csv").exists()  # nothing changed
+
+
 # -- 4: messages that state the true constraint ---------------------------------------------------
 
 

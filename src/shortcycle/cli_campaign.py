@@ -9,12 +9,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from shortcycle.cli_checks import CAMPAIGN_OUTPUTS, EVERY_OUTPUT
 from shortcycle.cli_parser import ROBOT_HELP
 from shortcycle.exceptions import InputError
 from shortcycle.output import out_folder, prepare_output
 
 #: What ``campaign`` writes (``map.png`` only for pushes bisected on their impulse).
-CAMPAIGN_OUTPUTS = ("runs.csv", "campaign.json", "summary.json", "table.md", "map.png")
 #: The most workers accepted.
 MAX_WORKERS = 4096
 
@@ -94,7 +94,7 @@ def campaign_command(args: argparse.Namespace) -> int:
     check_setup(out, setup_of(campaign))
     read_done(out / RUNS, header(campaign))
     writes = [n for n in CAMPAIGN_OUTPUTS if n != "map.png" or has_map(campaign)]
-    prepare_output(out, writes, CAMPAIGN_OUTPUTS)
+    prepare_output(out, writes, EVERY_OUTPUT)
     from shortcycle.campaign.runner import CampaignRunError
 
     try:

@@ -26,6 +26,20 @@ EXPERIMENT_OUTPUTS = {
     "push": ("pattern.csv", "sim.csv", "summary.json", "push.png", "push.mp4"),
     "push-sweep": ("runs.csv", "campaign.json", "summary.json", "sweep.md", "sweep.png"),
 }
+CAMPAIGN_OUTPUTS = ("runs.csv", "campaign.json", "summary.json", "table.md", "map.png")
+DRIVE_OUTPUTS = ("pattern.csv", "sim.csv", "summary.json", "zmp.png", "torso.png", "feet.png", "realtime.png")
+#: Every file a command may write: another command's in the folder are an earlier run's.
+EVERY_OUTPUT = tuple(
+    dict.fromkeys(
+        (
+            *PLAN_OUTPUTS,
+            *WALK_OUTPUTS,
+            *(n for o in EXPERIMENT_OUTPUTS.values() for n in o),
+            *CAMPAIGN_OUTPUTS,
+            *DRIVE_OUTPUTS,
+        )
+    )
+)
 #: Optional flags of ``experiment`` (argparse destinations) that each experiment reads.
 EXPERIMENT_FLAGS = {
     "sudden-change": ("no_adjust",),

@@ -7,13 +7,12 @@ import argparse
 import math
 from typing import Any
 
-from shortcycle.cli_checks import check_range
+from shortcycle.cli_checks import DRIVE_OUTPUTS, EVERY_OUTPUT, check_range
 from shortcycle.cli_robot import robot_of
 from shortcycle.exceptions import InputError
 from shortcycle.output import out_folder, prepare_output
 
 #: What ``drive`` writes.
-DRIVE_OUTPUTS = ("pattern.csv", "sim.csv", "summary.json", "zmp.png", "torso.png", "feet.png", "realtime.png")
 #: Live driving lasts this long by default [s]; a key script, until 2 s after its last key.
 LIVE_DURATION, AFTER_SCRIPT = 300.0, 2.0
 
@@ -47,7 +46,7 @@ def drive_command(args: argparse.Namespace) -> int:
     robot = robot_of(args.robot)
     from shortcycle.closed_loop.realtime import RealtimeOptions
 
-    out = prepare_output(out_folder(args.out, "out/drive"), DRIVE_OUTPUTS, DRIVE_OUTPUTS)
+    out = prepare_output(out_folder(args.out, "out/drive"), DRIVE_OUTPUTS, EVERY_OUTPUT)
     summary = run_drive(robot, out, duration, presses, RealtimeOptions(worker=args.worker or "process"))
     zmp, rt = summary["zmp_tracking_m"], summary["realtime"]
     outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "no fall"

@@ -7,6 +7,7 @@ import argparse
 from pathlib import Path
 
 from shortcycle.cli_checks import (
+    EVERY_OUTPUT,
     EXIT_FELL,
     EXIT_OK,
     EXPERIMENT_FLAGS,
@@ -58,7 +59,7 @@ def experiment_command(args: argparse.Namespace) -> int:
         check_mujoco_environment(view=False, video=bool(getattr(args, "video", False)))
     outputs = EXPERIMENT_OUTPUTS[args.name]
     writes = tuple(name for name in outputs if name != "push.mp4" or args.video)
-    out = prepare_output(experiment_out(args), writes, outputs)
+    out = prepare_output(experiment_out(args), writes, EVERY_OUTPUT)
     run = {
         "sudden-change": _sudden_change,
         "stepping": _stepping,

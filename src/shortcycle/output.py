@@ -2,8 +2,9 @@
 
 :func:`prepare_output` creates the folder, proves that a file can be written
 in it (a temporary probe file), refuses names the run would have to write but
-cannot (a folder in the way), and removes the outputs of an earlier run that
-this run will not write, so that the folder never mixes two runs.
+cannot (a folder in the way), and removes the outputs of an earlier run (of any
+command) that this run will not write, so that the folder never mixes two runs; a
+campaign's runs are never removed by another command, which refuses their folder.
 """
 
 from __future__ import annotations
@@ -16,6 +17,10 @@ from pathlib import Path
 from typing import Any
 
 from shortcycle.exceptions import OutputError
+
+#: What a campaign has run (``campaign``, ``experiment push-sweep``): hours of runs, which a
+#: command that does not write them refuses to remove.
+CAMPAIGN_DATA = ("runs.csv", "campaign.json")
 
 
 def counted(n: int, noun: str) -> str:
@@ -47,8 +52,9 @@ def prepare_output(
     Args:
         folder: The output folder; created with its parents if missing.
         writes: Names of the files this run will write in it.
-        may_write: Names of every file the command may write (``writes`` among them);
-            those this run will not write are removed, as stale outputs of an earlier run.
+        may_write: Names of every file a command may write (``writes`` among them); those
+            this run will not write are removed, as stale outputs of an earlier run, but for
+            :data:`CAMPAIGN_DATA`, whose presence refuses the folder.
         field: The option that named the folder, for the error.
 
     Returns:
@@ -56,8 +62,12 @@ def prepare_output(
 
     Raises:
         OutputError: naming ``field``, if the folder cannot be created or written in,
-            a file to write is a folder, or a stale output cannot be removed.
+            a file to write is a folder, a stale output cannot be removed, or the folder holds
+            a campaign's runs that this run would not write.
     """
+    for name in CAMPAIGN_DATA:
+        if name not in writes and (folder / name).is_file():
+            raise OutputError(field, f"{folder} holds a campaign's runs ({name}); give another folder")
     _create(folder, field)
     _probe(folder, field)
     for name in writes:
