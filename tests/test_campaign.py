@@ -211,10 +211,10 @@ def test_push_timing_pushes_come_while_the_right_foot_swings_on_short_steps(tabl
         ('scenario = "in-place"\n[grid]\nwind = [1]', "grid.wind"),
         ('scenario = "in-place"\n[grid]\nadjust = ["yes"]', "grid.adjust[0]"),
         ('scenario = "in-place"\n[grid]\nadjust = []', "grid.adjust"),
-        ('scenario = "in-place"\n[grid]\npush = ["3:x:0"]', "grid.push"),
+        ('scenario = "in-place"\n[grid]\npush = ["3:x:0"]', "grid.push[0]"),
         ('scenario = "in-place"\n[grid]\nperturb = ["wind=3"]', "grid.perturb[0]"),  # the key: in the problem
         ('scenario = "in-place"\n[grid]\nperturb = ["seed=1"]\nseed = [2]', "grid.seed"),
-        ('scenario = "in-place"\n[grid]\nptor = [0.0]', "grid.ptor"),
+        ('scenario = "in-place"\n[grid]\nptor = [0.0]', "grid.ptor[0]"),
         ('scenario = "in-place"\n[grid]\nadjust = [true, true]', "grid"),
         ("[grid]\nadjust = [true]", "scenario"),
         ('scenario = "nowhere"\n[grid]\nadjust = [true]', "scenario"),

@@ -950,3 +950,50 @@ def test_every_mujoco_gl_the_video_check_lets_through_is_tried_for_the_video(mon
         monkeypatch.setenv("MUJOCO_GL", value)
         works, why = renderer_available()
         assert works == (value not in MUJOCO_GL_OFF), (value, why)
+
+
+# -- from a newcomer's trial: the smaller gaps ---------------------------------------------------------
+
+
+def test_campaign_list_takes_no_other_flag(capsys) -> None:
+    refused(capsys, ["campaign", "--list", "--workers", "2"], "--workers")
+
+
+def test_an_empty_push_in_a_campaign_list_is_refused(capsys, tmp_path) -> None:
+    path = tmp_path / "c.toml"
+    path.write_text('name = "c"\nscenario = "in-place"\n[grid]\npush = ["3.0:8:90;"]\n')
+    message = refused(capsys, ["campaign", str(path), "--out", str(tmp_path / "out")], "grid.push[0]")
+    assert "empty push" in message
+    assert not (tmp_path / "out").exists()  # refused before the folder was made
+
+
+def test_a_key_script_without_presses_is_refused(capsys, tmp_path) -> None:
+    path = tmp_path / "keys.toml"
+    path.write_text("# nothing\n")
+    refused(capsys, ["drive", "--keys", str(path), "--out", str(tmp_path / "out")], f"--keys {path}")
+
+
+def test_commands_out_of_time_order_name_the_first_one_before_its_predecessor(capsys, tmp_path) -> None:
+    path = tmp_path / "s.toml"
+    path.write_text(
+        'name = "s"\nduration = 4.0\n'
+        '[[command]]\nt = 2.0\ntype = "velocity"\nvx = 0.1\n'
+        '[[command]]\nt = 1.0\ntype = "stop"\n'
+    )
+    message = refused(capsys, ["plan", str(path), "--out", str(tmp_path / "out")], "command[1].t")
+    assert "before command[0] at 2 s" in message
+
+
+def test_a_missing_robot_number_is_said_to_be_missing(capsys, tmp_path) -> None:
+    source = (SRC / "robots" / "jvrc1.toml").read_text()
+    lines = [line for line in source.splitlines() if not line.startswith("hip_width")]
+    assert len(lines) < len(source.splitlines())
+    path = tmp_path / "r.toml"
+    path.write_text("\n".join(lines).replace('urdf = "', 'urdf = "') + "\n")
+    message = refused(capsys, ["robot", "check", str(path)], "robot.hip_width")
+    assert message.endswith("is missing (a number)")
+
+
+def test_the_seed_bound_prints_as_a_whole_number(capsys) -> None:
+    message = refused(capsys, ["walk", "--perturb", "seed=3e9", "--no-video"], "--perturb seed")
+    assert "[0, 2147483648]" in message and "3000000000" in message

@@ -65,7 +65,7 @@ def test_toml_scenario_parses(tmp_path) -> None:
         (('type = "stop"', 'type = "dance"'), "command[3].type"),
         (("L_SHOULDER_P = -0.3", "L_SHOULDER_X = -0.3"), "command[2].joints.L_SHOULDER_X"),
         (("L_SHOULDER_P = -0.3", "L_SHOULDER_P = 9.0"), "command[2].joints.L_SHOULDER_P"),
-        (("t = 3.0", "t = 0.5"), "command"),
+        (("t = 3.0", "t = 0.5"), "command[3].t"),  # before the one above it
         (("duration = 6.0", "duration = -6.0"), "scenario.duration"),
     ],
 )

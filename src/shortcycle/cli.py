@@ -145,6 +145,7 @@ def _run_plan(
     """Generate ``scenario`` (and, with the whole body, its uncorrected twin) and write it."""
     from dataclasses import replace
 
+    from shortcycle.events import unprinted
     from shortcycle.generation.generator import PatternGenerator
     from shortcycle.planning import run_plan, write_plan
     from shortcycle.preview.table import load_gain_table
@@ -156,7 +157,8 @@ def _run_plan(
     if whole_body:
         plain = replace(params, landing=replace(params.landing, adjust=False))
         twin = PatternGenerator(plain, robot, table=table, correction=False)
-        uncorrected = run_plan(scenario, generator=twin)
+        with unprinted():  # the comparison's events are not the plan's
+            uncorrected = run_plan(scenario, generator=twin)
     return write_plan(run, out, uncorrected)
 
 

@@ -65,6 +65,14 @@ def campaign_command(args: argparse.Namespace) -> int:
     if args.list:
         if args.campaign is not None:
             raise InputError("--list", "takes no campaign")
+        for value, flag in (
+            (args.out, "--out"),
+            (args.workers, "--workers"),
+            (args.ray, "--ray"),
+            (args.robot, "--robot"),
+        ):
+            if value is not None:
+                raise InputError(flag, "does not go with --list, which only lists the built-in campaigns")
         builtins = builtin_campaigns()
         width = max(map(len, builtins))
         for name, path in builtins.items():

@@ -212,9 +212,12 @@ def check_timing(commands: tuple[TimedCommand, ...], duration: float, gait: Gait
     Raises:
         ScenarioError: naming ``command[i].t`` or the posture channel set twice.
     """
-    times = [c.t for c in commands]
-    if times != sorted(times):
-        raise ScenarioError("command", "commands must be in time order")
+    for i in range(1, len(commands)):
+        if commands[i].t < commands[i - 1].t:
+            before = f"command[{i - 1}] at {commands[i - 1].t:g} s"
+            raise ScenarioError(
+                f"command[{i}].t", f"{commands[i].t:g} s is before {before}: commands go in time order"
+            )
     n_cycles = max(1, round(duration / gait.cycle))
     walking: dict[int, int] = {}
     channels: dict[tuple[int, str], int] = {}

@@ -335,6 +335,10 @@ def _grid_lists(table: Mapping[str, Any], field: str) -> dict[str, list[Any]]:
                 raise CampaignError(f"{field}.{key}[{j}]", f"must be {kinds}, got {value!r}")
             if key == "perturb":  # named here with its place in the list
                 _perturbation({"perturb": value}, field, f"[{j}]")
+            elif key == "push":
+                _pushes(str(value), f"{field}.push[{j}]")
+            elif key == "ptor" and isinstance(value, int | float):
+                _ptor(float(value), f"{field}.ptor[{j}]")
         lists[key] = values
     return lists
 
@@ -351,8 +355,8 @@ def _point(values: dict[str, Any], field: str, default_scenario: str, scenario_o
         raise CampaignError(f"{field}.push", late)
     perturbation = _perturbation(values, field)
     ptor = values.get("ptor")
-    if ptor is not None and not 0.0 < ptor <= MAX_PTOR:
-        raise CampaignError(f"{field}.ptor", f"must be in (0, {MAX_PTOR:g}] m, got {ptor!r}")
+    if ptor is not None:
+        _ptor(ptor, f"{field}.ptor")
     if bisect is not None and bisect.key == "push.impulse" and not pushes:
         raise CampaignError("bisect.key", "is push.impulse, but a grid point has no push")
     return Point(
@@ -367,9 +371,17 @@ def _point(values: dict[str, Any], field: str, default_scenario: str, scenario_o
     )
 
 
+def _ptor(value: float, field: str) -> None:
+    if not 0.0 < value <= MAX_PTOR:
+        raise CampaignError(field, f"must be in (0, {MAX_PTOR:g}] m, got {value!r}")
+
+
 def _pushes(text: str, field: str) -> tuple[Push, ...]:
     pushes = []
-    for part in filter(None, (p.strip() for p in text.split(";"))):
+    parts = [p.strip() for p in text.split(";")]
+    if len(parts) > 1 and not all(parts):
+        raise CampaignError(field, f"has an empty push between or after ';': {text!r}")
+    for part in filter(None, parts):
         try:
             pushes.append(parse_push(part))
         except InputError as exc:

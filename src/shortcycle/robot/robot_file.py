@@ -226,6 +226,8 @@ def _table(data: Mapping[str, Any], key: str, required: bool = True) -> Mapping[
 
 def _text(data: Mapping[str, Any], key: str) -> str:
     value = data.get(key.rsplit(".", 1)[-1])
+    if value is None:
+        raise InputError(f"robot.{key}", "is missing (a name)")
     if not isinstance(value, str) or not value:
         raise InputError(f"robot.{key}", f"must be a name, got {value!r}")
     return value
@@ -236,6 +238,8 @@ def _number(data: Mapping[str, Any], key: str, prefix: str = "") -> float:
 
 
 def _as_number(value: object, field_name: str) -> float:
+    if value is None:
+        raise InputError(field_name, "is missing (a number)")
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise InputError(field_name, f"must be a number, got {value!r}")
     return float(value)

@@ -74,7 +74,9 @@ class Perturbation:
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
                 raise InputError(f"--perturb {f.name}", f"must be a finite number, got {value!r}")
             if not low <= value <= high:
-                raise InputError(f"--perturb {f.name}", f"must be in [{low:g}, {high:g}], got {value:g}")
+                raise InputError(
+                    f"--perturb {f.name}", f"must be in [{low:.10g}, {high:.10g}], got {value:.10g}"
+                )
         if self.seed != int(self.seed):
             raise InputError("--perturb seed", f"must be a whole number, got {self.seed:g}")
         if self.sensor_delay != int(self.sensor_delay):
