@@ -642,6 +642,14 @@ def test_the_push_phase_counts_from_the_lift_off() -> None:
     assert push_phase(t, phase, 5.88) == pytest.approx((5.88 - 5.6) / 0.8, abs=1e-9)
     assert push_phase(t, phase, 6.35) == pytest.approx((6.35 - 5.6) / 0.8, abs=1e-9)  # in the double support
     assert push_phase(t, phase, 1.0) is None  # before the first lift-off
+    # the steps after the push shortened to 0.5 s (the step timing adjustment): the phase is
+    # the one of the steps before it, whatever the run made of them
+    quick = list(phase)
+    for i, ti in enumerate(t):
+        if ti >= 3.2:
+            j = round((ti - 3.2) * 100)
+            quick[i] = "DS" if j % 50 >= 40 else ("RS", "LS")[(j // 50) % 2]
+    assert push_phase(t, quick, 2.6) == pytest.approx((2.6 - 2.4) / 0.8, abs=1e-9)
 
 
 # -- the real thing --------------------------------------------------------------------------

@@ -114,13 +114,17 @@ def push_phase(t: np.ndarray, phase: list[str], t_push: float) -> float | None:
     """Where in its step a push at ``t_push`` [s] came, in [0, 1): 0 at the lift-off of
     the free foot, through its single support and the double support that follows, to the
     next lift-off; from the executed pattern's sample times ``t`` [s] and support
-    ``phase`` ("LS", "RS", "DS", "STAND"). None if no foot had lifted off before the push
-    or the step length is unknown (the pattern ends too soon)."""
+    ``phase`` ("LS", "RS", "DS", "STAND"). The step's length is that of the steps before the
+    push where two lift-offs came before it, so that the phase of a grid point does not
+    depend on the run's outcome (the step timing adjustment shortens the steps after a
+    push; the same push at 3.0 s read 0.75 and 0.92); else the step the push came in. None
+    if no foot had lifted off before the push or the step length is unknown (the pattern
+    ends too soon)."""
     single = np.array([p in ("LS", "RS") for p in phase])
     lift_offs = t[1:][single[1:] & ~single[:-1]]
     before = lift_offs[lift_offs <= t_push]
     if before.size == 0 or lift_offs.size < 2:
         return None
-    step = float(np.median(np.diff(lift_offs)))
+    step = float(np.median(np.diff(before))) if before.size >= 2 else float(lift_offs[1] - lift_offs[0])
     fraction = (t_push - before[-1]) / step
     return float(fraction) if math.isfinite(fraction) and fraction < 1.0 else None
