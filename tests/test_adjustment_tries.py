@@ -115,8 +115,9 @@ def test_no_try_starts_that_would_end_past_the_deadline(table) -> None:
             checked += 1
             past = core.cycle(setup, state, dataclasses.replace(inputs, deadline=time.monotonic() - 1.0))
             assert past.attempts == 1
-            events = [e.message for e in past.state.events if e.kind == "adjusted"]
-            assert len(events) == 1 and events[0].endswith("no more tries before the deadline")
+            cut = [e.message for e in past.state.events if e.kind == "tries-cut"]
+            assert len(cut) == 1 and cut[0].endswith("the deadline left no time for another try")
+            assert not any(e.kind == "adjusted" for e in past.state.events)  # no landing moved
             ahead = core.cycle(setup, state, dataclasses.replace(inputs, deadline=time.monotonic() + 60.0))
             assert ahead.attempts == free.attempts
             for name in ("joints", "base_pose", "zmp_gen", "feet"):

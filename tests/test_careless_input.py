@@ -260,7 +260,6 @@ def test_another_commands_outputs_are_removed_and_a_campaigns_runs_refused(
     walk's folder removes the walk's files; nothing removes a campaign's runs: the folder is
     refused before anything changes in it."""
     from shortcycle.cli_checks import EXIT_USAGE
-    from shortcycle.output import prepare_output
 
     out = tmp_path / "out"
     out.mkdir()
@@ -272,10 +271,11 @@ def test_another_commands_outputs_are_removed_and_a_campaigns_runs_refused(
     assert (out / "notes.txt").exists()  # not a command's
     for name in ("sim.csv", "zmp.png", "realtime.png"):
         (out / name).write_text("old")
-    from shortcycle.cli_checks import EVERY_OUTPUT, PLAN_OUTPUTS
-
-    prepare_output(out, PLAN_OUTPUTS, EVERY_OUTPUT)  # what plan does before planning
+    stand = tmp_path / "stand.toml"
+    stand.write_text('name = "stand"\nduration = 0.1\n[[command]]\nt = 0.0\ntype = "stop"\n')
+    assert main(["plan", str(stand), "--out", str(out)]) == 0
     assert not any((out / n).exists() for n in ("sim.csv", "zmp.png", "realtime.png"))
+    assert (out / "pattern.csv").exists()
     (out / "runs.csv").write_text("push,fell\n")
     (out / "sim.csv").write_text("old")
     assert main(["walk", "--no-video", "--out", str(out)]) == EXIT_USAGE
@@ -967,10 +967,15 @@ def test_an_empty_push_in_a_campaign_list_is_refused(capsys, tmp_path) -> None:
     assert not (tmp_path / "out").exists()  # refused before the folder was made
 
 
-def test_a_key_script_without_presses_is_refused(capsys, tmp_path) -> None:
+def test_a_key_script_without_presses_is_refused_unless_a_duration_is_given(capsys, tmp_path) -> None:
+    """Without presses nothing says how long the drive lasts (with ``--duration`` it is a
+    drive standing still, which is accepted)."""
+    from shortcycle.drive import load_key_script
+
     path = tmp_path / "keys.toml"
     path.write_text("# nothing\n")
     refused(capsys, ["drive", "--keys", str(path), "--out", str(tmp_path / "out")], f"--keys {path}")
+    assert load_key_script(path) == ()
 
 
 def test_commands_out_of_time_order_name_the_first_one_before_its_predecessor(capsys, tmp_path) -> None:
@@ -997,3 +1002,28 @@ def test_a_missing_robot_number_is_said_to_be_missing(capsys, tmp_path) -> None:
 def test_the_seed_bound_prints_as_a_whole_number(capsys) -> None:
     message = refused(capsys, ["walk", "--perturb", "seed=3e9", "--no-video"], "--perturb seed")
     assert "[0, 2147483648]" in message and "3000000000" in message
+
+
+@pytest.mark.parametrize(
+    ("flag", "value", "field", "shown"),
+    [
+        ("--perturb", "friction=5.00000000001", "--perturb friction", "got 5.00000000001"),
+        ("--perturb", "seed=1000000000.5", "--perturb seed", "got 1000000000.5"),
+        ("--push", "3:1000.0001:0", "--push", "got 1000.0001"),
+        ("--push", "3:8:0:10.0000001", "--push", "got 10.0000001"),
+    ],
+)
+def test_a_value_just_past_its_bound_is_shown_in_full(capsys, flag, value, field, shown) -> None:
+    """Not "must be in [0.05, 5], got 5"."""
+    assert refused(capsys, ["walk", flag, value, "--no-video"], field).endswith(shown)
+
+
+def test_push_sweep_refuses_another_setups_folder_before_changing_it(capsys, tmp_path) -> None:
+    out = tmp_path / "campaign"
+    out.mkdir()
+    (out / "runs.csv").write_text("push,fell\n")
+    (out / "campaign.json").write_text('{"version": "0"}')
+    for name in ("table.md", "map.png"):
+        (out / name).write_text("the campaign's")
+    refused(capsys, ["experiment", "push-sweep", "--out", str(out)], "--out")
+    assert sorted(p.name for p in out.iterdir()) == ["campaign.json", "map.png", "runs.csv", "table.md"]

@@ -245,24 +245,27 @@ def test_a_posture_command_during_a_transition_keeps_the_pattern_smooth(table) -
     the second command was the new one held still, the start state (eqs. 10-11) saw a kink
     there: 80 m/s² of CoM acceleration and 3.4 m of multibody ZMP error.)"""
 
-    def run(second: float | None) -> tuple[float, float]:
+    def run(second: float | None, arm: bool = False) -> tuple[float, float]:
         gen = PatternGenerator(table=table)
         gen.submit(PostureCommand(torso_pitch=0.2, joints={"L_SHOULDER_P": -0.5}))
         error = acceleration = 0.0
         for k in range(100):
             if k == 25 and second is not None:  # 0.5 s into the 1 s transition
                 gen.submit(PostureCommand(torso_pitch=second))
+                if arm:  # and another channel in the same cycle
+                    gen.submit(PostureCommand(joints={"R_SHOULDER_P": -0.3}))
             s = gen.cycle()
             assert s.zmp_gen is not None
             error = max(error, float(np.abs(s.zmp_gen - s.zmp_ref).max()))
             acceleration = max(acceleration, float(np.abs(s.com_acceleration).max()))
         return error, acceleration
 
-    alone, again = run(None), run(0.1)
-    # within ptor (the error the foot placement adjustment tolerates), and the CoM no more
-    # hurried than twice the bow alone (0.16 m/s² measured)
-    assert again[0] < LandingParameters().zmp_tolerance
-    assert again[1] < 2.0 * alone[1]
+    alone = run(None)
+    for again in (run(0.1), run(0.1, arm=True)):
+        # within ptor (the error the foot placement adjustment tolerates), and the CoM no
+        # more hurried than twice the bow alone (0.16 m/s² measured)
+        assert again[0] < LandingParameters().zmp_tolerance
+        assert again[1] < 2.0 * alone[1]
 
 
 def test_a_retargeted_posture_is_the_old_one_before_the_command(table) -> None:
@@ -272,12 +275,15 @@ def test_a_retargeted_posture_is_the_old_one_before_the_command(table) -> None:
 
     old = PostureReference.hold(np.zeros(3)).retarget(1.0, {0: 0.3, 2: -0.2}, 1.0)
     new = old.retarget(1.4, {0: 0.1}, 1.0)
+    both = new.retarget(1.4, {2: 0.4}, 1.0)  # a second command in the same cycle
     before = np.array([0.5, 1.2, 1.399, 1.3999999])
     for order in ("value", "rate"):
-        np.testing.assert_array_equal(getattr(new, order)(before), getattr(old, order)(before))
-        at = np.array([1.4])
-        np.testing.assert_allclose(getattr(new, order)(at), getattr(old, order)(at), rtol=0, atol=1e-12)
+        for later in (new, both):
+            np.testing.assert_array_equal(getattr(later, order)(before), getattr(old, order)(before))
+            at = np.array([1.4])
+            np.testing.assert_allclose(getattr(later, order)(at), getattr(old, order)(at), rtol=0, atol=1e-12)
     assert np.abs(old.rate(np.array([1.4]))).max() > 0.1  # the old transition was moving there
+    np.testing.assert_allclose(both.target, [0.1, 0.0, 0.4])  # both commands' targets
 
 
 def test_generator_accepts_custom_initial_feet(table) -> None:

@@ -138,14 +138,23 @@ def test_the_first_cycle_made_before_the_clock_starts_is_not_held_to_the_deadlin
 def test_a_command_reaches_the_robot_at_the_next_ts_plus_one_cycle(monkeypatch, table, open_loop) -> None:
     """Received in the period that ends at 3.005 s, sent with the request at ts = 3.02 s,
     its cycle takes over at tu = 3.04 s: its first period ends at 3.041 s, 36 ms later.
-    Paced, each request is due at its ``tu`` on the wall clock, one cycle after the last's."""
+    Paced, each request is due at its ``tu`` on the wall clock, one cycle after the last's,
+    and the worker's cycle is given that less what its playbacks take (and the send)."""
     import time
 
-    sent: list[tuple[float, float | None]] = []
+    sent: list[tuple[float, float | None, float]] = []
+    deadlines: list[float | None] = []
+    cycle = wk.core.cycle
+
+    def recording_cycle(setup, state, inputs):
+        deadlines.append(inputs.deadline)
+        return cycle(setup, state, inputs)
+
+    monkeypatch.setattr(wk.core, "cycle", recording_cycle)
 
     class Recording(SyncWorker):
         def submit(self, request) -> None:
-            sent.append((time.monotonic(), request.due))
+            sent.append((time.monotonic(), request.due, self.planner.finishing_s))
             super().submit(request)
 
     backend = perfect_robot(open_loop)
@@ -155,9 +164,15 @@ def test_a_command_reaches_the_robot_at_the_next_ts_plus_one_cycle(monkeypatch, 
     assert list(latency["simulated_per_command"].values()) == [pytest.approx(36.0, abs=1e-6)]
     (wall,) = latency["per_command"].values()
     assert wall > 0.0 and latency["median"] == wall
-    due = np.array([d for _, d in sent], dtype=float)
+    due = np.array([d for _, d, _ in sent], dtype=float)
     assert len(sent) == CYCLES  # one at each ts (the first cycle was made before the clock)
     np.testing.assert_allclose(np.diff(due), 0.02, rtol=0, atol=1e-9)
+    # the first request goes at the clock's start, the first ts, and is due a cycle later
+    assert 0.0 < due[0] - sent[0][0] <= 0.02
+    expected = [d - finishing - wk.SEND_MARGIN for _, d, finishing in sent]
+    assert deadlines[0] is None  # the first cycle, made before the clock starts
+    assert deadlines[1:] == expected
+    assert sent[0][2] > 0.0  # the first request's allowance came from the warm-up playback
 
 
 @pytest.mark.slow

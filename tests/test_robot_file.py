@@ -80,6 +80,7 @@ def test_a_malformed_robot_file_is_refused_naming_the_field(tmp_path, old, new, 
         ("L_ELBOW_P = -0.5", "L_ELBOW_P = -5.0", "robot.nominal_joints.L_ELBOW_P"),  # beyond its limits
         ('base_frame = "PELVIS_S"', 'base_frame = "PELVIS"', "robot.base_frame"),  # no such link
         ('base_frame = "PELVIS_S"', 'base_frame = "L_KNEE_S"', "robot.base_frame"),  # moved by joints
+        ('base_frame = "PELVIS_S"', 'base_frame = "gyrometer"', "robot.base_frame"),  # fixed, not the root's
     ],
 )
 def test_a_name_the_urdf_has_not_is_refused(tmp_path, old, new, field) -> None:

@@ -6,7 +6,7 @@ import argparse
 import math
 from typing import Any
 
-from shortcycle.exceptions import InputError
+from shortcycle.exceptions import InputError, shown
 
 #: Files each command may write in its output folder.
 PLAN_OUTPUTS = ("pattern.csv", "summary.json", "pattern.png")
@@ -70,7 +70,7 @@ def check_range(flag: str, value: float, low: float, high: float, unit: str, low
     check_finite(flag, value, unit)
     if value < low or value > high or (low_open and value == low):
         bracket = "(" if low_open else "["
-        raise InputError(flag, f"must be in {bracket}{low:g}, {high:g}] {unit}, got {value:g} {unit}")
+        raise InputError(flag, f"must be in {bracket}{low:g}, {high:g}] {unit}, got {shown(value)} {unit}")
     return value
 
 

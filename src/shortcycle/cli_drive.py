@@ -40,8 +40,11 @@ def drive_command(args: argparse.Namespace) -> int:
         if duration > MAX_DURATION:
             longest = f"beyond the longest drive ({MAX_DURATION:g} s)"
             raise InputError("--keys", f"the script lasts {duration:g} s, {longest}")
+    elif presses is not None:  # a script without presses: nothing says how long to stand
+        stand = "has no [[press]] table; give one, or --duration to stand still"
+        raise InputError(f"--keys {args.keys}", stand)
     else:
-        duration = LIVE_DURATION if presses is None else AFTER_SCRIPT
+        duration = LIVE_DURATION
     duration = math.ceil(duration / 0.02) * 0.02  # whole cycles
     robot = robot_of(args.robot)
     from shortcycle.closed_loop.realtime import RealtimeOptions

@@ -59,6 +59,8 @@ def experiment_command(args: argparse.Namespace) -> int:
         check_mujoco_environment(view=False, video=bool(getattr(args, "video", False)))
     outputs = EXPERIMENT_OUTPUTS[args.name]
     writes = tuple(name for name in outputs if name != "push.mp4" or args.video)
+    if args.name == "push-sweep":
+        _check_sweep_folder(args, experiment_out(args))
     out = prepare_output(experiment_out(args), writes, EVERY_OUTPUT)
     run = {
         "sudden-change": _sudden_change,
@@ -122,6 +124,20 @@ def _push(args: argparse.Namespace, out: Path) -> int:
     )
     print_wrote(out, [n for n in EXPERIMENT_OUTPUTS["push"] if n != "push.mp4" or video])
     return EXIT_FELL if summary["fell"] else EXIT_OK
+
+
+def _check_sweep_folder(args: argparse.Namespace, out: Path) -> None:
+    """Refuse now, before anything in ``out`` changes, a folder holding another setup's runs
+    (as ``campaign`` does: the sweep is its built-in campaign)."""
+    from shortcycle.campaign.runner import RUNS, check_setup, header, read_done, setup_of
+    from shortcycle.experiments.push import sweep_campaign
+
+    robot_of(args.robot)  # refused now if malformed or not installed
+    campaign = sweep_campaign(
+        args.robot or "jvrc1", args.ptor, not args.no_tilt, perturbation_of(args), realtime_of(args)
+    )
+    check_setup(out, setup_of(campaign))
+    read_done(out / RUNS, header(campaign))
 
 
 def _push_sweep(args: argparse.Namespace, out: Path) -> int:

@@ -98,8 +98,6 @@ def load_key_script(path: str | Path) -> tuple[Press, ...]:
     presses = data.get("press", [])
     if not isinstance(presses, list) or not all(isinstance(p, dict) for p in presses):
         raise InputError("keys.press", "must be [[press]] tables")
-    if not presses:
-        raise InputError(f"--keys {file}", "has no [[press]] table: nothing to drive")
     out = []
     for i, entry in enumerate(presses):
         name = f"keys.press[{i}]"

@@ -22,6 +22,8 @@ class EventKind(enum.StrEnum):
     LATE_LANDING_CHANGE = "late-landing-change"
     #: The foot placement adjustment (eqs. 16-20) moved a landing.
     ADJUSTED = "adjusted"
+    #: In real time, the cycle's deadline left no time for the adjustment's next try.
+    TRIES_CUT = "tries-cut"
     #: The step timing adjustment brought a touch-down forward or quickened the next steps.
     QUICKENED = "quickened"
     #: A leg pose was out of reach or at a joint limit and was clamped.

@@ -9,6 +9,15 @@ errors name the offending field.
 from __future__ import annotations
 
 
+def shown(value: float) -> str:
+    """``value`` for a message: as ``:g`` writes it where that reads back as the value, else
+    in full (``5.00000000001`` outside [0.05, 5] must not read "got 5")."""
+    if float(value).is_integer() and abs(value) < 1e16:
+        return str(int(value))
+    text = f"{value:g}"
+    return text if float(text) == value else repr(float(value))
+
+
 class ShortcycleError(Exception):
     """Base class of every error raised by shortcycle."""
 

@@ -60,7 +60,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from shortcycle.exceptions import CommandError, ScenarioError
+from shortcycle.exceptions import CommandError, ScenarioError, shown
 from shortcycle.footsteps.commands import (
     Command,
     FootstepCommand,
@@ -214,9 +214,9 @@ def check_timing(commands: tuple[TimedCommand, ...], duration: float, gait: Gait
     """
     for i in range(1, len(commands)):
         if commands[i].t < commands[i - 1].t:
-            before = f"command[{i - 1}] at {commands[i - 1].t:g} s"
+            before = f"command[{i - 1}] at {shown(commands[i - 1].t)} s"
             raise ScenarioError(
-                f"command[{i}].t", f"{commands[i].t:g} s is before {before}: commands go in time order"
+                f"command[{i}].t", f"{shown(commands[i].t)} s is before {before}: commands go in time order"
             )
     n_cycles = max(1, round(duration / gait.cycle))
     walking: dict[int, int] = {}

@@ -135,7 +135,11 @@ def run_realtime(
     current = guard.next_segment(on_deadline=False)  # the first cycle, before the clock starts
     settings = PlaybackSettings(run.dt, run.steps_per_sample, run.periods, controller.torque_feedforward)
     planner = Planner(gen.setup, settings)
+    began = time.perf_counter()
     playback = planner.playback(current, gen.state, run.previous_q)
+    # a cycle's two playbacks (its end joined to the next, the next ready to play) take about
+    # twice this one: the first request's deadline allows for them
+    planner.expect_finishing(2.0 * (time.perf_counter() - began))
     # the continuation's path once, its result dropped (the state is a value): what it calls
     # first is loaded now, here and in the worker forked after, not in the first cycles
     planner.continued(continued.shift_torso(gen.setup, gen.state, np.zeros(2)), run.previous_q)

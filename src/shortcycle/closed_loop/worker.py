@@ -35,6 +35,9 @@ Array = NDArray[np.float64]
 
 #: Kinds of generation worker.
 WORKERS = ("process", "thread")
+#: Time allowed for handing the result to the loop after it is ready [s]: pickling and
+#: sending a cycle ready to play (about 100 kB) takes about 0.25 ms on the development VMs.
+SEND_MARGIN = 1e-3
 
 
 @dataclass(frozen=True)
@@ -70,7 +73,7 @@ class Request:
             (pinocchio order).
         due: Monotonic time [s] by which the result must have arrived (``tu``), or None:
             the cycle's deadline (``CycleInputs.deadline``) is set from it, less the time the
-            playbacks after the cycle took last time.
+            playbacks after the cycle took last time and :data:`SEND_MARGIN`.
     """
 
     ticket: int
@@ -138,6 +141,11 @@ class Planner:
         self.kept: dict[str, Planned] = {}
         self.finishing_s = 0.0  # what the playbacks after the last cycle took [s]
 
+    def expect_finishing(self, seconds: float) -> None:
+        """What the playbacks after a cycle are expected to take [s], until one is timed (the
+        first request's deadline allows for it)."""
+        self.finishing_s = float(seconds)
+
     def serve(self, request: Request) -> Iterator[Arrival]:
         """The fallback as soon as it is ready, then the result."""
         setup, ticket = self.setup, request.ticket
@@ -148,7 +156,7 @@ class Planner:
         yield Arrival(ticket, "fallback", fallback, None, time.monotonic())
         inputs = request.inputs
         if request.due is not None:
-            inputs = replace(inputs, deadline=request.due - self.finishing_s)
+            inputs = replace(inputs, deadline=request.due - self.finishing_s - SEND_MARGIN)
         try:
             result = core.cycle(setup, state, inputs)
         except Exception as exc:  # reported to the loop, which plays the fallback

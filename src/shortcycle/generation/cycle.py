@@ -233,8 +233,8 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
     (:func:`expected_change`): where the limits hold the landing, the paper's generation
     again would give the same pattern. With ``inputs.deadline``, no try is started that
     would end after it if it took as long as the longest try so far (the adjusting cycles of
-    ``quick-side`` try up to four generations, 12-24 ms on a slow machine); the event says
-    so.
+    ``quick-side`` try up to four generations, 12-24 ms on a slow machine); a ``tries-cut``
+    event says so.
 
     Raises:
         GenerationError: The pattern is not finite; ``state`` stays as it was.
@@ -279,12 +279,12 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
     worst_vector = np.zeros(2) if errors is None else worst_error(errors)
     worst = float(np.linalg.norm(worst_vector))
     new = replace(attempt.state, zmp_error=worst if math.isfinite(worst) else 0.0)
-    if shifts or stopped:
-        first = f"ZMP error {1e3 * worst:.1f} mm: no landing moved"
-        message = adjusted_message(setup, attempts[0], attempt, shifts) if shifts else first
-        if stopped:
-            message += "; no more tries before the deadline"
+    if shifts:
+        message = adjusted_message(setup, attempts[0], attempt, shifts)
         new = replace(new, events=(*new.events, GeneratorEvent(state.t, EventKind.ADJUSTED, message)))
+    if stopped:
+        cut = f"ZMP error {1e3 * worst:.1f} mm: the deadline left no time for another try"
+        new = replace(new, events=(*new.events, GeneratorEvent(state.t, EventKind.TRIES_CUT, cut)))
     if setup.stage is not None and math.isfinite(worst):
         samples = 1 if errors is None else errors.shape[0]
         new, timed = adjust_timing(setup, new, worst_vector, inputs.com_deviation, samples)

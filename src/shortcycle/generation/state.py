@@ -116,7 +116,8 @@ class CycleInputs:
             the machine) [s] by which the cycle should be done, or None (no deadline: the
             lock-step loop, plans, benchmarks). The foot placement adjustment starts no try
             that the longest try so far would carry past it (:func:`cycle`): in real time a
-            cycle with fewer tries beats a late one, which the continuation replaces.
+            cycle with fewer tries beats a late one, which the continuation replaces (a
+            ``tries-cut`` event).
     """
 
     commands: tuple[Command, ...] = ()

@@ -50,12 +50,14 @@ class PostureReference:
         """Move the channels in ``targets`` from their current reference at ``t_now`` [s]
         to new values within ``duration`` [s]; other channels keep their targets."""
         t = np.array([t_now])
-        current = evaluate_cubic(self.cubic, t, 0)[0]
-        rate = evaluate_cubic(self.cubic, t, 1)[0]
+        current, rate = self.value(t)[0], self.rate(t)[0]
         end = self.target.copy()
         for index, value in targets.items():
             end[index] = value
-        return PostureReference(hermite_cubic(t_now, t_now + duration, current, rate, end), self.cubic)
+        # what came before t_now: this cubic, or, if it begins there too (a second command of
+        # the same cycle), the one it replaced
+        before = self.before if self.before is not None and self.cubic.t0 >= t_now else self.cubic
+        return PostureReference(hermite_cubic(t_now, t_now + duration, current, rate, end), before)
 
     def value(self, t: Array) -> Array:
         """All channels at times ``t`` [s] -> shape (len(t), n) [rad]."""

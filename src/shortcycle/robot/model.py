@@ -8,7 +8,9 @@ frame), joint rates]``.
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -64,10 +66,7 @@ def _check_names(model: pin.Model, description: RobotDescription) -> None:
     base = description.base_frame
     if not model.existBodyName(base):
         raise InputError("robot.base_frame", f"no link {base!r} in the URDF")
-    if model.frames[model.getBodyId(base)].parentJoint != 1:  # 1: the free flyer at the root
-        raise InputError(
-            "robot.base_frame", f"{base!r} must be fixed to the URDF's root link (the floating base)"
-        )
+    _check_base(description.urdf_path, base)
     for name, angle in description.nominal_joints.items():
         if not model.existJointName(name):
             raise InputError(f"robot.nominal_joints.{name}", "no such joint in the URDF")
@@ -76,6 +75,26 @@ def _check_names(model: pin.Model, description: RobotDescription) -> None:
         if not low <= angle <= high:
             limits = f"[{low:g}, {high:g}]"
             raise InputError(f"robot.nominal_joints.{name}", f"{angle:g} rad is outside its limits {limits}")
+
+
+def _check_base(urdf: Path | str, base: str) -> None:
+    """Refuse a base link that is neither the URDF's root link nor the one link fixed to it:
+    the simulator's free joint goes there, with the root link (if not the base) removed."""
+    root = ET.parse(urdf).getroot()
+    joints = []
+    for joint in root.findall("joint"):
+        parent, child = joint.find("parent"), joint.find("child")
+        if parent is not None and child is not None:
+            joints.append((parent.get("link"), child.get("link"), joint.get("type")))
+    children = {child for _, child, _ in joints}
+    roots = {link.get("name") for link in root.findall("link")} - children
+    if base in roots:
+        return
+    into = [(parent, kind) for parent, child, kind in joints if child == base]
+    if into and into[0][1] == "fixed" and into[0][0] in roots:
+        if sum(1 for parent, _, _ in joints if parent == into[0][0]) == 1:
+            return
+    raise InputError("robot.base_frame", f"{base!r} must be the URDF's root link or the one link fixed to it")
 
 
 class RobotModel:

@@ -46,7 +46,10 @@ def clean_urdf(description: RobotDescription) -> str:
 
 def robot_spec(description: RobotDescription) -> mujoco.MjSpec:
     """MuJoCo spec of the robot with a free joint at its base body."""
-    spec = mujoco.MjSpec.from_string(clean_urdf(description))
+    try:
+        spec = mujoco.MjSpec.from_string(clean_urdf(description))
+    except ValueError as exc:  # what the importer found wrong, in one line
+        raise InputError("robot.urdf", f"MuJoCo cannot import it: {exc}") from None
     body = spec.body(description.base_frame)
     if body is None:
         raise InputError("robot.base_frame", f"{description.base_frame!r} is not a body of the MuJoCo model")

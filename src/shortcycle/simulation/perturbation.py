@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 from numpy.typing import NDArray
 
-from shortcycle.exceptions import InputError
+from shortcycle.exceptions import InputError, shown
 
 Array = NDArray[np.float64]
 
@@ -75,13 +75,14 @@ class Perturbation:
                 raise InputError(f"--perturb {f.name}", f"must be a finite number, got {value!r}")
             if not low <= value <= high:
                 raise InputError(
-                    f"--perturb {f.name}", f"must be in [{low:.10g}, {high:.10g}], got {value:.10g}"
+                    f"--perturb {f.name}", f"must be in [{low:.10g}, {high:.10g}], got {shown(value)}"
                 )
         if self.seed != int(self.seed):
-            raise InputError("--perturb seed", f"must be a whole number, got {self.seed:g}")
+            raise InputError("--perturb seed", f"must be a whole number, got {shown(self.seed)}")
         if self.sensor_delay != int(self.sensor_delay):
             raise InputError(
-                "--perturb sensor_delay", f"must be a whole number of 1 ms periods, got {self.sensor_delay:g}"
+                "--perturb sensor_delay",
+                f"must be a whole number of 1 ms periods, got {shown(self.sensor_delay)}",
             )
 
     def changed(self) -> dict[str, float]:

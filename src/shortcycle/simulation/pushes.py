@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from shortcycle.exceptions import InputError
+from shortcycle.exceptions import InputError, shown
 
 Array = NDArray[np.float64]
 
@@ -57,13 +57,17 @@ def parse_push(text: str) -> Push:
         values.append(value)
     push = Push(*values)
     if push.t < 0.0:
-        raise InputError("--push", f"its time must not be negative, got {push.t:g} s")
+        raise InputError("--push", f"its time must not be negative, got {shown(push.t)} s")
     if not 0.0 <= push.impulse <= MAX_IMPULSE:
-        raise InputError("--push", f"its impulse must be in [0, {MAX_IMPULSE:g}] N s, got {push.impulse:g}")
+        raise InputError(
+            "--push", f"its impulse must be in [0, {MAX_IMPULSE:g}] N s, got {shown(push.impulse)}"
+        )
     if not 0.001 <= push.duration <= 10.0:
-        raise InputError("--push", f"its duration must be in [0.001, 10] s, got {push.duration:g}")
+        raise InputError("--push", f"its duration must be in [0.001, 10] s, got {shown(push.duration)}")
     if not -360.0 <= push.direction <= 360.0:
-        raise InputError("--push", f"its direction must be in [-360, 360] degrees, got {push.direction:g}")
+        raise InputError(
+            "--push", f"its direction must be in [-360, 360] degrees, got {shown(push.direction)}"
+        )
     return push
 
 
