@@ -256,26 +256,30 @@ def test_stale_push_video_is_removed_without_video(capsys, monkeypatch, tmp_path
 def test_another_commands_outputs_are_removed_and_a_campaigns_runs_refused(
     capsys, monkeypatch, tmp_path
 ) -> None:
-    """A walk into a folder of plan outputs removes the plan's figure; a plan into a
-    walk's folder removes the walk's files; nothing removes a campaign's runs: the folder is
-    refused before anything changes in it."""
+    """A walk into a folder of plan outputs removes the plan's figure (the folder's
+    manifest lists it); a plan into a walk's folder removes the walk's files; a user's file
+    that shares a name with some command's output (``table.md``) is left alone; nothing
+    removes a campaign's runs: the folder is refused before anything changes in it."""
     from shortcycle.cli_checks import EXIT_USAGE
+    from shortcycle.output import MANIFEST
 
     out = tmp_path / "out"
-    out.mkdir()
-    for name in ("pattern.png", "sim.csv", "walk.mp4", "notes.txt"):
+    stand = tmp_path / "stand.toml"
+    stand.write_text('name = "stand"\nduration = 0.1\n[[command]]\nt = 0.0\ntype = "stop"\n')
+    assert main(["plan", str(stand), "--out", str(out)]) == 0
+    assert (out / "pattern.png").exists()
+    for name in ("walk.mp4", "notes.txt", "table.md"):
         (out / name).write_text("old")
     _fake_walk(monkeypatch, fell=False, video=None)
     assert main(["walk", "--no-video", "--out", str(out)]) == 0
     assert not (out / "pattern.png").exists() and not (out / "walk.mp4").exists()
-    assert (out / "notes.txt").exists()  # not a command's
-    for name in ("sim.csv", "zmp.png", "realtime.png"):
-        (out / name).write_text("old")
-    stand = tmp_path / "stand.toml"
-    stand.write_text('name = "stand"\nduration = 0.1\n[[command]]\nt = 0.0\ntype = "stop"\n')
+    assert (out / "notes.txt").exists() and (out / "table.md").exists()  # not from a run here
+    assert "sim.csv" in (out / MANIFEST).read_text().split()
+    for name in ("sim.csv", "zmp.png"):
+        (out / name).write_text("the walk's")
     assert main(["plan", str(stand), "--out", str(out)]) == 0
-    assert not any((out / n).exists() for n in ("sim.csv", "zmp.png", "realtime.png"))
-    assert (out / "pattern.csv").exists()
+    assert not any((out / n).exists() for n in ("sim.csv", "zmp.png"))
+    assert (out / "pattern.csv").exists() and (out / "table.md").exists()
     (out / "runs.csv").write_text("push,fell\n")
     (out / "sim.csv").write_text("old")
     assert main(["walk", "--no-video", "--out", str(out)]) == EXIT_USAGE

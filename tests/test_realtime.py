@@ -135,6 +135,27 @@ def test_the_first_cycle_made_before_the_clock_starts_is_not_held_to_the_deadlin
     assert summary["wall_over_simulated"] == pytest.approx(figures["paced_s"] / result.sim_time, rel=1e-12)
 
 
+def test_the_loop_asks_for_a_larger_share_of_the_cpu_and_gives_it_back(monkeypatch, table, open_loop) -> None:
+    """Where the system allows it the run's niceness is NICENESS and the old one comes back
+    after; where it does not, the run goes on and says so (``niceness`` None)."""
+    import os
+
+    before = os.getpriority(os.PRIO_PROCESS, 0)
+    _, result = run_sync(monkeypatch, table, perfect_robot(open_loop), scenario())
+    assert os.getpriority(os.PRIO_PROCESS, 0) == before
+    allowed = result.realtime["niceness"] is not None
+    assert result.realtime["niceness"] == (min(before, rt.NICENESS) if allowed else None)
+
+    def refused(*args) -> None:
+        raise PermissionError("not permitted")
+
+    monkeypatch.setattr(rt.os, "setpriority", refused)
+    if before > rt.NICENESS:
+        _, result = run_sync(monkeypatch, table, perfect_robot(open_loop), scenario())
+        assert result.realtime["niceness"] is None and not result.fell
+    assert rt.raised_priority(rt.NICENESS) in (None, before) and os.getpriority(os.PRIO_PROCESS, 0) == before
+
+
 def test_a_command_reaches_the_robot_at_the_next_ts_plus_one_cycle(monkeypatch, table, open_loop) -> None:
     """Received in the period that ends at 3.005 s, sent with the request at ts = 3.02 s,
     its cycle takes over at tu = 3.04 s: its first period ends at 3.041 s, 36 ms later.

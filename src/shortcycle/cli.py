@@ -33,7 +33,6 @@ import numpy as np
 
 from shortcycle import cli_parser
 from shortcycle.cli_checks import (
-    EVERY_OUTPUT,
     EXIT_BROKEN_PIPE,
     EXIT_FAILED,
     EXIT_FELL,
@@ -105,7 +104,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     robot = robot_of(args.robot)
     params = robot.parameters()
     scenario = load_scenario(args.scenario or "forward", params.gait, robot)
-    out = prepare_output(out_folder(args.out, "out/plan"), PLAN_OUTPUTS, EVERY_OUTPUT)
+    out = prepare_output(out_folder(args.out, "out/plan"), PLAN_OUTPUTS, PLAN_OUTPUTS)
     summary = _run_plan(scenario, robot, params, whole_body=not args.cart_table, out=out)
     if "multibody_zmp_error_m" in summary:
         err, raw = summary["multibody_zmp_error_m"], summary["uncorrected_multibody_zmp_error_m"]
@@ -191,7 +190,7 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     if realtime is None:
         skipped.add("realtime.png")
     writes = tuple(name for name in WALK_OUTPUTS if name not in skipped)
-    out = prepare_output(out_folder(args.out, "out/walk"), writes, EVERY_OUTPUT)
+    out = prepare_output(out_folder(args.out, "out/walk"), writes, WALK_OUTPUTS)
     return _walk(
         scenario,
         out,

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from shortcycle.cli_checks import CAMPAIGN_OUTPUTS, EVERY_OUTPUT
+from shortcycle.cli_checks import CAMPAIGN_OUTPUTS
 from shortcycle.cli_parser import ROBOT_HELP
 from shortcycle.exceptions import InputError
 from shortcycle.output import out_folder, prepare_output
@@ -102,7 +102,7 @@ def campaign_command(args: argparse.Namespace) -> int:
     check_setup(out, setup_of(campaign))
     read_done(out / RUNS, header(campaign))
     writes = [n for n in CAMPAIGN_OUTPUTS if n != "map.png" or has_map(campaign)]
-    prepare_output(out, writes, EVERY_OUTPUT)
+    prepare_output(out, writes, CAMPAIGN_OUTPUTS)
     from shortcycle.campaign.runner import CampaignRunError
 
     try:

@@ -28,18 +28,6 @@ EXPERIMENT_OUTPUTS = {
 }
 CAMPAIGN_OUTPUTS = ("runs.csv", "campaign.json", "summary.json", "table.md", "map.png")
 DRIVE_OUTPUTS = ("pattern.csv", "sim.csv", "summary.json", "zmp.png", "torso.png", "feet.png", "realtime.png")
-#: Every file a command may write: another command's in the folder are an earlier run's.
-EVERY_OUTPUT = tuple(
-    dict.fromkeys(
-        (
-            *PLAN_OUTPUTS,
-            *WALK_OUTPUTS,
-            *(n for o in EXPERIMENT_OUTPUTS.values() for n in o),
-            *CAMPAIGN_OUTPUTS,
-            *DRIVE_OUTPUTS,
-        )
-    )
-)
 #: Optional flags of ``experiment`` (argparse destinations) that each experiment reads.
 EXPERIMENT_FLAGS = {
     "sudden-change": ("no_adjust",),

@@ -7,7 +7,7 @@ import argparse
 import math
 from typing import Any
 
-from shortcycle.cli_checks import DRIVE_OUTPUTS, EVERY_OUTPUT, check_range
+from shortcycle.cli_checks import DRIVE_OUTPUTS, check_range
 from shortcycle.cli_robot import robot_of
 from shortcycle.exceptions import InputError
 from shortcycle.output import out_folder, prepare_output
@@ -49,7 +49,7 @@ def drive_command(args: argparse.Namespace) -> int:
     robot = robot_of(args.robot)
     from shortcycle.closed_loop.realtime import RealtimeOptions
 
-    out = prepare_output(out_folder(args.out, "out/drive"), DRIVE_OUTPUTS, EVERY_OUTPUT)
+    out = prepare_output(out_folder(args.out, "out/drive"), DRIVE_OUTPUTS, DRIVE_OUTPUTS)
     summary = run_drive(robot, out, duration, presses, RealtimeOptions(worker=args.worker or "process"))
     zmp, rt = summary["zmp_tracking_m"], summary["realtime"]
     outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "no fall"

@@ -7,7 +7,6 @@ import argparse
 from pathlib import Path
 
 from shortcycle.cli_checks import (
-    EVERY_OUTPUT,
     EXIT_FELL,
     EXIT_OK,
     EXPERIMENT_FLAGS,
@@ -61,7 +60,7 @@ def experiment_command(args: argparse.Namespace) -> int:
     writes = tuple(name for name in outputs if name != "push.mp4" or args.video)
     if args.name == "push-sweep":
         _check_sweep_folder(args, experiment_out(args))
-    out = prepare_output(experiment_out(args), writes, EVERY_OUTPUT)
+    out = prepare_output(experiment_out(args), writes, outputs)
     run = {
         "sudden-change": _sudden_change,
         "stepping": _stepping,

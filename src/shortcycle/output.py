@@ -2,9 +2,11 @@
 
 :func:`prepare_output` creates the folder, proves that a file can be written
 in it (a temporary probe file), refuses names the run would have to write but
-cannot (a folder in the way), and removes the outputs of an earlier run (of any
-command) that this run will not write, so that the folder never mixes two runs; a
-campaign's runs are never removed by another command, which refuses their folder.
+cannot (a folder in the way), and removes the outputs of an earlier run that this
+run will not write, so that the folder never mixes two runs: those of its own command,
+and those any command listed in the folder's :data:`MANIFEST` (a file of the user's that
+happens to share a name, a ``table.md`` say, is left alone). A campaign's runs are never
+removed by another command, which refuses their folder.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ from typing import Any
 
 from shortcycle.exceptions import OutputError
 
+#: The file in an output folder that lists what the last run there wrote, one name a line.
+MANIFEST = ".shortcycle-outputs"
 #: What a campaign has run (``campaign``, ``experiment push-sweep``): hours of runs, which a
 #: command that does not write them refuses to remove.
 CAMPAIGN_DATA = ("runs.csv", "campaign.json")
@@ -52,9 +56,10 @@ def prepare_output(
     Args:
         folder: The output folder; created with its parents if missing.
         writes: Names of the files this run will write in it.
-        may_write: Names of every file a command may write (``writes`` among them); those
-            this run will not write are removed, as stale outputs of an earlier run, but for
-            :data:`CAMPAIGN_DATA`, whose presence refuses the folder.
+        may_write: Names of every file the command may write (``writes`` among them). Those
+            this run will not write are removed, as stale outputs of an earlier run, and so
+            are those the folder's :data:`MANIFEST` lists, but for :data:`CAMPAIGN_DATA`,
+            whose presence refuses the folder. The manifest then lists ``writes``.
         field: The option that named the folder, for the error.
 
     Returns:
@@ -73,8 +78,25 @@ def prepare_output(
     for name in writes:
         if (folder / name).is_dir():
             raise OutputError(field, f"{folder / name} is a folder; the run would write a file there")
-    remove_stale(folder, [name for name in may_write if name not in writes], field)
+    earlier = _manifest(folder)
+    stale = [name for name in dict.fromkeys([*may_write, *earlier]) if name not in writes]
+    remove_stale(folder, stale, field)
+    try:
+        (folder / MANIFEST).write_text("".join(f"{name}\n" for name in writes))
+    except OSError as exc:
+        raise OutputError(field, f"cannot write {folder / MANIFEST}: {_reason(exc)}") from None
     return folder
+
+
+def _manifest(folder: Path) -> list[str]:
+    """The names the folder's manifest lists (none without one); only plain file names."""
+    try:
+        text = (folder / MANIFEST).read_text()
+    except (OSError, UnicodeDecodeError):
+        return []
+    names = [line.strip() for line in text.splitlines()]
+    unsafe = {"", ".", "..", MANIFEST, *CAMPAIGN_DATA}
+    return [n for n in names if n not in unsafe and "/" not in n]
 
 
 def remove_stale(folder: Path, names: Collection[str], field: str = "--out") -> None:

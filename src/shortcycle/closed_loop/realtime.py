@@ -14,8 +14,10 @@ A real robot whose ``Backend.step`` blocks until its own next control period nee
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import logging
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -61,6 +63,33 @@ class CommandSource(Protocol):
     def due(self, t: float) -> list[TimedCommand]:
         """The commands due by simulated time ``t`` [s] not handed out yet, in order."""
         ...
+
+
+#: The niceness the real-time loop and its worker ask for (a lower value: a larger share of
+#: the CPU against the other processes at the default 0; -10 weighs about 9 to 1).
+NICENESS = -10
+
+
+def raised_priority(niceness: int = NICENESS) -> int | None:
+    """Ask for ``niceness`` for this process (inherited by the worker forked after it);
+    the niceness it had, to give back (:func:`restore_priority`), or None where the system
+    does not allow it (raising it needs root or ``CAP_SYS_NICE``; the run goes on at the
+    usual share, and ``summary.json`` says so)."""
+    before = os.getpriority(os.PRIO_PROCESS, 0)
+    if before <= niceness:
+        return before
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, niceness)
+    except (PermissionError, OSError):
+        return None
+    return before
+
+
+def restore_priority(before: int | None) -> None:
+    """Give back the niceness :func:`raised_priority` took (always allowed: it lowers it)."""
+    if before is not None:
+        with contextlib.suppress(OSError):
+            os.setpriority(os.PRIO_PROCESS, 0, before)
 
 
 @dataclass(frozen=True)
@@ -143,6 +172,7 @@ def run_realtime(
     # the continuation's path once, its result dropped (the state is a value): what it calls
     # first is loaded now, here and in the worker forked after, not in the first cycles
     planner.continued(continued.shift_torso(gen.setup, gen.state, np.zeros(2)), run.previous_q)
+    niceness = raised_priority()  # before the fork: the worker inherits it
     worker = start_worker(options.worker, planner)
     clock = WallClock(run.period, options.pace)
     base: str | Planned = Planned(current, gen.state, playback, None, run.previous_q)
@@ -257,6 +287,7 @@ def run_realtime(
     finally:
         worker.close()
         gc.unfreeze()
+        restore_priority(niceness)
     guard.misses += late
     latencies = {f"{r.index}@{r.t:g}s": r.latency_ms() for r in records}
     simulated = {f"{r.index}@{r.t:g}s": r.simulated_latency_ms() for r in records}
@@ -264,6 +295,7 @@ def run_realtime(
     periods = clock.durations
     figures_of_run = {
         "worker": options.worker,
+        "niceness": None if niceness is None else min(niceness, NICENESS),
         "prepared_s": prepared_s,
         "paced_s": clock.last - clock.t0,
         "loop_period_ms": periods.figures(),
