@@ -663,11 +663,12 @@ def test_library_errors_are_shortcycle_errors(table) -> None:
         table.lookup(0.8, 0)
 
 
-def test_the_output_probe_leaves_nothing(tmp_path) -> None:
-    from shortcycle.output import prepare_output
+def test_the_output_probe_leaves_nothing_but_the_manifest(tmp_path) -> None:
+    from shortcycle.output import MANIFEST, prepare_output
 
     prepare_output(tmp_path / "o", ["a.csv"])
-    assert list((tmp_path / "o").iterdir()) == []
+    assert [p.name for p in (tmp_path / "o").iterdir()] == [MANIFEST]
+    assert (tmp_path / "o" / MANIFEST).read_text() == "a.csv\n"
 
 
 # -- found by a newcomer's trial ------------------------------------------------------------
