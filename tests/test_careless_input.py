@@ -266,7 +266,7 @@ def test_another_commands_outputs_are_removed_and_a_campaigns_runs_refused(
     out = tmp_path / "out"
     stand = tmp_path / "stand.toml"
     stand.write_text('name = "stand"\nduration = 0.1\n[[command]]\nt = 0.0\ntype = "stop"\n')
-    assert main(["plan", str(stand), "--out", str(out)]) == 0
+    assert main(["plan", str(stand), "--cart-table", "--out", str(out)]) == 0
     assert (out / "pattern.png").exists()
     for name in ("walk.mp4", "notes.txt", "table.md"):
         (out / name).write_text("old")
@@ -277,7 +277,7 @@ def test_another_commands_outputs_are_removed_and_a_campaigns_runs_refused(
     assert "sim.csv" in (out / MANIFEST).read_text().split()
     for name in ("sim.csv", "zmp.png"):
         (out / name).write_text("the walk's")
-    assert main(["plan", str(stand), "--out", str(out)]) == 0
+    assert main(["plan", str(stand), "--cart-table", "--out", str(out)]) == 0
     assert not any((out / n).exists() for n in ("sim.csv", "zmp.png"))
     assert (out / "pattern.csv").exists() and (out / "table.md").exists()
     (out / "runs.csv").write_text("push,fell\n")

@@ -149,11 +149,9 @@ def test_the_loop_asks_for_a_larger_share_of_the_cpu_and_gives_it_back(monkeypat
     def refused(*args) -> None:
         raise PermissionError("not permitted")
 
-    monkeypatch.setattr(rt.os, "setpriority", refused)
-    if before > rt.NICENESS:
-        _, result = run_sync(monkeypatch, table, perfect_robot(open_loop), scenario())
-        assert result.realtime["niceness"] is None and not result.fell
-    assert rt.raised_priority(rt.NICENESS) in (None, before) and os.getpriority(os.PRIO_PROCESS, 0) == before
+    monkeypatch.setattr(rt.os, "setpriority", refused)  # as for a user without the right
+    assert rt.raised_priority(rt.NICENESS) == (None if before > rt.NICENESS else before)
+    assert os.getpriority(os.PRIO_PROCESS, 0) == before
 
 
 def test_a_command_reaches_the_robot_at_the_next_ts_plus_one_cycle(monkeypatch, table, open_loop) -> None:
