@@ -123,4 +123,4 @@ def test_no_try_starts_that_would_end_past_the_deadline(table) -> None:
             for name in ("joints", "base_pose", "zmp_gen", "feet"):
                 np.testing.assert_array_equal(getattr(ahead.segment, name), getattr(free.segment, name))
         gen.cycle()
-    assert checked == 3  # the walk's adjusting cycles try again (up to three times)
+    assert checked == 3  # three of the walk's cycles tried again, each checked

@@ -999,7 +999,7 @@ def test_a_missing_robot_number_is_said_to_be_missing(capsys, tmp_path) -> None:
     lines = [line for line in source.splitlines() if not line.startswith("hip_width")]
     assert len(lines) < len(source.splitlines())
     path = tmp_path / "r.toml"
-    path.write_text("\n".join(lines).replace('urdf = "', 'urdf = "') + "\n")
+    path.write_text("\n".join(lines) + "\n")
     message = refused(capsys, ["robot", "check", str(path)], "robot.hip_width")
     assert message.endswith("is missing (a number)")
 
@@ -1032,3 +1032,26 @@ def test_push_sweep_refuses_another_setups_folder_before_changing_it(capsys, tmp
         (out / name).write_text("the campaign's")
     refused(capsys, ["experiment", "push-sweep", "--out", str(out)], "--out")
     assert sorted(p.name for p in out.iterdir()) == ["campaign.json", "map.png", "runs.csv", "table.md"]
+
+
+def test_plan_prints_the_events_of_the_plan_only(caplog, tmp_path) -> None:
+    """The uncorrected twin that ``plan`` runs for its comparison prints none of its events
+    (a "limited" line came twice)."""
+    import logging
+
+    path = tmp_path / "s.toml"
+    path.write_text(
+        'name = "s"\nduration = 4.0\n'
+        '[[command]]\nt = 0.0\ntype = "footsteps"\n'
+        'steps = [{ side = "left", x = 0.2, y = 0.095, duration = 0.8, double_support = 0.1 }]\n'
+        '[[command]]\nt = 2.0\ntype = "velocity"\nvx = 0.3\nstep_duration = 0.3\ndouble_support = 0.05\n'
+    )
+    with caplog.at_level(logging.INFO, logger="shortcycle"):
+        assert main(["plan", str(path), "--out", str(tmp_path / "out")]) == 0
+    printed = [r.getMessage() for r in caplog.records if r.name.startswith("shortcycle")]
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    events = summary["events"]
+    assert events  # the quick steps are clamped or held back: there is something to print
+    assert len([m for m in printed if ": clamped: " in m or ": limited: " in m]) == len(
+        [e for e in events if e["kind"] in ("clamped", "limited")]
+    )
