@@ -96,11 +96,9 @@ def campaign_command(args: argparse.Namespace) -> int:
     default = campaign.name if args.robot is None else f"{campaign.name}-{Path(args.robot).stem}"
     out = out_folder(args.out, Path("out") / default)
     from shortcycle.campaign.report import has_map
-    from shortcycle.campaign.runner import RUNS, check_setup, header, read_done, setup_of
+    from shortcycle.campaign.runner import refuse_other_runs
 
-    # refused now, before anything in the folder changes, if it holds other runs
-    check_setup(out, setup_of(campaign))
-    read_done(out / RUNS, header(campaign))
+    refuse_other_runs(out, campaign)
     writes = [n for n in CAMPAIGN_OUTPUTS if n != "map.png" or has_map(campaign)]
     prepare_output(out, writes, CAMPAIGN_OUTPUTS)
     from shortcycle.campaign.runner import CampaignRunError

@@ -128,15 +128,14 @@ def _push(args: argparse.Namespace, out: Path) -> int:
 def _check_sweep_folder(args: argparse.Namespace, out: Path) -> None:
     """Refuse now, before anything in ``out`` changes, a folder holding another setup's runs
     (as ``campaign`` does: the sweep is its built-in campaign)."""
-    from shortcycle.campaign.runner import RUNS, check_setup, header, read_done, setup_of
+    from shortcycle.campaign.runner import refuse_other_runs
     from shortcycle.experiments.push import sweep_campaign
 
     robot_of(args.robot)  # refused now if malformed or not installed
     campaign = sweep_campaign(
         args.robot or "jvrc1", args.ptor, not args.no_tilt, perturbation_of(args), realtime_of(args)
     )
-    check_setup(out, setup_of(campaign))
-    read_done(out / RUNS, header(campaign))
+    refuse_other_runs(out, campaign)
 
 
 def _push_sweep(args: argparse.Namespace, out: Path) -> int:

@@ -108,6 +108,14 @@ def _digest(value: Any) -> str:
     return hashlib.sha256(repr(value).encode()).hexdigest()[:16]
 
 
+def refuse_other_runs(out: Path, campaign: Campaign) -> None:
+    """Refuse, naming ``--out``, before anything in ``out`` changes, a folder holding runs of
+    another setup or a ``runs.csv`` that cannot be resumed (:func:`check_setup`,
+    :func:`read_done`)."""
+    check_setup(out, setup_of(campaign))
+    read_done(out / RUNS, header(campaign))
+
+
 def check_setup(out: Path, setup: dict[str, Any]) -> None:
     """Refuse, naming ``--out``, a folder whose runs were made with another setup than
     ``setup`` (:func:`setup_of`); scenarios new to the grid are welcome.

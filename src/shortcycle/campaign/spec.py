@@ -354,9 +354,7 @@ def _point(values: dict[str, Any], field: str, default_scenario: str, scenario_o
     if late is not None:
         raise CampaignError(f"{field}.push", late)
     perturbation = _perturbation(values, field)
-    ptor = values.get("ptor")
-    if ptor is not None:
-        _ptor(ptor, f"{field}.ptor")
+    ptor = values.get("ptor")  # checked with its list (_grid_lists)
     if bisect is not None and bisect.key == "push.impulse" and not pushes:
         raise CampaignError("bisect.key", "is push.impulse, but a grid point has no push")
     return Point(

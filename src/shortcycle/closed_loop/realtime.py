@@ -80,7 +80,7 @@ def raised_priority(niceness: int = NICENESS) -> int | None:
         return before
     try:
         os.setpriority(os.PRIO_PROCESS, 0, niceness)
-    except (PermissionError, OSError):
+    except OSError:  # PermissionError without the right
         return None
     return before
 
