@@ -485,6 +485,45 @@ def test_a_worker_process_that_dies_stops_the_campaign_on_one_line(tmp_path) -> 
     assert [r["push"] for r in rows_of(tmp_path / RUNS)] == ["5.9:8:0"]  # finished before it died
 
 
+def test_a_run_that_stopped_without_falling_is_reported_as_stopped(tmp_path) -> None:
+    def stopping(task):  # the generation could not go on: counted as fallen, with no fall time
+        return {**fake_run(task), "fell": True, "fall_time_s": None, "stop_reason": "no plan"}
+
+    text = 'scenario = "in-place"\n[grid]\npush = ["5.9:8:0"]\n'
+    campaign = load_campaign(str(write(tmp_path, text)))
+    states = run_campaign(campaign, tmp_path, SerialExecutor(stopping), progress=False)
+    summarise(campaign, states, tmp_path, "this process", 1, 1.0)
+    row = (tmp_path / "table.md").read_text().splitlines()[2]
+    assert "| yes | stopped |" in row
+
+
+@pytest.mark.slow
+def test_a_ray_worker_that_dies_stops_the_campaign_on_one_line(tmp_path) -> None:
+    ray = pytest.importorskip("ray")
+    from shortcycle.campaign.executors import RayExecutor
+
+    text = 'scenario = "in-place"\n[grid]\npush = ["5.9:8:0", "5.9:8:-90"]\n'
+    campaign = load_campaign(str(write(tmp_path, text)))
+    # the tests' folder on the Ray workers' path, for the run function
+    ray.init(
+        num_cpus=2,
+        include_dashboard=False,
+        log_to_driver=False,
+        runtime_env={
+            "env_vars": {
+                "PYTHONPATH": os.pathsep.join([str(Path(__file__).parent), os.environ.get("PYTHONPATH", "")])
+            }
+        },
+    )
+    try:
+        with pytest.raises(CampaignRunError, match="WorkerCrashedError") as info:
+            run_campaign(campaign, tmp_path, RayExecutor(dying_fake_run, "local", 2), progress=False)
+    finally:
+        ray.shutdown()
+    assert "\n" not in str(info.value)
+    assert [r["push"] for r in rows_of(tmp_path / RUNS)] == ["5.9:8:0"]  # finished before it died
+
+
 def test_the_cli_exits_1_when_a_run_raised(capsys, monkeypatch, tmp_path) -> None:
     import shortcycle.walk_command
 

@@ -216,3 +216,37 @@ def test_bad_commands_are_refused_and_the_walk_goes_on(table, open_loop) -> None
     # refused commands change nothing: the walk is the open-loop walk of the good command
     np.testing.assert_allclose(pattern_base(result), open_loop["base"], rtol=0, atol=SAME_PATTERN)
     assert_landed(backend)
+
+
+@pytest.mark.parametrize("realtime", [False, True])
+def test_a_cycle_of_three_samples_plays_its_pattern(table, monkeypatch, realtime) -> None:
+    """A robot file may set ``[gait] cycle`` to any whole number of samples: with 30 ms (three
+    10 ms samples a cycle, 30 control periods) the closed loop on the perfect fake plays the
+    open-loop pattern, lock-step and in real time (the worker served in the loop), and the
+    feet land where commanded."""
+    from dataclasses import replace
+
+    from helpers import SyncWorker
+    from shortcycle.closed_loop import realtime as rt
+    from shortcycle.parameters import Parameters
+
+    defaults = Parameters()
+    params = replace(defaults, gait=replace(defaults.gait, cycle=0.03))
+    cycles = round(DURATION / 0.03)
+    gen = PatternGenerator(params, table=table)
+    gen.submit(forward_command(2))
+    segments = [gen.cycle() for _ in range(cycles)]
+    assert all(len(s) == 3 for s in segments)
+    walk = {"t": np.concatenate([s.t for s in segments]), "zmp": np.vstack([s.zmp_gen for s in segments])}
+    backend = perfect_robot(walk)
+    monkeypatch.setattr(rt, "start_worker", lambda kind, planner: SyncWorker(planner))
+    options = rt.RealtimeOptions(pace=False) if realtime else None
+    closed = PatternGenerator(params, table=table)
+    result = WalkingController(closed, backend, follow_floor=False).run(walk_scenario(), realtime=options)
+    assert not result.fell and result.stop_reason is None and not result.failures
+    assert result.sim_time == pytest.approx(cycles * 0.03, abs=1e-9)
+    joints = np.vstack([s.joints for s in segments])
+    np.testing.assert_allclose(result.pattern.stack("joints"), joints, rtol=0, atol=SAME_PATTERN)
+    np.testing.assert_allclose(
+        final_soles(backend), [LANDING[Side.LEFT], LANDING[Side.RIGHT]], atol=KINEMATIC
+    )

@@ -159,3 +159,22 @@ def test_the_robot_stands_until_a_motion_key_and_steps_in_place_after_its_releas
     driver.script((Press(0.6, "a", 0.3),))
     sent = _run(driver, 2.0, start=0.5)
     assert sent and sent[-1].command == VelocityCommand(0.0, 0.0, 0.0, eased=True)  # released: in place
+
+
+def test_a_drive_whose_generation_could_not_go_on_exits_3(tmp_path, monkeypatch, capsys) -> None:
+    """3 is "the run failed otherwise", as for walk; 2 is bad input, which this is not."""
+    import shortcycle.drive
+    from shortcycle.cli import main
+
+    def stopped(robot, out, duration, presses, options):  # the summary of a run that stopped
+        return {
+            "fell": False, "fall_time_s": None, "displacement_m": 0.1, "stop_reason": "no plan to continue",
+            "zmp_tracking_m": {"rms_x": 0.001, "rms_y": 0.001},
+            "drive": {"adjustments_per_minute": 0.0}, "realtime": {"late_generations": 0, "cycles": 10},
+        }  # fmt: skip
+
+    monkeypatch.setattr(shortcycle.drive, "run_drive", stopped)
+    keys = tmp_path / "keys.toml"
+    keys.write_text(SCRIPT)
+    assert main(["drive", "--keys", str(keys), "--out", str(tmp_path / "drive")]) == 3
+    assert "stopped early: no plan to continue" in capsys.readouterr().err

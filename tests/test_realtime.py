@@ -68,6 +68,8 @@ def test_in_real_time_a_perfect_robot_walks_the_open_loop_pattern(monkeypatch, t
     assert figures is not None and figures["late_generations"] == 0 and figures["cycles"] == CYCLES
     assert not result.fell and result.sim_time == pytest.approx(DURATION, abs=1e-9)
     assert not any(e.kind in ("adjusted", "continued") for e in gen.events)
+    # each cycle's compute time: the first, made before the clock, and every request's
+    assert len(result.generation_ms) == 1 + CYCLES and min(result.generation_ms) > 0.0
     np.testing.assert_allclose(result.pattern.stack("joints"), open_loop["joints"], rtol=0, atol=SAME_PATTERN)
     # what was played: the base the commanded legs carried, at every sample, where the
     # lock-step loop puts it (test_closed_loop_fast.py), so the cycles' ends joined up
@@ -291,3 +293,101 @@ def test_large_requests_piling_up_neither_block_the_loop_nor_get_served_stale(ki
     assert not thread.is_alive()  # (a stuck worker is left to die with the test process)
     worker.close()
     assert served[-1] == 9 and len(served) < 10 and served == sorted(served)
+
+
+class _PlaybackError(Exception):
+    """Raised by a playback in the test."""
+
+
+def test_a_playback_that_raises_in_the_worker_is_a_failure_and_the_walk_goes_on(
+    monkeypatch, table, open_loop
+) -> None:
+    """Not only the cycle: whatever the worker does for a request may raise; the request
+    then gets a "failed" arrival, the loop plays the fallback and reports why."""
+    calls = {"n": 0}
+    prepare = wk.Planner.prepare
+
+    def sometimes(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 40:  # a request well into the walk
+            raise _PlaybackError("the playback broke")
+        return prepare(self, *args, **kwargs)
+
+    monkeypatch.setattr(wk.Planner, "prepare", sometimes)
+    backend = perfect_robot(open_loop)
+    _, result = run_sync(monkeypatch, table, backend, scenario())
+    assert len(result.failures) == 1 and "_PlaybackError: the playback broke" in result.failures[0]
+    assert result.realtime is not None and result.realtime["late_generations"] == 0
+    assert result.stop_reason is None and not result.fell
+    soles = backend.sole_positions()[:, :2]  # the plan went on: the feet landed as commanded
+    np.testing.assert_allclose(soles, [(0.4, 0.095), (0.4, -0.095)], rtol=0, atol=1e-4)
+
+
+class _DyingWorker(SyncWorker):
+    """Stops (as a thread that ended or a process that died) when its ``dies_at``-th request
+    comes (its kept cycles go with it); None: never."""
+
+    def __init__(self, planner, hold=(), dies_at=None) -> None:
+        super().__init__(planner, hold)
+        self.dies_at, self.dead, self.requests = dies_at, False, 0
+
+    def submit(self, request) -> None:
+        self.requests += 1
+        if self.dead or self.requests == self.dies_at:
+            self.dead = True
+            return
+        super().submit(request)
+
+    def poll(self):
+        if self.dead:
+            raise wk.WorkerLostError("the generation thread ended")
+        return super().poll()
+
+
+def test_a_worker_that_stops_is_started_again_and_the_walk_goes_on(monkeypatch, table, open_loop) -> None:
+    started: list[_DyingWorker] = []
+
+    def start(kind, planner):
+        started.append(_DyingWorker(planner, dies_at=60 if not started else None))  # at t = 1.18 s
+        return started[-1]
+
+    monkeypatch.setattr(rt, "start_worker", start)
+    backend = perfect_robot(open_loop)
+    gen = PatternGenerator(table=table)
+    result = WalkingController(gen, backend).run(scenario(), realtime=rt.RealtimeOptions(pace=False))
+    assert len(started) == 2 and result.realtime is not None and result.realtime["worker_restarts"] == 1
+    assert len(result.failures) == 1 and "the generation thread ended" in result.failures[0]
+    assert result.stop_reason is None and not result.fell
+    assert result.sim_time == pytest.approx(DURATION, abs=1e-9)
+    soles = backend.sole_positions()[:, :2]
+    np.testing.assert_allclose(soles, [(0.4, 0.095), (0.4, -0.095)], rtol=0, atol=1e-4)
+
+
+def test_a_worker_that_keeps_stopping_ends_the_run_saying_why(monkeypatch, table, open_loop) -> None:
+    monkeypatch.setattr(rt, "start_worker", lambda kind, planner: _DyingWorker(planner, dies_at=3))
+    result = WalkingController(PatternGenerator(table=table), perfect_robot(open_loop)).run(
+        scenario(), realtime=rt.RealtimeOptions(pace=False)
+    )
+    assert result.realtime is not None and result.realtime["worker_restarts"] == rt.MAX_WORKER_RESTARTS
+    assert result.stop_reason is not None and "stopped 4 times" in result.stop_reason
+    assert len(result.failures) == rt.MAX_WORKER_RESTARTS + 1 and result.sim_time < DURATION
+
+
+def test_a_worker_process_that_died_is_reported_not_raised(table) -> None:
+    """The pipe of a dead process: ``poll`` says it is lost (with the exit code), ``submit``
+    does not raise."""
+    import os
+    import signal
+    import time
+
+    worker = rt.start_worker("process", SlowPlanner())  # type: ignore[arg-type]
+    assert isinstance(worker, wk.ProcessWorker) and worker.pid is not None
+    os.kill(worker.pid, signal.SIGKILL)
+    time.sleep(0.2)
+    big = np.zeros(2)
+    worker.submit(wk.Request(1, "result", big, big, None, big))  # type: ignore[arg-type]
+    with pytest.raises(wk.WorkerLostError, match="exit code -9"):
+        for _ in range(100):
+            worker.poll()
+            time.sleep(0.01)
+    worker.close()

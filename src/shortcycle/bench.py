@@ -63,7 +63,7 @@ def run_bench(
     table = load_gain_table(robot.parameters().preview)
     if isinstance(scenario, str):
         scenario = load_scenario(scenario)
-    per_walk = max(1, round(scenario.duration / 0.02))
+    per_walk = max(1, round(scenario.duration / robot.parameters().gait.cycle))
     laps: dict[str, list[float]] = {s: [] for s in SECTIONS}
     totals: list[float] = []
     attempts: list[int] = []

@@ -5,14 +5,14 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from typing import Any
 
-from shortcycle.cli_checks import DRIVE_OUTPUTS, check_range
+from shortcycle.cli_checks import DRIVE_OUTPUTS, EXIT_FAILED, EXIT_FELL, EXIT_OK, check_range
 from shortcycle.cli_robot import robot_of
 from shortcycle.exceptions import InputError
 from shortcycle.output import out_folder, prepare_output
 
-#: What ``drive`` writes.
 #: Live driving lasts this long by default [s]; a key script, until 2 s after its last key.
 LIVE_DURATION, AFTER_SCRIPT = 300.0, 2.0
 
@@ -45,8 +45,9 @@ def drive_command(args: argparse.Namespace) -> int:
         raise InputError(f"--keys {args.keys}", stand)
     else:
         duration = LIVE_DURATION
-    duration = math.ceil(duration / 0.02) * 0.02  # whole cycles
     robot = robot_of(args.robot)
+    cycle = robot.parameters().gait.cycle
+    duration = math.ceil(duration / cycle - 1e-9) * cycle  # whole cycles
     from shortcycle.closed_loop.realtime import RealtimeOptions
 
     out = prepare_output(out_folder(args.out, "out/drive"), DRIVE_OUTPUTS, DRIVE_OUTPUTS)
@@ -61,8 +62,9 @@ def drive_command(args: argparse.Namespace) -> int:
     )
     print(f"wrote {out}/" + ", ".join(DRIVE_OUTPUTS))
     if summary.get("stop_reason"):
-        raise InputError("drive", f"the run stopped early: {summary['stop_reason']}")
-    return 1 if summary["fell"] else 0
+        print(f"shortcycle: error: the run stopped early: {summary['stop_reason']}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_FELL if summary["fell"] else EXIT_OK
 
 
 def add_drive(sub: Any, handler: object) -> None:

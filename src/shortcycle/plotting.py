@@ -270,7 +270,8 @@ def plot_realtime(figures: dict[str, Any], path: Path) -> None:
     axes[0].legend(loc="upper right", fontsize=8)
     axes[0].grid(alpha=0.3)
     axes[1].plot(np.arange(latency.size) * figures["generation_span"], latency, ".", ms=2, color="tab:green")
-    axes[1].axhline(20.0, color="tab:red", lw=0.8, ls="--", label="deadline tu (20 ms)")
+    cycle_ms = figures.get("cycle_ms", 20.0)
+    axes[1].axhline(cycle_ms, color="tab:red", lw=0.8, ls="--", label=f"deadline tu ({cycle_ms:g} ms)")
     g = figures["generation_latency_ms"]
     median = "-" if g["median"] is None else f"{g['median']:.2f}"
     axes[1].set_title(

@@ -168,7 +168,12 @@ class RayExecutor:
 
     def wait(self) -> tuple[Any, dict[str, Any]]:
         (ref,), _ = self._ray.wait(list(self._pending), num_returns=1)
-        return self._pending.pop(ref), self._ray.get(ref)
+        tag = self._pending.pop(ref)
+        try:
+            return tag, self._ray.get(ref)
+        except self._ray.exceptions.RayError as exc:  # Ray's, not the run's (guarded): a worker
+            # or node died, or ran out of memory; that run fails, the others go on (as on the pool)
+            return tag, {ERROR: f"{type(exc).__name__}: {_first_line(exc)}"}
 
     def close(self) -> None:
         for ref in self._pending:
@@ -176,6 +181,12 @@ class RayExecutor:
         self._pending.clear()
         if self._started:
             self._ray.shutdown()
+
+
+def _first_line(exc: BaseException) -> str:
+    """The first line of an exception's message (Ray's run over many lines)."""
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else "no message"
 
 
 def _version() -> str:

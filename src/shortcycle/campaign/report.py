@@ -112,7 +112,7 @@ def table(campaign: Campaign, results: list[dict[str, Any]]) -> str:
             done = [m for m in members if m["fell"] is not None]
             falls = [m for m in done if m["fell"]]
             cells.append(f"{len(falls)}/{len(done)}" if seeds or len(done) != 1 else _label(bool(falls)))
-            cells.append(" ".join(f"{m['fall_time_s']:.2f}" for m in falls) or "-")
+            cells.append(" ".join(_fall_time(m) for m in falls) or "-")
             cells.append(_mean(done, "displacement_m", 1.0, "{:.2f}"))
             cells.append(
                 _mean(done, "zmp_rms_x_m", 1e3, "{:.1f}") + " / " + _mean(done, "zmp_rms_y_m", 1e3, "{:.1f}")
@@ -120,6 +120,13 @@ def table(campaign: Campaign, results: list[dict[str, Any]]) -> str:
             cells.append(_mean(done, "adjustments", 1.0, "{:.0f}"))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _fall_time(member: dict[str, Any]) -> str:
+    """When a run fell [s], or "stopped" for one that ended without falling (its generation
+    could not go on: it counts as fallen, it did not walk on)."""
+    t = member["fall_time_s"]
+    return "stopped" if t is None else f"{t:.2f}"
 
 
 def _mean(members: list[dict[str, Any]], key: str, scale: float, fmt: str) -> str:

@@ -69,7 +69,7 @@ class WalkResult:
         pattern: The pattern played, 10 ms samples.
         log: The 1 ms log.
         fell: Whether the robot fell; ``fall_time`` when [s].
-        deadline_misses: Generations over the 20 ms budget (not the first, made before the
+        deadline_misses: Generations over their budget (the cycle, 20 ms) (not the first, made before the
             loop starts: nothing waits for it), late ones in real time.
         failures: Why each failed generation failed (it was continued from the last plan).
         stop_reason: Why the run ended early without a fall, or None.
@@ -103,7 +103,7 @@ class WalkingController:
         backend: The robot (simulated or real).
         k1: Feedback gain of eq. (13) per control period (paper: 1e-3 with method 1,
             2e-4 with method 2).
-        deadline: Generation budget [s] (the cycle, 20 ms).
+        deadline: Generation budget [s] (default: the cycle s, 20 ms).
         torque_feedforward: Add the pattern's inverse-dynamics joint torques.
         method: Prediction of eq. (15): 1 (correction velocity taken as zero, the
             paper's choice and the default) or 2 (the correction keeps the velocity
@@ -125,7 +125,7 @@ class WalkingController:
         generator: PatternGenerator,
         backend: Backend,
         k1: float = 1e-3,
-        deadline: float = 0.02,
+        deadline: float | None = None,
         torque_feedforward: bool = True,
         method: int = 1,
         tilt_term: bool = True,
@@ -138,7 +138,7 @@ class WalkingController:
         self.gen = generator
         self.backend = backend
         self.feedback = TorsoFeedback(k1)
-        self.deadline = deadline
+        self.deadline = generator.params.gait.cycle if deadline is None else deadline
         self.body = generator.body
         self.torque_feedforward = torque_feedforward
         self.method = method
@@ -235,7 +235,7 @@ class WalkingController:
         com_per_pelvis = self.body.com_per_pelvis_shift(q0)
         return LoopRun(
             pattern=Pattern(names, pattern_stream, keep=max(1, block // periods)),
-            log=SimLog(capacity=rows, stream=log_stream, joint_names=names),
+            log=SimLog(capacity=rows, stream=log_stream, joint_names=names, cycle=cycle),
             cycle=cycle,
             dt=dt,
             period=period,

@@ -22,9 +22,9 @@ Array = NDArray[np.float64]
 #: The pelvis path is measured between its positions this many rows apart (0.4 s at 1 ms):
 #: a walk's length, not the sway of its steps.
 PATH_ROWS = 400
-#: The cycle [s] and the period after its start [s] at which the torso correction has just
-#: been absorbed by the new pattern (the figure ``mean_abs_after_connection``).
-CYCLE, AFTER_CONNECTION = 0.02, 0.001
+#: The period after a cycle's start [s] at which the torso correction has just been absorbed
+#: by the new pattern (the figure ``mean_abs_after_connection``).
+AFTER_CONNECTION = 0.001
 
 
 @dataclass
@@ -40,6 +40,7 @@ class LogFigures:
             period after each connection, and those rows.
         first_xy, last_xy, path: Pelvis position at the first and last row [m], and the
             length of its path sampled every :data:`PATH_ROWS` rows [m].
+        cycle: The generation cycle s [s], where the connections are.
     """
 
     rows: int = 0
@@ -55,6 +56,7 @@ class LogFigures:
     first_xy: tuple[float, float] = (0.0, 0.0)
     last_xy: tuple[float, float] = (0.0, 0.0)
     path: float = 0.0
+    cycle: float = 0.02
     _path_point: tuple[float, float] | None = None
 
     def add(self, t: float, xy: tuple[float, float], zmp: Array, reference: Array, correction: Array) -> None:
@@ -77,7 +79,7 @@ class LogFigures:
         cx, cy = abs(float(correction[0])), abs(float(correction[1]))
         self.correction_max = max(self.correction_max, cx, cy)
         self.correction_sum += cx + cy
-        if abs(math.fmod(t + 1e-9, CYCLE) - (1e-9 + AFTER_CONNECTION)) <= 5e-4:
+        if abs(math.fmod(t + 1e-9, self.cycle) - (1e-9 + AFTER_CONNECTION)) <= 5e-4:
             self.at_connection_sum += cx + cy
             self.at_connection_rows += 1
 
@@ -115,6 +117,7 @@ class SimLog:
             stream, the rows kept: a full block goes to the stream and the log starts afresh.
         stream: Where to stream the rows (``sim.csv``), or None to keep them all.
         joint_names: The joints' names, for the stream's columns.
+        cycle: The generation cycle s [s] (for :class:`LogFigures`).
 
     Attributes:
         t: Time [s], shape (rows,).
@@ -128,11 +131,15 @@ class SimLog:
     """
 
     def __init__(
-        self, capacity: int = 1024, stream: CsvStream | None = None, joint_names: tuple[str, ...] = ()
+        self,
+        capacity: int = 1024,
+        stream: CsvStream | None = None,
+        joint_names: tuple[str, ...] = (),
+        cycle: float = 0.02,
     ) -> None:
         self.stream, self.joint_names = stream, joint_names
         #: Figures of every row logged (streamed ones too).
-        self.figures = LogFigures()
+        self.figures = LogFigures(cycle=cycle)
         self._rows = 0
         self._t = np.empty(max(1, capacity))
         self._base = np.empty((self._t.shape[0], 7))

@@ -59,10 +59,11 @@ def _joint_targets(
 class Playback(Refrozen):
     """One cycle's pattern, ready to be played at the control period.
 
-    Period ``i`` of the cycle lies ``w`` of the way from sample ``k`` to ``k + 1`` of three
-    samples: those of the current segment (0, 1) and the first of the next (2), in the
-    current pattern's frame (:func:`period_weights`); the arrays below hold the samples
-    interpolated linearly to every period. They are read-only.
+    Period ``i`` of the cycle lies ``w`` of the way from sample ``k`` to ``k + 1`` of the
+    ``n + 1`` samples: those of the current segment (0 .. n - 1; two for the paper's 20 ms
+    of 10 ms samples) and the first of the next (n), in the current pattern's frame
+    (:func:`period_weights`); the arrays below hold the samples interpolated linearly to
+    every period. They are read-only.
 
     Attributes:
         joints: Joint angles at the periods [rad], shape (periods, n).
@@ -141,11 +142,12 @@ def prepare_playback(
         previous_q: The configuration played before ``current``'s first sample.
         dt: Sampling period T of the pattern [s].
         steps_per_sample: Control periods per sampling period.
-        periods: Control periods of the cycle (at most two sampling periods).
+        periods: Control periods of the cycle (those of the segment's samples).
         torque_feedforward: Compute the feed-forward torques.
     """
     assert current.base_pose is not None and nxt.base_pose is not None
     assert current.joints is not None and current.zmp_gen is not None and nxt.zmp_gen is not None
+    m = len(current) + 1  # the samples played between: the segment's and the next one's first
     base_next = nxt.base_pose[:2, :3].copy()
     base_next[:, :2] -= absorbed
     base = np.vstack([current.base_pose[:, :3], base_next[:1]])
@@ -163,16 +165,16 @@ def prepare_playback(
     planned_feet = feet[:, :, [0, 1, 3]].copy()  # x, y, yaw
     planned_feet[:, :, 2] = np.unwrap(planned_feet[:, :, 2], axis=0)  # no jump of 2 pi between samples
     com_acceleration = np.vstack([current.com_acceleration, nxt.com_acceleration[:1]])
-    columns = [q_samples[:, 7:], slopes.reshape(3, 2 * n), zmp, planned_feet.reshape(3, 6), com_acceleration]
+    columns = [q_samples[:, 7:], slopes.reshape(m, 2 * n), zmp, planned_feet.reshape(m, 6), com_acceleration]
     if torque_feedforward:
-        # pinocchio configurations: the one before, the segment's two, the next segment's two
-        qs = np.vstack([previous_q[None, :], q_current, q_samples[2:3], q_following])
+        # pinocchio configurations: the one before, the segment's, the next segment's two
+        qs = np.vstack([previous_q[None, :], q_current, q_samples[m - 1 : m], q_following])
         v, a = body.finite_differences(qs, dt)
         columns.append(
             np.array(
                 [
                     contact_torques(model, qs[i + 1], v[i], a[i], contact_weights(feet[i], zmp_ref[i]))
-                    for i in range(3)
+                    for i in range(m)
                 ]
             )
         )
@@ -187,7 +189,7 @@ def prepare_playback(
         feet=table[:, 3 * n + 2 : 3 * n + 8].reshape(periods, 2, 3),
         com_acceleration=table[:, 3 * n + 8 : 3 * n + 11],
         torques=table[:, 3 * n + 11 :] if torque_feedforward else None,
-        last_configuration=q_current[1].copy(),
+        last_configuration=q_current[-1].copy(),
     )
 
 
@@ -199,27 +201,28 @@ def _solve_samples(
     upper: Array,
     following: tuple[Array, Array, Array, Array],
 ) -> tuple[Array, Array, Array]:
-    """The cycle's leg IK in one batch: the configurations at the three samples, the change of
-    their joint angles per metre of torso correction in x and y (the leg IK at the torso moved
-    by 1 mm), and the configuration of the sample after them (for the feed-forward's finite
-    differences), given as one-row (base, rpy, feet, upper). Shapes (3, nq), (3, n, 2), (1, nq).
+    """The cycle's leg IK in one batch: the configurations at its m samples (rows of ``base``
+    etc.), the change of their joint angles per metre of torso correction in x and y (the leg
+    IK at the torso moved by 1 mm), and the configuration of the sample after them (for the
+    feed-forward's finite differences), given as one-row (base, rpy, feet, upper). Shapes
+    (m, nq), (m, n, 2), (1, nq).
 
     Between samples, and for the small corrections of eq. (13), the legs follow by linear
     interpolation of these: one IK batch per cycle instead of one per control period.
     """
-    e = IK_SLOPE_STEP
+    e, m = IK_SLOPE_STEP, base.shape[0]
     bases = np.vstack([base] * 3 + [following[0]])
-    bases[3:6, 0] += e
-    bases[6:9, 1] += e
+    bases[m : 2 * m, 0] += e
+    bases[2 * m : 3 * m, 1] += e
     q = body.configurations(
         bases,
         np.concatenate([rpy] * 3 + [following[1]]),
         np.concatenate([feet] * 3 + [following[2]]),
         np.concatenate([upper] * 3 + [following[3]]),
     ).q
-    nominal = q[0:3, 7:]
-    slopes = np.stack([(q[3:6, 7:] - nominal) / e, (q[6:9, 7:] - nominal) / e], axis=2)
-    return q[0:3], slopes, q[9:10]
+    nominal = q[0:m, 7:]
+    slopes = np.stack([(q[m : 2 * m, 7:] - nominal) / e, (q[2 * m : 3 * m, 7:] - nominal) / e], axis=2)
+    return q[0:m], slopes, q[3 * m : 3 * m + 1]
 
 
 def contact_weights(feet: Array, zmp: Array) -> dict[Side, float]:

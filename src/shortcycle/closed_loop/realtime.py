@@ -34,10 +34,12 @@ from shortcycle.closed_loop.timing import connect
 from shortcycle.closed_loop.worker import (
     WORKERS,
     Arrival,
+    GenerationWorker,
     Planned,
     Planner,
     PlaybackSettings,
     Request,
+    WorkerLostError,
     start_worker,
 )
 from shortcycle.exceptions import CommandError, GenerationError, InputError
@@ -175,7 +177,8 @@ def run_realtime(
     niceness = raised_priority()  # before the fork: the worker inherits it
     worker = start_worker(options.worker, planner)
     clock = WallClock(run.period, options.pace)
-    base: str | Planned = Planned(current, gen.state, playback, None, run.previous_q)
+    playing = Planned(current, gen.state, playback, None, run.previous_q)  # the cycle playing
+    base: str | Planned = playing  # the same, or the name the worker keeps it by
     absorbed, start_of_cycle = np.zeros(2), np.zeros(2)
     latency_ms = Durations()
     records: list[CommandRecord] = []
@@ -188,9 +191,11 @@ def run_realtime(
     arrived: dict[str, Arrival] = {}
     ticket = 0
     submitted: dict[int, float] = {}  # monotonic time each request was sent [s]
+    lost: str | None = None  # why the worker stopped, until it is started again
+    restarts = 0
 
     def after_period(t: float) -> Playback | None:
-        nonlocal carried, joined_in_tail, period_in_cycle
+        nonlocal carried, joined_in_tail, period_in_cycle, lost
         period_in_cycle += 1
         now = clock.wait()
         for record in carried:
@@ -211,9 +216,14 @@ def run_realtime(
             except CommandError:
                 pass  # refused and reported in the generator's events
         joined = None
-        while (arrival := worker.poll()) is not None:
+        while lost is None and (arrival := _poll(worker)) is not None:
+            if isinstance(arrival, str):
+                lost = arrival
+                break
             if arrival.kind in ("result", "failed"):  # late ones too: from ts to the arrival
                 latency_ms.add(1e3 * (arrival.done - submitted.pop(arrival.ticket)))
+                if arrival.planned is not None and arrival.planned.result is not None:
+                    guard.generation_ms.append(sum(arrival.planned.result.tries_ms))  # its cycle alone
                 for skipped in [k for k in submitted if k < arrival.ticket]:
                     del submitted[skipped]  # superseded before it was started: never served
             if arrival.ticket == ticket:  # an older ticket's is late: dropped
@@ -239,6 +249,17 @@ def run_realtime(
             previous_q = playback.last_configuration.copy()
             previous_q[:2] += prediction.offset  # in the next cycle's frame
             inputs = gen.inputs(controller.deviation(run, current))
+            if lost is not None:  # what it kept (the fallback, the last result) went with it
+                reason = f"t = {gen.t:.2f} s: {lost}"
+                log.error("the generation worker stopped, the plan went on: %s", reason)
+                guard.failures.append(reason)
+                if restarts == MAX_WORKER_RESTARTS:
+                    stop_reason = f"the generation worker stopped {restarts + 1} times, last at {reason}"
+                    break
+                worker.close()
+                worker, lost, base = start_worker(options.worker, planner), None, playing
+                restarts += 1
+                submitted.clear()
             ticket += 1
             arrived.clear()
             period_in_cycle = 0
@@ -258,9 +279,11 @@ def run_realtime(
                 used = len(inputs.commands)
                 carried, waiting[:] = waiting[:used], waiting[used:]
                 current = gen.accept(result.planned.result, inputs)
-                playback, base = result.planned.playback, "result"
+                playback, base, playing = result.planned.playback, "result", result.planned
             else:
-                if "failed" in arrived:
+                if lost is not None:  # reported when it starts again, at the next request
+                    pass
+                elif "failed" in arrived:
                     reason = f"t = {gen.t:.2f} s: {arrived['failed'].error}"
                     log.error("generation failed, the previous plan goes on: %s", reason)
                     guard.failures.append(reason)
@@ -278,6 +301,7 @@ def run_realtime(
                     base = planned
                 else:
                     planned, base = fallback.planned, "fallback"
+                playing = planned
                 current = gen.accept_continuation(planned.segment, planned.state)
                 playback = planned.playback
             absorbed = prediction.offset
@@ -295,6 +319,7 @@ def run_realtime(
     periods = clock.durations
     figures_of_run = {
         "worker": options.worker,
+        "cycle_ms": 1e3 * run.cycle,
         "niceness": None if niceness is None else min(niceness, NICENESS),
         "prepared_s": prepared_s,
         "paced_s": clock.last - clock.t0,
@@ -315,4 +340,17 @@ def run_realtime(
         "generation_latency_per_cycle_ms": latency_ms.points(),
         "generation_span": latency_ms.span,
     }
+    figures_of_run["worker_restarts"] = restarts
     return run.result(guard, stop_reason, figures_of_run)
+
+
+#: Times the loop starts a generation worker again after it stopped, before the run ends.
+MAX_WORKER_RESTARTS = 3
+
+
+def _poll(worker: GenerationWorker) -> Arrival | str | None:
+    """The worker's next arrival, None, or why the worker stopped."""
+    try:
+        return worker.poll()
+    except WorkerLostError as exc:
+        return str(exc)

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from shortcycle.closed_loop.playback import Playback, prepare_playback
-from shortcycle.exceptions import InputError
+from shortcycle.exceptions import GenerationError, InputError
 from shortcycle.generation import continuation as continued
 from shortcycle.generation import cycle as core
 from shortcycle.generation.segment import Segment
@@ -147,31 +147,42 @@ class Planner:
         self.finishing_s = float(seconds)
 
     def serve(self, request: Request) -> Iterator[Arrival]:
-        """The fallback as soon as it is ready, then the result."""
-        setup, ticket = self.setup, request.ticket
-        playing = request.base if isinstance(request.base, Planned) else self.kept[request.base]
-        state = continued.shift_torso(setup, playing.state, request.offset, request.velocity)
-        fallback = self.continued(state, request.previous_q)
+        """The fallback as soon as it is ready, then the result; a "failed" arrival instead
+        of either if making it raised (the worker goes on with the next request; the loop
+        reports the failure and plays the fallback, or continues the plan itself)."""
+        ticket = request.ticket
+        try:
+            playing = request.base if isinstance(request.base, Planned) else self.kept[request.base]
+            state = continued.shift_torso(self.setup, playing.state, request.offset, request.velocity)
+            fallback = self.continued(state, request.previous_q)
+        except Exception as exc:  # reported to the loop, which continues the plan itself
+            self.kept = {}
+            yield _failed(ticket, exc)
+            return
         self.kept = {"fallback": fallback}
         yield Arrival(ticket, "fallback", fallback, None, time.monotonic())
+        try:
+            yield from self._generated(request, playing, state)
+        except Exception as exc:  # reported to the loop, which plays the fallback
+            yield _failed(ticket, exc)
+
+    def _generated(self, request: Request, playing: Planned, state: GeneratorState) -> Iterator[Arrival]:
+        """The cycle generated from ``state``: the cycle ``playing`` joined to it, then the
+        cycle ready to play."""
         inputs = request.inputs
         if request.due is not None:
             inputs = replace(inputs, deadline=request.due - self.finishing_s - SEND_MARGIN)
-        try:
-            result = core.cycle(setup, state, inputs)
-        except Exception as exc:  # reported to the loop, which plays the fallback
-            yield Arrival(ticket, "failed", None, f"{type(exc).__name__}: {exc}", time.monotonic())
-            return
+        result = core.cycle(self.setup, state, inputs)
         # first what the cycle playing now needs: its end joined to the new cycle
         finishing = time.monotonic()
         joined = self.prepare(playing.segment, result.segment, request.offset, playing.previous_q)
-        yield Arrival(ticket, "joined", None, None, time.monotonic(), joined)
+        yield Arrival(request.ticket, "joined", None, None, time.monotonic(), joined)
         playback = self.playback(result.segment, result.state, request.previous_q)
         planned = Planned(result.segment, result.state, playback, result, request.previous_q)
         self.kept["result"] = planned
         done = time.monotonic()
         self.finishing_s = done - finishing
-        yield Arrival(ticket, "result", planned, None, done)
+        yield Arrival(request.ticket, "result", planned, None, done)
 
     def continued(self, state: GeneratorState, previous_q: Array) -> Planned:
         """The cycle after ``state`` continued from its plan, with its playback."""
@@ -210,6 +221,14 @@ class Planner:
         )
 
 
+def _failed(ticket: int, exc: Exception) -> Arrival:
+    return Arrival(ticket, "failed", None, f"{type(exc).__name__}: {exc}", time.monotonic())
+
+
+class WorkerLostError(GenerationError):
+    """The generation worker stopped (its thread ended or its process died)."""
+
+
 class GenerationWorker(Protocol):
     """Serves requests beside the loop, one at a time, in order."""
 
@@ -218,7 +237,11 @@ class GenerationWorker(Protocol):
         ...
 
     def poll(self) -> Arrival | None:
-        """The next arrival if there is one (never waits), else None."""
+        """The next arrival if there is one (never waits), else None.
+
+        Raises:
+            WorkerLostError: The worker stopped; nothing more will arrive.
+        """
         ...
 
     def close(self) -> None:
@@ -248,6 +271,8 @@ class ThreadWorker:
         try:
             return self._arrivals.get_nowait()
         except queue.Empty:
+            if not self._thread.is_alive():
+                raise WorkerLostError("the generation thread ended") from None
             return None
 
     def close(self) -> None:
@@ -316,13 +341,26 @@ class ProcessWorker:
         if split:
             os.sched_setaffinity(0, {self._cpus[0]})
 
+    @property
+    def pid(self) -> int | None:
+        """The worker process's id."""
+        return self._process.pid
+
     def submit(self, request: Request) -> None:
-        self._connection.send(request)
+        try:
+            self._connection.send(request)
+        except (BrokenPipeError, OSError):  # the process ended: the next poll says so
+            pass
 
     def poll(self) -> Arrival | None:
-        if not self._connection.poll():
-            return None
-        arrival: Arrival = self._connection.recv()
+        try:
+            if not self._connection.poll():
+                return None
+            arrival: Arrival = self._connection.recv()
+        except (EOFError, OSError):  # the process ended: its end of the pipe closed
+            self._process.join(timeout=1.0)
+            code = self._process.exitcode
+            raise WorkerLostError(f"the generation process ended (exit code {code})") from None
         return arrival
 
     def close(self) -> None:
