@@ -391,3 +391,21 @@ def test_a_worker_process_that_died_is_reported_not_raised(table) -> None:
             worker.poll()
             time.sleep(0.01)
     worker.close()
+
+
+def test_until_ends_the_run_at_a_cycle_as_at_the_scenarios_end(monkeypatch, table, open_loop) -> None:
+    """A viewer closed, Ctrl-C in a live drive: the run ends before the next cycle and its
+    result is whole (what was played, no failure)."""
+    asked = {"n": 0}
+
+    def until() -> bool:
+        asked["n"] += 1
+        return asked["n"] > 50
+
+    monkeypatch.setattr(rt, "start_worker", lambda kind, planner: SyncWorker(planner))
+    gen = PatternGenerator(table=table)
+    options = rt.RealtimeOptions(pace=False, until=until)
+    result = WalkingController(gen, perfect_robot(open_loop)).run(scenario(), realtime=options)
+    assert result.sim_time == pytest.approx(50 * 0.02, abs=1e-9) and len(result.pattern.stack("t")) == 100
+    assert result.stop_reason is None and not result.failures and not result.fell
+    assert result.realtime is not None and result.realtime["cycles"] == 50

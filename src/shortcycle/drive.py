@@ -15,6 +15,7 @@ press does not throw the landing of the step in the air at once.
 from __future__ import annotations
 
 import math
+import signal
 import threading
 import tomllib
 from collections.abc import Callable
@@ -290,6 +291,12 @@ def _drive_in_viewer(
 
     backend: Any = controller.backend
     clock = {"t": 0.0, "next": 0.0}
+    interrupted = threading.Event()
+
+    def interrupt(signum: int, frame: Any) -> None:  # the first Ctrl-C ends the drive at the
+        # next cycle, as closing the viewer does; a second one interrupts at once
+        interrupted.set()
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
     def key(code: int) -> None:
         name = KEY_CODES.get(code)
@@ -328,6 +335,13 @@ def _drive_in_viewer(
             )
             viewer.sync()
 
-        live = RealtimeOptions(options.worker, options.pace, driver, refresh)
-        result, gen, _ = run_controller(controller, scenario, driver.push_force, False, live, out)
+        def ended() -> bool:
+            return interrupted.is_set() or not viewer.is_running()
+
+        live = RealtimeOptions(options.worker, options.pace, driver, refresh, ended)
+        before = signal.signal(signal.SIGINT, interrupt)
+        try:
+            result, gen, _ = run_controller(controller, scenario, driver.push_force, False, live, out)
+        finally:
+            signal.signal(signal.SIGINT, before)
     return result, gen

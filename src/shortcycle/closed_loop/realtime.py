@@ -107,12 +107,15 @@ class RealtimeOptions:
             None: the scenario's commands only.
         on_period: Called after every period with the simulated time [s], the segment
             playing and the last observation (a viewer's refresh); it must be quick.
+        until: Asked before each cycle; True ends the run there, as at the scenario's end
+            (a viewer closed, Ctrl-C at the keyboard); it must be quick.
     """
 
     worker: str = "process"
     pace: bool = True
     source: CommandSource | None = None
     on_period: Callable[[float, Segment, Observation], None] | None = None
+    until: Callable[[], bool] | None = None
 
     def __post_init__(self) -> None:
         if self.worker not in WORKERS:
@@ -243,6 +246,8 @@ def run_realtime(
     clock.start()
     try:
         for _ in range(run.cycles):
+            if options.until is not None and options.until():
+                break
             run.pattern.append(current)
             prediction = connect(feedback, absorbed, start_of_cycle, controller.method, run.cycle)
             start_of_cycle = feedback.correction.copy()
