@@ -178,3 +178,37 @@ def test_double_support_torques_balance_with_two_sole_wrenches_of_the_stated_spl
             cop = np.array([-m[1], m[0]]) / f[2]  # about the sole centre
             assert abs(cop[0]) <= hx and abs(cop[1]) <= hy
             assert np.hypot(f[0], f[1]) <= friction * f[2]
+
+
+def test_two_threads_computing_torques_at_once_get_each_their_own(walk) -> None:
+    """The real-time thread worker prepares playbacks while the loop may continue the plan
+    itself: the feed-forward's calls on a pinocchio data must not interleave. With the
+    interpreter switching threads every microsecond, two threads computing the torques of two
+    configurations get exactly what each gets alone."""
+    import sys
+    import threading
+
+    robot, q = walk["robot"], walk["q"]
+    cases = []
+    for k in (20, 60):
+        v, a = velocity_acceleration(robot, q, k)
+        weights = {Side.LEFT: 0.5, Side.RIGHT: 0.5}
+        cases.append((q[k], v, a, weights, contact_torques(robot, q[k], v, a, weights)))
+    wrong = [0, 0]
+
+    def compute(i: int) -> None:
+        qk, v, a, weights, alone = cases[i]
+        for _ in range(300):
+            if not np.array_equal(contact_torques(robot, qk, v, a, weights), alone):
+                wrong[i] += 1
+
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)
+    try:
+        other = threading.Thread(target=compute, args=(1,))
+        other.start()
+        compute(0)
+        other.join()
+    finally:
+        sys.setswitchinterval(interval)
+    assert wrong == [0, 0]

@@ -22,7 +22,7 @@ def contact_torques(robot: RobotModel, q: Array, v: Array, a: Array, weights: di
     two feet, the solution of least weighted norm ``Σ |F_i|² / w_i`` shares it by the
     weights; the joints then need ``τ_j - J_jᵀ F``.
     """
-    model, data = robot.model, robot.data
+    model, data = robot.model, robot.thread_data()
     tau = pin.rnea(model, data, q, v, a)
     pin.computeJointJacobians(model, data, q)
     pin.updateFramePlacements(model, data)

@@ -8,6 +8,7 @@ frame), joint rates]``.
 
 from __future__ import annotations
 
+import threading
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -103,7 +104,8 @@ class RobotModel:
     Attributes:
         description: The robot description.
         model: Pinocchio model with a free-flyer root joint.
-        data: Pinocchio data for it.
+        data: Pinocchio data for it (the thread that built the model; others:
+            :meth:`thread_data`).
         mass: Total mass [kg].
         leg_q: Per side, indices in q of the six leg joints (hip to ankle).
         upper_q: Indices in q of :attr:`RobotDescription.upper_body_joints`.
@@ -129,9 +131,24 @@ class RobotModel:
             self.sole_frame[side] = model.addFrame(frame)
         self.model = model
         self.data = model.createData()
+        self._owner = threading.get_ident()
+        self._datas: dict[int, pin.Data] = {}
         self.mass = float(sum(inertia.mass for inertia in model.inertias))
         self.leg_q = {side: self.q_indices(names) for side, names in description.leg_joints.items()}
         self.upper_q = self.q_indices(description.upper_body_joints)
+
+    def thread_data(self) -> pin.Data:
+        """Pinocchio data of the calling thread: :attr:`data` in the thread that built the
+        model, one of its own in any other (a sequence of calls on one data, as the
+        feed-forward's, must not be interleaved with another thread's: with the real-time
+        thread worker, the loop may continue the plan while the worker prepares a playback)."""
+        ident = threading.get_ident()
+        if ident == self._owner:
+            return self.data
+        data = self._datas.get(ident)
+        if data is None:
+            data = self._datas.setdefault(ident, self.model.createData())
+        return data
 
     @property
     def nq(self) -> int:
