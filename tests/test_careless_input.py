@@ -227,7 +227,9 @@ def _fake_walk(monkeypatch, fell: bool, video: str | None) -> None:
 def test_stale_video_is_removed_when_this_run_writes_none(capsys, monkeypatch, tmp_path) -> None:
     monkeypatch.chdir(tmp_path)
     out = tmp_path / "walk"
-    out.mkdir()
+    _fake_walk(monkeypatch, fell=False, video="walk.mp4")
+    assert main(["walk", "--out", str(out)]) == 0  # an earlier run with video (its manifest)
+    capsys.readouterr()
     for name in ("walk.mp4", "sim.csv", "notes.txt"):
         (out / name).write_text("old")
     _fake_walk(monkeypatch, fell=False, video=None)
@@ -245,12 +247,26 @@ def test_stale_push_video_is_removed_without_video(capsys, monkeypatch, tmp_path
     import shortcycle.experiments.push
 
     out = tmp_path / "push"
-    out.mkdir()
-    (out / "push.mp4").write_text("old")
     summary = {"fell": False, "fall_time_s": None, "adjustments": 2, "video": None}
     monkeypatch.setattr(shortcycle.experiments.push, "run_push", lambda out, **kwargs: summary)
+    assert main(["experiment", "push", "--video", "--out", str(out)]) == 0
+    (out / "push.mp4").write_text("old")  # that run's video
     assert main(["experiment", "push", "--out", str(out)]) == 0
     assert not (out / "push.mp4").exists()
+
+
+def test_a_folder_shortcycle_never_wrote_in_keeps_files_sharing_an_outputs_name(
+    capsys, monkeypatch, tmp_path
+) -> None:
+    """Without the folder's manifest nothing says a file is an earlier run's: a walk without
+    video leaves a video and a real-time plot of the user's."""
+    out = tmp_path / "mine"
+    out.mkdir()
+    for name in ("walk.mp4", "realtime.png"):
+        (out / name).write_text("mine")
+    _fake_walk(monkeypatch, fell=False, video=None)
+    assert main(["walk", "--no-video", "--out", str(out)]) == 0
+    assert (out / "walk.mp4").read_text() == (out / "realtime.png").read_text() == "mine"
 
 
 def test_another_commands_outputs_are_removed_and_a_campaigns_runs_refused(
@@ -597,6 +613,7 @@ def test_scenario_commands_that_would_be_lost_are_refused(capsys, no_runs, comma
     ("build", "field"),
     [
         (lambda: Parameters(gait=GaitParameters(cycle=0.025)), "gait.cycle"),
+        (lambda: Parameters(gait=GaitParameters(cycle=0.01)), "gait.cycle"),  # one sample
         (lambda: Parameters(gait=GaitParameters(com_height=1.5)), "gait.com_height"),
         (lambda: GaitParameters(step_height=float("nan")), "gait.step_height"),
         (lambda: GaitParameters(swing_xy_end=0.05), "gait.swing_xy_end"),

@@ -104,7 +104,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     robot = robot_of(args.robot)
     params = robot.parameters()
     scenario = load_scenario(args.scenario or "forward", params.gait, robot)
-    out = prepare_output(out_folder(args.out, "out/plan"), PLAN_OUTPUTS, PLAN_OUTPUTS)
+    out = prepare_output(out_folder(args.out, "out/plan"), PLAN_OUTPUTS)
     summary = _run_plan(scenario, robot, params, whole_body=not args.cart_table, out=out)
     if "multibody_zmp_error_m" in summary:
         err, raw = summary["multibody_zmp_error_m"], summary["uncorrected_multibody_zmp_error_m"]
@@ -190,10 +190,11 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     if realtime is None:
         skipped.add("realtime.png")
     writes = tuple(name for name in WALK_OUTPUTS if name not in skipped)
-    out = prepare_output(out_folder(args.out, "out/walk"), writes, WALK_OUTPUTS)
+    out = prepare_output(out_folder(args.out, "out/walk"), writes)
     return _walk(
         scenario,
         out,
+        writes,
         video=not args.no_video,
         robot=robot,
         realtime=realtime,
@@ -205,18 +206,20 @@ def _cmd_walk(args: argparse.Namespace) -> int:
 def _walk(
     scenario: Any,
     out: Path,
+    writes: tuple[str, ...],
     video: bool,
     robot: RobotDescription | None = None,
     realtime: Any = None,
     perturbation: Any = None,
     pushes: tuple[Any, ...] = (),
 ) -> int:
-    """Simulate ``scenario``, write its files in ``out`` and report; EXIT_FELL if it fell."""
+    """Simulate ``scenario``, write its files ``writes`` in ``out`` and report; EXIT_FELL if
+    it fell."""
     from shortcycle.robot.robot_file import JVRC1
     from shortcycle.simulation.pushes import push_profile
     from shortcycle.walk_command import simulate, write_walk
 
-    remove_stale(out, WALK_OUTPUTS)  # an earlier run's, not to be taken for this one's if it stops
+    remove_stale(out, writes)  # an earlier run's, not to be taken for this one's if it stops
     try:
         result, gen, backend = simulate(
             scenario,
@@ -234,7 +237,7 @@ def _walk(
         raise
     extra = {"pushes": [{**vars(p), "force_n": p.force.tolist()} for p in pushes]}
     summary = write_walk(result, gen, backend, scenario, out, video=video, extra=extra)
-    written = video_written(summary, "walk.mp4", out)
+    written = video_written(summary, "walk.mp4", out, video)
     zmp = summary["zmp_tracking_m"]
     outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "no fall"
     misses = counted(summary["deadline_misses"], "deadline miss")

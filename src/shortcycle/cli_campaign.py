@@ -100,7 +100,7 @@ def campaign_command(args: argparse.Namespace) -> int:
 
     refuse_other_runs(out, campaign)
     writes = [n for n in CAMPAIGN_OUTPUTS if n != "map.png" or has_map(campaign)]
-    prepare_output(out, writes, CAMPAIGN_OUTPUTS)
+    prepare_output(out, writes)
     from shortcycle.campaign.runner import CampaignRunError
 
     try:

@@ -50,7 +50,7 @@ def drive_command(args: argparse.Namespace) -> int:
     duration = math.ceil(duration / cycle - 1e-9) * cycle  # whole cycles
     from shortcycle.closed_loop.realtime import RealtimeOptions
 
-    out = prepare_output(out_folder(args.out, "out/drive"), DRIVE_OUTPUTS, DRIVE_OUTPUTS)
+    out = prepare_output(out_folder(args.out, "out/drive"), DRIVE_OUTPUTS)
     summary = run_drive(robot, out, duration, presses, RealtimeOptions(worker=args.worker or "process"))
     zmp, rt = summary["zmp_tracking_m"], summary["realtime"]
     outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "no fall"

@@ -60,7 +60,7 @@ def experiment_command(args: argparse.Namespace) -> int:
     writes = tuple(name for name in outputs if name != "push.mp4" or args.video)
     if args.name == "push-sweep":
         _check_sweep_folder(args, experiment_out(args))
-    out = prepare_output(experiment_out(args), writes, outputs)
+    out = prepare_output(experiment_out(args), writes)
     run = {
         "sudden-change": _sudden_change,
         "stepping": _stepping,
@@ -115,7 +115,7 @@ def _push(args: argparse.Namespace, out: Path) -> int:
         realtime=realtime_of(args),
         perturbation=perturbation_of(args),
     )
-    video = video_written(summary, "push.mp4", out)
+    video = video_written(summary, "push.mp4", out, bool(args.video))
     outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "survived"
     print(
         f"push of {impulse:g} N s backwards ({'without' if args.no_adjust else 'with'} adjustment): "

@@ -48,18 +48,17 @@ def out_folder(given: str | None, default: str | Path, field: str = "--out") -> 
     return Path(given)
 
 
-def prepare_output(
-    folder: Path, writes: Collection[str], may_write: Collection[str] = (), field: str = "--out"
-) -> Path:
+def prepare_output(folder: Path, writes: Collection[str], field: str = "--out") -> Path:
     """Make ``folder`` ready for a run.
 
     Args:
         folder: The output folder; created with its parents if missing.
-        writes: Names of the files this run will write in it.
-        may_write: Names of every file the command may write (``writes`` among them). Those
-            this run will not write are removed, as stale outputs of an earlier run, and so
-            are those the folder's :data:`MANIFEST` lists, but for :data:`CAMPAIGN_DATA`,
-            whose presence refuses the folder. The manifest then lists ``writes``.
+        writes: Names of the files this run will write in it. The files the folder's
+            :data:`MANIFEST` lists (what the last run there wrote) that this run will not
+            write are removed, as stale outputs of that run, but for :data:`CAMPAIGN_DATA`,
+            whose presence refuses the folder; a folder without a manifest keeps its files
+            (one of the user's that only shares a name with an output stays). The manifest
+            then lists ``writes``.
         field: The option that named the folder, for the error.
 
     Returns:
@@ -79,7 +78,7 @@ def prepare_output(
         if (folder / name).is_dir():
             raise OutputError(field, f"{folder / name} is a folder; the run would write a file there")
     earlier = _manifest(folder)
-    stale = [name for name in dict.fromkeys([*may_write, *earlier]) if name not in writes]
+    stale = [name for name in earlier if name not in writes]
     remove_stale(folder, stale, field)
     try:
         (folder / MANIFEST).write_text("".join(f"{name}\n" for name in writes))
@@ -168,9 +167,10 @@ def print_wrote(out: Path, names: Sequence[str]) -> None:
     print(f"wrote {out}/{names[0]}" + "".join(f", {name}" for name in names[1:]))
 
 
-def video_written(summary: dict[str, Any], name: str, out: Path) -> bool:
-    """Whether the run wrote the video ``name``; if it did not, an older one is removed."""
+def video_written(summary: dict[str, Any], name: str, out: Path, wanted: bool) -> bool:
+    """Whether the run wrote the video ``name``; if it was ``wanted`` and not written (no
+    renderer), an older one it would have replaced is removed."""
     written = str(summary.get("video") or "").startswith(name)
-    if not written:
+    if wanted and not written:
         remove_stale(out, [name])
     return written

@@ -269,6 +269,9 @@ class Parameters:
                 raise InputError(name, f"must be a {kind.__name__}, got {type(getattr(self, name)).__name__}")
         p, g = self.preview, self.gait
         _check_whole_samples("gait.cycle", g.cycle, p.dt, "preview.dt", "s")
+        if round(g.cycle / p.dt) < 2:  # a playback joins a cycle to the next one's first two samples
+            least = f"must be at least two samples ({2 * p.dt:g} s), got {g.cycle:g} s"
+            raise InputError("gait.cycle", least)
         if not p.zh_min <= g.com_height <= p.zh_max:
             raise InputError(
                 "gait.com_height",
