@@ -139,14 +139,21 @@ def test_the_first_cycle_made_before_the_clock_starts_is_not_held_to_the_deadlin
 
 def test_the_loop_asks_for_a_larger_share_of_the_cpu_and_gives_it_back(monkeypatch, table, open_loop) -> None:
     """Where the system allows it the run's niceness is NICENESS and the old one comes back
-    after; where it does not, the run goes on and says so (``niceness`` None)."""
+    after; where it does not, the run goes on and says so (``niceness`` None); a process run
+    with a niceness above 0 (``nice``) keeps it."""
     import os
 
     before = os.getpriority(os.PRIO_PROCESS, 0)
     _, result = run_sync(monkeypatch, table, perfect_robot(open_loop), scenario())
     assert os.getpriority(os.PRIO_PROCESS, 0) == before
     allowed = result.realtime["niceness"] is not None
-    assert result.realtime["niceness"] == (min(before, rt.NICENESS) if allowed else None)
+    expected = before if before > 0 else min(before, rt.NICENESS)
+    assert result.realtime["niceness"] == (expected if allowed else None)
+    asked: list[int] = []
+    with monkeypatch.context() as m:
+        m.setattr(rt.os, "getpriority", lambda which, who: 19)  # as under nice -n 19
+        m.setattr(rt.os, "setpriority", lambda which, who, value: asked.append(value))
+        assert rt.raised_priority(rt.NICENESS) == 19 and asked == []
 
     def refused(*args) -> None:
         raise PermissionError("not permitted")

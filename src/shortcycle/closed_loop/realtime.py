@@ -73,12 +73,13 @@ NICENESS = -10
 
 
 def raised_priority(niceness: int = NICENESS) -> int | None:
-    """Ask for ``niceness`` for this process (inherited by the worker forked after it);
-    the niceness it had, to give back (:func:`restore_priority`), or None where the system
-    does not allow it (raising it needs root or ``CAP_SYS_NICE``; the run goes on at the
-    usual share, and ``summary.json`` says so)."""
+    """Ask for ``niceness`` for this process (inherited by the worker forked after it), unless
+    it runs at a niceness above the default 0 (a user who asked for less, with ``nice``,
+    keeps it); the niceness it had, to give back (:func:`restore_priority`), or None where the
+    system does not allow it (raising it needs root or ``CAP_SYS_NICE``; the run goes on at
+    the usual share, and ``summary.json`` says so)."""
     before = os.getpriority(os.PRIO_PROCESS, 0)
-    if before <= niceness:
+    if before <= niceness or before > 0:
         return before
     try:
         os.setpriority(os.PRIO_PROCESS, 0, niceness)
@@ -178,6 +179,7 @@ def run_realtime(
     # first is loaded now, here and in the worker forked after, not in the first cycles
     planner.continued(continued.shift_torso(gen.setup, gen.state, np.zeros(2)), run.previous_q)
     niceness = raised_priority()  # before the fork: the worker inherits it
+    running_niceness = None if niceness is None else os.getpriority(os.PRIO_PROCESS, 0)
     worker = start_worker(options.worker, planner)
     clock = WallClock(run.period, options.pace)
     playing = Planned(current, gen.state, playback, None, run.previous_q)  # the cycle playing
@@ -325,7 +327,7 @@ def run_realtime(
     figures_of_run = {
         "worker": options.worker,
         "cycle_ms": 1e3 * run.cycle,
-        "niceness": None if niceness is None else min(niceness, NICENESS),
+        "niceness": running_niceness,
         "prepared_s": prepared_s,
         "paced_s": clock.last - clock.t0,
         "loop_period_ms": periods.figures(),
