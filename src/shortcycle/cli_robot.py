@@ -14,9 +14,11 @@ EXIT_CHECK_FAILED = 1
 
 
 def robot_of(spec: str | None) -> RobotDescription:
-    """The robot of ``--robot`` (JVRC-1 by default), its URDF found before any long run."""
+    """The robot of ``--robot`` (JVRC-1 by default), its URDF and its meshes found before any
+    long run."""
     robot = JVRC1 if spec is None else load_robot(spec)
     robot.urdf_path  # noqa: B018 -- a missing package is said now, not after a computation
+    robot.meshes_root  # noqa: B018 -- and a missing mesh folder
     return robot
 
 

@@ -183,10 +183,17 @@ class RobotDescription:
 
     @property
     def meshes_root(self) -> str | None:
-        """The folder of the visual meshes, or None."""
+        """The folder of the visual meshes, or None.
+
+        Raises:
+            InputError: naming ``robot.meshes``, if the folder is missing.
+        """
         if self.meshes is None:
             return None
-        return self.meshes() if callable(self.meshes) else str(self.meshes)
+        folder = self.meshes() if callable(self.meshes) else str(self.meshes)
+        if not Path(folder).is_dir():
+            raise InputError("robot.meshes", f"no folder {folder}")
+        return folder
 
     def servo_gains(self, joint: str) -> tuple[float, float]:
         """(kp [N m/rad], kv [N m s/rad]) of the servo of ``joint``."""
@@ -222,18 +229,20 @@ class InstalledFile:
         distribution: The distribution's name on PyPI.
         file: The file's path among the distribution's installed files.
         install: What to run when it is missing.
+        field: The robot file's field that names it, for the error.
     """
 
     distribution: str
     file: str
     install: str = ""
+    field: str = "robot.urdf"
 
     def __call__(self) -> str:
         try:
             path = importlib.metadata.distribution(self.distribution).locate_file(self.file)
         except importlib.metadata.PackageNotFoundError:
             hint = f": {self.install}" if self.install else ""
-            raise InputError("robot.urdf", f"needs the package {self.distribution}{hint}") from None
+            raise InputError(self.field, f"needs the package {self.distribution}{hint}") from None
         if not Path(str(path)).exists():
-            raise InputError("robot.urdf", f"{self.file} is not in the installed {self.distribution}")
+            raise InputError(self.field, f"{self.file} is not in the installed {self.distribution}")
         return str(path)

@@ -140,7 +140,8 @@ def _meshes(entry: object, folder: Path) -> object:
         return str((folder / entry).resolve())
     if not isinstance(entry, dict) or set(entry) != {"distribution", "folder"}:
         raise InputError("robot.meshes", f"must be a folder or {{distribution, folder}}, got {entry!r}")
-    return InstalledFile(_text(entry, "meshes.distribution"), _text(entry, "meshes.folder"))
+    distribution, file = _text(entry, "meshes.distribution"), _text(entry, "meshes.folder")
+    return InstalledFile(distribution, file, field="robot.meshes.folder")
 
 
 #: The fields of ``[landing]`` that are true or false (``adjust``, ``quicken``).
