@@ -248,6 +248,8 @@ def test_push_timing_pushes_come_while_the_right_foot_swings_on_short_steps(tabl
             "grid",
         ),
         ('scenario = "in-place"\n[grid]\nseed = [3000000000]', "grid.seed"),
+        ('name = ""\nscenario = "in-place"\n[grid]\nadjust = [true]', "name"),  # out/ itself
+        ('name = "../../x"\nscenario = "in-place"\n[grid]\nadjust = [true]', "name"),  # outside out/
         ("scenario = [", "c.toml"),
     ],
 )
@@ -451,6 +453,29 @@ def test_a_folder_of_runs_made_otherwise_is_refused(tmp_path) -> None:
         assert info.value.field == "--out" and what in info.value.problem
         assert (out / RUNS).read_text() == rows  # nothing lost, nothing run
     run('scenario = "in-place"\n')  # as it was: resumed, nothing to run
+    assert (out / RUNS).read_text() == rows
+
+
+def test_a_folder_of_runs_made_with_the_urdf_before_an_edit_is_refused(tmp_path) -> None:
+    """The robot file unchanged, the URDF it points to edited (a mass): another robot."""
+    from shortcycle.robot.robot_file import JVRC1
+
+    urdf = tmp_path / "my.urdf"
+    urdf.write_text(Path(JVRC1.urdf_path).read_text())
+    text = (Path(__file__).parents[1] / "src/shortcycle/robots/jvrc1.toml").read_text()
+    start, end = text.index("[urdf]"), text.index("[meshes]")
+    mine = (text[:start] + text[end:]).replace('name = "JVRC-1"', 'name = "JVRC-1"\nurdf = "my.urdf"')
+    robot = write(tmp_path, mine, "r.toml")
+    out = tmp_path / "out"
+    out.mkdir()
+    campaign = load_campaign(
+        str(write(tmp_path, f'scenario = "in-place"\nrobot = "{robot}"\n[grid]\npush = ["5.9:8:0"]\n'))
+    )
+    run_campaign(campaign, out, SerialExecutor(fake_run), progress=False)
+    rows = (out / RUNS).read_text()
+    urdf.write_text(urdf.read_text().replace('<mass value="', '<mass value="1', 1))
+    with pytest.raises(OutputError, match="robot file"):
+        run_campaign(campaign, out, SerialExecutor(fake_run), progress=False)
     assert (out / RUNS).read_text() == rows
 
 

@@ -195,6 +195,7 @@ def test_velocity_step_duration_is_checked_with_the_gait_default(tmp_path) -> No
 
 def test_name_and_description_must_be_strings(tmp_path) -> None:
     assert _refused_field(tmp_path, GOOD.replace('name = "demo"', "name = 5")) == "scenario.name"
+    assert _refused_field(tmp_path, GOOD.replace('name = "demo"', 'name = " "')) == "scenario.name"
 
 
 def test_every_builtin_scenario_is_accepted_by_the_generator(table) -> None:

@@ -271,6 +271,8 @@ def parse_scenario(
     for key in ("name", "description"):
         if key in data and not isinstance(data[key], str):
             raise ScenarioError(f"scenario.{key}", f"must be a string, got {data[key]!r}")
+    if "name" in data and not data["name"].strip():
+        raise ScenarioError("scenario.name", "must not be empty (without it, the file's name is taken)")
     commands_raw = data.get("command")
     if not isinstance(commands_raw, list) or not commands_raw:
         raise ScenarioError("command", "a scenario needs at least one [[command]] table")

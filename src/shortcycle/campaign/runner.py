@@ -29,12 +29,15 @@ import sys
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from shortcycle.campaign.executors import ERROR, VERSION, Executor
 from shortcycle.campaign.run import METRICS, Task
 from shortcycle.campaign.spec import Campaign, Point, cell, grid_cells
 from shortcycle.exceptions import OutputError, ShortcycleError
+
+if TYPE_CHECKING:
+    from shortcycle.robot.description import RobotDescription
 
 #: The file of the runs, in the output folder.
 RUNS = "runs.csv"
@@ -82,9 +85,9 @@ class PointState:
 
 def setup_of(campaign: Campaign) -> dict[str, Any]:
     """What every run of ``campaign`` depends on besides its grid values: shortcycle's
-    version, the robot (its name or file, and a digest of everything its file says), real
-    time or lock-step, and per scenario text of the grid ("" for the top-level one) a
-    digest of its commands."""
+    version, the robot (its name or file, and a digest of everything its file says and of
+    its URDF's bytes), real time or lock-step, and per scenario text of the grid ("" for the
+    top-level one) a digest of its commands."""
     from shortcycle import __version__
     from shortcycle.robot.robot_file import load_robot
 
@@ -97,7 +100,7 @@ def setup_of(campaign: Campaign) -> dict[str, Any]:
     return {
         "version": __version__,
         "robot": campaign.robot,
-        "robot_digest": _digest(load_robot(campaign.robot)),
+        "robot_digest": _robot_digest(load_robot(campaign.robot)),
         "realtime": campaign.realtime,
         "scenarios": scenarios,
         "scenario_names": names,
@@ -106,6 +109,14 @@ def setup_of(campaign: Campaign) -> dict[str, Any]:
 
 def _digest(value: Any) -> str:
     return hashlib.sha256(repr(value).encode()).hexdigest()[:16]
+
+
+def _robot_digest(robot: RobotDescription) -> str:
+    """A digest of what the robot file says and of the URDF it points to (a URDF edited
+    between two runs of a campaign, its masses for instance, is another robot)."""
+    digest = hashlib.sha256(repr(robot).encode())
+    digest.update(Path(robot.urdf_path).read_bytes())
+    return digest.hexdigest()[:16]
 
 
 def refuse_other_runs(out: Path, campaign: Campaign) -> None:

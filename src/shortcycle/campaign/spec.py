@@ -238,6 +238,9 @@ def parse_campaign(
         if key not in known:
             raise CampaignError(key, f"is not a campaign field (fields: {', '.join(sorted(known))})")
     name = _text(data, "name", default_name)
+    if not name.strip() or "/" in name or "\\" in name or name in (".", ".."):
+        # it names the default output folder, out/<name>
+        raise CampaignError("name", f"must be a name, not empty nor a path, got {name!r}")
     robot_spec = _text(data, "robot", "jvrc1")
     if robot_spec not in BUILTIN_ROBOTS:
         robot_path = Path(robot_spec) if robot_given else base / robot_spec
