@@ -218,3 +218,15 @@ def test_the_short_stepping_has_its_own_timing_whatever_the_robots_gait() -> Non
     slow = GaitParameters(step_duration=1.2, double_support_duration=0.5)
     steps = builtin_scenarios(slow)["stepping-short"].commands[0].command.footsteps  # type: ignore[union-attr]
     assert {(s.duration, s.double_support) for s in steps} == {(SHORT_STEP, SHORT_DOUBLE_SUPPORT)}
+
+
+def test_a_builtin_scenario_is_checked_against_the_robot_as_a_file_is(tmp_path) -> None:
+    """posture-walk turns JVRC-1's shoulders: on a robot whose joints are named otherwise
+    (TALOS) it is refused before the run, naming the command, not dropped command by
+    command as the run goes."""
+    from talos_like import write_talos_like
+
+    with pytest.raises(ScenarioError) as info:
+        load_scenario("posture-walk", robot=write_talos_like(tmp_path))
+    assert info.value.field == "scenario posture-walk (written for JVRC-1), command[1].joints.L_SHOULDER_P"
+    load_scenario("posture-walk")  # on JVRC-1

@@ -300,7 +300,14 @@ def load_scenario(spec: str, gait: GaitParameters | None = None, robot: RobotDes
 
     builtins = builtin_scenarios(gait)
     if spec in builtins:
-        return builtins[spec]
+        scenario = builtins[spec]
+        for i, timed in enumerate(scenario.commands):  # as a file's are: built for JVRC-1
+            try:
+                validate_command(timed.command, robot.upper_body_limits, gait or GaitParameters())
+            except CommandError as exc:
+                where = f"scenario {spec} (written for JVRC-1), command[{i}].{_toml_field(exc.field)}"
+                raise ScenarioError(where, f"{exc.problem} {robot.name}") from None
+        return scenario
     path = Path(spec)
     if not path.exists():
         raise ScenarioError(
