@@ -274,7 +274,7 @@ def test_another_commands_outputs_are_removed_and_a_campaigns_runs_refused(
 ) -> None:
     """A walk into a folder of plan outputs removes the plan's figure (the folder's
     manifest lists it); a plan into a walk's folder removes the walk's files; a user's file
-    that shares a name with some command's output (``table.md``) is left alone; nothing
+    that shares a name with some command's output (``walk.mp4``, ``table.md``) is left alone; nothing
     removes a campaign's runs: the folder is refused before anything changes in it."""
     from shortcycle.cli_checks import EXIT_USAGE
     from shortcycle.output import MANIFEST
@@ -288,8 +288,8 @@ def test_another_commands_outputs_are_removed_and_a_campaigns_runs_refused(
         (out / name).write_text("old")
     _fake_walk(monkeypatch, fell=False, video=None)
     assert main(["walk", "--no-video", "--out", str(out)]) == 0
-    assert not (out / "pattern.png").exists() and not (out / "walk.mp4").exists()
-    assert (out / "notes.txt").exists() and (out / "table.md").exists()  # not from a run here
+    assert not (out / "pattern.png").exists()
+    assert all((out / n).exists() for n in ("walk.mp4", "notes.txt", "table.md"))  # not from a run here
     assert "sim.csv" in (out / MANIFEST).read_text().split()
     for name in ("sim.csv", "zmp.png"):
         (out / name).write_text("the walk's")
@@ -1072,3 +1072,16 @@ def test_plan_prints_the_events_of_the_plan_only(caplog, tmp_path) -> None:
     assert len([m for m in printed if ": clamped: " in m or ": limited: " in m]) == len(
         [e for e in events if e["kind"] in ("clamped", "limited")]
     )
+
+
+def test_names_too_long_for_the_file_system_are_refused_naming_the_option(capsys, tmp_path) -> None:
+    long = "a" * 300  # beyond the 255 bytes of a file name
+    refused(capsys, ["plan", "--cart-table", "--out", str(tmp_path / long / "x")], "--out")
+    refused(capsys, ["plan", f"{long}.toml", "--out", str(tmp_path / "p")], "scenario")
+    refused(capsys, ["campaign", "side-push", "--workers", "1", "--out", str(tmp_path / long)], "--out")
+
+
+def test_a_campaign_folder_where_its_runs_would_go_is_a_folder_is_refused(capsys, tmp_path) -> None:
+    (tmp_path / "c" / "runs.csv").mkdir(parents=True)
+    line = refused(capsys, ["campaign", "side-push", "--workers", "1", "--out", str(tmp_path / "c")], "--out")
+    assert "runs.csv is a folder" in line

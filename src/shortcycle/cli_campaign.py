@@ -92,13 +92,13 @@ def campaign_command(args: argparse.Namespace) -> int:
         import_ray()
         check_ray_address(args.ray.strip())
     campaign = load_campaign(args.campaign, robot=args.robot)
-    _starts(campaign.robot)
     default = campaign.name if args.robot is None else f"{campaign.name}-{Path(args.robot).stem}"
     out = out_folder(args.out, Path("out") / default)
     from shortcycle.campaign.report import has_map
     from shortcycle.campaign.runner import refuse_other_runs
 
-    refuse_other_runs(out, campaign)
+    refuse_other_runs(out, campaign)  # before the gain table, which _starts may compute
+    _starts(campaign.robot)
     writes = [n for n in CAMPAIGN_OUTPUTS if n != "map.png" or has_map(campaign)]
     prepare_output(out, writes)
     from shortcycle.campaign.runner import CampaignRunError

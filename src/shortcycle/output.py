@@ -69,9 +69,12 @@ def prepare_output(folder: Path, writes: Collection[str], field: str = "--out") 
             a file to write is a folder, a stale output cannot be removed, or the folder holds
             a campaign's runs that this run would not write.
     """
-    for name in CAMPAIGN_DATA:
-        if name not in writes and (folder / name).is_file():
-            raise OutputError(field, f"{folder} holds a campaign's runs ({name}); give another folder")
+    try:
+        held = [name for name in CAMPAIGN_DATA if name not in writes and (folder / name).is_file()]
+    except OSError as exc:  # a name too long for the file system, a folder one may not enter
+        raise OutputError(field, f"cannot use {folder}: {_reason(exc)}") from None
+    if held:
+        raise OutputError(field, f"{folder} holds a campaign's runs ({held[0]}); give another folder")
     _create(folder, field)
     _probe(folder, field)
     for name in writes:

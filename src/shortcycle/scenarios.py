@@ -309,7 +309,11 @@ def load_scenario(spec: str, gait: GaitParameters | None = None, robot: RobotDes
                 raise ScenarioError(where, f"{exc.problem} {robot.name}") from None
         return scenario
     path = Path(spec)
-    if not path.exists():
+    try:
+        exists = path.exists()
+    except OSError as exc:  # a name too long for the file system
+        raise ScenarioError("scenario", f"cannot read {spec!r}: {exc.strerror or exc}") from None
+    if not exists:
         raise ScenarioError(
             "scenario", f"{spec!r} is neither a built-in scenario ({', '.join(builtins)}) nor a file"
         )

@@ -122,7 +122,14 @@ def _robot_digest(robot: RobotDescription) -> str:
 def refuse_other_runs(out: Path, campaign: Campaign) -> None:
     """Refuse, naming ``--out``, before anything in ``out`` changes, a folder holding runs of
     another setup or a ``runs.csv`` that cannot be resumed (:func:`check_setup`,
-    :func:`read_done`)."""
+    :func:`read_done`), or one where a file of the campaign would go is a folder."""
+    for name in (RUNS, SETUP):
+        try:
+            folder = (out / name).is_dir()
+        except OSError as exc:  # a name too long for the file system
+            raise OutputError("--out", f"cannot use {out}: {exc.strerror or exc}") from None
+        if folder:
+            raise OutputError("--out", f"{out / name} is a folder; the campaign would write a file there")
     check_setup(out, setup_of(campaign))
     read_done(out / RUNS, header(campaign))
 
