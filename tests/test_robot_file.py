@@ -59,6 +59,10 @@ def test_the_builtin_robots_load() -> None:
         ),
         ("L_ELBOW_P = -0.5", "L_KNEE = 0.5", "robot.nominal_joints.L_KNEE"),
         ("[meshes]   # the folder", '[meshes]   # the folder\nfiles = "x"\n# ', "robot.meshes"),
+        ("com_height_range = [0.001, 1.0]", "com_height_range = [0.001, 100.0]", "robot.com_height_range"),
+        ("com_height_range = [0.001, 1.0]", "com_height_range = [0.9, 0.5]", "robot.com_height_range"),
+        ("push_impulse = 24.0", "push_impulse = 5000.0", "robot.push_impulse"),  # as --impulse
+        ("push_impulse = 24.0", "push_impulse = -1.0", "robot.push_impulse"),
     ],
 )
 def test_a_malformed_robot_file_is_refused_naming_the_field(tmp_path, old, new, field) -> None:
@@ -302,6 +306,23 @@ def test_a_urdf_path_that_is_missing_or_not_a_urdf_is_refused(tmp_path) -> None:
     assert info.value.field == "robot.urdf"
 
 
+@pytest.mark.parametrize(
+    ("value", "problem"), [("5", "must be a path or {distribution, file}"), ('""', "empty")]
+)
+def test_a_urdf_field_neither_a_path_nor_a_table_is_refused_saying_what_it_may_be(
+    tmp_path, value, problem
+) -> None:
+    text = JVRC1_FILE.read_text()
+    start, end = text.index("[urdf]"), text.index("[meshes]")
+    path = tmp_path / "robot.toml"
+    path.write_text(
+        (text[:start] + text[end:]).replace('name = "JVRC-1"', f'name = "JVRC-1"\nurdf = {value}')
+    )
+    with pytest.raises(InputError, match=problem) as info:
+        load_robot(path)
+    assert info.value.field == "robot.urdf"
+
+
 def test_robot_check_fails_knees_too_weak_to_stand(tmp_path, capsys) -> None:
     """JVRC-1 standing needs about a third of its knees' 100 N m; limited to 20 N m they
     cannot hold it, in the inverse dynamics and in MuJoCo."""
@@ -360,3 +381,26 @@ def test_a_mesh_folder_that_is_missing_is_refused_before_any_run(tmp_path, capsy
     assert capsys.readouterr().err.startswith(f"shortcycle: error: {field}: ")
     assert not out.exists()
     assert main(["robot", "check", str(path)]) == 2
+
+
+@pytest.mark.parametrize(
+    ("table", "field"),
+    [
+        ('\n[[torque_limit]]\nmatch = "NOMATCH"\nlimit = 20.0\n', "robot.torque_limit[0].match"),
+        (
+            '\n[[servo]]\nmatch = "*KNEE_TYPO"\nkp = 1.0\nkv = 1.0\n',
+            "robot.servo[9].match",
+        ),  # after the 9 of the file
+    ],
+)
+def test_a_servo_or_torque_limit_pattern_that_matches_no_joint_is_refused(
+    tmp_path, capsys, table, field
+) -> None:
+    from shortcycle.cli import main
+
+    path = tmp_path / "typo.toml"
+    path.write_text(JVRC1_FILE.read_text() + table)
+    assert main(["robot", "check", str(path)]) == 2
+    assert capsys.readouterr().err.startswith(f"shortcycle: error: {field}: ")
+    assert main(["plan", "--robot", str(path), "--out", str(tmp_path / "never")]) == 2
+    assert not (tmp_path / "never").exists()

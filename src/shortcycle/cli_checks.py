@@ -35,8 +35,6 @@ EXPERIMENT_FLAGS = {
     "push": ("impulse", "ptor", "no_adjust", "no_tilt", "video", "realtime", "worker", "perturb"),
     "push-sweep": ("ptor", "no_tilt", "realtime", "worker", "perturb"),
 }
-#: Largest push impulse accepted [N s] (1000 N s would throw the 62.4 kg robot at 16 m/s).
-MAX_IMPULSE = 1000.0
 #: Largest number of cycles ``bench`` times (about 5 minutes at 3 ms a cycle).
 MAX_BENCH_CYCLES = 100_000
 #: Relative tolerance of "a whole number of samples".

@@ -11,7 +11,6 @@ from shortcycle.cli_checks import (
     EXIT_OK,
     EXPERIMENT_FLAGS,
     EXPERIMENT_OUTPUTS,
-    MAX_IMPULSE,
     check_mujoco_environment,
     check_range,
     perturbation_of,
@@ -21,6 +20,7 @@ from shortcycle.cli_robot import robot_of
 from shortcycle.exceptions import InputError
 from shortcycle.output import counted, out_folder, prepare_output, print_wrote, video_written
 from shortcycle.parameters import MAX_PTOR
+from shortcycle.simulation.pushes import MAX_IMPULSE
 
 
 def experiment_out(args: argparse.Namespace) -> Path:

@@ -7,7 +7,8 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from shortcycle import __version__
-from shortcycle.cli_checks import EXPERIMENT_OUTPUTS, MAX_BENCH_CYCLES, MAX_IMPULSE
+from shortcycle.cli_checks import EXPERIMENT_OUTPUTS, MAX_BENCH_CYCLES
+from shortcycle.simulation.pushes import MAX_IMPULSE
 
 #: Runs one command with its parsed arguments; returns the exit status.
 Handler = Callable[[argparse.Namespace], int]

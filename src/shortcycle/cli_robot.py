@@ -17,8 +17,11 @@ def robot_of(spec: str | None) -> RobotDescription:
     """The robot of ``--robot`` (JVRC-1 by default), its URDF and its meshes found before any
     long run."""
     robot = JVRC1 if spec is None else load_robot(spec)
-    robot.urdf_path  # noqa: B018 -- a missing package is said now, not after a computation
-    robot.meshes_root  # noqa: B018 -- and a missing mesh folder
+    robot.meshes_root  # noqa: B018 -- a missing mesh folder is said now, not after a computation
+    if spec is not None:
+        check_ready(robot)  # its URDF's package, and every servo and torque-limit pattern
+    else:
+        robot.urdf_path  # noqa: B018 -- a missing package
     return robot
 
 

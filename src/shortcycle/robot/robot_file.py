@@ -15,6 +15,7 @@ from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Side
 from shortcycle.parameters import GaitParameters, LandingParameters, check_fields
 from shortcycle.robot.description import InstalledFile, RobotDescription
+from shortcycle.simulation.pushes import MAX_IMPULSE
 
 #: The robots that come with shortcycle, by name: their files in ``shortcycle/robots``.
 BUILTIN_ROBOTS = ("jvrc1", "talos")
@@ -41,16 +42,28 @@ _TOP_KEYS = {
 
 def check_ready(robot: RobotDescription) -> None:
     """Refuse now what a simulation of ``robot`` would find only when it starts: a URDF that
-    is not installed, a joint no ``[[servo]]`` entry matches.
+    is not installed, a joint no ``[[servo]]`` entry matches; and a ``[[servo]]`` or
+    ``[[torque_limit]]`` pattern that matches no joint (a typo that would leave the joints it
+    meant at other gains or limits without a word).
 
     Raises:
         InputError: Naming the field.
     """
+    import fnmatch
+
     from shortcycle.robot.model import RobotModel
 
     robot.urdf_path  # noqa: B018 -- raises if its package is missing
-    for name in RobotModel(robot).joint_names:
+    names = RobotModel(robot).joint_names
+    for name in names:
         robot.servo_gains(name)
+    for table, patterns in (
+        ("servo", [e[0] for e in robot.servo]),
+        ("torque_limit", [e[0] for e in robot.torque_limit]),
+    ):
+        for i, pattern in enumerate(patterns):
+            if not any(fnmatch.fnmatchcase(name, pattern) for name in names):
+                raise InputError(f"robot.{table}[{i}].match", f"{pattern!r} matches no joint of the URDF")
 
 
 def load_robot(spec: str | Path) -> RobotDescription:
@@ -81,6 +94,8 @@ def robot_from_data(data: Mapping[str, Any], folder: Path) -> RobotDescription:
         )
     urdf = _table(data, "urdf", required=False)
     if isinstance(data.get("urdf"), str):
+        if not data["urdf"].strip():
+            raise InputError("robot.urdf", "must be a path, got an empty one")
         path = (folder / data["urdf"]).resolve()
         if not path.is_file():
             raise InputError("robot.urdf", f"no file {path}")
@@ -126,9 +141,9 @@ def robot_from_data(data: Mapping[str, Any], folder: Path) -> RobotDescription:
         ),
         servo=_servo(data.get("servo")),
         torque_limit=_torque_limit(data.get("torque_limit")),
-        com_height_range=_pair(data, "com_height_range") if "com_height_range" in data else (0.001, 1.0),
+        com_height_range=_com_heights(data),
         meshes=_meshes(data.get("meshes"), folder),
-        push_impulse=_number(data, "push_impulse") if "push_impulse" in data else 24.0,
+        push_impulse=_push_impulse(data),
     )
 
 
@@ -194,9 +209,32 @@ def _torque_limit(entries: object) -> tuple[tuple[str, float], ...]:
     return tuple(limits)
 
 
-def _pair(data: Mapping[str, Any], key: str) -> tuple[float, float]:
-    low, high = _numbers(data, key, 2)
+#: The CoM heights a robot file may ask a gain table for [m] (its size grows with the range:
+#: 1 mm steps; a CoM higher than 3 m is no humanoid's).
+COM_HEIGHT_LIMITS = (0.0, 3.0)
+
+
+def _com_heights(data: Mapping[str, Any]) -> tuple[float, float]:
+    """``com_height_range``: (low, high) [m] within :data:`COM_HEIGHT_LIMITS`, low < high."""
+    if "com_height_range" not in data:
+        return 0.001, 1.0
+    low, high = _numbers(data, "com_height_range", 2)
+    lo, hi = COM_HEIGHT_LIMITS
+    if not lo < low < high <= hi:
+        raise InputError(
+            "robot.com_height_range",
+            f"must be [low, high] with {lo:g} < low < high <= {hi:g} m, got {[low, high]}",
+        )
     return low, high
+
+
+def _push_impulse(data: Mapping[str, Any]) -> float:
+    if "push_impulse" not in data:
+        return 24.0
+    impulse = _number(data, "push_impulse")
+    if not 0.0 <= impulse <= MAX_IMPULSE:
+        raise InputError("robot.push_impulse", f"must be in [0, {MAX_IMPULSE:g}] N s, got {impulse:g}")
+    return impulse
 
 
 #: Keys of the tables of a robot file that name one thing per side, and of ``[sole]``.
@@ -221,6 +259,8 @@ def _table(data: Mapping[str, Any], key: str, required: bool = True) -> Mapping[
             return {}
         if value is None:
             raise InputError(f"robot.{key}", f"is missing: the robot file needs a [{key}] table")
+        if key == "urdf":
+            raise InputError("robot.urdf", f"must be a path or {{distribution, file}}, got {value!r}")
         raise InputError(f"robot.{key}", f"must be a table, got {value!r}")
     return value
 
