@@ -149,6 +149,7 @@ def test_ptor_must_be_a_finite_positive_tolerance(capsys, no_runs, value) -> Non
         (["experiment", "push-sweep", "--no-adjust"], "--no-adjust"),
         (["experiment", "stepping", "--video"], "--video"),
         (["experiment", "sudden-change", "--no-tilt"], "--no-tilt"),
+        (["experiment", "push", "--no-adjust", "--no-tilt"], "--no-tilt"),  # the adjustment's
         (["walk", "--view", "--out", "x"], "--out"),
         (["walk", "--view", "--no-video"], "--no-video"),
         (["plan", "--list", "--out", "x"], "--out"),
@@ -1023,7 +1024,8 @@ def test_a_missing_robot_number_is_said_to_be_missing(capsys, tmp_path) -> None:
 
 def test_the_seed_bound_prints_as_a_whole_number(capsys) -> None:
     message = refused(capsys, ["walk", "--perturb", "seed=3e9", "--no-video"], "--perturb seed")
-    assert "[0, 2147483648]" in message and "3000000000" in message
+    assert "[0, 2147483647]" in message and "3000000000" in message
+    refused(capsys, ["walk", "--perturb", "seed=2147483648", "--no-video"], "--perturb seed")  # 2^31
 
 
 @pytest.mark.parametrize(

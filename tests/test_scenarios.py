@@ -152,6 +152,11 @@ def test_two_postures_in_one_cycle_may_not_set_the_same_channel(tmp_path) -> Non
     assert len(_scenario(tmp_path, base + other).commands) == 4
 
 
+def test_a_posture_command_that_changes_nothing_is_refused(tmp_path) -> None:
+    base = GOOD.replace('[[command]]\nt = 3.0\ntype = "stop"\n', "")
+    assert _refused_field(tmp_path, base + '[[command]]\nt = 2.5\ntype = "posture"\n') == "command[3].posture"
+
+
 def test_an_empty_footstep_list_is_refused(tmp_path) -> None:
     empty = GOOD.replace(
         'steps = [ { side = "left", x = 0.2, y = 0.095 }, '

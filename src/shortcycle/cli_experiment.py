@@ -45,6 +45,9 @@ def check_experiment_flags(args: argparse.Namespace) -> None:
                 "--" + flag.replace("_", "-"),
                 f"does not apply to experiment {args.name} (only to {' and '.join(users)})",
             )
+    if getattr(args, "no_adjust", False) and args.no_tilt:  # the tilt term is the adjustment's
+        tilt = "does not apply with --no-adjust: it sets the foot placement adjustment"
+        raise InputError("--no-tilt", tilt)
     if args.impulse is not None:
         check_range("--impulse", args.impulse, 0.0, MAX_IMPULSE, "N s")
     if args.ptor is not None:

@@ -194,6 +194,8 @@ def validate_posture(command: PostureCommand, upper_joints: Mapping[str, tuple[f
             raise CommandError(name, f"|{value}| rad is beyond the {MAX_TORSO_ANGLE} rad allowed")
     if not isinstance(command.joints, Mapping):
         raise CommandError("joints", f"must be a mapping of joint name to angle, got {command.joints!r}")
+    if command.torso_roll is None and command.torso_pitch is None and not command.joints:
+        raise CommandError("posture", "changes nothing: give torso_roll, torso_pitch or joints")
     for joint, value in command.joints.items():
         if joint not in upper_joints:
             raise CommandError(f"joints.{joint}", "is not an upper-body joint of the robot")

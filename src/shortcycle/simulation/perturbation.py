@@ -45,7 +45,7 @@ LIMITS = {
     "torque_noise": (0.0, 50.0),
     "gyro_noise": (0.0, 1.0),
     "sensor_delay": (0.0, 50.0),
-    "seed": (0.0, 2.0**31),
+    "seed": (0.0, 2.0**31 - 1.0),  # a 32-bit signed integer
 }
 
 
