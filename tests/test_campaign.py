@@ -237,8 +237,12 @@ def test_push_timing_pushes_come_while_the_right_foot_swings_on_short_steps(tabl
             "bisect.tolerance",
         ),
         (
-            B('push = ["1:0:0"]', "perturb.friction"),
-            "bisect",
+            B('push = ["1:0:0"]', "perturb.friction"),  # low = 0: no friction is out of its range
+            "bisect.low",
+        ),
+        (
+            B('push = ["1:0:0"]', "push.impulse", high=2000),
+            "bisect.high",
         ),
         ('scenario = "in-place"\nrealtime = 3\n[grid]\nadjust = [true]', "realtime"),
         # "" and a key left out read back the same from runs.csv: one point twice

@@ -1087,3 +1087,21 @@ def test_a_campaign_folder_where_its_runs_would_go_is_a_folder_is_refused(capsys
     (tmp_path / "c" / "runs.csv").mkdir(parents=True)
     line = refused(capsys, ["campaign", "side-push", "--workers", "1", "--out", str(tmp_path / "c")], "--out")
     assert "runs.csv is a folder" in line
+
+
+def test_a_folder_given_as_a_scenario_is_refused_naming_the_scenario(capsys, tmp_path) -> None:
+    (tmp_path / "adir").mkdir()
+    line = refused(
+        capsys, ["plan", str(tmp_path / "adir"), "--out", str(tmp_path / "p")], f"scenario {tmp_path}/adir"
+    )
+    assert line.endswith("is a folder, not a TOML file")
+
+
+def test_a_toml_file_with_a_byte_order_mark_is_read(tmp_path) -> None:
+    from shortcycle.scenarios import load_scenario
+
+    path = tmp_path / "bom.toml"
+    path.write_text(
+        '\ufeffname = "bom"\nduration = 1.0\n[[command]]\nt = 0.0\ntype = "stop"\n', encoding="utf-8"
+    )
+    assert load_scenario(str(path)).name == "bom"

@@ -352,7 +352,7 @@ def test_robot_check_refuses_a_malformed_file_before_its_first_check(tmp_path, c
         assert main(["robot", "check", str(path)]) == EXIT_USAGE
         captured = capsys.readouterr()
         assert captured.out == "" and len(captured.err.strip().splitlines()) == 1, (name, captured)
-        field = {"servos": "robot.servo", "range": "gait.com_height"}[name]
+        field = {"servos": "robot.servo", "range": "robot.gait.com_height"}[name]
         assert captured.err.startswith(f"shortcycle: error: {field}: "), captured.err
 
 

@@ -19,8 +19,7 @@ from shortcycle.cli_checks import (
 from shortcycle.cli_robot import robot_of
 from shortcycle.exceptions import InputError
 from shortcycle.output import counted, out_folder, prepare_output, print_wrote, video_written
-from shortcycle.parameters import MAX_PTOR
-from shortcycle.simulation.pushes import MAX_IMPULSE
+from shortcycle.parameters import MAX_IMPULSE, MAX_PTOR
 
 
 def experiment_out(args: argparse.Namespace) -> Path:

@@ -8,7 +8,7 @@ from typing import Any
 
 from shortcycle import __version__
 from shortcycle.cli_checks import EXPERIMENT_OUTPUTS, MAX_BENCH_CYCLES
-from shortcycle.simulation.pushes import MAX_IMPULSE
+from shortcycle.parameters import MAX_IMPULSE
 
 #: Runs one command with its parsed arguments; returns the exit status.
 Handler = Callable[[argparse.Namespace], int]

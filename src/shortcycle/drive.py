@@ -17,7 +17,6 @@ from __future__ import annotations
 import math
 import signal
 import threading
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,6 +28,7 @@ from numpy.typing import NDArray
 from shortcycle.exceptions import InputError
 from shortcycle.footsteps.commands import StopCommand, VelocityCommand
 from shortcycle.scenarios import TimedCommand
+from shortcycle.tomlfile import read_toml
 
 Array = NDArray[np.float64]
 
@@ -89,10 +89,7 @@ def load_key_script(path: str | Path) -> tuple[Press, ...]:
     file = Path(path)
     if not file.is_file():
         raise InputError("--keys", f"no file {file}")
-    try:
-        data = tomllib.loads(file.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"--keys {file}", f"is not valid TOML: {exc}") from None
+    data = read_toml(file, InputError, "--keys")
     unknown = sorted(set(data) - {"press"})
     if unknown:
         raise InputError(f"keys.{unknown[0]}", "is not a field of a key script (only [[press]] tables)")

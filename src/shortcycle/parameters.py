@@ -20,6 +20,9 @@ _WHOLE_TOLERANCE = 1e-6
 #: Largest ZMP tolerance ptor accepted from a user [m] (beyond it the adjustment never acts:
 #: see ``adjust``), on the command line and in a campaign's grid.
 MAX_PTOR = 1.0
+#: Largest push impulse accepted from a user [N s] (``--push``, ``--impulse``, a robot file's
+#: ``push_impulse``, a campaign's bisection): 1000 N s would throw the 62.4 kg JVRC-1 at 16 m/s.
+MAX_IMPULSE = 1000.0
 
 
 @dataclass(frozen=True)
@@ -341,11 +344,17 @@ def robot_parameters(
     check_fields("gait", GaitParameters, gait)
     check_fields("landing", LandingParameters, landing)
     preview = base.preview
-    if com_height_range is not None:
-        preview = replace(preview, zh_min=com_height_range[0], zh_max=com_height_range[1])
-    return replace(
-        base, gait=replace(base.gait, **gait), landing=replace(base.landing, **landing), preview=preview
-    )
+    try:
+        if com_height_range is not None:
+            preview = replace(preview, zh_min=com_height_range[0], zh_max=com_height_range[1])
+        return replace(
+            base, gait=replace(base.gait, **gait), landing=replace(base.landing, **landing), preview=preview
+        )
+    except InputError as exc:  # a value of the robot file: named as it is there
+        field = exc.field.replace("preview.zh_min", "com_height_range").replace(
+            "preview.zh_max", "com_height_range"
+        )
+        raise InputError(f"robot.{field}", exc.problem) from None
 
 
 def check_fields(table: str, kind: type, values: Mapping[str, object]) -> None:

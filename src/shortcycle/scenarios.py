@@ -317,5 +317,5 @@ def load_scenario(spec: str, gait: GaitParameters | None = None, robot: RobotDes
         raise ScenarioError(
             "scenario", f"{spec!r} is neither a built-in scenario ({', '.join(builtins)}) nor a file"
         )
-    data = read_toml(path, ScenarioError)
+    data = read_toml(path, ScenarioError, "scenario")
     return parse_scenario(data, path.stem, gait, robot)

@@ -53,10 +53,10 @@ from typing import Any
 import numpy as np
 
 from shortcycle.exceptions import InputError
-from shortcycle.parameters import MAX_PTOR
+from shortcycle.parameters import MAX_IMPULSE, MAX_PTOR
 from shortcycle.scenarios import Scenario
 from shortcycle.simulation.perturbation import LIMITS, Perturbation, parse_perturbation
-from shortcycle.simulation.pushes import MAX_IMPULSE, Push, after_the_end, parse_push
+from shortcycle.simulation.pushes import Push, after_the_end, parse_push
 from shortcycle.tomlfile import read_toml
 
 #: The built-in campaigns' folder.
@@ -220,7 +220,7 @@ def load_campaign(spec: str, robot: str | None = None) -> Campaign:
         raise CampaignError(
             "campaign", f"{spec!r} is neither a built-in campaign ({', '.join(builtins)}) nor a file"
         )
-    data = read_toml(path, CampaignError)
+    data = read_toml(path, CampaignError, "campaign")
     if robot is not None:
         data = {**data, "robot": robot}
     return parse_campaign(data, path.stem, path.parent, robot_given=robot is not None)
@@ -435,10 +435,9 @@ def _bisection(table: Any) -> Bisection | None:
         raise CampaignError("bisect.tolerance", f"must be in (0, high - low], got {tol:g}")
     if (high - low) / tol > 2**20:
         raise CampaignError("bisect.tolerance", "asks for more than 20 halvings")
-    if key == "push.impulse" and not (0.0 <= low and high <= MAX_IMPULSE):
-        raise CampaignError("bisect", f"push.impulse must stay in [0, {MAX_IMPULSE:g}] N s")
-    if key != "push.impulse":
-        lo, hi = LIMITS[key.removeprefix("perturb.")]
-        if not (lo <= low and high <= hi):
-            raise CampaignError("bisect", f"{key} must stay in [{lo:g}, {hi:g}]")
+    lo, hi = (0.0, MAX_IMPULSE) if key == "push.impulse" else LIMITS[key.removeprefix("perturb.")]
+    unit = " N s" if key == "push.impulse" else ""
+    for name, value in (("low", low), ("high", high)):
+        if not lo <= value <= hi:
+            raise CampaignError(f"bisect.{name}", f"{key} must stay in [{lo:g}, {hi:g}]{unit}, got {value:g}")
     return Bisection(key, low, high, tol)

@@ -4,7 +4,6 @@ every field checked and named when wrong, and the built-in robots (``shortcycle/
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import fields
 from pathlib import Path
@@ -13,9 +12,9 @@ from typing import Any
 
 from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Side
-from shortcycle.parameters import GaitParameters, LandingParameters, check_fields
+from shortcycle.parameters import MAX_IMPULSE, GaitParameters, LandingParameters, check_fields
 from shortcycle.robot.description import InstalledFile, RobotDescription
-from shortcycle.simulation.pushes import MAX_IMPULSE
+from shortcycle.tomlfile import read_toml
 
 #: The robots that come with shortcycle, by name: their files in ``shortcycle/robots``.
 BUILTIN_ROBOTS = ("jvrc1", "talos")
@@ -77,11 +76,7 @@ def load_robot(spec: str | Path) -> RobotDescription:
     if not path.is_file():
         names = ", ".join(BUILTIN_ROBOTS)
         raise InputError("robot", f"{spec!r} is neither a built-in robot ({names}) nor a file")
-    try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"robot file {path}", f"is not valid TOML: {exc}") from None
-    return robot_from_data(data, path.parent)
+    return robot_from_data(read_toml(path, InputError, "robot file"), path.parent)
 
 
 def robot_from_data(data: Mapping[str, Any], folder: Path) -> RobotDescription:

@@ -12,11 +12,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from shortcycle.exceptions import InputError, shown
+from shortcycle.parameters import MAX_IMPULSE
 
 Array = NDArray[np.float64]
 
-#: The default duration of a push [s], and the largest impulse accepted [N s].
-DURATION, MAX_IMPULSE = 0.1, 1000.0
+#: The default duration of a push [s].
+DURATION = 0.1
 
 
 @dataclass(frozen=True)
