@@ -939,6 +939,9 @@ def test_an_interrupted_walk_writes_its_files_up_to_the_interruption(capsys, mon
     assert len((tmp_path / "pattern.csv").read_text().splitlines()) > 100  # 10 ms samples
     assert not list(tmp_path.glob(".*.spool"))
     assert not (tmp_path / "summary.json").exists() and not (tmp_path / "zmp.png").exists()  # not this run's
+    from shortcycle.output import MANIFEST
+
+    assert sorted((tmp_path / MANIFEST).read_text().split()) == ["pattern.csv", "sim.csv"]  # what it wrote
 
 
 @pytest.mark.parametrize(
@@ -1105,3 +1108,9 @@ def test_a_toml_file_with_a_byte_order_mark_is_read(tmp_path) -> None:
         '\ufeffname = "bom"\nduration = 1.0\n[[command]]\nt = 0.0\ntype = "stop"\n', encoding="utf-8"
     )
     assert load_scenario(str(path)).name == "bom"
+
+
+def test_an_unknown_flag_is_told_with_its_commands_usage(capsys) -> None:
+    assert main(["plan", "--no-video"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("usage: shortcycle plan ") and "error: unrecognized arguments: --no-video" in err

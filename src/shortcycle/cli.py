@@ -51,7 +51,15 @@ from shortcycle.cli_checks import (
 from shortcycle.cli_experiment import experiment_command
 from shortcycle.cli_robot import robot_command, robot_of
 from shortcycle.exceptions import GainTableRangeError, InputError, ShortcycleError
-from shortcycle.output import counted, out_folder, prepare_output, print_wrote, remove_stale, video_written
+from shortcycle.output import (
+    counted,
+    out_folder,
+    prepare_output,
+    print_wrote,
+    record_written,
+    remove_stale,
+    video_written,
+)
 
 if TYPE_CHECKING:
     from shortcycle.parameters import Parameters
@@ -231,6 +239,7 @@ def _walk(
             push=push_profile(pushes) if pushes else None,
         )
     except KeyboardInterrupt:
+        record_written(out, writes)
         if (out / "sim.csv").exists():  # written by the loop as it stopped
             partial = f"{out}/pattern.csv and sim.csv hold the run up to the interruption"
             print(f"shortcycle: {partial}", file=sys.stderr)
@@ -361,7 +370,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _run(argv: Sequence[str] | None) -> int:
     """Parse and run one command; errors become one line on stderr and an exit status."""
     try:
-        args = build_parser().parse_args(_values_joined(sys.argv[1:] if argv is None else list(argv)))
+        args, extra = build_parser().parse_known_args(
+            _values_joined(sys.argv[1:] if argv is None else list(argv))
+        )
+        if extra:  # as parse_args, but with the usage of the command given
+            args.command_parser.error(f"unrecognized arguments: {' '.join(extra)}")
     except SystemExit as exc:  # argparse: --help, --version, usage errors (already printed)
         return exc.code if isinstance(exc.code, int) else EXIT_USAGE
     try:

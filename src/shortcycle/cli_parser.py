@@ -31,6 +31,8 @@ def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
     from shortcycle.cli_campaign import add_campaign
 
     add_campaign(sub, handlers["campaign"])
+    for command in sub.choices.values():  # an unknown flag is told with its command's usage
+        command.set_defaults(command_parser=command)
     return parser
 
 
@@ -75,7 +77,7 @@ def add_realtime_flags(parser: Any, which: str = "") -> None:
         help=f"{which}a simulated world unlike the model: slope_pitch, slope_roll [rad], "
         "floor_bumps [m], friction, mass_scale, torso_com_x, torso_com_y [m], servo_scale, "
         "ft_noise [N], torque_noise [N m], "
-        "gyro_noise [rad/s], sensor_delay [ms], seed; repeatable (the keys add up)",
+        "gyro_noise [rad/s], sensor_delay [ms], seed; repeatable, each giving other keys",
     )
     parser.add_argument(
         "--realtime",

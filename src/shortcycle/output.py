@@ -3,10 +3,10 @@
 :func:`prepare_output` creates the folder, proves that a file can be written
 in it (a temporary probe file), refuses names the run would have to write but
 cannot (a folder in the way), and removes the outputs of an earlier run that this
-run will not write, so that the folder never mixes two runs: those of its own command,
-and those any command listed in the folder's :data:`MANIFEST` (a file of the user's that
-happens to share a name, a ``table.md`` say, is left alone). A campaign's runs are never
-removed by another command, which refuses their folder.
+run will not write, so that the folder never mixes two runs: those the folder's
+:data:`MANIFEST` lists (a file of the user's that happens to share a name, a ``table.md``
+or a ``walk.mp4`` say, is left alone). A campaign's runs are never removed by another
+command, which refuses their folder.
 """
 
 from __future__ import annotations
@@ -88,6 +88,13 @@ def prepare_output(folder: Path, writes: Collection[str], field: str = "--out") 
     except OSError as exc:
         raise OutputError(field, f"cannot write {folder / MANIFEST}: {_reason(exc)}") from None
     return folder
+
+
+def record_written(folder: Path, names: Collection[str]) -> None:
+    """List in the folder's manifest those of ``names`` that exist (a run interrupted before
+    it wrote them all); a manifest that cannot be written is left as it is."""
+    with contextlib.suppress(OSError):
+        (folder / MANIFEST).write_text("".join(f"{n}\n" for n in names if (folder / n).is_file()))
 
 
 def _manifest(folder: Path) -> list[str]:
