@@ -125,7 +125,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         err = summary["zmp_cart_error_m"]
         zmp = f"cart-table ZMP error max {1e3 * err['max_x']:.1f} / {1e3 * err['max_y']:.1f} mm (x / y)"
     print(
-        f"{scenario.name}: {summary['cycles']} cycles, {summary['steps']} steps, "
+        f"{scenario.name}: {counted(summary['cycles'], 'cycle')}, {counted(summary['steps'], 'step')}, "
         f"{summary['distance_m']:.2f} m; "
         f"{zmp}; generation median {summary['generation_ms']['median']:.3f} ms"
     )

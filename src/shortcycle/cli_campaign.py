@@ -12,7 +12,7 @@ from typing import Any
 from shortcycle.cli_checks import CAMPAIGN_OUTPUTS
 from shortcycle.cli_parser import ROBOT_HELP
 from shortcycle.exceptions import InputError
-from shortcycle.output import out_folder, prepare_output
+from shortcycle.output import counted, out_folder, prepare_output, print_wrote
 
 #: What ``campaign`` writes (``map.png`` only for pushes bisected on their impulse).
 #: The most workers accepted.
@@ -110,11 +110,11 @@ def campaign_command(args: argparse.Namespace) -> int:
         return 1  # a run failed; the others are kept (exit 2 is for bad input)
     print((out / "table.md").read_text(), end="")
     print(
-        f"{summary['runs']} runs of {summary['points']} points "
+        f"{counted(summary['runs'], 'run')} of {counted(summary['points'], 'point')} "
         f"({summary['points_done']} done), {summary['machine_hours']:.3g} machine-hours, "
-        f"{summary['wall_s']:.0f} s on {summary['workers']} workers ({summary['executor']})"
+        f"{summary['wall_s']:.0f} s on {counted(summary['workers'], 'worker')} ({summary['executor']})"
     )
-    print(f"wrote {out}/" + ", ".join(n for n in CAMPAIGN_OUTPUTS if (out / n).exists()))
+    print_wrote(out, [n for n in CAMPAIGN_OUTPUTS if (out / n).exists()])
     return 0
 
 

@@ -11,7 +11,7 @@ from typing import Any
 from shortcycle.cli_checks import DRIVE_OUTPUTS, EXIT_FAILED, EXIT_FELL, EXIT_OK, check_range
 from shortcycle.cli_robot import robot_of
 from shortcycle.exceptions import InputError
-from shortcycle.output import out_folder, prepare_output
+from shortcycle.output import out_folder, prepare_output, print_wrote
 
 #: Live driving lasts this long by default [s]; a key script, until 2 s after its last key.
 LIVE_DURATION, AFTER_SCRIPT = 300.0, 2.0
@@ -60,7 +60,7 @@ def drive_command(args: argparse.Namespace) -> int:
         f"{summary['drive']['adjustments_per_minute']:.0f} adjustments per minute, "
         f"{rt['late_generations']} of {rt['cycles']} generations late"
     )
-    print(f"wrote {out}/" + ", ".join(DRIVE_OUTPUTS))
+    print_wrote(out, DRIVE_OUTPUTS)
     if summary.get("stop_reason"):
         print(f"shortcycle: error: the run stopped early: {summary['stop_reason']}", file=sys.stderr)
         return EXIT_FAILED

@@ -105,7 +105,7 @@ def _push(args: argparse.Namespace, out: Path) -> int:
     from shortcycle.experiments.push import run_push
 
     robot = robot_of(args.robot)
-    impulse = robot.push_impulse if args.impulse is None else args.impulse
+    impulse = robot.push_impulse if args.impulse is None else args.impulse + 0.0  # -0 is 0
     summary = run_push(
         out,
         impulse=impulse,

@@ -174,7 +174,7 @@ def _reason(exc: OSError) -> str:
 
 def print_wrote(out: Path, names: Sequence[str]) -> None:
     """One line naming the files written in ``out``."""
-    print(f"wrote {out}/{names[0]}" + "".join(f", {name}" for name in names[1:]))
+    print(f"wrote {out / names[0]}" + "".join(f", {name}" for name in names[1:]))
 
 
 def video_written(summary: dict[str, Any], name: str, out: Path, wanted: bool) -> bool:
