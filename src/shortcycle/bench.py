@@ -161,7 +161,7 @@ def format_bench(result: dict[str, Any]) -> str:
         f"{'cycle':8s} {'whole cycle':34s} {c['median_ms']:10.3f} {c['p99_ms']:8.3f}   max {c['max_ms']:.3f}"
     )
     e = result["try"]
-    one = "one try of it (first or adjustment)"
+    one = "one try (the first, an adjustment)"
     lines.append(f"{'':8s} {one:34s} {e['median_ms']:10.3f} {e['p99_ms']:8.3f}   max {e['max_ms']:.3f}")
     floor = f"{FLOOR_CALLS} RNEA calls (best of 7)"
     lines.append(
