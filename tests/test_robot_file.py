@@ -404,3 +404,20 @@ def test_a_servo_or_torque_limit_pattern_that_matches_no_joint_is_refused(
     assert capsys.readouterr().err.startswith(f"shortcycle: error: {field}: ")
     assert main(["plan", "--robot", str(path), "--out", str(tmp_path / "never")]) == 2
     assert not (tmp_path / "never").exists()
+
+
+def test_a_malformed_urdf_is_one_line_with_the_parsers_reason(tmp_path, capfd) -> None:
+    """The URDF parser (compiled code) writes its complaint to the process's stderr itself:
+    it is held back and told in the one line."""
+    from shortcycle.cli import main
+
+    (tmp_path / "bad.urdf").write_text('<robot name="x"><link name="a"/></robo')
+    text = JVRC1_FILE.read_text()
+    start, end = text.index("[urdf]"), text.index("[meshes]")
+    path = tmp_path / "robot.toml"
+    path.write_text(
+        (text[:start] + text[end:]).replace('name = "JVRC-1"', 'name = "JVRC-1"\nurdf = "bad.urdf"')
+    )
+    assert main(["plan", "--robot", str(path), "--out", str(tmp_path / "p")]) == 2
+    err = capfd.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("shortcycle: error: robot.urdf: ") and "XML" in err[0]

@@ -8,8 +8,12 @@ frame), joint rates]``.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
 import threading
 import xml.etree.ElementTree as ET
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -98,6 +102,30 @@ def _check_base(urdf: Path | str, base: str) -> None:
     raise InputError("robot.base_frame", f"{base!r} must be the URDF's root link or the one link fixed to it")
 
 
+@contextlib.contextmanager
+def _native_stderr() -> Iterator[Callable[[], str]]:
+    """Hold back what compiled code writes to the process's stderr (file descriptor 2) while
+    in the block; yields a function giving it afterwards."""
+    import tempfile
+
+    held = {"text": ""}
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):  # no stderr to redirect: nothing to hold back
+        yield lambda: held["text"]
+        return
+    with tempfile.TemporaryFile() as capture:
+        os.dup2(capture.fileno(), 2)
+        try:
+            yield lambda: held["text"]
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            capture.seek(0)
+            held["text"] = capture.read().decode(errors="replace")
+
+
 class RobotModel:
     """Pinocchio model and data of a robot description, with sole frames.
 
@@ -114,11 +142,19 @@ class RobotModel:
 
     def __init__(self, description: RobotDescription = JVRC1) -> None:
         self.description = description
-        try:
-            model = pin.buildModelFromUrdf(description.urdf_path, pin.JointModelFreeFlyer())
-        except ValueError as exc:  # pinocchio's word for a file it cannot read as a URDF
-            path = description.urdf_path
-            raise InputError("robot.urdf", f"{path} is not a URDF pinocchio reads: {exc}") from None
+        path = description.urdf_path
+        with _native_stderr() as said:  # the URDF parser writes its complaint there itself
+            try:
+                model = pin.buildModelFromUrdf(path, pin.JointModelFreeFlyer())
+            except ValueError as exc:  # pinocchio's word for a file it cannot read as a URDF
+                failure: ValueError | None = exc
+            else:
+                failure = None
+        if failure is not None:
+            why = " ".join(said().split()) or str(failure)
+            raise InputError("robot.urdf", f"{path} is not a URDF pinocchio reads: {why}")
+        if said().strip():  # the parser's warnings on a file it read: passed on
+            sys.stderr.write(said())
         _check_names(model, description)
         self.sole_frame: dict[Side, int] = {}
         for side, ankle in description.ankle_frames.items():
