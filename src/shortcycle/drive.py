@@ -261,8 +261,11 @@ def run_drive(
     minutes = max(result.sim_time, 1e-9) / 60.0
     adjusted = sum(1 for e in gen.events if e.kind == "adjusted")
     drive = {
-        "commands": [{"t": c.t, "command": type(c.command).__name__, **vars(c.command)} for c in driver.sent],
-        "pushes": [{"t": t, "force_n": f.tolist()} for t, f in driver.pushes],
+        # times to the microsecond: the simulated clock sums its 1 ms periods (2.4999999999998 s)
+        "commands": [
+            {"t": round(c.t, 6), "command": type(c.command).__name__, **vars(c.command)} for c in driver.sent
+        ],
+        "pushes": [{"t": round(t, 6), "force_n": f.tolist()} for t, f in driver.pushes],
         "adjustments": adjusted,
         "adjustments_per_minute": adjusted / minutes,
     }
