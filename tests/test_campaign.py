@@ -478,8 +478,16 @@ def test_a_folder_of_runs_made_with_the_urdf_before_an_edit_is_refused(tmp_path)
     run_campaign(campaign, out, SerialExecutor(fake_run), progress=False)
     rows = (out / RUNS).read_text()
     urdf.write_text(urdf.read_text().replace('<mass value="', '<mass value="1', 1))
-    with pytest.raises(OutputError, match="robot file"):
+    with pytest.raises(OutputError, match="another URDF"):
         run_campaign(campaign, out, SerialExecutor(fake_run), progress=False)
+    assert (out / RUNS).read_text() == rows
+    # a folder from before the URDF's digest was recorded resumes
+    import json
+
+    setup = json.loads((out / "campaign.json").read_text())
+    del setup["urdf_digest"]
+    (out / "campaign.json").write_text(json.dumps(setup))
+    run_campaign(campaign, out, SerialExecutor(fake_run), progress=False)
     assert (out / RUNS).read_text() == rows
 
 

@@ -405,9 +405,9 @@ def test_until_ends_the_run_at_a_cycle_as_at_the_scenarios_end(monkeypatch, tabl
     result is whole (what was played, no failure)."""
     asked = {"n": 0}
 
-    def until() -> bool:
+    def until() -> bool:  # asked before each cycle after the first
         asked["n"] += 1
-        return asked["n"] > 50
+        return asked["n"] >= 50
 
     monkeypatch.setattr(rt, "start_worker", lambda kind, planner: SyncWorker(planner))
     gen = PatternGenerator(table=table)
@@ -416,3 +416,40 @@ def test_until_ends_the_run_at_a_cycle_as_at_the_scenarios_end(monkeypatch, tabl
     assert result.sim_time == pytest.approx(50 * 0.02, abs=1e-9) and len(result.pattern.stack("t")) == 100
     assert result.stop_reason is None and not result.failures and not result.fell
     assert result.realtime is not None and result.realtime["cycles"] == 50
+    # ended at once (a viewer closed while the run prepared): one cycle, whole figures
+    options = rt.RealtimeOptions(pace=False, until=lambda: True)
+    result = WalkingController(PatternGenerator(table=table), perfect_robot(open_loop)).run(
+        scenario(), realtime=options
+    )
+    assert result.realtime is not None and result.realtime["cycles"] == 1
+    assert result.realtime["loop_period_ms"]["median"] is not None
+
+
+@pytest.mark.slow
+def test_a_worker_process_that_dies_mid_walk_is_forked_again_and_the_walk_goes_on(
+    monkeypatch, table, open_loop
+) -> None:
+    """The real process worker, paced: its process exits at request 30 (as one the
+    out-of-memory killer took); the loop records it, forks a new worker, and the feet land
+    where commanded."""
+    import os
+
+    serve = wk.Planner.serve
+
+    def dying(self, request):
+        if request.ticket == 30:
+            os._exit(1)
+        yield from serve(self, request)
+
+    monkeypatch.setattr(wk.Planner, "serve", dying)  # in the forked workers too
+    cpus = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
+    backend = perfect_robot(open_loop)
+    gen = PatternGenerator(table=table)
+    result = WalkingController(gen, backend).run(scenario(), realtime=rt.RealtimeOptions(worker="process"))
+    assert result.realtime is not None and result.realtime["worker_restarts"] == 1
+    assert len(result.failures) == 1 and "the generation process ended (exit code 1)" in result.failures[0]
+    assert result.stop_reason is None and not result.fell
+    soles = backend.sole_positions()[:, :2]
+    np.testing.assert_allclose(soles, [(0.4, 0.095), (0.4, -0.095)], rtol=0, atol=1e-4)
+    if cpus is not None:  # the loop's CPUs given back, after two workers
+        assert os.sched_getaffinity(0) == cpus

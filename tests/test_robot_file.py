@@ -364,7 +364,8 @@ def test_robot_check_refuses_a_malformed_file_before_its_first_check(tmp_path, c
     ],
 )
 def test_a_mesh_folder_that_is_missing_is_refused_before_any_run(tmp_path, capsys, meshes, field) -> None:
-    """Found when the robot is loaded for a command, as its URDF is: not after a simulation."""
+    """Found when the robot is loaded for a command that draws it (a video, the viewer,
+    robot check), as its URDF is: not after the simulation; a plan does not need it."""
     from shortcycle.cli import main
 
     text = JVRC1_FILE.read_text()
@@ -377,10 +378,13 @@ def test_a_mesh_folder_that_is_missing_is_refused_before_any_run(tmp_path, capsy
         first = text.index("\n[")
         path.write_text(text[:first] + "\n" + meshes + text[first:start] + text[end + 1 :])
     out = tmp_path / "out"
-    assert main(["walk", "forward", "--no-video", "--robot", str(path), "--out", str(out)]) == 2
+    assert main(["walk", "forward", "--robot", str(path), "--out", str(out)]) == 2
     assert capsys.readouterr().err.startswith(f"shortcycle: error: {field}: ")
     assert not out.exists()
     assert main(["robot", "check", str(path)]) == 2
+    stand = tmp_path / "stand.toml"
+    stand.write_text('name = "stand"\nduration = 0.1\n[[command]]\nt = 0.0\ntype = "stop"\n')
+    assert main(["plan", str(stand), "--cart-table", "--robot", str(path), "--out", str(out)]) == 0
 
 
 @pytest.mark.parametrize(

@@ -233,5 +233,6 @@ def test_a_builtin_scenario_is_checked_against_the_robot_as_a_file_is(tmp_path) 
 
     with pytest.raises(ScenarioError) as info:
         load_scenario("posture-walk", robot=write_talos_like(tmp_path))
-    assert info.value.field == "scenario posture-walk (written for JVRC-1), command[1].joints.L_SHOULDER_P"
+    field = "scenario posture-walk (written for JVRC-1, not talos-like), command[1].joints.L_SHOULDER_P"
+    assert info.value.field == field
     load_scenario("posture-walk")  # on JVRC-1

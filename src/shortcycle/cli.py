@@ -182,7 +182,7 @@ def _cmd_walk(args: argparse.Namespace) -> int:
             if given:
                 raise InputError(flag, "does not go with --view, which replays the run and writes no files")
     check_mujoco_environment(view=args.view, video=not args.no_video)
-    robot = robot_of(args.robot)
+    robot = robot_of(args.robot, meshes=args.view or not args.no_video)
     scenario = load_scenario(args.scenario, robot.parameters().gait, robot)
     if args.view:
         return _view(scenario, robot)

@@ -104,7 +104,7 @@ def _stepping(args: argparse.Namespace, out: Path) -> int:
 def _push(args: argparse.Namespace, out: Path) -> int:
     from shortcycle.experiments.push import run_push
 
-    robot = robot_of(args.robot)
+    robot = robot_of(args.robot, meshes=bool(args.video))
     impulse = robot.push_impulse if args.impulse is None else args.impulse + 0.0  # -0 is 0
     summary = run_push(
         out,

@@ -13,15 +13,16 @@ from shortcycle.robot.robot_file import BUILTIN_ROBOTS, JVRC1, check_ready, load
 EXIT_CHECK_FAILED = 1
 
 
-def robot_of(spec: str | None) -> RobotDescription:
-    """The robot of ``--robot`` (JVRC-1 by default), its URDF and its meshes found before any
-    long run."""
+def robot_of(spec: str | None, meshes: bool = False) -> RobotDescription:
+    """The robot of ``--robot`` (JVRC-1 by default), its URDF found before any long run, and
+    its mesh folder if ``meshes`` (a video, the viewer, ``robot check``: only they draw it)."""
     robot = JVRC1 if spec is None else load_robot(spec)
-    robot.meshes_root  # noqa: B018 -- a missing mesh folder is said now, not after a computation
     if spec is not None:
         check_ready(robot)  # its URDF's package, and every servo and torque-limit pattern
     else:
-        robot.urdf_path  # noqa: B018 -- a missing package
+        robot.urdf_path  # noqa: B018 -- a missing package is said now, not after a computation
+    if meshes:
+        robot.meshes_root  # noqa: B018 -- and a missing mesh folder
     return robot
 
 
@@ -47,7 +48,7 @@ def check_command(spec: str | None) -> int:
 
     if spec is None:
         raise InputError("robot check", "needs a robot: a built-in name (shortcycle robot list) or a file")
-    robot = robot_of(spec)
+    robot = robot_of(spec, meshes=True)
     robot.parameters()  # a malformed field is refused before the first check line
     check_ready(robot)
 

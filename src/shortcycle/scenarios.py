@@ -305,8 +305,8 @@ def load_scenario(spec: str, gait: GaitParameters | None = None, robot: RobotDes
             try:
                 validate_command(timed.command, robot.upper_body_limits, gait or GaitParameters())
             except CommandError as exc:
-                where = f"scenario {spec} (written for JVRC-1), command[{i}].{_toml_field(exc.field)}"
-                raise ScenarioError(where, f"{exc.problem} {robot.name}") from None
+                where = f"scenario {spec} (written for JVRC-1, not {robot.name}), command[{i}]"
+                raise ScenarioError(f"{where}.{_toml_field(exc.field)}", exc.problem) from None
         return scenario
     path = Path(spec)
     try:

@@ -85,12 +85,13 @@ class PointState:
 
 def setup_of(campaign: Campaign) -> dict[str, Any]:
     """What every run of ``campaign`` depends on besides its grid values: shortcycle's
-    version, the robot (its name or file, and a digest of everything its file says and of
+    version, the robot (its name or file, a digest of everything its file says and one of
     its URDF's bytes), real time or lock-step, and per scenario text of the grid ("" for the
     top-level one) a digest of its commands."""
     from shortcycle import __version__
     from shortcycle.robot.robot_file import load_robot
 
+    robot = load_robot(campaign.robot)
     scenarios: dict[str, str] = {}
     names: dict[str, str] = {}
     for point in campaign.points:
@@ -100,7 +101,8 @@ def setup_of(campaign: Campaign) -> dict[str, Any]:
     return {
         "version": __version__,
         "robot": campaign.robot,
-        "robot_digest": _robot_digest(load_robot(campaign.robot)),
+        "robot_digest": _digest(robot),
+        "urdf_digest": _urdf_digest(robot),
         "realtime": campaign.realtime,
         "scenarios": scenarios,
         "scenario_names": names,
@@ -111,12 +113,10 @@ def _digest(value: Any) -> str:
     return hashlib.sha256(repr(value).encode()).hexdigest()[:16]
 
 
-def _robot_digest(robot: RobotDescription) -> str:
-    """A digest of what the robot file says and of the URDF it points to (a URDF edited
-    between two runs of a campaign, its masses for instance, is another robot)."""
-    digest = hashlib.sha256(repr(robot).encode())
-    digest.update(Path(robot.urdf_path).read_bytes())
-    return digest.hexdigest()[:16]
+def _urdf_digest(robot: RobotDescription) -> str:
+    """A digest of the URDF the robot file points to (a URDF edited between two runs of a
+    campaign, its masses for instance, is another robot)."""
+    return hashlib.sha256(Path(robot.urdf_path).read_bytes()).hexdigest()[:16]
 
 
 def refuse_other_runs(out: Path, campaign: Campaign) -> None:
@@ -161,9 +161,17 @@ def check_setup(out: Path, setup: dict[str, Any]) -> None:
     except (OSError, ValueError) as exc:
         problem = f"{path} cannot be read ({exc}); give another --out or remove its runs and {SETUP}"
         raise OutputError("--out", problem) from None
-    what = {"version": "shortcycle", "robot": "robot", "robot_digest": "robot file", "realtime": "realtime"}
+    what = {
+        "version": "shortcycle",
+        "robot": "robot",
+        "robot_digest": "robot file",
+        "urdf_digest": "URDF",  # compared where recorded (not by the campaigns before it was)
+        "realtime": "realtime",
+    }
     for key, name in what.items():
-        if before.get(key) != setup[key]:
+        if key not in before:  # the URDF's digest, by a campaign from before it was recorded
+            continue
+        if before[key] != setup[key]:
             raise OutputError(
                 "--out",
                 f"{out} holds runs made with another {name} ({before.get(key)!r}, now {setup[key]!r}); "

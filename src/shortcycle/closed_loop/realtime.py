@@ -236,7 +236,7 @@ def run_realtime(
                 joined = arrival.joined or joined
         if options.on_period is not None and run.obs is not None:
             options.on_period(t, current, run.obs)
-        if joined is not None and period_in_cycle > run.steps_per_sample:
+        if joined is not None and period_in_cycle > run.periods - run.steps_per_sample:
             joined_in_tail += 1
         return joined
 
@@ -248,7 +248,7 @@ def run_realtime(
     clock.start()
     try:
         for _ in range(run.cycles):
-            if options.until is not None and options.until():
+            if cycles and options.until is not None and options.until():  # after one at least
                 break
             run.pattern.append(current)
             prediction = connect(feedback, absorbed, start_of_cycle, controller.method, run.cycle)
@@ -302,8 +302,11 @@ def run_realtime(
                             gen.setup, gen.state, prediction.offset, prediction.velocity
                         )
                         planned = planner.continued(shifted, previous_q)
-                    except GenerationError as exc:
-                        stop_reason = str(exc)
+                    except Exception as exc:  # the plan cannot go on: the run ends and says why
+                        log.error("the previous plan could not go on", exc_info=exc)
+                        stop_reason = (
+                            str(exc) if isinstance(exc, GenerationError) else f"{type(exc).__name__}: {exc}"
+                        )
                         break
                     base = planned
                 else:
@@ -319,6 +322,8 @@ def run_realtime(
         worker.close()
         gc.unfreeze()
         restore_priority(niceness)
+    if lost is not None and stop_reason is None:  # in the last cycle: no next request told it
+        guard.failures.append(f"t = {gen.t:.2f} s: {lost}")
     guard.misses += late
     latencies = {f"{r.index}@{r.t:g}s": r.latency_ms() for r in records}
     simulated = {f"{r.index}@{r.t:g}s": r.simulated_latency_ms() for r in records}

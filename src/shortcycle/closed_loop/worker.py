@@ -14,6 +14,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import queue
+import signal
 import threading
 import time
 from collections.abc import Iterator
@@ -103,7 +104,8 @@ class Planned:
 class Arrival:
     """What the worker hands back for a request: first the continuation of the plan (the
     fallback), then the current cycle joined to the new one, then the new cycle ready to
-    play; or, after the fallback, why the generation failed.
+    play; or, in place of the fallback or after it (and after the joined one), why making
+    it failed.
 
     Attributes:
         ticket: The request's number.
@@ -298,6 +300,7 @@ def _serve_process(planner: Planner, connection: Any, cpus: set[int] | None) -> 
     come, so the loop's send never waits for a generation: were both ends to send large
     messages into full pipes (a continued plan goes with each request after a late cycle),
     neither would read again."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the loop's to handle; it closes this
     if cpus:
         os.sched_setaffinity(0, cpus)
     requests: queue.Queue[Request | None] = queue.Queue()

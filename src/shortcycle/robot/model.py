@@ -105,18 +105,30 @@ def _check_base(urdf: Path | str, base: str) -> None:
 @contextlib.contextmanager
 def _native_stderr() -> Iterator[Callable[[], str]]:
     """Hold back what compiled code writes to the process's stderr (file descriptor 2) while
-    in the block; yields a function giving it afterwards."""
+    in the block; yields a function giving it afterwards (where it cannot be held back, no
+    temporary file or no descriptor 2, it goes to stderr as usual and the function gives "")."""
     import tempfile
 
     held = {"text": ""}
     try:
-        sys.stderr.flush()
-        saved = os.dup(2)
-    except (OSError, ValueError):  # no stderr to redirect: nothing to hold back
+        capture = tempfile.TemporaryFile()
+    except OSError:
         yield lambda: held["text"]
         return
-    with tempfile.TemporaryFile() as capture:
-        os.dup2(capture.fileno(), 2)
+    with capture:
+        try:
+            if sys.stderr is not None:
+                sys.stderr.flush()
+            saved = os.dup(2)
+        except (OSError, ValueError):
+            yield lambda: held["text"]
+            return
+        try:
+            os.dup2(capture.fileno(), 2)
+        except OSError:
+            os.close(saved)
+            yield lambda: held["text"]
+            return
         try:
             yield lambda: held["text"]
         finally:

@@ -137,13 +137,14 @@ def robot_from_data(data: Mapping[str, Any], folder: Path) -> RobotDescription:
         servo=_servo(data.get("servo")),
         torque_limit=_torque_limit(data.get("torque_limit")),
         com_height_range=_com_heights(data),
-        meshes=_meshes(data.get("meshes"), folder),
+        meshes=_meshes(data.get("meshes"), folder, location),
         push_impulse=_push_impulse(data),
     )
 
 
-def _meshes(entry: object, folder: Path) -> object:
-    """The ``meshes`` field: a folder relative to the file, or {distribution, folder}."""
+def _meshes(entry: object, folder: Path, urdf: object) -> object:
+    """The ``meshes`` field: a folder relative to the file, or {distribution, folder} (the
+    install hint of the URDF's, ``urdf``, if from the same distribution)."""
     if entry is None:
         return None
     if isinstance(entry, str):
@@ -151,7 +152,8 @@ def _meshes(entry: object, folder: Path) -> object:
     if not isinstance(entry, dict) or set(entry) != {"distribution", "folder"}:
         raise InputError("robot.meshes", f"must be a folder or {{distribution, folder}}, got {entry!r}")
     distribution, file = _text(entry, "meshes.distribution"), _text(entry, "meshes.folder")
-    return InstalledFile(distribution, file, field="robot.meshes.folder")
+    install = urdf.install if isinstance(urdf, InstalledFile) and urdf.distribution == distribution else ""
+    return InstalledFile(distribution, file, install, field="robot.meshes.folder")
 
 
 #: The fields of ``[landing]`` that are true or false (``adjust``, ``quicken``).

@@ -13,6 +13,7 @@ and each model's data are not guarded by a lock: one thread per setup (processes
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 from dataclasses import dataclass
 
@@ -84,6 +85,9 @@ class StillJoints:
         self._q = np.array([model.joints[j].idx_q for j in ids], dtype=np.int64)
         self._v = np.array([model.joints[j].idx_v for j in ids], dtype=np.int64)
         self._models: OrderedDict[tuple[bytes, bytes], LockedModel] = OrderedDict()
+        # the real-time thread worker and the loop continuing the plan may ask at once (each
+        # pinocchio call on a locked model is whole under the interpreter's lock; this is not)
+        self._lock = threading.Lock()
 
     def for_batch(self, q: Array, v: Array | None = None, a: Array | None = None) -> LockedModel:
         """The model with the joints locked that are still over the configurations ``q``
@@ -108,15 +112,16 @@ class StillJoints:
     def _get(self, still: NDArray[np.bool_], values: Array, q_reference: Array) -> LockedModel:
         """The locked model of the candidates ``still`` at ``values``, built if new."""
         key = (still.tobytes(), values.tobytes())
-        locked = self._models.get(key)
-        if locked is None:
-            locked = self._build(still, q_reference)
-            self._models[key] = locked
-            while len(self._models) > KEPT_MODELS:
-                self._models.popitem(last=False)
-        else:
-            self._models.move_to_end(key)
-        return locked
+        with self._lock:
+            locked = self._models.get(key)
+            if locked is None:
+                locked = self._build(still, q_reference)
+                self._models[key] = locked
+                while len(self._models) > KEPT_MODELS:
+                    self._models.popitem(last=False)
+            else:
+                self._models.move_to_end(key)
+            return locked
 
     def _build(self, still: NDArray[np.bool_], q_reference: Array) -> LockedModel:
         """The model with the candidates ``still`` locked at their angles in ``q_reference``."""
