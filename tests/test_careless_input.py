@@ -1114,3 +1114,11 @@ def test_an_unknown_flag_is_told_with_its_commands_usage(capsys) -> None:
     assert main(["plan", "--no-video"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("usage: shortcycle plan ") and "error: unrecognized arguments: --no-video" in err
+
+
+def test_progress_bars_are_drawn_on_a_terminal_only(capsys, tmp_path) -> None:
+    """Written to a file or a pipe, a bar's carriage returns would run into the log lines."""
+    stand = tmp_path / "stand.toml"
+    stand.write_text('name = "stand"\nduration = 0.1\n[[command]]\nt = 0.0\ntype = "stop"\n')
+    assert main(["plan", str(stand), "--cart-table", "--out", str(tmp_path / "p")]) == 0
+    assert "%|" not in capsys.readouterr().err

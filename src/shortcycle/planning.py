@@ -60,7 +60,8 @@ def run_plan(
     n_cycles = round(scenario.duration / params.gait.cycle)
     pending = list(scenario.commands)
     cycle_ms = np.empty(n_cycles)
-    for k in tqdm(range(n_cycles), desc=scenario.name, unit="cycle", disable=not progress):
+    hidden = None if progress else True  # None: hidden unless on a terminal
+    for k in tqdm(range(n_cycles), desc=scenario.name, unit="cycle", disable=hidden):
         submit_due(gen, pending)
         start = time.perf_counter()
         segment = gen.cycle()

@@ -110,7 +110,7 @@ def run_controller(
         total=round(scenario.duration, 2),
         unit="sim s",
         desc=scenario.name,
-        disable=not progress,
+        disable=None if progress else True,  # None: on a terminal only
         file=sys.stderr,
         bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]",
     )

@@ -277,7 +277,7 @@ def run_campaign(
         total=remaining,
         unit="run",
         desc=campaign.name,
-        disable=not progress,
+        disable=None if progress else True,  # None: on a terminal only
         file=sys.stderr,
         bar_format="{l_bar}{bar}| {n}/{total} runs [{elapsed}<{remaining}]",
     )

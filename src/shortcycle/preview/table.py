@@ -114,7 +114,10 @@ def build_gain_table(params: PreviewParameters, progress: bool = True) -> GainTa
     n = max(params.n_main, params.n_correction)
     Gx = np.empty((m, 4))
     Gp = np.empty((m, n))
-    bar = tqdm(range(m), desc="preview gain table", unit="zh", disable=not progress, file=sys.stderr)
+    # disable None: drawn on a terminal only
+    bar = tqdm(
+        range(m), desc="preview gain table", unit="zh", disable=None if progress else True, file=sys.stderr
+    )
     for i in bar:
         P = riccati_solution(float(zh[i]), params.dt, params.r1, params.r2, params.gravity)
         Gx[i], Gp[i] = gains_from_riccati(P, float(zh[i]), params.dt, params.r2, params.gravity, n)
