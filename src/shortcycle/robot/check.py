@@ -129,8 +129,8 @@ def _standing_torques(robot: RobotDescription, model: RobotModel, q0: np.ndarray
     share = torques / limits
     worst = int(np.argmax(share))
     found = (
-        f"standing needs {torques[worst]:.1f} of {limits[worst]:.0f} N m at {model.joint_names[worst]} "
-        f"({100 * share[worst]:.0f} % of its limit, the most of any joint)"
+        f"standing needs {torques[worst]:.1f} of {limits[worst]:.4g} N m at {model.joint_names[worst]} "
+        f"({100 * share[worst]:.3g} % of its limit, the most of any joint)"
     )
     return Check("torque limits", bool(share[worst] <= 1.0), found)
 
