@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from shortcycle.closed_loop.log import SimLog
 from shortcycle.closed_loop.playback import period_weights
@@ -86,3 +87,17 @@ def test_a_playback_comes_back_from_a_worker_read_only() -> None:
     for name in ("joints", "slopes", "zmp", "feet", "torques", "com_acceleration", "last_configuration"):
         assert not getattr(back, name).flags.writeable, name
         np.testing.assert_array_equal(getattr(back, name), getattr(playback, name))
+
+
+def test_the_pelvis_path_counts_the_stretch_after_its_last_sampled_point() -> None:
+    """A straight line of 0.3 s (fewer rows than one path sample): its path is its length,
+    and never shorter than the displacement (a fall's last 0.4 s were left out before)."""
+    from shortcycle.closed_loop.log import PATH_ROWS, LogFigures
+
+    figures = LogFigures()
+    rows = PATH_ROWS + 300
+    for k in range(rows):
+        figures.add(0.001 * k, (0.001 * k, 0.0), np.zeros(2), np.zeros(2), np.zeros(2))
+    summary = figures.summary()
+    assert summary["distance_walked_m"] == pytest.approx(0.001 * (rows - 1), abs=1e-12)
+    assert summary["distance_walked_m"] >= summary["displacement_m"] - 1e-12

@@ -395,6 +395,11 @@ def test_a_mesh_folder_that_is_missing_is_refused_before_any_run(tmp_path, capsy
             '\n[[servo]]\nmatch = "*KNEE_TYPO"\nkp = 1.0\nkv = 1.0\n',
             "robot.servo[9].match",
         ),  # after the 9 of the file
+        (  # after a pattern that matched every joint (first match wins): never used
+            '\n[[torque_limit]]\nmatch = "*"\nlimit = 100.0\n'
+            '[[torque_limit]]\nmatch = "*KNEE*"\nlimit = 20.0\n',
+            "robot.torque_limit[1].match",
+        ),
     ],
 )
 def test_a_servo_or_torque_limit_pattern_that_matches_no_joint_is_refused(

@@ -68,7 +68,7 @@ def test_a_streamed_run_writes_what_the_in_memory_run_holds(table, tmp_path) -> 
     assert figures["zmp_tracking_m"]["max_y"] == pytest.approx(np.abs(error[:, 1]).max(), rel=1e-12)
     base = memory.log.base
     assert figures["displacement_m"] == pytest.approx(np.linalg.norm(base[-1, :2] - base[0, :2]), rel=1e-12)
-    path = base[::400, :2]
+    path = np.vstack([base[::400, :2], base[-1:, :2]])  # sampled every 400 rows, and the last
     assert figures["distance_walked_m"] == pytest.approx(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
     assert streamed.sim_time == memory.sim_time == pytest.approx(DURATION)
     # and from the streamed sim.csv alone: its reference columns are the figures' reference

@@ -39,7 +39,8 @@ class LogFigures:
             (over both axes); at_connection_sum, at_connection_rows: the same summed one
             period after each connection, and those rows.
         first_xy, last_xy, path: Pelvis position at the first and last row [m], and the
-            length of its path sampled every :data:`PATH_ROWS` rows [m].
+            length of its path sampled every :data:`PATH_ROWS` rows [m] (the summary adds the
+            stretch from the last sampled point to the last row).
         cycle: The generation cycle s [s], where the connections are.
     """
 
@@ -88,7 +89,9 @@ class LogFigures:
         ``torso_correction_m`` of ``summary.json``."""
         n = self.errors
         return {
-            "distance_walked_m": self.path,
+            # with the stretch since the last sampled point (where a fall moves the pelvis most)
+            "distance_walked_m": self.path
+            + (0.0 if self._path_point is None else math.dist(self._path_point, self.last_xy)),
             "displacement_m": math.dist(self.first_xy, self.last_xy),
             "zmp_tracking_m": {
                 "rms_x": math.sqrt(self.error_squares[0] / n) if n else None,

@@ -95,8 +95,8 @@ class RobotDescription:
         for name in self.nominal_joints:
             if name in legs:
                 raise InputError(f"robot.nominal_joints.{name}", "is a leg joint: the pattern sets the legs")
-        _check_numbers("robot.sole_offset", self.sole_offset, 3, positive=False)
-        _check_numbers("robot.sole_half_size", self.sole_half_size, 2, positive=True)
+        _check_numbers("robot.sole.offset", self.sole_offset, 3, positive=False)
+        _check_numbers("robot.sole.half_size", self.sole_half_size, 2, positive=True)
         _check_numbers("robot.hip_width", (self.hip_width,), 1, positive=True)
         _check_numbers("robot.pelvis_height", (self.pelvis_height,), 1, positive=True)
         _check_numbers("robot.push_impulse", (self.push_impulse,), 1, positive=True)

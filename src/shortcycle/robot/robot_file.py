@@ -42,8 +42,9 @@ _TOP_KEYS = {
 def check_ready(robot: RobotDescription) -> None:
     """Refuse now what a simulation of ``robot`` would find only when it starts: a URDF that
     is not installed, a joint no ``[[servo]]`` entry matches; and a ``[[servo]]`` or
-    ``[[torque_limit]]`` pattern that matches no joint (a typo that would leave the joints it
-    meant at other gains or limits without a word).
+    ``[[torque_limit]]`` entry that gives no joint its values, matching none or only joints an
+    earlier entry matched (a typo or an order that would leave the joints it meant at other
+    gains or limits without a word).
 
     Raises:
         InputError: Naming the field.
@@ -60,9 +61,17 @@ def check_ready(robot: RobotDescription) -> None:
         ("servo", [e[0] for e in robot.servo]),
         ("torque_limit", [e[0] for e in robot.torque_limit]),
     ):
+        used = {
+            next((i for i, p in enumerate(patterns) if fnmatch.fnmatchcase(name, p)), None) for name in names
+        }
         for i, pattern in enumerate(patterns):
-            if not any(fnmatch.fnmatchcase(name, pattern) for name in names):
-                raise InputError(f"robot.{table}[{i}].match", f"{pattern!r} matches no joint of the URDF")
+            if i in used:
+                continue
+            if any(fnmatch.fnmatchcase(name, pattern) for name in names):  # first match wins
+                problem = f"{pattern!r} gives no joint its values: the entries before it match them all"
+            else:
+                problem = f"{pattern!r} matches no joint of the URDF"
+            raise InputError(f"robot.{table}[{i}].match", problem)
 
 
 def load_robot(spec: str | Path) -> RobotDescription:
@@ -150,7 +159,11 @@ def _meshes(entry: object, folder: Path, urdf: object) -> object:
     if isinstance(entry, str):
         return str((folder / entry).resolve())
     if not isinstance(entry, dict) or set(entry) != {"distribution", "folder"}:
-        raise InputError("robot.meshes", f"must be a folder or {{distribution, folder}}, got {entry!r}")
+        raise InputError(
+            "robot.meshes",
+            f'must be a folder, meshes = "path" before the first table, or a [meshes] table of '
+            f"distribution and folder, got {entry!r}",
+        )
     distribution, file = _text(entry, "meshes.distribution"), _text(entry, "meshes.folder")
     install = urdf.install if isinstance(urdf, InstalledFile) and urdf.distribution == distribution else ""
     return InstalledFile(distribution, file, install, field="robot.meshes.folder")
