@@ -88,6 +88,11 @@ def test_a_held_key_ramps_the_velocity_at_the_acceleration_limit_and_back_to_zer
     assert vx[-1] == 0.0 and t[-1] == pytest.approx(1.5 + 0.4, abs=0.021)
 
 
+def test_a_folder_given_as_a_key_script_is_said_to_be_one(tmp_path) -> None:
+    with pytest.raises(InputError, match="is a folder, not a TOML file"):
+        load_key_script(tmp_path)
+
+
 def test_a_key_held_again_before_its_release_stays_down() -> None:
     """A viewer reports a held key as repeated presses: each one moves the release on."""
     driver = Driver()

@@ -87,9 +87,9 @@ def load_key_script(path: str | Path) -> tuple[Press, ...]:
         InputError: The file is missing or not TOML, or a press is malformed (named).
     """
     file = Path(path)
-    if not file.is_file():
+    if not file.exists():
         raise InputError("--keys", f"no file {file}")
-    data = read_toml(file, InputError, "--keys")
+    data = read_toml(file, InputError, "--keys")  # a folder is said to be one there
     unknown = sorted(set(data) - {"press"})
     if unknown:
         raise InputError(f"keys.{unknown[0]}", "is not a field of a key script (only [[press]] tables)")
