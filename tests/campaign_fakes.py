@@ -54,3 +54,11 @@ def dying_fake_run(task) -> dict:
         os._exit(1)
     time.sleep(0.05)
     return fake_run(task)
+
+
+def rows_of(path) -> list[dict[str, str]]:
+    """The rows of a campaign's ``runs.csv``."""
+    import csv
+
+    with path.open() as f:
+        return list(csv.DictReader(f))

@@ -5,7 +5,6 @@ where the answers are, and the same rows on a process pool and on Ray."""
 
 from __future__ import annotations
 
-import csv
 import math
 import os
 import signal
@@ -19,7 +18,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from campaign_fakes import dying_fake_run, failing_fake_run, fake_run, slow_fake_run, threshold
+from campaign_fakes import dying_fake_run, failing_fake_run, fake_run, rows_of, slow_fake_run, threshold
 from shortcycle.campaign.executors import VERSION, PoolExecutor, SerialExecutor
 from shortcycle.campaign.launch import launch
 from shortcycle.campaign.report import point_result, summarise, survival_maps
@@ -313,11 +312,6 @@ def test_without_ray_installed_ray_is_refused_saying_how_to_install_it(capsys, m
 # -- running, resuming -----------------------------------------------------------------------
 
 
-def rows_of(path: Path) -> list[dict[str, str]]:
-    with path.open() as f:
-        return list(csv.DictReader(f))
-
-
 def answers(campaign, states) -> dict[tuple, float]:
     return {tuple(s.point.values): point_result(campaign, s)["largest_survived"] for s in states}
 
@@ -532,33 +526,6 @@ def test_a_run_that_stopped_without_falling_is_reported_as_stopped(tmp_path) -> 
     summarise(campaign, states, tmp_path, "this process", 1, 1.0)
     row = (tmp_path / "table.md").read_text().splitlines()[2]
     assert "| yes | stopped |" in row
-
-
-@pytest.mark.slow
-def test_a_ray_worker_that_dies_stops_the_campaign_on_one_line(tmp_path) -> None:
-    ray = pytest.importorskip("ray")
-    from shortcycle.campaign.executors import RayExecutor
-
-    text = 'scenario = "in-place"\n[grid]\npush = ["5.9:8:0", "5.9:8:-90"]\n'
-    campaign = load_campaign(str(write(tmp_path, text)))
-    # the tests' folder on the Ray workers' path, for the run function
-    ray.init(
-        num_cpus=2,
-        include_dashboard=False,
-        log_to_driver=False,
-        runtime_env={
-            "env_vars": {
-                "PYTHONPATH": os.pathsep.join([str(Path(__file__).parent), os.environ.get("PYTHONPATH", "")])
-            }
-        },
-    )
-    try:
-        with pytest.raises(CampaignRunError, match="WorkerCrashedError") as info:
-            run_campaign(campaign, tmp_path, RayExecutor(dying_fake_run, "local", 2), progress=False)
-    finally:
-        ray.shutdown()
-    assert "\n" not in str(info.value)
-    assert [r["push"] for r in rows_of(tmp_path / RUNS)] == ["5.9:8:0"]  # finished before it died
 
 
 def test_the_cli_exits_1_when_a_run_raised(capsys, monkeypatch, tmp_path) -> None:
