@@ -56,8 +56,7 @@ from shortcycle.output import (
     out_folder,
     prepare_output,
     print_wrote,
-    record_written,
-    remove_stale,
+    streamed_run,
     video_written,
 )
 
@@ -227,8 +226,7 @@ def _walk(
     from shortcycle.simulation.pushes import push_profile
     from shortcycle.walk_command import simulate, write_walk
 
-    remove_stale(out, writes)  # an earlier run's, not to be taken for this one's if it stops
-    try:
+    with streamed_run(out, writes):
         result, gen, backend = simulate(
             scenario,
             progress=True,
@@ -238,12 +236,6 @@ def _walk(
             perturbation=perturbation,
             push=push_profile(pushes) if pushes else None,
         )
-    except KeyboardInterrupt:
-        record_written(out, writes)
-        if (out / "sim.csv").exists():  # written by the loop as it stopped
-            partial = f"{out}/pattern.csv and sim.csv hold the run up to the interruption"
-            print(f"shortcycle: {partial}", file=sys.stderr)
-        raise
     extra = {"pushes": [{**vars(p), "force_n": p.force.tolist()} for p in pushes]}
     summary = write_walk(result, gen, backend, scenario, out, video=video, extra=extra)
     written = video_written(summary, "walk.mp4", out, video)

@@ -11,7 +11,7 @@ from typing import Any
 from shortcycle.cli_checks import DRIVE_OUTPUTS, EXIT_FAILED, EXIT_FELL, EXIT_OK, check_range
 from shortcycle.cli_robot import robot_of
 from shortcycle.exceptions import InputError
-from shortcycle.output import out_folder, prepare_output, print_wrote, record_written, remove_stale
+from shortcycle.output import out_folder, prepare_output, print_wrote, streamed_run
 
 #: Live driving lasts this long by default [s]; a key script, until 2 s after its last key.
 LIVE_DURATION, AFTER_SCRIPT = 300.0, 2.0
@@ -51,17 +51,8 @@ def drive_command(args: argparse.Namespace) -> int:
     from shortcycle.closed_loop.realtime import RealtimeOptions
 
     out = prepare_output(out_folder(args.out, "out/drive"), DRIVE_OUTPUTS)
-    remove_stale(out, DRIVE_OUTPUTS)  # an earlier drive's, not to be taken for this one's if it stops
-    try:
+    with streamed_run(out, DRIVE_OUTPUTS, "drive"):  # a second Ctrl-C, or one with --keys: as walk
         summary = run_drive(robot, out, duration, presses, RealtimeOptions(worker=args.worker or "process"))
-    except KeyboardInterrupt:  # a second Ctrl-C, or one with --keys: as walk
-        record_written(out, DRIVE_OUTPUTS)
-        if (out / "sim.csv").exists():
-            print(
-                f"shortcycle: {out}/pattern.csv and sim.csv hold the drive up to the interruption",
-                file=sys.stderr,
-            )
-        raise
     zmp, rt = summary["zmp_tracking_m"], summary["realtime"]
     outcome = f"FELL at {summary['fall_time_s']:.2f} s" if summary["fell"] else "no fall"
     print(

@@ -48,9 +48,8 @@ def check_command(spec: str | None) -> int:
 
     if spec is None:
         raise InputError("robot check", "needs a robot: a built-in name (shortcycle robot list) or a file")
-    robot = robot_of(spec, meshes=True)
+    robot = robot_of(spec, meshes=True)  # checked ready there
     robot.parameters()  # a malformed field is refused before the first check line
-    check_ready(robot)
 
     def report(check: Check) -> None:
         print(f"{'ok  ' if check.passed else 'FAIL'} {check.name}: {check.found}")

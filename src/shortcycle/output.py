@@ -13,8 +13,9 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 import tempfile
-from collections.abc import Collection, Sequence
+from collections.abc import Collection, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -90,11 +91,21 @@ def prepare_output(folder: Path, writes: Collection[str], field: str = "--out") 
     return folder
 
 
-def record_written(folder: Path, names: Collection[str]) -> None:
-    """List in the folder's manifest those of ``names`` that exist (a run interrupted before
-    it wrote them all); a manifest that cannot be written is left as it is."""
-    with contextlib.suppress(OSError):
-        (folder / MANIFEST).write_text("".join(f"{n}\n" for n in names if (folder / n).is_file()))
+@contextlib.contextmanager
+def streamed_run(folder: Path, writes: Collection[str], what: str = "run") -> Iterator[None]:
+    """A run that streams its files ``writes`` into ``folder``: an earlier run's are removed
+    first (not to be taken for this one's if it stops); if it is interrupted (Ctrl-C), the
+    manifest lists what it wrote and stderr says what holds it (``what``: "run", "drive")."""
+    remove_stale(folder, writes)
+    try:
+        yield
+    except KeyboardInterrupt:
+        with contextlib.suppress(OSError):
+            (folder / MANIFEST).write_text("".join(f"{n}\n" for n in writes if (folder / n).is_file()))
+        if (folder / "sim.csv").exists():  # written by the loop as it stopped
+            partial = f"{folder}/pattern.csv and sim.csv hold the {what} up to the interruption"
+            print(f"shortcycle: {partial}", file=sys.stderr)
+        raise
 
 
 def _manifest(folder: Path) -> list[str]:

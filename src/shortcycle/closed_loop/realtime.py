@@ -34,7 +34,6 @@ from shortcycle.closed_loop.timing import connect
 from shortcycle.closed_loop.worker import (
     WORKERS,
     Arrival,
-    GenerationWorker,
     Planned,
     Planner,
     PlaybackSettings,
@@ -221,19 +220,19 @@ def run_realtime(
             except CommandError:
                 pass  # refused and reported in the generator's events
         joined = None
-        while lost is None and (arrival := _poll(worker)) is not None:
-            if isinstance(arrival, str):
-                lost = arrival
-                break
-            if arrival.kind in ("result", "failed"):  # late ones too: from ts to the arrival
-                latency_ms.add(1e3 * (arrival.done - submitted.pop(arrival.ticket)))
-                if arrival.planned is not None and arrival.planned.result is not None:
-                    guard.generation_ms.append(sum(arrival.planned.result.tries_ms))  # its cycle alone
-                for skipped in [k for k in submitted if k < arrival.ticket]:
-                    del submitted[skipped]  # superseded before it was started: never served
-            if arrival.ticket == ticket:  # an older ticket's is late: dropped
-                arrived[arrival.kind] = arrival
-                joined = arrival.joined or joined
+        try:
+            while lost is None and (arrival := worker.poll()) is not None:
+                if arrival.kind in ("result", "failed"):  # late ones too: from ts to the arrival
+                    latency_ms.add(1e3 * (arrival.done - submitted.pop(arrival.ticket)))
+                    if arrival.planned is not None and arrival.planned.result is not None:
+                        guard.generation_ms.append(sum(arrival.planned.result.tries_ms))  # its cycle alone
+                    for skipped in [k for k in submitted if k < arrival.ticket]:
+                        del submitted[skipped]  # superseded before it was started: never served
+                if arrival.ticket == ticket:  # an older ticket's is late: dropped
+                    arrived[arrival.kind] = arrival
+                    joined = arrival.joined or joined
+        except WorkerLostError as exc:  # started again at the next request
+            lost = str(exc)
         if options.on_period is not None and run.obs is not None:
             options.on_period(t, current, run.obs)
         if joined is not None and period_in_cycle > run.periods - run.steps_per_sample:
@@ -288,14 +287,13 @@ def run_realtime(
                 current = gen.accept(result.planned.result, inputs)
                 playback, base, playing = result.planned.playback, "result", result.planned
             else:
-                if lost is not None:  # reported when it starts again, at the next request
-                    pass
-                elif "failed" in arrived:
-                    reason = f"t = {gen.t:.2f} s: {arrived['failed'].error}"
-                    log.error("generation failed, the previous plan goes on: %s", reason)
-                    guard.failures.append(reason)
-                else:
-                    late += 1
+                if lost is None:  # a lost worker is reported when it starts again, at the next request
+                    if "failed" in arrived:
+                        reason = f"t = {gen.t:.2f} s: {arrived['failed'].error}"
+                        log.error("generation failed, the previous plan goes on: %s", reason)
+                        guard.failures.append(reason)
+                    else:
+                        late += 1
                 if fallback is None or fallback.planned is None:  # not even that came: continue here
                     try:
                         shifted = continued.shift_torso(
@@ -351,18 +349,10 @@ def run_realtime(
         "period_span": periods.span,
         "generation_latency_per_cycle_ms": latency_ms.points(),
         "generation_span": latency_ms.span,
+        "worker_restarts": restarts,
     }
-    figures_of_run["worker_restarts"] = restarts
     return run.result(guard, stop_reason, figures_of_run)
 
 
 #: Times the loop starts a generation worker again after it stopped, before the run ends.
 MAX_WORKER_RESTARTS = 3
-
-
-def _poll(worker: GenerationWorker) -> Arrival | str | None:
-    """The worker's next arrival, None, or why the worker stopped."""
-    try:
-        return worker.poll()
-    except WorkerLostError as exc:
-        return str(exc)

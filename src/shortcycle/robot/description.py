@@ -22,9 +22,20 @@ import numpy as np
 from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Side
 from shortcycle.parameters import (
+    MAX_IMPULSE,
     Parameters,
     robot_parameters,
 )
+
+#: The CoM heights a robot may ask a gain table for [m] (its size grows with the range: 1 mm
+#: steps; a CoM higher than 3 m is no humanoid's).
+COM_HEIGHT_LIMITS = (0.0, 3.0)
+
+
+def first_match(patterns: tuple[str, ...] | list[str], name: str) -> int | None:
+    """The index of the first shell pattern of ``patterns`` that matches ``name``, or None
+    (the rule of ``[[servo]]`` and ``[[torque_limit]]``: first match wins)."""
+    return next((i for i, pattern in enumerate(patterns) if fnmatch.fnmatchcase(name, pattern)), None)
 
 
 @dataclass(frozen=True)
@@ -100,12 +111,20 @@ class RobotDescription:
         _check_numbers("robot.hip_width", (self.hip_width,), 1, positive=True)
         _check_numbers("robot.pelvis_height", (self.pelvis_height,), 1, positive=True)
         _check_numbers("robot.push_impulse", (self.push_impulse,), 1, positive=True)
+        if self.push_impulse > MAX_IMPULSE:  # as --impulse
+            raise InputError(
+                "robot.push_impulse", f"must be in (0, {MAX_IMPULSE:g}] N s, got {self.push_impulse:g}"
+            )
         for name, angle in self.nominal_joints.items():
             _check_numbers(f"robot.nominal_joints.{name}", (angle,), 1, positive=False)
         _check_numbers("robot.com_height_range", self.com_height_range, 2, positive=True)
-        if self.com_height_range[1] <= self.com_height_range[0]:
-            lowest_highest = self.com_height_range
-            raise InputError("robot.com_height_range", f"must be (lowest, highest), got {lowest_highest}")
+        low, high = self.com_height_range
+        if high <= low or not COM_HEIGHT_LIMITS[0] < low < high <= COM_HEIGHT_LIMITS[1]:
+            raise InputError(
+                "robot.com_height_range",
+                f"must be (lowest, highest) within ({COM_HEIGHT_LIMITS[0]:g}, {COM_HEIGHT_LIMITS[1]:g}] m, "
+                f"got {self.com_height_range}",
+            )
         for i, (_, limit) in enumerate(self.torque_limit):
             _check_numbers(f"robot.torque_limit[{i}].limit", (limit,), 1, positive=True)
 
@@ -145,9 +164,10 @@ class RobotDescription:
             InputError: A joint has neither (no effort, or zero, in the URDF).
         """
         limits = {}
+        patterns = [pattern for pattern, _ in self.torque_limit]
         for name, (_, _, effort) in self._urdf_joints.items():
-            named = (lim for pattern, lim in self.torque_limit if fnmatch.fnmatchcase(name, pattern))
-            limit = next(named, None)
+            entry = first_match(patterns, name)
+            limit = None if entry is None else self.torque_limit[entry][1]
             if limit is None:
                 limit = effort
                 if not (math.isfinite(limit) and limit > 0.0):
@@ -197,10 +217,10 @@ class RobotDescription:
 
     def servo_gains(self, joint: str) -> tuple[float, float]:
         """(kp [N m/rad], kv [N m s/rad]) of the servo of ``joint``."""
-        for pattern, kp, kv in self.servo:
-            if fnmatch.fnmatchcase(joint, pattern):
-                return kp, kv
-        raise InputError("robot.servo", f"no entry matches the joint {joint!r}")
+        entry = first_match([pattern for pattern, _, _ in self.servo], joint)
+        if entry is None:
+            raise InputError("robot.servo", f"no entry matches the joint {joint!r}")
+        return self.servo[entry][1], self.servo[entry][2]
 
     def nominal_upper_body(self) -> np.ndarray:
         """Nominal angles of :attr:`upper_body_joints` [rad]."""

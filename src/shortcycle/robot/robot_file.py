@@ -12,7 +12,7 @@ from typing import Any
 
 from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Side
-from shortcycle.parameters import MAX_IMPULSE, GaitParameters, LandingParameters, check_fields
+from shortcycle.parameters import GaitParameters, LandingParameters, check_fields
 from shortcycle.robot.description import InstalledFile, RobotDescription
 from shortcycle.tomlfile import read_toml
 
@@ -51,6 +51,7 @@ def check_ready(robot: RobotDescription) -> None:
     """
     import fnmatch
 
+    from shortcycle.robot.description import first_match
     from shortcycle.robot.model import RobotModel
 
     robot.urdf_path  # noqa: B018 -- raises if its package is missing
@@ -61,9 +62,7 @@ def check_ready(robot: RobotDescription) -> None:
         ("servo", [e[0] for e in robot.servo]),
         ("torque_limit", [e[0] for e in robot.torque_limit]),
     ):
-        used = {
-            next((i for i, p in enumerate(patterns) if fnmatch.fnmatchcase(name, p)), None) for name in names
-        }
+        used = {first_match(patterns, name) for name in names}
         for i, pattern in enumerate(patterns):
             if i in used:
                 continue
@@ -147,7 +146,7 @@ def robot_from_data(data: Mapping[str, Any], folder: Path) -> RobotDescription:
         torque_limit=_torque_limit(data.get("torque_limit")),
         com_height_range=_com_heights(data),
         meshes=_meshes(data.get("meshes"), folder, location),
-        push_impulse=_push_impulse(data),
+        push_impulse=_number(data, "push_impulse") if "push_impulse" in data else 24.0,
     )
 
 
@@ -219,32 +218,12 @@ def _torque_limit(entries: object) -> tuple[tuple[str, float], ...]:
     return tuple(limits)
 
 
-#: The CoM heights a robot file may ask a gain table for [m] (its size grows with the range:
-#: 1 mm steps; a CoM higher than 3 m is no humanoid's).
-COM_HEIGHT_LIMITS = (0.0, 3.0)
-
-
 def _com_heights(data: Mapping[str, Any]) -> tuple[float, float]:
-    """``com_height_range``: (low, high) [m] within :data:`COM_HEIGHT_LIMITS`, low < high."""
+    """``com_height_range`` (low, high) [m] (checked by the description)."""
     if "com_height_range" not in data:
         return 0.001, 1.0
     low, high = _numbers(data, "com_height_range", 2)
-    lo, hi = COM_HEIGHT_LIMITS
-    if not lo < low < high <= hi:
-        raise InputError(
-            "robot.com_height_range",
-            f"must be [low, high] with {lo:g} < low < high <= {hi:g} m, got {[low, high]}",
-        )
     return low, high
-
-
-def _push_impulse(data: Mapping[str, Any]) -> float:
-    if "push_impulse" not in data:
-        return 24.0
-    impulse = _number(data, "push_impulse")
-    if not 0.0 <= impulse <= MAX_IMPULSE:
-        raise InputError("robot.push_impulse", f"must be in [0, {MAX_IMPULSE:g}] N s, got {impulse:g}")
-    return impulse
 
 
 #: Keys of the tables of a robot file that name one thing per side, and of ``[sole]``.
