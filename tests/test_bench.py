@@ -34,21 +34,27 @@ def test_bench_json_has_every_section(capsys) -> None:
 
 
 def test_the_cycle_is_split_by_its_tries_each_with_its_whole_work(table, monkeypatch) -> None:
-    """On the quick side steps (cycles that try several landings), with every take, design,
-    start state and generation made 2 ms longer: a cycle's tries add up to the cycle's own
-    wall time, and each adjustment's try holds at least its start state, its commands taken,
-    its design and its generation (8 ms), the first at least its take, design and generation
-    (6 ms; a sleep is never shorter than asked)."""
-    import time
+    """On the quick side steps (cycles that try several landings), on a clock that only moves
+    by 2 ms in each take, design, start state and generation: a cycle's tries add up to the
+    cycle's whole time (no such step runs outside a try), each adjustment's try holds at least
+    its start state, its commands taken, its design and its generation (8 ms), the first at
+    least its take, design and generation (6 ms). The clock is the test's own, so the machine's
+    load cannot move these sums."""
+    import types
 
     import shortcycle.generation.cycle as core
     from shortcycle.generation.generator import PatternGenerator
     from shortcycle.planning import submit_due
     from shortcycle.scenario_library import builtin_scenarios
 
+    now = [0.0]  # the test's clock [s]
+    monkeypatch.setattr(
+        core, "time", types.SimpleNamespace(perf_counter=lambda: now[0], monotonic=lambda: now[0])
+    )
+
     def slowed(f):
         def slow(*args, **kwargs):
-            time.sleep(0.002)
+            now[0] += 0.002
             return f(*args, **kwargs)
 
         return slow
@@ -60,12 +66,12 @@ def test_the_cycle_is_split_by_its_tries_each_with_its_whole_work(table, monkeyp
     adjusting = 0
     for _ in range(100):  # 2 s: the side steps adjust from the first ones on
         submit_due(gen, pending)
-        start = time.perf_counter()
+        start = now[0]
         gen.cycle()
-        wall_ms = 1e3 * (time.perf_counter() - start)
+        whole_ms = 1e3 * (now[0] - start)
         tries = gen.tries_ms
         assert len(tries) == gen.attempts  # none diverged here
-        assert sum(tries) <= wall_ms <= sum(tries) + 2.0  # the facade's own work: far under 2 ms
-        assert tries[0] >= 6.0 and all(ms >= 8.0 for ms in tries[1:])
+        assert sum(tries) == pytest.approx(whole_ms, abs=1e-9)
+        assert tries[0] >= 6.0 - 1e-9 and all(ms >= 8.0 - 1e-9 for ms in tries[1:])
         adjusting += gen.attempts > 1
     assert adjusting > 0

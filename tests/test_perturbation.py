@@ -105,21 +105,23 @@ def test_a_walk_records_its_perturbation(tmp_path) -> None:
 
     from shortcycle.cli import main
 
+    stand = tmp_path / "stand.toml"  # two seconds standing: the record is the point
+    stand.write_text('duration = 2.0\n[[command]]\nt = 0.0\ntype = "stop"\n')
     assert (
         main(
             [
                 "walk",
-                "forward",
+                str(stand),
                 "--no-video",
                 "--perturb",
                 "friction=0.8,mass_scale=1.05",
                 "--out",
-                str(tmp_path),
+                str(tmp_path / "walk"),
             ]
         )
         == 0
     )
-    summary = json.loads((tmp_path / "summary.json").read_text())
+    summary = json.loads((tmp_path / "walk" / "summary.json").read_text())
     assert summary["perturbation"] == {"friction": 0.8, "mass_scale": 1.05} and not summary["fell"]
 
 

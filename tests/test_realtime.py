@@ -227,15 +227,22 @@ def test_the_process_worker_keeps_a_paced_loop(table, open_loop) -> None:
 
 
 @pytest.mark.slow
-def test_beside_a_cpu_hog_the_robot_keeps_walking_and_late_cycles_are_continued(tmp_path) -> None:
-    """``shortcycle walk in-place --realtime`` in MuJoCo with a busy process on every CPU:
-    no fall; every late generation was played by the continuation, and counted."""
+def test_beside_a_cpu_hog_the_robot_keeps_walking_and_late_cycles_are_continued(table, tmp_path) -> None:
+    """``shortcycle walk --realtime`` of six steps in place in MuJoCo with a busy process on
+    every CPU: no fall; every late generation was played by the continuation, and counted."""
     import json
     import multiprocessing
     import os
 
     from shortcycle.cli import main
+    from shortcycle.robot.robot_file import JVRC1
 
+    y = 0.5 * JVRC1.parameters().gait.foot_spacing  # [m]
+    steps = "".join(
+        f'{{ side = "{side}", x = 0.0, y = {sign * y} }}, ' for side, sign in [("left", 1), ("right", -1)] * 3
+    )
+    scenario = tmp_path / "steps.toml"
+    scenario.write_text(f'duration = 5.5\n[[command]]\nt = 0.0\ntype = "footsteps"\nsteps = [{steps}]\n')
     stop = multiprocessing.get_context("spawn").Event()
     hogs = [
         multiprocessing.get_context("spawn").Process(target=_busy, args=(stop,), daemon=True)
@@ -244,18 +251,18 @@ def test_beside_a_cpu_hog_the_robot_keeps_walking_and_late_cycles_are_continued(
     for hog in hogs:
         hog.start()
     try:
-        code = main(["walk", "in-place", "--realtime", "--no-video", "--out", str(tmp_path)])
+        code = main(["walk", str(scenario), "--realtime", "--no-video", "--out", str(tmp_path / "walk")])
     finally:
         stop.set()
         for hog in hogs:
             hog.join(timeout=5.0)
-    summary = json.loads((tmp_path / "summary.json").read_text())
+    summary = json.loads((tmp_path / "walk" / "summary.json").read_text())
     assert code == 0 and not summary["fell"]
     figures = summary["realtime"]
     continued = [e for e in summary["events"] if e["kind"] == "continued"]
     assert figures["late_generations"] == len(continued) == summary["deadline_misses"]
     assert figures["cycles"] == round(summary["scenario"]["duration_s"] / 0.02)
-    assert (tmp_path / "realtime.png").stat().st_size > 10_000
+    assert (tmp_path / "walk" / "realtime.png").stat().st_size > 10_000
 
 
 def _busy(stop) -> None:

@@ -225,14 +225,9 @@ def test_default_push_is_survived_with_adjustment_and_not_without(tmp_path) -> N
     from shortcycle.simulation.video import renderer_available
 
     out = tmp_path / "push"
-    assert main(["experiment", "push", "--video", "--out", str(out)]) == 0
+    assert main(["experiment", "push", "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert not summary["fell"] and summary["push"]["impulse_Ns"] > 0 and summary["adjustments"] > 0
-    available, why = renderer_available()
-    if available:
-        assert (out / "push.mp4").stat().st_size > 10_000 and summary["video"].startswith("push.mp4")
-    else:
-        assert not (out / "push.mp4").exists() and why in summary["video"]
     sim = read_csv(out / "sim.csv")
     assert sim["push_fx"].min() < -100.0  # the push was applied, backwards
     pattern = read_csv(out / "pattern.csv")
@@ -241,8 +236,15 @@ def test_default_push_is_survived_with_adjustment_and_not_without(tmp_path) -> N
     assert min(pattern["lfoot_x"][after].min(), pattern["rfoot_x"][after].min()) < -0.1
     assert (out / "push.png").stat().st_size > 10_000
     plain = tmp_path / "plain"
-    assert main(["experiment", "push", "--no-adjust", "--out", str(plain)]) == 1  # a fall exits 1
-    assert json.loads((plain / "summary.json").read_text())["fell"]
+    # a fall exits 1, and still writes its video (the run ends at the fall: the shorter one)
+    assert main(["experiment", "push", "--no-adjust", "--video", "--out", str(plain)]) == 1
+    summary = json.loads((plain / "summary.json").read_text())
+    assert summary["fell"]
+    available, why = renderer_available()
+    if available:
+        assert (plain / "push.mp4").stat().st_size > 10_000 and summary["video"].startswith("push.mp4")
+    else:
+        assert not (plain / "push.mp4").exists() and why in summary["video"]
     # the push comes PUSH_LEAD before a touch-down of the unchanged stepping (as in Fig. 11)
     steps = read_csv(plain / "pattern.csv")
     t, z = steps["t"], np.maximum(steps["lfoot_z"], steps["rfoot_z"])

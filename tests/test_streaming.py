@@ -10,16 +10,15 @@ import pytest
 
 from fake_backend import KinematicBackend
 from helpers import forward_command
-from shortcycle.closed_loop import WalkingController
+from shortcycle.closed_loop import WalkingController, controller
 from shortcycle.closed_loop.clock import Durations
-from shortcycle.closed_loop.controller import LOG_BLOCK
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import CsvStream, read_csv, write_csv
 from shortcycle.scenarios import Scenario, TimedCommand
 
-#: 12 s: the log of 12000 rows streams a block of LOG_BLOCK rows before the end, the
-#: pattern of 1200 samples two blocks of 500 segments.
-DURATION = 12.0
+#: 5 s: with blocks of BLOCK rows, the log of 5000 rows streams two blocks before the end,
+#: the pattern of 250 segments two blocks of 100 segments.
+DURATION, BLOCK = 5.0, 2000
 
 
 def test_a_stream_of_blocks_writes_the_file_write_csv_writes(tmp_path) -> None:
@@ -41,8 +40,9 @@ def test_a_stream_of_blocks_writes_the_file_write_csv_writes(tmp_path) -> None:
     assert every == {"phase": whole["phase"][::3]}
 
 
-def test_a_streamed_run_writes_what_the_in_memory_run_holds(table, tmp_path) -> None:
-    walk = Scenario("fake", "ten steps", (TimedCommand(0.0, forward_command(10)),), DURATION)
+def test_a_streamed_run_writes_what_the_in_memory_run_holds(table, tmp_path, monkeypatch) -> None:
+    monkeypatch.setattr(controller, "LOG_BLOCK", BLOCK)  # the default, 10 000 rows, takes 10 s
+    walk = Scenario("fake", "six steps", (TimedCommand(0.0, forward_command(6)),), DURATION)
     runs = {}
     for mode in ("memory", "streamed"):
         gen = PatternGenerator(table=table)
@@ -58,7 +58,7 @@ def test_a_streamed_run_writes_what_the_in_memory_run_holds(table, tmp_path) -> 
     for name in ("pattern.csv", "sim.csv"):
         assert (tmp_path / "streamed" / name).read_bytes() == (tmp_path / "memory" / name).read_bytes()
     memory, streamed = runs["memory"], runs["streamed"]
-    assert len(memory.log) == round(DURATION / 0.001) and len(streamed.log) <= LOG_BLOCK
+    assert len(memory.log) == round(DURATION / 0.001) and len(streamed.log) <= BLOCK
     assert len(streamed.pattern.segments) < len(memory.pattern.segments)
     # the figures accumulated row by row, against numpy over the whole in-memory log
     figures = streamed.log.figures.summary()

@@ -174,7 +174,7 @@ class WalkingController:
 
             return run_realtime(self, scenario, realtime, push, progress, stream_to)
         gen = self.gen
-        run = self.start(scenario, stream_to)
+        run = self.start(scenario, stream_to, LOG_BLOCK)
         guard = GenerationGuard(gen, self.deadline, list(scenario.commands))
         current = guard.next_segment(on_deadline=False)  # before the loop: nothing waits for it
         absorbed = np.zeros(2)
