@@ -218,6 +218,20 @@ def test_configurations_put_pelvis_and_soles_where_asked(robot, body) -> None:
                 ankle.rotation, pin.rpy.rpyToMatrix(0.0, 0.0, feet[k, i, 3]), atol=1e-9
             )
 
+    # the same references read-only and strided (every other row of arrays twice as long):
+    # the same configurations, bit for bit
+    def spread(a):
+        wide = np.repeat(a, 2, axis=0)[::2]
+        wide.flags.writeable = False
+        return wide
+
+    rows = np.arange(m)
+    upper = np.zeros((m, len(robot.upper_q)))
+    again = body.configurations_at(
+        spread(base)[:, :2], spread(base[:, 2]), spread(rpy), spread(feet), spread(upper), rows
+    )
+    np.testing.assert_array_equal(again.q, result.q)
+
 
 @pytest.mark.parametrize("arms_move", [False, True])
 def test_locking_still_joints_keeps_the_zmp_and_the_com(robot, body, arms_move) -> None:

@@ -38,9 +38,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
@@ -255,6 +256,42 @@ def _times_rx(m, c, s):
 
 
 @njit(cache=True)
+def _quaternion_rpy(roll, pitch, yaw):
+    """Quaternion (x, y, z, w) of ``Rz(yaw) Ry(pitch) Rx(roll)``, w >= 0."""
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    w = cr * cp * cy + sr * sp * sy
+    sign = -1.0 if w < 0.0 else 1.0
+    return (
+        sign * (sr * cp * cy - cr * sp * sy),
+        sign * (cr * sp * cy + sr * cp * sy),
+        sign * (cr * cp * sy - sr * sp * cy),
+        sign * w,
+    )
+
+
+def _read(dtype: Any, ndim: int) -> Any:
+    """numba's type of an input array: any layout, read-only or not (numba converts to it)."""
+    return types.Array(dtype, ndim, "A", readonly=True)
+
+
+#: :func:`fill_configurations`' one signature: its inputs in any layout, writable or not,
+#: go to one compiled function (without it, numba compiled one per layout it met, 4 s each).
+_FILL_SIGNATURE = types.void(
+    *(_read(types.float64, n) for n in (2, 1, 2, 3, 2)),  # pelvis_xy .. upper
+    _read(types.int64, 1),  # rows
+    _read(types.float64, 1),  # neutral
+    _read(types.int64, 1),  # upper_q
+    *(_read(types.float64, n) for n in (1, 2, 2, 2, 1)),  # sole_offset .. constants
+    _read(types.int64, 1),  # orders
+    _read(types.int64, 2),  # leg_q
+    types.Array(types.float64, 2, "C"),  # q, written
+    types.Array(types.boolean, 1, "C"),  # clamped, written
+)
+
+
+@njit(_FILL_SIGNATURE, cache=True)
 def fill_configurations(
     pelvis_xy,
     pelvis_z,
@@ -298,10 +335,13 @@ def fill_configurations(
         R[0, 0], R[0, 1], R[0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
         R[1, 0], R[1, 1], R[1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
         R[2, 0], R[2, 1], R[2, 2] = -sp, cp * sr, cp * cr
-        q[k] = neutral
+        # element by element: a slice assignment compiles numba's shape-error messages, which
+        # took 9 of the 10.6 s this function's first compilation took (measured)
+        for j in range(neutral.shape[0]):
+            q[k, j] = neutral[j]
         base[0], base[1], base[2] = pelvis_xy[k, 0], pelvis_xy[k, 1], pelvis_z[k]
-        q[k, 0:3] = base
-        q[k, 3:7] = _quaternion_rpy(rpy[r, 0], rpy[r, 1], rpy[r, 2])
+        q[k, 0], q[k, 1], q[k, 2] = base[0], base[1], base[2]
+        q[k, 3], q[k, 4], q[k, 5], q[k, 6] = _quaternion_rpy(rpy[r, 0], rpy[r, 1], rpy[r, 2])
         for j in range(upper_q.shape[0]):
             q[k, upper_q[j]] = upper[r, j]
         for side in range(2):
@@ -315,21 +355,3 @@ def fill_configurations(
                 clamped[k] = True
             for j in range(6):
                 q[k, leg_q[side, j]] = angles[j]
-
-
-@njit(cache=True)
-def _quaternion_rpy(roll, pitch, yaw):
-    """Quaternion (x, y, z, w) of ``Rz(yaw) Ry(pitch) Rx(roll)``, w >= 0."""
-    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
-    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
-    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
-    w = cr * cp * cy + sr * sp * sy
-    sign = -1.0 if w < 0.0 else 1.0
-    return np.array(
-        [
-            sign * (sr * cp * cy - cr * sp * sy),
-            sign * (cr * sp * cy + sr * cp * sy),
-            sign * (cr * cp * sy - sr * sp * cy),
-            sign * w,
-        ]
-    )
