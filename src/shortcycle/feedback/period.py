@@ -269,7 +269,10 @@ def period_feedback(p: Array, m: Array, s: Array) -> None:
     trust = p[P_TRUST_ALIGN] if aligning else p[P_TRUST]
     R_new, f_new = np.empty((3, 3)), np.empty(3)
     attitude_step(R, f, m[0:3], m[3:6], m[6:9], p[P_DT], p[P_LOW_PASS], p[P_G], k_p, trust, R_new, f_new)
-    R[:, :], f[:] = R_new, f_new
+    for i in range(3):  # element by element: numba compiles a slice assignment's shape errors
+        f[i] = f_new[i]
+        for j in range(3):
+            R[i, j] = R_new[i, j]
     planned = m[9:15].reshape(2, 3)
     reference = loaded_sole(planned, m[15:17])
     H = m[29:61].reshape(2, 4, 4)
