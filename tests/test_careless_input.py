@@ -380,19 +380,23 @@ def test_closed_stdout_exits_141_quietly(table, tmp_path) -> None:
 # -- 7: MUJOCO_GL ----------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("value", ["bogus", "EGL2", "vulkan"])
-def test_bad_mujoco_gl_is_refused_before_mujoco_is_imported(tmp_path, value) -> None:
+@pytest.mark.parametrize(
+    ("value", "argv"),
+    [("bogus", ["walk", "--no-video"]), ("EGL2", ["experiment", "stepping"]), ("vulkan", ["walk", "--view"])],
+)
+def test_bad_mujoco_gl_is_refused_before_mujoco_is_imported(tmp_path, value, argv) -> None:
+    """In a fresh interpreter (MUJOCO_GL is read when mujoco is imported); each bad value and
+    each command that simulates once (every value against every check: below, in process)."""
     code = (
         "import sys; from shortcycle.cli import main; status = main(sys.argv[1:]); "
         "print('mujoco imported' if 'mujoco' in sys.modules else 'mujoco not imported'); sys.exit(status)"
     )
     env = {**os.environ, "MUJOCO_GL": value}
-    for argv in (["walk", "--no-video"], ["experiment", "stepping"], ["walk", "--view"]):
-        done = _subprocess([code, *argv], env, tmp_path)
-        assert done.returncode == 2, done.stderr
-        assert done.stdout.strip() == "mujoco not imported"
-        lines = done.stderr.strip().splitlines()
-        assert len(lines) == 1 and lines[0].startswith("shortcycle: error: MUJOCO_GL: "), done.stderr
+    done = _subprocess([code, *argv], env, tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert done.stdout.strip() == "mujoco not imported"
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("shortcycle: error: MUJOCO_GL: "), done.stderr
     assert not (tmp_path / "out").exists()
 
 
@@ -402,6 +406,15 @@ def test_values_mujoco_accepts_pass(value) -> None:
 
     check_mujoco_gl({"MUJOCO_GL": value})
     check_mujoco_gl({})
+
+
+@pytest.mark.parametrize("value", ["bogus", "EGL2", "vulkan"])
+def test_values_mujoco_refuses_are_named(value) -> None:
+    from shortcycle.exceptions import InputError
+    from shortcycle.simulation.environment import check_mujoco_gl
+
+    with pytest.raises(InputError, match=f"MUJOCO_GL.*{value!r}"):
+        check_mujoco_gl({"MUJOCO_GL": value})
 
 
 def test_bad_mujoco_gl_in_process(capsys, no_runs, monkeypatch) -> None:
