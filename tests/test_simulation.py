@@ -220,9 +220,17 @@ def test_a_failed_generation_is_counted_and_the_robot_keeps_stepping(table) -> N
 
 
 @pytest.mark.slow
-def test_default_push_is_survived_with_adjustment_and_not_without(tmp_path) -> None:
+def test_default_push_is_survived_with_adjustment_and_not_without(tmp_path, monkeypatch) -> None:
+    import shortcycle.experiments.push as push
     from shortcycle.experiments.push import PUSH_LEAD, PUSH_TIME
-    from shortcycle.simulation.video import renderer_available
+
+    videos = []  # rendering is the walk's, tested with it: here, what the push asks of it
+
+    def video(result, gen, out, name, sim=None, pattern=None):
+        videos.append((out, name, result.fell, sim is not None and pattern is not None))
+        return f"{name}, 1 frames"
+
+    monkeypatch.setattr(push, "write_video", video)
 
     out = tmp_path / "push"
     assert main(["experiment", "push", "--out", str(out)]) == 0
@@ -236,15 +244,11 @@ def test_default_push_is_survived_with_adjustment_and_not_without(tmp_path) -> N
     assert min(pattern["lfoot_x"][after].min(), pattern["rfoot_x"][after].min()) < -0.1
     assert (out / "push.png").stat().st_size > 10_000
     plain = tmp_path / "plain"
-    # a fall exits 1, and still writes its video (the run ends at the fall: the shorter one)
+    # a fall exits 1, and still writes its video, with the overlays
     assert main(["experiment", "push", "--no-adjust", "--video", "--out", str(plain)]) == 1
     summary = json.loads((plain / "summary.json").read_text())
     assert summary["fell"]
-    available, why = renderer_available()
-    if available:
-        assert (plain / "push.mp4").stat().st_size > 10_000 and summary["video"].startswith("push.mp4")
-    else:
-        assert not (plain / "push.mp4").exists() and why in summary["video"]
+    assert videos == [(plain, "push.mp4", True, True)] and summary["video"] == "push.mp4, 1 frames"
     # the push comes PUSH_LEAD before a touch-down of the unchanged stepping (as in Fig. 11)
     steps = read_csv(plain / "pattern.csv")
     t, z = steps["t"], np.maximum(steps["lfoot_z"], steps["rfoot_z"])
