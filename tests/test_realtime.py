@@ -228,8 +228,9 @@ def test_the_process_worker_keeps_a_paced_loop(table, open_loop) -> None:
 
 @pytest.mark.slow
 def test_beside_a_cpu_hog_the_robot_keeps_walking_and_late_cycles_are_continued(table, tmp_path) -> None:
-    """``shortcycle walk --realtime`` of six steps in place in MuJoCo with a busy process on
-    every CPU: no fall; every late generation was played by the continuation, and counted."""
+    """``shortcycle walk --realtime`` of four steps in place and the stop (7 s) in MuJoCo with a
+    busy process on every CPU: no fall; every late generation was played by the
+    continuation, and counted. (``table``: the gain table cached before the hogs start.)"""
     import json
     import multiprocessing
     import os
@@ -239,10 +240,10 @@ def test_beside_a_cpu_hog_the_robot_keeps_walking_and_late_cycles_are_continued(
 
     y = 0.5 * JVRC1.parameters().gait.foot_spacing  # [m]
     steps = "".join(
-        f'{{ side = "{side}", x = 0.0, y = {sign * y} }}, ' for side, sign in [("left", 1), ("right", -1)] * 3
+        f'{{ side = "{side}", x = 0.0, y = {sign * y} }}, ' for side, sign in [("left", 1), ("right", -1)] * 2
     )
     scenario = tmp_path / "steps.toml"
-    scenario.write_text(f'duration = 5.5\n[[command]]\nt = 0.0\ntype = "footsteps"\nsteps = [{steps}]\n')
+    scenario.write_text(f'duration = 7.0\n[[command]]\nt = 0.0\ntype = "footsteps"\nsteps = [{steps}]\n')
     stop = multiprocessing.get_context("spawn").Event()
     hogs = [
         multiprocessing.get_context("spawn").Process(target=_busy, args=(stop,), daemon=True)

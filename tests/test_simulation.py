@@ -183,7 +183,8 @@ def test_walk_writes_a_video_where_a_renderer_exists(tmp_path) -> None:
     scenario = tmp_path / "short.toml"
     scenario.write_text('duration = 2.0\n[[command]]\nt = 0.0\ntype = "stop"\n')
     out = tmp_path / "walk"
-    assert main(["walk", str(scenario), "--out", str(out)]) == 0
+    # a light push, for its arrow among the overlays drawn
+    assert main(["walk", str(scenario), "--push", "1.0:5:90", "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     available, why = renderer_available()
     if available:

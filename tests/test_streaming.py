@@ -42,7 +42,15 @@ def test_a_stream_of_blocks_writes_the_file_write_csv_writes(tmp_path) -> None:
 
 def test_a_streamed_run_writes_what_the_in_memory_run_holds(table, tmp_path, monkeypatch) -> None:
     monkeypatch.setattr(controller, "LOG_BLOCK", BLOCK)  # the default, 10 000 rows, takes 10 s
-    walk = Scenario("fake", "six steps", (TimedCommand(0.0, forward_command(6)),), DURATION)
+    walk = Scenario("fake", "six steps, cut at 5 s", (TimedCommand(0.0, forward_command(6)),), DURATION)
+    written: dict[str, list[int]] = {"pattern.csv": [], "sim.csv": []}  # rows of each block
+    write = CsvStream.write
+
+    def counted(stream, columns) -> None:
+        written[stream.path.name].append(len(next(iter(columns.values()))))
+        write(stream, columns)
+
+    monkeypatch.setattr(CsvStream, "write", counted)
     runs = {}
     for mode in ("memory", "streamed"):
         gen = PatternGenerator(table=table)
@@ -60,6 +68,8 @@ def test_a_streamed_run_writes_what_the_in_memory_run_holds(table, tmp_path, mon
     memory, streamed = runs["memory"], runs["streamed"]
     assert len(memory.log) == round(DURATION / 0.001) and len(streamed.log) <= BLOCK
     assert len(streamed.pattern.segments) < len(memory.pattern.segments)
+    # in blocks as the run went: two whole ones and the rest (10 ms samples, 1 ms rows)
+    assert written == {"pattern.csv": [200, 200, 100], "sim.csv": [BLOCK, BLOCK, 1000]}
     # the figures accumulated row by row, against numpy over the whole in-memory log
     figures = streamed.log.figures.summary()
     error = memory.log.zmp - memory.log.zmp_reference

@@ -231,6 +231,10 @@ def test_configurations_put_pelvis_and_soles_where_asked(robot, body) -> None:
         spread(base)[:, :2], spread(base[:, 2]), spread(rpy), spread(feet), spread(upper), rows
     )
     np.testing.assert_array_equal(again.q, result.q)
+    # rows of another integer type and a list of heights: converted, the same again
+    pelvis_z = [float(z) for z in base[:, 2]]
+    other = body.configurations_at(base[:, :2], pelvis_z, rpy, feet, upper, rows.astype(np.int32))
+    np.testing.assert_array_equal(other.q, result.q)
 
 
 @pytest.mark.parametrize("arms_move", [False, True])

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cache, cached_property
 from typing import Any
 
 import numpy as np
@@ -291,8 +291,20 @@ _FILL_SIGNATURE = types.void(
 )
 
 
-@njit(_FILL_SIGNATURE, cache=True)
-def fill_configurations(
+def fill_configurations(*args: Any) -> None:
+    """:func:`_fill_configurations`, compiled for :data:`_FILL_SIGNATURE` at the first call
+    (at import, numba would compile it for every command, ``--help`` too, on a fresh
+    install: 4 s)."""
+    _fill_kernel()(*args)
+
+
+@cache
+def _fill_kernel() -> Any:
+    """The compiled :func:`_fill_configurations` (from numba's cache after the first run)."""
+    return njit(_FILL_SIGNATURE, cache=True)(_fill_configurations)
+
+
+def _fill_configurations(
     pelvis_xy,
     pelvis_z,
     rpy,

@@ -104,18 +104,16 @@ class WholeBody:
     ) -> Configurations:
         """:meth:`configurations` with the pelvis at ``pelvis_xy`` (m, 2) and heights ``pelvis_z``
         (m,) [m], and the references of sample ``rows[k]`` (rows of ``rpy``, ``feet``,
-        ``upper``, shapes as in :meth:`configurations`) for configuration k. The arrays go to
-        the compiled kernel as they are (float64; read-only and strided ones are fine)."""
+        ``upper``, shapes as in :meth:`configurations`) for configuration k. Float64 arrays
+        and int64 ``rows`` go to the compiled kernel as they are, read-only and strided ones
+        too; other dtypes and sequences are converted first."""
         m = pelvis_xy.shape[0]
         q = np.empty((m, self.robot.nq))
         clamped = np.zeros(m, dtype=np.bool_)
+        floats = (np.asarray(a, dtype=np.float64) for a in (pelvis_xy, pelvis_z, rpy, feet, upper))
         fill_configurations(
-            pelvis_xy,
-            pelvis_z,
-            rpy,
-            feet,
-            upper,
-            rows,
+            *floats,
+            np.asarray(rows, dtype=np.int64),
             self._neutral,
             self._upper_q,
             self.sole_offset,
