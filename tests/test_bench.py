@@ -15,6 +15,14 @@ def test_bench_json_has_every_section(capsys) -> None:
     result = json.loads(capsys.readouterr().out)
     assert result["cycles"] == 30
     assert set(result["sections"]) == set(SECTIONS)
+    # the spans of JVRC-1's robot file: cycle 0.02 s, correction preview 0.7 s
+    assert result["cycle_s"] == pytest.approx(0.02) and result["pattern_s"] == pytest.approx(0.72)
+    # the table names them from the result (another cycle, other spans)
+    from shortcycle.bench import format_bench
+
+    text = format_bench({**result, "cycle_s": 0.03, "pattern_s": 0.73})
+    assert "preview control 0.73 s" in text and "multibody ZMP of the 30 ms" in text
+    assert "0.72 s" not in text and "of the 20 ms" not in text
     for figures in result["sections"].values():
         assert 0.0 <= figures["median_ms"] <= figures["p99_ms"]
     cycle = result["cycle"]

@@ -18,17 +18,20 @@ from shortcycle.robot.description import RobotDescription
 from shortcycle.robot.robot_file import JVRC1
 from shortcycle.scenarios import Scenario, TimedCommand, load_scenario
 
-#: What each section of Fig. 3 covers, for the printed table.
-SECTION_NAMES = {
-    "a": "commands",
-    "b": "reference design",
-    "cd": "CoM start state (eqs. 9-11)",
-    "e": "preview control 0.72 s",
-    "f": "torso, IK, multibody ZMP 0.72 s",
-    "g": "correction preview",
-    "h": "corrected torso, IK",
-    "i": "multibody ZMP of the 20 ms",
-}
+
+def section_names(cycle_s: float, pattern_s: float) -> dict[str, str]:
+    """What each section of Fig. 3 covers, for the printed table: the cycle s and the
+    pattern s + tp2 it generates [s] (JVRC-1: 0.02 and 0.72 s)."""
+    return {
+        "a": "commands",
+        "b": "reference design",
+        "cd": "CoM start state (eqs. 9-11)",
+        "e": f"preview control {pattern_s:g} s",
+        "f": f"torso, IK, multibody ZMP {pattern_s:g} s",
+        "g": "correction preview",
+        "h": "corrected torso, IK",
+        "i": f"multibody ZMP of the {1e3 * cycle_s:g} ms",
+    }
 
 
 def cpu_name() -> str:
@@ -53,7 +56,8 @@ def run_bench(
     adjustment's retries, and ``attempts`` says how many there were.
 
     Returns:
-        ``{"scenario", "cycles", "cpu", "sections": {name: {"median_ms", "p99_ms"}},
+        ``{"scenario", "cycles", "cpu", "cycle_s", "pattern_s" (s and s + tp2 [s]),
+        "sections": {name: {"median_ms", "p99_ms"}},
         "robot", "cycle": {"median_ms", "p99_ms", "max_ms"}, "try": {"median_ms", "p99_ms",
         "max_ms"} (the cycles split by their tries, the first and each adjustment's: what one
         try costs, a futile try and the checks counted with the try before them),
@@ -89,9 +93,12 @@ def run_bench(
             laps[name].append(gen.timings.get(name, 0.0))
     total, each = np.array(totals), np.array(tries)
     floor = rnea_floor_ms(gen)
+    params = robot.parameters()
     return {
         "scenario": scenario.name,
         "robot": robot.name,
+        "cycle_s": params.gait.cycle,
+        "pattern_s": params.gait.cycle + params.preview.preview_correction,
         "cycles": len(totals),
         "cpu": cpu_name(),
         "sections": {
@@ -151,9 +158,10 @@ def format_bench(result: dict[str, Any]) -> str:
         "",
     ]
     lines.append(f"{'section':8s} {'':34s} {'median ms':>10s} {'p99 ms':>8s}")
+    names = section_names(result["cycle_s"], result["pattern_s"])
     for name, figures in result["sections"].items():
         lines.append(
-            f"({name}){'':{6 - len(name)}s} {SECTION_NAMES[name]:34s} "
+            f"({name}){'':{6 - len(name)}s} {names[name]:34s} "
             f"{figures['median_ms']:10.3f} {figures['p99_ms']:8.3f}"
         )
     c, r = result["cycle"], result["ratio"]
