@@ -415,6 +415,24 @@ def test_a_servo_or_torque_limit_pattern_that_matches_no_joint_is_refused(
     assert not (tmp_path / "never").exists()
 
 
+def test_a_hip_width_that_is_not_the_urdfs_is_refused(tmp_path, capsys) -> None:
+    """JVRC-1's hips are 0.192 m apart in its URDF: a file that says 0.25 m is refused, one
+    within the millimetre accepted."""
+    from shortcycle.cli import main
+    from shortcycle.robot.robot_file import check_ready, load_robot
+
+    text = JVRC1_FILE.read_text()
+    assert "hip_width = 0.192 " in text
+    wide, close = tmp_path / "wide.toml", tmp_path / "close.toml"
+    wide.write_text(text.replace("hip_width = 0.192 ", "hip_width = 0.25 "))
+    close.write_text(text.replace("hip_width = 0.192 ", "hip_width = 0.1925 "))
+    assert main(["plan", "--robot", str(wide), "--out", str(tmp_path / "never")]) == 2
+    line = capsys.readouterr().err.strip()
+    assert line == "shortcycle: error: robot.hip_width: the URDF's hip centres are 0.1920 m apart, not 0.25 m"
+    assert not (tmp_path / "never").exists()
+    check_ready(load_robot(str(close)))
+
+
 def test_a_malformed_urdf_is_one_line_with_the_parsers_reason(tmp_path, capfd) -> None:
     """The URDF parser (compiled code) writes its complaint to the process's stderr itself:
     it is held back and told in the one line."""

@@ -51,7 +51,9 @@ class RobotDescription:
         sole_offset: Sole frame origin in the ankle frame [m]: the centre of the
             sole plate, on its bottom face. The ZMP reference sits here.
         sole_half_size: Half length (x) and half width (y) of the sole plate [m].
-        hip_width: Lateral distance between the two hip joint centres [m].
+        hip_width: Lateral distance between the two hip joint centres [m]; the controller
+            takes the hips from the URDF, and a robot file's value is checked against it
+            (:func:`shortcycle.robot.robot_file.check_ready`, within 1 mm).
         pelvis_height: Pelvis height above the floor while walking [m].
         nominal_joints: Upper-body joint angles of the nominal posture [rad];
             joints not named are at zero.

@@ -18,6 +18,9 @@ from shortcycle.tomlfile import read_toml
 
 #: The robots that come with shortcycle, by name: their files in ``shortcycle/robots``.
 BUILTIN_ROBOTS = ("jvrc1", "talos")
+#: How far a file's ``hip_width`` may differ from the URDF's hip centres [m]: a value read
+#: off a drawing to the millimetre.
+HIP_WIDTH_TOLERANCE = 1e-3
 _ROBOTS = Path(__file__).resolve().parent.parent / "robots"
 _TOP_KEYS = {
     "name",
@@ -41,7 +44,8 @@ _TOP_KEYS = {
 
 def check_ready(robot: RobotDescription) -> None:
     """Refuse now what a simulation of ``robot`` would find only when it starts: a URDF that
-    is not installed, a joint no ``[[servo]]`` entry matches; and a ``[[servo]]`` or
+    is not installed, a joint no ``[[servo]]`` entry matches; a ``hip_width`` that is not
+    the URDF's (a file written for another robot, or another URDF); and a ``[[servo]]`` or
     ``[[torque_limit]]`` entry that gives no joint its values, matching none or only joints an
     earlier entry matched (a typo or an order that would leave the joints it meant at other
     gains or limits without a word).
@@ -55,7 +59,14 @@ def check_ready(robot: RobotDescription) -> None:
     from shortcycle.robot.model import RobotModel
 
     robot.urdf_path  # noqa: B018 -- raises if its package is missing
-    names = RobotModel(robot).joint_names
+    model = RobotModel(robot)
+    left, right = (model.leg_geometry(side).hip for side in Side)  # pelvis frame [m]
+    width = abs(float(left[1] - right[1]))
+    if abs(width - robot.hip_width) > HIP_WIDTH_TOLERANCE:
+        raise InputError(
+            "robot.hip_width", f"the URDF's hip centres are {width:.4f} m apart, not {robot.hip_width} m"
+        )
+    names = model.joint_names
     for name in names:
         robot.servo_gains(name)
     for table, patterns in (
