@@ -23,6 +23,8 @@ def test_bench_json_has_every_section(capsys) -> None:
     text = format_bench({**result, "cycle_s": 0.03, "pattern_s": 0.73})
     assert "preview control 0.73 s" in text and "multibody ZMP of the 30 ms" in text
     assert "0.72 s" not in text and "of the 20 ms" not in text
+    one = format_bench({**result, "cycles": 1, "attempts": {**result["attempts"], "total": 1}})
+    assert one.startswith("1 cycle of forward") and "\n1 generation (" in one
     for figures in result["sections"].values():
         assert 0.0 <= figures["median_ms"] <= figures["p99_ms"]
     cycle = result["cycle"]

@@ -1123,10 +1123,30 @@ def test_a_toml_file_with_a_byte_order_mark_is_read(tmp_path) -> None:
     assert load_scenario(str(path)).name == "bom"
 
 
-def test_an_unknown_flag_is_told_with_its_commands_usage(capsys) -> None:
+def test_an_unknown_flag_is_told_with_its_command_on_one_line(capsys) -> None:
     assert main(["plan", "--no-video"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("usage: shortcycle plan ") and "error: unrecognized arguments: --no-video" in err
+    assert err == (
+        "shortcycle plan: error: unrecognized arguments: --no-video (see shortcycle plan --help)\n"
+    )
+
+
+@pytest.mark.parametrize(
+    ("argv", "told"),
+    [
+        (
+            ["bench", "--cycles", "abc"],
+            "shortcycle bench: error: argument --cycles: invalid int value: 'abc'",
+        ),
+        (["walk", "--cycles", "5"], "shortcycle walk: error: unrecognized arguments: --cycles"),
+        (["nosuch"], "shortcycle: error: argument command: invalid choice: 'nosuch'"),
+        ([], "shortcycle: error: the following arguments are required: command"),
+    ],
+)
+def test_a_malformed_command_line_is_one_line(capsys, argv, told) -> None:
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(told) and err.count("\n") == 1 and "usage" not in err
 
 
 def test_progress_bars_are_drawn_on_a_terminal_only(capsys, tmp_path) -> None:

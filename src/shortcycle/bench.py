@@ -148,12 +148,17 @@ def rnea_floor_ms(gen: PatternGenerator, repetitions: int = 7) -> float:
     return 1e3 * best
 
 
+def _count(n: int, noun: str) -> str:
+    """``n`` and ``noun``, plural unless n is 1."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
 def format_bench(result: dict[str, Any]) -> str:
     """The benchmark as a table."""
     a = result["attempts"]
     lines = [
-        f"{result['cycles']} cycles of {result['scenario']} on {result['robot']}, {result['cpu']}",
-        f"{a['total']} generations ({a['mean']:.2f} per cycle, at most {a['max']}: "
+        f"{_count(result['cycles'], 'cycle')} of {result['scenario']} on {result['robot']}, {result['cpu']}",
+        f"{_count(a['total'], 'generation')} ({a['mean']:.2f} per cycle, at most {a['max']}: "
         "foot placement adjustments included)",
         "",
     ]
@@ -169,7 +174,7 @@ def format_bench(result: dict[str, Any]) -> str:
         f"{'cycle':8s} {'whole cycle':34s} {c['median_ms']:10.3f} {c['p99_ms']:8.3f}   max {c['max_ms']:.3f}"
     )
     e = result["try"]
-    one = "one try (the first, an adjustment)"
+    one = "one try (a first try or a retry)"
     lines.append(f"{'':8s} {one:34s} {e['median_ms']:10.3f} {e['p99_ms']:8.3f}   max {e['max_ms']:.3f}")
     floor = f"{FLOOR_CALLS} RNEA calls (best of 7)"
     lines.append(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import Any, NoReturn
 
 from shortcycle import __version__
 from shortcycle.cli_checks import EXPERIMENT_OUTPUTS, MAX_BENCH_CYCLES
@@ -14,9 +14,17 @@ from shortcycle.parameters import MAX_IMPULSE
 Handler = Callable[[argparse.Namespace], int]
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr (argparse puts the usage
+    before it), naming the command and its help; exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
     """The argument parser of the ``shortcycle`` command; ``handlers`` runs each command."""
-    parser = argparse.ArgumentParser(prog="shortcycle", description="Short-cycle walking pattern generation.")
+    parser = OneLineParser(prog="shortcycle", description="Short-cycle walking pattern generation.")
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     _add_gains(sub, handlers["gains"])
