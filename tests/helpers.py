@@ -19,6 +19,14 @@ def forward_command(n: int = 10, length: float = 0.2) -> FootstepCommand:
     return FootstepCommand(straight_footsteps(n, length, GaitParameters()))
 
 
+def write_stand(path, duration: float, name: str | None = None):
+    """A scenario file at ``path`` that stands for ``duration`` [s] (named ``name`` if given);
+    returns ``path``."""
+    head = "" if name is None else f'name = "{name}"\n'
+    path.write_text(f'{head}duration = {duration}\n[[command]]\nt = 0.0\ntype = "stop"\n')
+    return path
+
+
 def footsteps_source(steps: list[Footstep]):
     """A footstep source that hands out ``steps`` in order, then nothing."""
 

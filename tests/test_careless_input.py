@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 import shortcycle
+from helpers import write_stand
 from shortcycle.cli import EXIT_BROKEN_PIPE, build_parser, main
 from shortcycle.cli_experiment import experiment_out
 from shortcycle.exceptions import CommandError, GenerationError, InputError, ShortcycleError
@@ -282,7 +283,7 @@ def test_another_commands_outputs_are_removed_and_a_campaigns_runs_refused(
 
     out = tmp_path / "out"
     stand = tmp_path / "stand.toml"
-    stand.write_text('name = "stand"\nduration = 0.1\n[[command]]\nt = 0.0\ntype = "stop"\n')
+    write_stand(stand, 0.1, "stand")
     assert main(["plan", str(stand), "--cart-table", "--out", str(out)]) == 0
     assert (out / "pattern.png").exists()
     for name in ("walk.mp4", "notes.txt", "table.md"):
@@ -1152,6 +1153,6 @@ def test_a_malformed_command_line_is_one_line(capsys, argv, told) -> None:
 def test_progress_bars_are_drawn_on_a_terminal_only(capsys, tmp_path) -> None:
     """Written to a file or a pipe, a bar's carriage returns would run into the log lines."""
     stand = tmp_path / "stand.toml"
-    stand.write_text('name = "stand"\nduration = 0.1\n[[command]]\nt = 0.0\ntype = "stop"\n')
+    write_stand(stand, 0.1, "stand")
     assert main(["plan", str(stand), "--cart-table", "--out", str(tmp_path / "p")]) == 0
     assert "%|" not in capsys.readouterr().err

@@ -10,6 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from helpers import write_stand
 from shortcycle.exceptions import InputError
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.robot.model import RobotModel
@@ -106,7 +107,7 @@ def test_a_walk_records_its_perturbation(tmp_path) -> None:
     from shortcycle.cli import main
 
     stand = tmp_path / "stand.toml"  # two seconds standing: the record is the point
-    stand.write_text('duration = 2.0\n[[command]]\nt = 0.0\ntype = "stop"\n')
+    write_stand(stand, 2.0)
     assert (
         main(
             [

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import zmp_from_csv
+from helpers import write_stand, zmp_from_csv
 from shortcycle.exceptions import InputError
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import read_csv
@@ -383,7 +383,7 @@ def test_a_mesh_folder_that_is_missing_is_refused_before_any_run(tmp_path, capsy
     assert not out.exists()
     assert main(["robot", "check", str(path)]) == 2
     stand = tmp_path / "stand.toml"
-    stand.write_text('name = "stand"\nduration = 0.1\n[[command]]\nt = 0.0\ntype = "stop"\n')
+    write_stand(stand, 0.1, "stand")
     assert main(["plan", str(stand), "--cart-table", "--robot", str(path), "--out", str(out)]) == 0
 
 

@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from helpers import write_stand
 from shortcycle.cli import main
 from shortcycle.feedback.torso import TorsoFeedback
 from shortcycle.feedback.zmp import measured_zmp, zmp_on_feet
@@ -181,7 +182,7 @@ def test_walk_writes_a_video_where_a_renderer_exists(tmp_path) -> None:
     from shortcycle.simulation.video import renderer_available
 
     scenario = tmp_path / "short.toml"
-    scenario.write_text('duration = 2.0\n[[command]]\nt = 0.0\ntype = "stop"\n')
+    write_stand(scenario, 2.0)
     out = tmp_path / "walk"
     # a light push, for its arrow among the overlays drawn
     assert main(["walk", str(scenario), "--push", "1.0:5:90", "--out", str(out)]) == 0

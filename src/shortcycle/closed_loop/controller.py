@@ -174,7 +174,7 @@ class WalkingController:
 
             return run_realtime(self, scenario, realtime, push, progress, stream_to)
         gen = self.gen
-        run = self.start(scenario, stream_to, LOG_BLOCK)
+        run = self.start(scenario, stream_to)
         guard = GenerationGuard(gen, self.deadline, list(scenario.commands))
         current = guard.next_segment(on_deadline=False)  # before the loop: nothing waits for it
         absorbed = np.zeros(2)
@@ -217,10 +217,11 @@ class WalkingController:
             raise
         return run.result(guard, stop_reason)
 
-    def start(self, scenario: Scenario, stream_to: Path | None = None, block: int = LOG_BLOCK) -> LoopRun:
+    def start(self, scenario: Scenario, stream_to: Path | None = None, block: int | None = None) -> LoopRun:
         """Put the robot at the generator's first configuration and set up a run (streaming
         its pattern and log into ``stream_to`` if given, ``block`` rows of the log at a
-        time and the pattern's segments of as long)."""
+        time, :data:`LOG_BLOCK` by default, and the pattern's segments of as long)."""
+        block = LOG_BLOCK if block is None else block
         gen = self.gen
         q0 = gen.last_configuration
         assert q0 is not None
