@@ -116,7 +116,7 @@ def test_no_try_starts_that_would_end_past_the_deadline(table) -> None:
             past = core.cycle(setup, state, dataclasses.replace(inputs, deadline=time.monotonic() - 1.0))
             assert past.attempts == 1
             cut = [e.message for e in past.state.events if e.kind == "tries-cut"]
-            assert len(cut) == 1 and cut[0].endswith("the deadline left no time for another try")
+            assert len(cut) == 1 and cut[0].endswith("the deadline left no time to generate again")
             assert not any(e.kind == "adjusted" for e in past.state.events)  # no landing moved
             ahead = core.cycle(setup, state, dataclasses.replace(inputs, deadline=time.monotonic() + 60.0))
             assert ahead.attempts == free.attempts
@@ -124,3 +124,66 @@ def test_no_try_starts_that_would_end_past_the_deadline(table) -> None:
                 np.testing.assert_array_equal(getattr(ahead.segment, name), getattr(free.segment, name))
         gen.cycle()
     assert checked == 3  # three of the walk's cycles tried again, each checked
+
+
+def test_the_errors_of_a_small_move_are_predicted_as_generated(table) -> None:
+    """The premise of trying moves below PREDICTED_MOVE on predicted errors: on the quick
+    side steps (landings moved by the adjustment every step), the worst error predicted for
+    each such try against the worst error of that try generated."""
+    scenario = load_scenario("quick-side")
+    gen = PatternGenerator(table=table)
+    pending = list(scenario.commands)
+    apart = []
+    for _ in range(round(scenario.duration / 0.02)):
+        submit_due(gen, pending)
+        setup, state, inputs = gen.setup, gen.state, gen.inputs()
+        attempt = core.generate(setup, state, inputs)
+        shift = tries.adjustment_shift(setup, attempt)
+        if shift is not None:
+            start = tries.retry_state(setup, state, attempt, shift)
+            taken = core.take(setup, start, inputs)
+            planned = core.plan(setup, taken)
+            whole = tries.planned_move(setup, attempt, planned)
+            moved = tries.landing_moved(setup, attempt, taken, shift)
+            if moved is None or moved.size >= 1.0:  # as the adjustment places it
+                moved = whole
+            if whole.size < tries.PREDICTED_MOVE:
+                predicted = tries.predicted_errors(setup, state, attempt, start, moved.reference)
+                assert predicted is not None
+                retry = core.generate(setup, start, inputs, planned)
+                apart.append(abs(float(np.linalg.norm(worst_error(predicted))) - worst(retry)))
+        gen.cycle()
+    apart_ = np.array(apart)
+    assert len(apart_) > 50  # the side steps adjust in most single supports
+    # Finer than STALLED at the median, or the stall judged on predictions would be noise
+    # (measured 0.4 mm); within half of ptor at worst, so that a try still moves the error
+    # the way the generation would (measured 5.7 mm; the next cycle starts from the
+    # generated error anyway).
+    ptor = gen.params.landing.zmp_tolerance
+    assert np.median(apart_) < tries.STALLED
+    assert apart_.max() < 0.5 * ptor
+
+
+def test_small_moves_are_generated_once_larger_ones_each(table, monkeypatch) -> None:
+    """The quick side steps, whose tries move landings by 0.3 to 140 mm: with every move
+    tried on predicted errors, no cycle generates more than twice, although some cycles try
+    several landings; with every move generated, some cycle generates three times or more."""
+    scenario = load_scenario("quick-side")
+
+    def walk() -> tuple[list[int], list[str]]:
+        gen = PatternGenerator(table=table)
+        pending = list(scenario.commands)
+        attempts = []
+        for _ in range(round(scenario.duration / 0.02)):
+            submit_due(gen, pending)
+            gen.cycle()
+            attempts.append(gen.attempts)
+        return attempts, [e.message for e in gen.events if e.kind == "adjusted"]
+
+    monkeypatch.setattr(core, "PREDICTED_MOVE", float("inf"))
+    attempts, messages = walk()
+    assert max(attempts) == 2
+    assert any("tries, 1 generated" in m for m in messages)
+    monkeypatch.setattr(core, "PREDICTED_MOVE", 0.0)
+    attempts, messages = walk()
+    assert max(attempts) >= 3 and not any("tries, 1 generated" in m for m in messages)

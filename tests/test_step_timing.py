@@ -283,8 +283,9 @@ def test_the_tipping_error_is_the_preview_loops_answer_to_the_deviation(table) -
 def test_errors_without_as_much_tipping_leave_the_timing(table) -> None:
     """The errors beyond quick_error, but the ZMP change of the robot's tipping alone below
     quick_tipping: no step timing adjustment; the same tipping made larger: one (the threshold
-    acts, and in metres of ZMP)."""
-    gen = _swinging(table)
+    acts, and in metres of ZMP). quick_error is lowered to 30 mm: the adjustment leaves 39 mm
+    here (the errors must exceed it for the tipping's threshold to be what decides)."""
+    gen = _swinging(table, replace(QUICK, landing=replace(QUICK.landing, quick_error=0.03)))
     step = gen.committed[-1]
     assert isinstance(step, Step)
     unit = predicted_deviation_state(np.array([0.0, -0.02]), np.array([0.0, -0.4]), 0.02)

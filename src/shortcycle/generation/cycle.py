@@ -36,12 +36,14 @@ from shortcycle.generation.stage_state import BodyReferences, WholeBodyResult
 from shortcycle.generation.state import CycleInputs, CycleReferences, GeneratorState, main_reference
 from shortcycle.generation.step_timing import adjust_timing
 from shortcycle.generation.tries import (
+    PREDICTED_MOVE,
     STALLED,
     adjusted_message,
     adjustment_shift,
     futile,
     landing_moved,
     planned_move,
+    predicted_errors,
     retry_state,
 )
 from shortcycle.preview.controller import PreviewResult
@@ -226,74 +228,135 @@ def generate(
 
 def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> CycleResult:
     """One cycle: :func:`generate`, then, with foot placement adjustment on (Sec. 7), while
-    the ZMP error leaves ptor, a landing moved (eqs. 16-20) and the cycle generated again
-    from the same start, up to :data:`MAX_ADJUSTMENTS` times. A try whose landings the
-    landing region and the free-leg limits let move less than :data:`SMALL_MOVE` is
-    generated only if it is expected to change the error by :data:`STALLED`
-    (:func:`expected_change`): where the limits hold the landing, the paper's generation
-    again would give the same pattern. With ``inputs.deadline``, no try is started that
-    would end after it if it took as long as the longest try so far (the adjusting cycles of
-    ``quick-side`` try up to four generations, 12-24 ms on a slow machine); a ``tries-cut``
-    event says so.
+    the ZMP error leaves ptor, a landing moved (eqs. 16-20, :func:`adjust`) and the cycle
+    generated again from the same start. After the adjustment, :mod:`.step_timing` may bring
+    the touch-down forward.
 
     Raises:
         GenerationError: The pattern is not finite; ``state`` stays as it was.
     """
-    starts = [time.perf_counter()]  # of each try that generated
+    starts = [time.perf_counter()]  # of each generation and the tries before it
     attempt = generate(setup, state, inputs)
-    attempts = [attempt]
-    shifts: list[LandingShift] = []
-    unused: dict[str, float] = {}
-    stopped = False  # by the deadline
+    adjusted = Adjusted([attempt], [], {}, False)
     if setup.stage is not None and setup.params.landing.adjust:
-        for _ in range(MAX_ADJUSTMENTS):
-            shift = adjustment_shift(setup, attempt)
-            if shift is None:
-                break
-            if shifts and abs(shift.error - shifts[-1].error) < STALLED:
-                break  # the last generation again left the error where it was: moving on won't help
-            if _past_deadline(inputs.deadline, starts):
-                stopped = True
-                break
-            began = time.perf_counter()
-            start = retry_state(setup, state, attempt, shift)
-            taken = take(setup, start, inputs)
-            moved = landing_moved(setup, attempt, taken, shift)
-            if moved is not None and futile(setup, state, attempt, start, moved):
-                unused = taken.laps
-                break  # the region and the limits hold the landing (nearly) where it was
-            planned = plan(setup, taken)
-            if futile(setup, state, attempt, start, planned_move(setup, attempt, planned)):
-                unused = planned.laps
-                break  # the region and the limits leave the landings (nearly) where they were
-            retry = generate(setup, start, inputs, planned)
-            starts.append(began)
-            if not retry.segment.is_finite():
-                break  # a try that diverged is dropped: the last finite one stands
-            shifts.append(shift)
-            attempt = retry
-            attempts.append(attempt)
+        adjusted = adjust(setup, state, inputs, attempt, starts)
+    attempts, shifts = adjusted.attempts, adjusted.shifts
+    attempt = attempts[-1]
     if not attempt.segment.is_finite():
         raise GenerationError(f"the pattern generated at t = {state.t:.2f} s is not finite")
     errors = attempt.zmp_errors
     worst_vector = np.zeros(2) if errors is None else worst_error(errors)
     worst = float(np.linalg.norm(worst_vector))
     new = replace(attempt.state, zmp_error=worst if math.isfinite(worst) else 0.0)
-    if shifts:
-        message = adjusted_message(setup, attempts[0], attempt, shifts)
+    if len(attempts) > 1:
+        message = adjusted_message(setup, attempts[0], attempt, shifts, len(attempts) - 1)
         new = replace(new, events=(*new.events, GeneratorEvent(state.t, EventKind.ADJUSTED, message)))
-    if stopped:
-        cut = f"ZMP error {1e3 * worst:.1f} mm: the deadline left no time for another try"
+    if adjusted.stopped:
+        cut = f"ZMP error {1e3 * worst:.1f} mm: the deadline left no time to generate again"
         new = replace(new, events=(*new.events, GeneratorEvent(state.t, EventKind.TRIES_CUT, cut)))
     if setup.stage is not None and math.isfinite(worst):
         samples = 1 if errors is None else errors.shape[0]
         new, timed = adjust_timing(setup, new, worst_vector, inputs.com_deviation, samples)
         if timed:
             new = replace(new, events=(*new.events, *timed))
-    laps = {name: sum(a.laps.get(name, 0.0) for a in attempts) + unused.get(name, 0.0) for name in SECTIONS}
+    laps = _added(adjusted.spent, *(a.laps for a in attempts))
     bounds = [*starts, time.perf_counter()]
     tries_ms = tuple(float(ms) for ms in 1e3 * np.diff(bounds))
     return CycleResult(attempt.segment, new, len(attempts), laps, tries_ms)
+
+
+@dataclass(frozen=True)
+class Adjusted:
+    """What :func:`adjust` did in one cycle.
+
+    Attributes:
+        attempts: The generations kept, in order: the first, then each generated again.
+        shifts: The landing shifts that the last of them took, in order.
+        spent: Wall time of the tries' steps (a) and (b) not in an attempt's laps [ms].
+        stopped: Whether the deadline left no time to generate again.
+    """
+
+    attempts: list[Attempt]
+    shifts: list[LandingShift]
+    spent: dict[str, float]
+    stopped: bool
+
+
+def adjust(
+    setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs, first: Attempt, starts: list[float]
+) -> Adjusted:
+    """Foot placement adjustment, Sec. 7, for ``first`` (generated from ``state``): while the
+    ZMP error leaves ptor, up to :data:`MAX_ADJUSTMENTS` tries, each the landing shift of
+    eqs. (16)-(20) placed by the landing region and the free-leg limits (Sec. 6: step (a)
+    from the start moved, then the step moved planned alone, :func:`landing_moved`, or the
+    whole timeline (b) for a later step or a move of :data:`SMALL_MOVE` or more).
+
+    A try whose landing moved less than :data:`PREDICTED_MOVE` is not generated at once: its
+    errors are predicted by the main pass (:func:`predicted_errors`) and the next try starts
+    from them; the last such landing is then generated (the paper's generation again, with
+    the whole multibody model). A larger move (a push, a sudden change of the command),
+    whose swing changes the multibody ZMP by more than the prediction holds, is generated at
+    once. A try whose landings moved less than :data:`SMALL_MOVE` and that is expected to
+    change the error by less than :data:`STALLED` ends the adjustment (:func:`futile`):
+    where the limits hold the landing, generating again would give the same pattern.
+
+    With ``inputs.deadline``, no generation's tries are started if they would end after it,
+    taking as long as the longest generation so far (``starts``: when each began, appended
+    to); ``stopped`` says so. A generation that diverged is dropped: the last finite stands.
+    """
+    attempts, shifts, spent = [first], list[LandingShift](), dict[str, float]()
+    attempt, origin, kept = first, state, 0  # the last generation, its start, its shifts
+    pending: tuple[GeneratorState, Taken, Plan | None] | None = None  # found, not generated
+    predicted, began = first.zmp_errors, 0.0
+    for _ in range(MAX_ADJUSTMENTS):
+        shift = adjustment_shift(setup, attempt, predicted)
+        if shift is None:
+            break
+        if shifts and abs(shift.error - shifts[-1].error) < STALLED:
+            break  # the last landing left the error where it was: moving on won't help
+        if pending is None:
+            if _past_deadline(inputs.deadline, starts):
+                return Adjusted(attempts, shifts[:kept], spent, True)
+            began = time.perf_counter()
+        candidate = retry_state(setup, state, attempt, shift, None if pending is None else pending[1].state)
+        taken = take(setup, candidate, inputs)
+        moved, planned = landing_moved(setup, attempt, taken, shift), None
+        if moved is None or moved.size >= 1.0:  # a later step, or a large move: designed whole
+            planned = plan(setup, taken)
+            moved = planned_move(setup, attempt, planned)
+        if futile(setup, origin, attempt, candidate, moved):
+            spent = _added(spent, taken.laps if planned is None else planned.laps)
+            break  # the region and the limits hold the landing (nearly) where it was
+        if pending is not None:
+            spent = _added(spent, pending[1].laps if pending[2] is None else pending[2].laps)
+        shifts.append(shift)
+        if moved.size < PREDICTED_MOVE:
+            pending = (candidate, taken, planned)
+            predicted = predicted_errors(setup, origin, attempt, candidate, moved.reference)
+            continue
+        pending = None
+        retry = generate(setup, candidate, inputs, planned or plan(setup, taken))
+        starts.append(began)
+        if not retry.segment.is_finite():
+            return Adjusted(attempts, shifts[:kept], spent, False)
+        attempts.append(retry)
+        attempt, origin, kept, predicted = retry, candidate, len(shifts), retry.zmp_errors
+    if pending is not None:
+        candidate, taken, planned = pending
+        planned = planned or plan(setup, taken)
+        if futile(setup, origin, attempt, candidate, planned_move(setup, attempt, planned)):
+            return Adjusted(attempts, shifts[:kept], _added(spent, planned.laps), False)
+        retry = generate(setup, candidate, inputs, planned)
+        starts.append(began)
+        if retry.segment.is_finite():
+            attempts.append(retry)
+            kept = len(shifts)
+    return Adjusted(attempts, shifts[:kept], spent, False)
+
+
+def _added(*laps: dict[str, float]) -> dict[str, float]:
+    """The sum of the wall times ``laps`` of each section [ms]."""
+    return {name: sum(lap.get(name, 0.0) for lap in laps) for name in SECTIONS}
 
 
 def _past_deadline(deadline: float | None, starts: list[float]) -> bool:

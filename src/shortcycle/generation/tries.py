@@ -35,6 +35,12 @@ STALLED = 0.001
 #: moves below 10 mm (0.25 s steps, the pushes), but 1 to 6 mm off for moves of 0.03 to 0.5 m
 #: (a push of 29.5 N s); larger moves are always generated.
 SMALL_MOVE = (0.01, 0.1)
+#: A try whose landings move less than this (in units of :data:`SMALL_MOVE`: 3 cm, 0.3 rad)
+#: is tried on the errors the main pass predicts, and only the last such try is generated;
+#: a larger one is generated at once (see :func:`shortcycle.generation.cycle.adjust`). The
+#: quick side steps move their landings by up to 22 mm a try; the pushes and the sudden
+#: change by 0.05 to 0.45 m, where the prediction leaves out several mm.
+PREDICTED_MOVE = 3.0
 
 
 @dataclass(frozen=True)
@@ -50,8 +56,11 @@ class Move:
     size: float
 
 
-def adjustment_shift(setup: GeneratorSetup, attempt: Attempt) -> LandingShift | None:
-    """The landing shift the ZMP error of ``attempt`` asks for, eqs. (16)-(20).
+def adjustment_shift(
+    setup: GeneratorSetup, attempt: Attempt, errors: Array | None = None
+) -> LandingShift | None:
+    """The landing shift the ZMP error of ``attempt`` asks for, eqs. (16)-(20) (``errors``
+    [m], shape (m, 2): the errors predicted for a try on it instead, see :func:`predicted_errors`).
 
     The paper checks the next sample; here the emitted samples and the next few of the
     generated motion are checked (a sudden change of the swing shows in the multibody
@@ -64,7 +73,8 @@ def adjustment_shift(setup: GeneratorSetup, attempt: Attempt) -> LandingShift | 
     generation starts from the planned state, but the landing is chosen for the state the
     robot is really in (see the README).
     """
-    errors = attempt.zmp_errors
+    if errors is None:
+        errors = attempt.zmp_errors
     if errors is None:
         return None
     p = setup.params
@@ -126,14 +136,27 @@ def expected_change(
     It leaves out what the moved swing adds through the multibody model (see
     :data:`SMALL_MOVE`). Measured against the tries generated on ``quick-steps`` (91 tries,
     landings held back by the limits): 0.03 mm apart at the median, 0.26 mm at most."""
+    errors = attempt.zmp_errors
+    moved = predicted_errors(setup, state, attempt, start, after)
+    if errors is None or moved is None:
+        return 0.0
+    return float(np.linalg.norm(worst_error(moved)) - np.linalg.norm(worst_error(errors)))
+
+
+def predicted_errors(
+    setup: GeneratorSetup, state: GeneratorState, attempt: Attempt, start: GeneratorState, after: Array
+) -> Array | None:
+    """The ZMP errors [m] (m, 2) that generating again from ``start`` on the ZMP reference
+    ``after`` would give, predicted from those of ``attempt`` (generated from ``state``) by
+    the main pass's response to the change of its reference (see :func:`expected_change`);
+    None without the attempt's errors."""
     errors, before = attempt.zmp_errors, attempt.state.references
     if errors is None or before is None:
-        return 0.0
+        return None
     change = main_reference(after, start) - main_reference(before.zmp_ref, state)
     m = errors.shape[0]
     response = setup.main.reference_response(attempt.state.com_height, change, m)
-    moved = errors + response - (after[:m] - before.zmp_ref[:m])
-    return float(np.linalg.norm(worst_error(moved)) - np.linalg.norm(worst_error(errors)))
+    return np.asarray(errors + response - (after[:m] - before.zmp_ref[:m]))
 
 
 def landing_moved(setup: GeneratorSetup, attempt: Attempt, taken: Taken, shift: LandingShift) -> Move | None:
@@ -160,12 +183,17 @@ def landing_moved(setup: GeneratorSetup, attempt: Attempt, taken: Taken, shift: 
 
 
 def retry_state(
-    setup: GeneratorSetup, state: GeneratorState, attempt: Attempt, shift: LandingShift
+    setup: GeneratorSetup,
+    state: GeneratorState,
+    attempt: Attempt,
+    shift: LandingShift,
+    tried: GeneratorState | None = None,
 ) -> GeneratorState:
     """The start of the cycle generated again: ``state`` with the attempt's landing offsets
-    plus ``shift``, and the model error of the attempt's own motion (the one kept from the
-    last cycle belongs to the swing before the change)."""
-    book = state.book.with_offsets(attempt.state.book.offsets)
+    (or those of the try ``tried``) plus ``shift``, and the model error of the attempt's own
+    motion (the one kept from the last cycle belongs to the swing before the change)."""
+    offsets = attempt.state.book.offsets if tried is None else tried.book.offsets
+    book = state.book.with_offsets(offsets)
     book = book.added_offset(setup.key(shift.t_begin), float(shift.shift[0]), float(shift.shift[1]))
     stage = state.stage
     if stage is not None and attempt.model_error_now is not None:
@@ -183,9 +211,12 @@ def _landing(setup: GeneratorSetup, attempt: Attempt, key: int) -> Step | None:
     return None
 
 
-def adjusted_message(setup: GeneratorSetup, first: Attempt, last: Attempt, shifts: list[LandingShift]) -> str:
+def adjusted_message(
+    setup: GeneratorSetup, first: Attempt, last: Attempt, shifts: list[LandingShift], generated: int
+) -> str:
     """What the adjustment of one cycle took: for each step moved, its landing before and
-    after (the landing region and the free-leg limits may take less than was asked)."""
+    after (the landing region and the free-leg limits may take less than was asked), the
+    landings tried and the generations again."""
     size = shifts[0].error  # the error of the cycle as first generated
     parts = []
     for key in dict.fromkeys(setup.key(s.t_begin) for s in shifts):
@@ -198,5 +229,5 @@ def adjusted_message(setup: GeneratorSetup, first: Attempt, last: Attempt, shift
             f"to ({after.target.x:.3f}, {after.target.y:.3f})"
         )
     taken = "; ".join(parts) if parts else "no landing could move"
-    tries = f"{len(shifts)} {'try' if len(shifts) == 1 else 'tries'}"
+    tries = f"{len(shifts)} {'try' if len(shifts) == 1 else 'tries'}, {generated} generated"
     return f"ZMP error {1e3 * size:.1f} mm: {taken} ({tries})"
