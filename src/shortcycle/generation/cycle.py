@@ -306,7 +306,7 @@ def adjust(
     """
     attempts, shifts, spent = [first], list[LandingShift](), dict[str, float]()
     attempt, origin, kept = first, state, 0  # the last generation, its start, its shifts
-    pending: tuple[GeneratorState, Taken, Plan | None] | None = None  # found, not generated
+    pending: Found | None = None  # the last landing tried on predicted errors, not generated
     predicted, began = first.zmp_errors, 0.0
     for _ in range(MAX_ADJUSTMENTS):
         shift = adjustment_shift(setup, attempt, predicted)
@@ -318,7 +318,7 @@ def adjust(
             if _past_deadline(inputs.deadline, starts):
                 return Adjusted(attempts, shifts[:kept], spent, True)
             began = time.perf_counter()
-        candidate = retry_state(setup, state, attempt, shift, None if pending is None else pending[1].state)
+        candidate = retry_state(setup, state, attempt, shift, None if pending is None else pending.tried)
         taken = take(setup, candidate, inputs)
         moved, planned = landing_moved(setup, attempt, taken, shift), None
         if moved is None or moved.size >= 1.0:  # a later step, or a large move: designed whole
@@ -327,11 +327,10 @@ def adjust(
         if futile(setup, origin, attempt, candidate, moved):
             spent = _added(spent, taken.laps if planned is None else planned.laps)
             break  # the region and the limits hold the landing (nearly) where it was
-        if pending is not None:
-            spent = _added(spent, pending[1].laps if pending[2] is None else pending[2].laps)
+        spent = spent if pending is None else _added(spent, pending.laps)
         shifts.append(shift)
         if moved.size < PREDICTED_MOVE:
-            pending = (candidate, taken, planned)
+            pending = Found(candidate, moved.state or taken.state, taken, planned)
             predicted = predicted_errors(setup, origin, attempt, candidate, moved.reference)
             continue
         pending = None
@@ -342,8 +341,7 @@ def adjust(
         attempts.append(retry)
         attempt, origin, kept, predicted = retry, candidate, len(shifts), retry.zmp_errors
     if pending is not None:
-        candidate, taken, planned = pending
-        planned = planned or plan(setup, taken)
+        candidate, planned = pending.start, pending.planned or plan(setup, pending.taken)
         if futile(setup, origin, attempt, candidate, planned_move(setup, attempt, planned)):
             return Adjusted(attempts, shifts[:kept], _added(spent, planned.laps), False)
         retry = generate(setup, candidate, inputs, planned)
@@ -352,6 +350,29 @@ def adjust(
             attempts.append(retry)
             kept = len(shifts)
     return Adjusted(attempts, shifts[:kept], spent, False)
+
+
+@dataclass(frozen=True)
+class Found:
+    """A landing that :func:`adjust` tried on predicted errors.
+
+    Attributes:
+        start: The start state of its try.
+        tried: That state as the try left it (the adjustment held within the landing
+            region), where the next try starts from.
+        taken: Its step (a).
+        planned: Its steps (a) and (b), if designed.
+    """
+
+    start: GeneratorState
+    tried: GeneratorState
+    taken: Taken
+    planned: Plan | None
+
+    @property
+    def laps(self) -> dict[str, float]:
+        """Wall time of its steps [ms]."""
+        return self.taken.laps if self.planned is None else self.planned.laps
 
 
 def _added(*laps: dict[str, float]) -> dict[str, float]:

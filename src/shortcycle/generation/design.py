@@ -19,7 +19,7 @@ from shortcycle.footsteps.commands import Command, PostureCommand
 from shortcycle.footsteps.footstep import Pose2D, Side
 from shortcycle.footsteps.landing_book import LandingBook
 from shortcycle.footsteps.landings import Report, plan_footstep, report_once, retarget
-from shortcycle.footsteps.memo import Lookahead
+from shortcycle.footsteps.memo import Lookahead, PlannedStep
 from shortcycle.footsteps.shaping import landing_reach, towards
 from shortcycle.footsteps.step import Step
 from shortcycle.footsteps.velocity_planner import plan_velocity_footstep
@@ -194,14 +194,14 @@ def design(setup: GeneratorSetup, state: GeneratorState) -> Design:
     return Design(references, evolve(state, book=book))
 
 
-def first_step(setup: GeneratorSetup, state: GeneratorState) -> Step | None:
+def first_step(setup: GeneratorSetup, state: GeneratorState) -> PlannedStep | None:
     """The first step (b) would design after the committed items of ``state``, planned
     alone (it stays in the memo for the design that may follow); None at the walk's end."""
     start = resume(state.t, state.committed, state.feet)
     ahead = _lookahead(setup, state, start)
     if not ahead.steps and ahead.end is None:
         _extend(setup, state, ahead)
-    return ahead.steps[0].step if ahead.steps else None
+    return ahead.steps[0] if ahead.steps else None
 
 
 def _lookahead(setup: GeneratorSetup, state: GeneratorState, start: Resume) -> Lookahead:

@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 
 from shortcycle.footsteps.step import Step
 from shortcycle.generation.adjustment import LandingShift, placement_adjustment, worst_error
-from shortcycle.generation.design import first_step
+from shortcycle.generation.design import evolve, first_step
 from shortcycle.generation.setup import GeneratorSetup
 from shortcycle.generation.state import GeneratorState, main_reference
 
@@ -50,10 +50,13 @@ class Move:
     Attributes:
         reference: The ZMP reference of the try [m], shape (K + N, 2).
         size: The largest landing move, in units of :data:`SMALL_MOVE`.
+        state: The try's start state as the move leaves it (its landing book holding the
+            adjustment within the landing region, as the design does), or None if unknown.
     """
 
     reference: Array
     size: float
+    state: GeneratorState | None = None
 
 
 def adjustment_shift(
@@ -121,7 +124,7 @@ def planned_move(setup: GeneratorSetup, attempt: Attempt, planned: Plan) -> Move
     for item in planned.design.references.items:
         if isinstance(item, Step) and setup.key(item.t_begin) in steps:
             size = max(size, _move_size(steps[setup.key(item.t_begin)], item))
-    return Move(planned.design.references.zmp_ref, size)
+    return Move(planned.design.references.zmp_ref, size, planned.design.state)
 
 
 def expected_change(
@@ -168,8 +171,12 @@ def landing_moved(setup: GeneratorSetup, attempt: Attempt, taken: Taken, shift: 
     before = attempt.state.references
     key = setup.key(shift.t_begin)
     step = taken.state.committed[-1] if taken.state.committed else None
+    state = taken.state
     if not isinstance(step, Step) or setup.key(step.t_begin) != key:
-        step = first_step(setup, taken.state)
+        first = first_step(setup, taken.state)
+        step = None if first is None else first.step
+        if first is not None and first.held is not None:  # as the design records it
+            state = evolve(state, book=state.book.with_records((), ((first.key, first.held),)))
     if before is None or step is None or setup.key(step.t_begin) != key:
         return None
     planned = _landing(setup, attempt, key)
@@ -179,7 +186,7 @@ def landing_moved(setup: GeneratorSetup, attempt: Attempt, taken: Taken, shift: 
     l = max(round((step.t_land - taken.state.t) / dt), 1)
     after = before.zmp_ref.copy()
     after[l:] += (step.target.x - planned.target.x, step.target.y - planned.target.y)
-    return Move(after, _move_size(planned, step))
+    return Move(after, _move_size(planned, step), state)
 
 
 def retry_state(
