@@ -4,12 +4,18 @@ change is checked against the change the generation again really makes."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from dataclasses import dataclass
+
 import numpy as np
 
 from shortcycle.generation import cycle as core
 from shortcycle.generation import tries
-from shortcycle.generation.adjustment import worst_error
+from shortcycle.generation.adjustment import LandingShift, worst_error
 from shortcycle.generation.generator import PatternGenerator
+from shortcycle.generation.setup import GeneratorSetup
+from shortcycle.generation.state import CycleInputs, GeneratorState
+from shortcycle.parameters import Parameters
 from shortcycle.planning import submit_due
 from shortcycle.preview.controller import PreviewController, simulate_preview
 from shortcycle.scenarios import load_scenario
@@ -40,13 +46,26 @@ def test_the_reference_response_is_the_change_of_the_preview_loop(table) -> None
     np.testing.assert_allclose(controller.reference_response(zh, change, n), expected, atol=1e-12)
 
 
-def test_a_skipped_try_would_not_have_moved_the_error_by_the_stall_limit(table) -> None:
-    """On 0.25 s steps whose landings the free-leg limits hold back, every try the
-    adjustment asks for is generated here anyway and compared with the expected change."""
-    scenario = load_scenario("quick-steps")
+@dataclass(frozen=True)
+class FirstTry:
+    """The first try of the adjustment in one cycle of a walk, planned whole."""
+
+    setup: GeneratorSetup
+    state: GeneratorState
+    inputs: CycleInputs
+    attempt: core.Attempt
+    shift: LandingShift
+    start: GeneratorState
+    taken: core.Taken
+    planned: core.Plan
+
+
+def first_tries(table, name: str) -> Iterator[FirstTry]:
+    """Walk the scenario ``name`` with the generator; at each cycle whose first generation
+    asks for a landing shift, its first try (start state, commands taken, design)."""
+    scenario = load_scenario(name)
     gen = PatternGenerator(table=table)
     pending = list(scenario.commands)
-    predicted, one_step, actual = [], [], []
     for _ in range(round(scenario.duration / 0.02)):
         submit_due(gen, pending)
         setup, state, inputs = gen.setup, gen.state, gen.inputs()
@@ -55,19 +74,25 @@ def test_a_skipped_try_would_not_have_moved_the_error_by_the_stall_limit(table) 
         if shift is not None:
             start = tries.retry_state(setup, state, attempt, shift)
             taken = core.take(setup, start, inputs)
-            planned = core.plan(setup, taken)
-            after = tries.planned_move(setup, attempt, planned)
-            assert after.size < 1.0  # the limits hold these landings back (the test's premise)
-            predicted.append(tries.expected_change(setup, state, attempt, start, after.reference))
-            moved = tries.landing_moved(setup, attempt, taken, shift)
-            one_step.append(
-                np.nan
-                if moved is None
-                else tries.expected_change(setup, state, attempt, start, moved.reference)
-            )
-            retry = core.generate(setup, start, inputs, planned)
-            actual.append(worst(retry) - worst(attempt))
+            yield FirstTry(setup, state, inputs, attempt, shift, start, taken, core.plan(setup, taken))
         gen.cycle()
+
+
+def test_a_skipped_try_would_not_have_moved_the_error_by_the_stall_limit(table) -> None:
+    """On 0.25 s steps whose landings the free-leg limits hold back, every try the
+    adjustment asks for is generated here anyway and compared with the expected change."""
+    predicted, one_step, actual = [], [], []
+    for one in first_tries(table, "quick-steps"):
+        setup, state, attempt, start = one.setup, one.state, one.attempt, one.start
+        after = tries.planned_move(setup, attempt, one.planned)
+        assert after.size < 1.0  # the limits hold these landings back (the test's premise)
+        predicted.append(tries.expected_change(setup, state, attempt, start, after.reference))
+        moved = tries.landing_moved(setup, attempt, one.taken, one.shift)
+        one_step.append(
+            np.nan if moved is None else tries.expected_change(setup, state, attempt, start, moved.reference)
+        )
+        retry = core.generate(setup, start, one.inputs, one.planned)
+        actual.append(worst(retry) - worst(attempt))
     predicted_, one_step_, actual_ = np.array(predicted), np.array(one_step), np.array(actual)
     assert len(actual_) > 50  # the ZMP error leaves ptor in most single supports of this walk
     skipped = np.abs(predicted_) < tries.STALLED
@@ -82,10 +107,9 @@ def test_a_skipped_try_would_not_have_moved_the_error_by_the_stall_limit(table) 
     assert np.median(np.abs(predicted_ - actual_)) < 1e-4
 
 
-def test_tries_held_by_the_limits_are_not_generated(table) -> None:
-    """quick-steps asked for about 0.27 tries per cycle before the skip, each one a whole
-    generation that left the landing where it was."""
-    scenario = load_scenario("quick-steps")
+def generations(table, name: str) -> tuple[list[int], list[str]]:
+    """The generations of each cycle of the scenario ``name``, and the adjustment's messages."""
+    scenario = load_scenario(name)
     gen = PatternGenerator(table=table)
     pending = list(scenario.commands)
     attempts = []
@@ -93,6 +117,13 @@ def test_tries_held_by_the_limits_are_not_generated(table) -> None:
         submit_due(gen, pending)
         gen.cycle()
         attempts.append(gen.attempts)
+    return attempts, [e.message for e in gen.events if e.kind == "adjusted"]
+
+
+def test_tries_held_by_the_limits_are_not_generated(table) -> None:
+    """quick-steps asked for about 0.27 tries per cycle before the skip, each one a whole
+    generation that left the landing where it was."""
+    attempts, _ = generations(table, "quick-steps")
     assert np.mean(attempts) < 1.05
 
 
@@ -130,36 +161,25 @@ def test_the_errors_of_a_small_move_are_predicted_as_generated(table) -> None:
     """The premise of trying moves below PREDICTED_MOVE on predicted errors: on the quick
     side steps (landings moved by the adjustment every step), the worst error predicted for
     each such try against the worst error of that try generated."""
-    scenario = load_scenario("quick-side")
-    gen = PatternGenerator(table=table)
-    pending = list(scenario.commands)
     apart = []
-    for _ in range(round(scenario.duration / 0.02)):
-        submit_due(gen, pending)
-        setup, state, inputs = gen.setup, gen.state, gen.inputs()
-        attempt = core.generate(setup, state, inputs)
-        shift = tries.adjustment_shift(setup, attempt)
-        if shift is not None:
-            start = tries.retry_state(setup, state, attempt, shift)
-            taken = core.take(setup, start, inputs)
-            planned = core.plan(setup, taken)
-            whole = tries.planned_move(setup, attempt, planned)
-            moved = tries.landing_moved(setup, attempt, taken, shift)
-            if moved is None or moved.size >= 1.0:  # as the adjustment places it
-                moved = whole
-            if whole.size < tries.PREDICTED_MOVE:
-                predicted = tries.predicted_errors(setup, state, attempt, start, moved.reference)
-                assert predicted is not None
-                retry = core.generate(setup, start, inputs, planned)
-                apart.append(abs(float(np.linalg.norm(worst_error(predicted))) - worst(retry)))
-        gen.cycle()
+    for one in first_tries(table, "quick-side"):
+        setup, attempt, start = one.setup, one.attempt, one.start
+        whole = tries.planned_move(setup, attempt, one.planned)
+        moved = tries.landing_moved(setup, attempt, one.taken, one.shift)
+        if moved is None or moved.size >= 1.0:  # as the adjustment places it
+            moved = whole
+        if whole.size < tries.PREDICTED_MOVE:
+            predicted = tries.predicted_errors(setup, one.state, attempt, start, moved.reference)
+            assert predicted is not None
+            retry = core.generate(setup, start, one.inputs, one.planned)
+            apart.append(abs(float(np.linalg.norm(worst_error(predicted))) - worst(retry)))
     apart_ = np.array(apart)
     assert len(apart_) > 50  # the side steps adjust in most single supports
     # Finer than STALLED at the median, or the stall judged on predictions would be noise
     # (measured 0.4 mm); within half of ptor at worst, so that a try still moves the error
     # the way the generation would (measured 5.7 mm; the next cycle starts from the
     # generated error anyway).
-    ptor = gen.params.landing.zmp_tolerance
+    ptor = Parameters().landing.zmp_tolerance
     assert np.median(apart_) < tries.STALLED
     assert apart_.max() < 0.5 * ptor
 
@@ -168,22 +188,10 @@ def test_small_moves_are_generated_once_larger_ones_each(table, monkeypatch) -> 
     """The quick side steps, whose tries move landings by 0.3 to 140 mm: with every move
     tried on predicted errors, no cycle generates more than twice, although some cycles try
     several landings; with every move generated, some cycle generates three times or more."""
-    scenario = load_scenario("quick-side")
-
-    def walk() -> tuple[list[int], list[str]]:
-        gen = PatternGenerator(table=table)
-        pending = list(scenario.commands)
-        attempts = []
-        for _ in range(round(scenario.duration / 0.02)):
-            submit_due(gen, pending)
-            gen.cycle()
-            attempts.append(gen.attempts)
-        return attempts, [e.message for e in gen.events if e.kind == "adjusted"]
-
     monkeypatch.setattr(core, "PREDICTED_MOVE", float("inf"))
-    attempts, messages = walk()
+    attempts, messages = generations(table, "quick-side")
     assert max(attempts) == 2
     assert any("tries, 1 generated" in m for m in messages)
     monkeypatch.setattr(core, "PREDICTED_MOVE", 0.0)
-    attempts, messages = walk()
+    attempts, messages = generations(table, "quick-side")
     assert max(attempts) >= 3 and not any("tries, 1 generated" in m for m in messages)

@@ -43,15 +43,16 @@ def test_bench_json_has_every_section(capsys) -> None:
     assert 0.0 < each["median_ms"] <= each["p99_ms"] <= each["max_ms"] <= cycle["max_ms"]
 
 
-def test_the_cycle_is_split_by_its_tries_each_with_its_whole_work(table, monkeypatch) -> None:
+def test_the_cycle_is_split_by_its_generations_each_with_its_whole_work(table, monkeypatch) -> None:
     """On the quick side steps (cycles that try several landings), on a clock that only moves
-    by 2 ms in each take, design, start state and generation: a cycle's tries add up to the
-    cycle's whole time (no such step runs outside a try), each adjustment's try holds at least
-    its start state, its commands taken, its design and its generation (8 ms), the first at
-    least its take, design and generation (6 ms). The clock is the test's own, so the machine's
+    by 2 ms in each take, design, start state and generation: a cycle's generations add up to
+    the cycle's whole time (no such step runs outside one), each generation again holds at
+    least its tries' start state and commands taken, its design and its generation (8 ms),
+    the first at least its take, design and generation (6 ms). The clock is the test's own, so the machine's
     load cannot move these sums."""
     import types
 
+    import shortcycle.generation.attempt as attempt
     import shortcycle.generation.cycle as core
     from shortcycle.generation.generator import PatternGenerator
     from shortcycle.planning import submit_due
@@ -69,8 +70,9 @@ def test_the_cycle_is_split_by_its_tries_each_with_its_whole_work(table, monkeyp
 
         return slow
 
-    for name in ("take", "plan", "generate", "retry_state"):
-        monkeypatch.setattr(core, name, slowed(getattr(core, name)))
+    for module, names in ((core, ("take", "plan", "generate", "retry_state")), (attempt, ("take", "plan"))):
+        for name in names:  # the first generation takes and plans in its own module
+            monkeypatch.setattr(module, name, slowed(getattr(module, name)))
     scenario = builtin_scenarios()["quick-side"]
     gen, pending = PatternGenerator(table=table), list(scenario.commands)
     adjusting = 0

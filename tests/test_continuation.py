@@ -204,7 +204,9 @@ def test_in_real_time_four_late_generations_in_five_leave_the_walk_as_planned(
 ) -> None:
     """The real-time loop on the perfect fake (test_realtime.py), 80 % of the results held
     back past their tu (seeded): no adjustment sees a ZMP error beyond 50 mm, and the feet
-    land within 3 cm of where they were commanded. Measured: 31 and 24 mm, 2.1 cm; with the
+    land within 3 cm of where they were commanded. Measured: 42 and 24 mm (31 and 24 when every
+    try of the adjustment was generated: seed 1 meets a landing the free-leg limits hold at
+    3.0 s), 2.1 cm; with the
     begun step designed anew the errors were 300 and 1560 mm, a foot 18 and 20 cm short.
     The tilt term is off: the fake's accelerometer (its base's second difference, spikes of
     3 g) misleads the attitude estimate it reads by some millimetres."""

@@ -53,14 +53,16 @@ def run_bench(
     ``robot`` walks with its gait parameters (:attr:`RobotDescription.gait`).
 
     Every generation of a cycle is counted: the sections are summed over the foot placement
-    adjustment's retries, and ``attempts`` says how many there were.
+    adjustment's tries and generations again, and ``attempts`` says how many generations
+    there were.
 
     Returns:
         ``{"scenario", "cycles", "cpu", "cycle_s", "pattern_s" (s and s + tp2 [s]),
         "sections": {name: {"median_ms", "p99_ms"}},
         "robot", "cycle": {"median_ms", "p99_ms", "max_ms"}, "try": {"median_ms", "p99_ms",
-        "max_ms"} (the cycles split by their tries, the first and each adjustment's: what one
-        try costs, a futile try and the checks counted with the try before them),
+        "max_ms"} (the cycles split by their generations, the first and each again with the
+        adjustment's tries that led to it: what one generation costs, tries given up and the
+        checks counted with the generation before them),
         "attempts": {"total", "max", "mean"},
         "floor": {"rnea72_ms"}, "ratio": {"median", "p99"}}`` (the cycle over the floor).
     """
@@ -174,7 +176,7 @@ def format_bench(result: dict[str, Any]) -> str:
         f"{'cycle':8s} {'whole cycle':34s} {c['median_ms']:10.3f} {c['p99_ms']:8.3f}   max {c['max_ms']:.3f}"
     )
     e = result["try"]
-    one = "one try (a first try or a retry)"
+    one = "one generation (with its tries)"
     lines.append(f"{'':8s} {one:34s} {e['median_ms']:10.3f} {e['p99_ms']:8.3f}   max {e['max_ms']:.3f}")
     floor = f"{FLOOR_CALLS} RNEA calls (best of 7)"
     lines.append(

@@ -1,7 +1,7 @@
 """The 20 ms generation cycle (paper Fig. 3) and its output.
 
-``cycle.generate`` is Fig. 3 (a)-(i); ``cycle.cycle`` adds the foot placement
-adjustment (Sec. 7, ``adjustment``); ``design`` holds steps (a), (b);
+``attempt.generate`` is Fig. 3 (a)-(i); ``cycle.cycle`` adds the foot placement
+adjustment (Sec. 7: ``cycle.adjust``, ``tries``, ``adjustment``); ``design`` holds steps (a), (b);
 ``whole_body_stage`` steps (c)(d), (f)-(i); ``state`` the values a cycle hands on;
 ``generator.PatternGenerator`` the facade.
 """

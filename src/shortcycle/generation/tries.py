@@ -1,7 +1,8 @@
 """The tries of Sec. 7 within one cycle: the landing shift an attempt's ZMP error asks for
 (eqs. 16-20, :mod:`.adjustment`), where the landing region and the free-leg limits let the
-landing go, whether a try is worth generating, and the start state it is generated from.
-:func:`shortcycle.generation.cycle.cycle` runs them."""
+landing go, the errors a try would give predicted by the main pass, whether a try is worth
+generating, and the start state it is generated from. :func:`shortcycle.generation.cycle.adjust`
+runs them."""
 
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ from shortcycle.generation.setup import GeneratorSetup
 from shortcycle.generation.state import GeneratorState, main_reference
 
 if TYPE_CHECKING:  # the cycle runs the tries
-    from shortcycle.generation.cycle import Attempt, Plan, Taken
+    from shortcycle.generation.attempt import Attempt, Plan, Taken
 
 Array = NDArray[np.float64]
 
