@@ -29,6 +29,7 @@ from shortcycle.generation.state import CycleInputs, GeneratorState
 from shortcycle.generation.step_timing import adjust_timing
 from shortcycle.generation.tries import (
     PREDICTED_MOVE,
+    SMALL_MOVE,
     STALLED,
     adjusted_message,
     adjustment_shift,
@@ -185,31 +186,43 @@ def adjust(
         if moved is None or moved.size >= 1.0:  # a later step, or a large move: designed whole
             planned = plan(setup, taken)
             moved = planned_move(setup, attempt, planned)
+        tried = Found(candidate, moved.state or taken.state, taken, planned, moved.reference, None)
         if futile(setup, origin, attempt, candidate, moved):
-            spent = _added(spent, taken.laps if planned is None else planned.laps)
+            spent = _added(spent, tried.laps)
             break  # the region and the limits hold the landing (nearly) where it was
+        if moved.size < PREDICTED_MOVE:
+            tried = replace(
+                tried, predicted=predicted_errors(setup, origin, attempt, candidate, moved.reference)
+            )
+            if pending is not None and pending.holds(tried):
+                spent = _added(spent, tried.laps)
+                break  # the limits hold it where the last try put it: that one stands
         spent = spent if pending is None else _added(spent, pending.laps)
         shifts.append(shift)
-        if moved.size < PREDICTED_MOVE:
-            pending = Found(candidate, moved.state or taken.state, taken, planned)
-            predicted = predicted_errors(setup, origin, attempt, candidate, moved.reference)
+        if tried.predicted is not None:
+            pending, predicted = tried, tried.predicted
             continue
         pending = None
+        if _past_deadline(inputs.deadline, starts):
+            return Adjusted(attempts, shifts[:kept], _added(spent, tried.laps), True)
         retry = generate(setup, candidate, inputs, planned or plan(setup, taken))
         starts.append(began)
         if not retry.segment.is_finite():
-            return Adjusted(attempts, shifts[:kept], spent, False)
+            return Adjusted(attempts, shifts[:kept], _added(spent, retry.laps), False)
         attempts.append(retry)
         attempt, origin, kept, predicted = retry, candidate, len(shifts), retry.zmp_errors
     if pending is not None:
-        candidate, planned = pending.start, pending.planned or plan(setup, pending.taken)
-        if futile(setup, origin, attempt, candidate, planned_move(setup, attempt, planned)):
+        planned = pending.planned or plan(setup, pending.taken)
+        if futile(setup, origin, attempt, pending.start, planned_move(setup, attempt, planned)):
             return Adjusted(attempts, shifts[:kept], _added(spent, planned.laps), False)
-        retry = generate(setup, candidate, inputs, planned)
+        if _past_deadline(inputs.deadline, starts):
+            return Adjusted(attempts, shifts[:kept], _added(spent, planned.laps), True)
+        retry = generate(setup, pending.start, inputs, planned)
         starts.append(began)
-        if retry.segment.is_finite():
-            attempts.append(retry)
-            kept = len(shifts)
+        if not retry.segment.is_finite():
+            return Adjusted(attempts, shifts[:kept], _added(spent, retry.laps), False)
+        attempts.append(retry)
+        kept = len(shifts)
     return Adjusted(attempts, shifts[:kept], spent, False)
 
 
@@ -223,17 +236,34 @@ class Found:
             region), where the next try starts from.
         taken: Its step (a).
         planned: Its steps (a) and (b), if designed.
+        reference: Its ZMP reference [m], shape (K + N, 2), as the landing moved leaves it.
+        predicted: The ZMP errors [m] predicted for it (m, 2), or None if it is generated.
     """
 
     start: GeneratorState
     tried: GeneratorState
     taken: Taken
     planned: Plan | None
+    reference: Array
+    predicted: Array | None
 
     @property
     def laps(self) -> dict[str, float]:
         """Wall time of its steps [ms]."""
         return self.taken.laps if self.planned is None else self.planned.laps
+
+    def holds(self, other: Found) -> bool:
+        """Whether ``other``, the try after this one, leaves the landing (nearly) where this one
+        put it (its ZMP reference within :data:`SMALL_MOVE`) and the predicted worst error
+        within :data:`STALLED` of this one's: the free-leg limits hold it there, and taking
+        ``other`` would only add to the landing's offset what the limits do not let it take."""
+        if self.predicted is None or other.predicted is None:
+            return False
+        apart = float(np.max(np.abs(other.reference - self.reference)))
+        change = float(
+            np.linalg.norm(worst_error(other.predicted)) - np.linalg.norm(worst_error(self.predicted))
+        )
+        return apart < SMALL_MOVE[0] and abs(change) < STALLED
 
 
 def _added(*laps: dict[str, float]) -> dict[str, float]:
