@@ -123,8 +123,12 @@ def generations(table, name: str) -> tuple[list[int], list[str]]:
 def test_tries_held_by_the_limits_are_not_generated(table) -> None:
     """quick-steps asked for about 0.27 tries per cycle before the skip, each one a whole
     generation that left the landing where it was."""
-    attempts, _ = generations(table, "quick-steps")
+    attempts, messages = generations(table, "quick-steps")
     assert np.mean(attempts) < 1.05
+    # Its one adjustment is held by the limits after its first try: the second, predicted to
+    # leave the landing and the error where the first put them, is not taken (taking it
+    # wound the landing's offset up from 82 to 141 mm, all of it held back).
+    assert messages and all(m.endswith("(1 try, 1 generated)") for m in messages), messages
 
 
 def test_no_try_starts_that_would_end_past_the_deadline(table) -> None:

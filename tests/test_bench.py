@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 
@@ -75,8 +76,8 @@ def test_the_cycle_is_split_by_its_generations_each_with_its_whole_work(table, m
             monkeypatch.setattr(module, name, slowed(getattr(module, name)))
     scenario = builtin_scenarios()["quick-side"]
     gen, pending = PatternGenerator(table=table), list(scenario.commands)
-    adjusting = 0
-    for _ in range(100):  # 2 s: the side steps adjust from the first ones on
+    adjusting, several, seen = 0, 0, 0
+    for _ in range(300):  # 6 s: the side steps adjust from the first ones on, some after several tries
         submit_due(gen, pending)
         start = now[0]
         gen.cycle()
@@ -85,5 +86,11 @@ def test_the_cycle_is_split_by_its_generations_each_with_its_whole_work(table, m
         assert len(tries) == gen.attempts  # none diverged here
         assert sum(tries) == pytest.approx(whole_ms, abs=1e-9)
         assert tries[0] >= 6.0 - 1e-9 and all(ms >= 8.0 - 1e-9 for ms in tries[1:])
+        if gen.attempts == 2:  # one generation again: its tries, each a start state and a take
+            (message,) = [e.message for e in gen.events[seen:] if e.kind == "adjusted"]
+            tried = int(re.findall(r"\((\d+) (?:try|tries), 1 generated\)", message)[0])
+            assert tries[1] >= 4.0 * tried + 4.0 - 1e-9  # and one design and the generation
+            several += tried > 1
+        seen = len(gen.events)
         adjusting += gen.attempts > 1
-    assert adjusting > 0
+    assert adjusting > 0 and several > 0  # some generations again came after several tries

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +37,13 @@ def test_adjustments_logged_are_the_adjustments_counted_and_say_what_was_taken(t
     commanded = np.asarray(columns["landing_cmd_x"])
     moved = np.nanmax(np.abs(adjusted - commanded))
     assert 0.1 < moved < 0.35  # the landing of the step in the air really moved back (Fig. 10)
+    # its moves of 0.1 m and more go beyond PREDICTED_MOVE: each try is generated
+    counts = [
+        tuple(int(n) for n in re.findall(r"\((\d+) (?:try|tries), (\d+) generated\)", e["message"])[0])
+        for e in summary["events"]
+        if e["kind"] == "adjusted"
+    ]
+    assert any(tried >= 2 and generated == tried for tried, generated in counts), counts
 
 
 def _observation(force_z: float) -> Observation:

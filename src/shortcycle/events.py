@@ -22,7 +22,7 @@ class EventKind(enum.StrEnum):
     LATE_LANDING_CHANGE = "late-landing-change"
     #: The foot placement adjustment (eqs. 16-20) moved a landing.
     ADJUSTED = "adjusted"
-    #: In real time, the cycle's deadline left no time for the adjustment's next try.
+    #: In real time, the cycle's deadline left no time for the adjustment to generate again.
     TRIES_CUT = "tries-cut"
     #: The step timing adjustment brought a touch-down forward or quickened the next steps.
     QUICKENED = "quickened"

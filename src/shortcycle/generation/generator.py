@@ -82,9 +82,10 @@ class PatternGenerator:
         self._log: list[GeneratorEvent] = list(state.events)
         #: Wall time of the sections of the last cycle, summed over its attempts [ms].
         self.timings: dict[str, float] = {}
-        #: Generations the last cycle ran (1 + the foot placement adjustments tried).
+        #: Generations the last cycle ran and kept (1 + the adjustment's generations again).
         self.attempts = 0
-        #: The last cycle's wall time split by its tries [ms] (``CycleResult.tries_ms``).
+        #: The last cycle's wall time split by its generations, each with the adjustment's
+        #: tries that led to it [ms] (``CycleResult.tries_ms``).
         self.tries_ms: tuple[float, ...] = ()
 
     @classmethod

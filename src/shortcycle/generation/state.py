@@ -114,8 +114,9 @@ class CycleInputs:
             the foot placement adjustment and the step timing adjustment's trigger only.
         deadline: Monotonic time (``time.monotonic()``, the same clock in every process of
             the machine) [s] by which the cycle should be done, or None (no deadline: the
-            lock-step loop, plans, benchmarks). The foot placement adjustment starts no try
-            that the longest try so far would carry past it (:func:`cycle`): in real time a
+            lock-step loop, plans, benchmarks). The foot placement adjustment starts no
+            tries and no generation again that a generation as long as the longest so far
+            would carry past it (:func:`~shortcycle.generation.cycle.adjust`): in real time a
             cycle with fewer tries beats a late one, which the continuation replaces (a
             ``tries-cut`` event).
     """

@@ -34,7 +34,8 @@ STALLED = 0.001
 #: limits' search) is judged by :func:`expected_change` alone, which leaves out what the moved
 #: swing adds through the multibody model: measured within 0.6 mm of the real change for
 #: moves below 10 mm (0.25 s steps, the pushes), but 1 to 6 mm off for moves of 0.03 to 0.5 m
-#: (a push of 29.5 N s); larger moves are always generated.
+#: (a push of 29.5 N s); larger moves are always designed whole and tried (on predicted
+#: errors below :data:`PREDICTED_MOVE`, generated above it).
 SMALL_MOVE = (0.01, 0.1)
 #: A try whose landings move less than this (in units of :data:`SMALL_MOVE`: 3 cm, 0.3 rad)
 #: is tried on the errors the main pass predicts, and only the last such try is generated;
