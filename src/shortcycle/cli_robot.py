@@ -7,7 +7,7 @@ import sys
 
 from shortcycle.exceptions import InputError
 from shortcycle.robot.description import RobotDescription
-from shortcycle.robot.robot_file import BUILTIN_ROBOTS, JVRC1, check_ready, load_robot
+from shortcycle.robot.robot_file import BUILTIN_ROBOTS, JVRC1, check_meshes, check_ready, load_robot
 
 #: Exit status of a robot that fails a check (as a run whose robot fell).
 EXIT_CHECK_FAILED = 1
@@ -22,7 +22,7 @@ def robot_of(spec: str | None, meshes: bool = False) -> RobotDescription:
     else:
         robot.urdf_path  # noqa: B018 -- a missing package is said now, not after a computation
     if meshes:
-        robot.meshes_root  # noqa: B018 -- and a missing mesh folder
+        check_meshes(robot)  # and a missing mesh folder, or meshes missing from it
     return robot
 
 

@@ -167,7 +167,7 @@ def foot_footprint(
 
     import trimesh
 
-    from shortcycle.simulation.visuals import _mesh_path
+    from shortcycle.robot.meshes import mesh_path
 
     root_folder = robot.meshes_root
     if root_folder is None:
@@ -188,7 +188,7 @@ def foot_footprint(
             continue
         for collision in link.findall("collision"):
             mesh = collision.find("geometry/mesh")
-            path = None if mesh is None else _mesh_path(mesh.get("filename", ""), root_folder)
+            path = None if mesh is None else mesh_path(mesh.get("filename", ""), root_folder)
             if path is None:
                 continue
             origin = collision.find("origin")

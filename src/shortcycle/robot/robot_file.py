@@ -84,6 +84,28 @@ def check_ready(robot: RobotDescription) -> None:
             raise InputError(f"robot.{table}[{i}].match", problem)
 
 
+def check_meshes(robot: RobotDescription) -> None:
+    """Refuse now, for a command that draws ``robot`` (a video, the viewer, ``robot check``),
+    a ``meshes`` folder that is missing or lacks one of the URDF's visual meshes: the
+    drawing would leave those parts out without a word.
+
+    Raises:
+        InputError: Naming ``robot.meshes`` (or ``robot.meshes.folder``).
+    """
+    from shortcycle.robot.meshes import missing_meshes
+
+    folder = robot.meshes_root  # raises if it is missing
+    if folder is None:
+        return
+    missing, named = missing_meshes(robot.urdf_path, folder)
+    if missing:
+        raise InputError(
+            "robot.meshes",
+            f"{len(missing)} of the URDF's {named} visual meshes are not under {folder} "
+            f"(the first: {missing[0]})",
+        )
+
+
 def load_robot(spec: str | Path) -> RobotDescription:
     """The robot of a built-in name (:data:`BUILTIN_ROBOTS`) or of a TOML file.
 

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import os
 import xml.etree.ElementTree as ET
 from typing import Any
 
@@ -11,6 +10,7 @@ import mujoco
 import numpy as np
 
 from shortcycle.robot.description import RobotDescription
+from shortcycle.robot.meshes import mesh_path
 
 #: Colours of the URDF's materials (the file names them without values).
 COLOURS = {"light_gray": (0.75, 0.75, 0.78, 1.0), "dark_gray": (0.3, 0.3, 0.33, 1.0)}
@@ -28,16 +28,6 @@ def _rpy_quaternion(rpy: list[float]) -> list[float]:
     ]  # w, x, y, z
 
 
-def _mesh_path(filename: str, root: str) -> str | None:
-    """Where a URDF mesh ``package://NAME/rest`` is: ``root/rest`` (``root`` stands for the
-    package), else ``root/<file name>``; None if neither exists."""
-    rest = filename.split("://", 1)[1].split("/", 1)[-1] if "://" in filename else filename
-    for path in (os.path.join(root, rest), os.path.join(root, os.path.basename(filename))):
-        if os.path.isfile(path):
-            return path
-    return None
-
-
 def add_visual_meshes(spec: mujoco.MjSpec, description: RobotDescription, meshes_path: str) -> int:
     """Add the URDF's visual meshes to the bodies of ``spec``; returns how many were added."""
     import trimesh
@@ -52,7 +42,7 @@ def add_visual_meshes(spec: mujoco.MjSpec, description: RobotDescription, meshes
             mesh_element = visual.find("geometry/mesh")
             if mesh_element is None:
                 continue
-            path = _mesh_path(mesh_element.get("filename", ""), meshes_path)
+            path = mesh_path(mesh_element.get("filename", ""), meshes_path)
             if path is None:
                 continue
             loaded: Any = trimesh.load(path, force="mesh")
