@@ -186,7 +186,7 @@ def test_stop_command_closes_the_feet_and_stands(table) -> None:
 def test_the_closing_step_keeps_the_timing_of_the_walk_it_ends(table) -> None:
     """Stopping from 0.25 s steps, the closing step takes 0.25 s too; with the gait's 0.8 s
     the sudden change of timing threw the plan's ZMP 197 mm off its reference after the stop
-    of ``quick-side`` (48 mm now; 27 mm at most while it side-stepped)."""
+    of ``quick-side`` (47 mm now; 34 mm at most while it side-steps)."""
     from shortcycle.generation.upper_layer import UpperLayer
     from shortcycle.parameters import GaitParameters
 

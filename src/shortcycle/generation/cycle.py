@@ -272,9 +272,9 @@ def _added(*laps: dict[str, float]) -> dict[str, float]:
 
 
 def _past_deadline(deadline: float | None, starts: list[float]) -> bool:
-    """Whether a try started now would end after ``deadline`` (monotonic [s]) if it took as
-    long as the longest so far (``starts``: when each began, perf_counter [s]; the last one
-    runs up to now)."""
+    """Whether a generation (with its tries) started now would end after ``deadline``
+    (monotonic [s]) if it took as long as the longest so far (``starts``: when each began,
+    perf_counter [s]; the last one runs up to now)."""
     if deadline is None:
         return False
     now = time.perf_counter()
