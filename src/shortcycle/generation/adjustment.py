@@ -40,6 +40,11 @@ def worst_error(errors: Array) -> Array:
     return np.asarray(errors[int(np.sqrt(np.add.reduce(errors * errors, axis=1)).argmax())])
 
 
+def worst_size(errors: Array) -> float:
+    """The size [m] of the largest ZMP error of ``errors`` (m, 2), eq. (19)."""
+    return float(np.linalg.norm(worst_error(errors)))
+
+
 def zmp_change(error: Array, tolerance: float) -> Array | None:
     """Δp of eq. (20): the change of the target ZMP [m] that brings ``error`` [m] back onto
     the circle of radius ``tolerance`` [m]; None while the error is inside it."""

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from shortcycle.events import EventKind, GeneratorEvent
 from shortcycle.exceptions import GenerationError
-from shortcycle.generation.adjustment import LandingShift, worst_error
+from shortcycle.generation.adjustment import LandingShift, worst_error, worst_size
 from shortcycle.generation.attempt import SECTIONS, Attempt, Plan, Stopwatch, Taken, generate, plan, take
 from shortcycle.generation.segment import Segment
 from shortcycle.generation.setup import GeneratorSetup
@@ -186,17 +186,16 @@ def adjust(
         if moved is None or moved.size >= 1.0:  # a later step, or a large move: designed whole
             planned = plan(setup, taken)
             moved = planned_move(setup, attempt, planned)
-        tried = Found(candidate, moved.state or taken.state, taken, planned, moved.reference, None)
-        if futile(setup, origin, attempt, candidate, moved):
+        errors = None
+        if moved.size < PREDICTED_MOVE:
+            errors = predicted_errors(setup, origin, attempt, candidate, moved.reference)
+        tried = Found(candidate, moved.state, taken, planned, moved.reference, errors)
+        if futile(setup, origin, attempt, candidate, moved, errors):
             spent = _added(spent, tried.laps)
             break  # the region and the limits hold the landing (nearly) where it was
-        if moved.size < PREDICTED_MOVE:
-            tried = replace(
-                tried, predicted=predicted_errors(setup, origin, attempt, candidate, moved.reference)
-            )
-            if pending is not None and pending.holds(tried):
-                spent = _added(spent, tried.laps)
-                break  # the limits hold it where the last try put it: that one stands
+        if pending is not None and pending.holds(tried):
+            spent = _added(spent, tried.laps)
+            break  # the limits hold it where the last try put it: that one stands
         spent = spent if pending is None else _added(spent, pending.laps)
         shifts.append(shift)
         if tried.predicted is not None:
@@ -260,10 +259,9 @@ class Found:
         if self.predicted is None or other.predicted is None:
             return False
         apart = float(np.max(np.abs(other.reference - self.reference)))
-        change = float(
-            np.linalg.norm(worst_error(other.predicted)) - np.linalg.norm(worst_error(self.predicted))
+        return (
+            apart < SMALL_MOVE[0] and abs(worst_size(other.predicted) - worst_size(self.predicted)) < STALLED
         )
-        return apart < SMALL_MOVE[0] and abs(change) < STALLED
 
 
 def _added(*laps: dict[str, float]) -> dict[str, float]:

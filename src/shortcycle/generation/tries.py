@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from shortcycle.footsteps.step import Step
-from shortcycle.generation.adjustment import LandingShift, placement_adjustment, worst_error
+from shortcycle.generation.adjustment import LandingShift, placement_adjustment, worst_size
 from shortcycle.generation.design import evolve, first_step
 from shortcycle.generation.setup import GeneratorSetup
 from shortcycle.generation.state import GeneratorState, main_reference
@@ -53,12 +53,12 @@ class Move:
         reference: The ZMP reference of the try [m], shape (K + N, 2).
         size: The largest landing move, in units of :data:`SMALL_MOVE`.
         state: The try's start state as the move leaves it (its landing book holding the
-            adjustment within the landing region, as the design does), or None if unknown.
+            adjustment within the landing region, as the design does).
     """
 
     reference: Array
     size: float
-    state: GeneratorState | None = None
+    state: GeneratorState
 
 
 def adjustment_shift(
@@ -103,13 +103,20 @@ def adjustment_shift(
 
 
 def futile(
-    setup: GeneratorSetup, state: GeneratorState, attempt: Attempt, start: GeneratorState, move: Move
+    setup: GeneratorSetup,
+    state: GeneratorState,
+    attempt: Attempt,
+    start: GeneratorState,
+    move: Move,
+    predicted: Array | None = None,
 ) -> bool:
     """Whether the try ``move`` is small and expected to change the worst error by less than
-    :data:`STALLED`."""
+    :data:`STALLED` (``predicted``: its errors from :func:`predicted_errors`, if known)."""
     if move.size >= 1.0:
         return False
-    return abs(expected_change(setup, state, attempt, start, move.reference)) < STALLED
+    if predicted is None or attempt.zmp_errors is None:
+        return abs(expected_change(setup, state, attempt, start, move.reference)) < STALLED
+    return abs(worst_size(predicted) - worst_size(attempt.zmp_errors)) < STALLED
 
 
 def _move_size(before: Step, after: Step) -> float:
@@ -145,7 +152,7 @@ def expected_change(
     moved = predicted_errors(setup, state, attempt, start, after)
     if errors is None or moved is None:
         return 0.0
-    return float(np.linalg.norm(worst_error(moved)) - np.linalg.norm(worst_error(errors)))
+    return worst_size(moved) - worst_size(errors)
 
 
 def predicted_errors(
