@@ -40,6 +40,56 @@ def test_a_stream_of_blocks_writes_the_file_write_csv_writes(tmp_path) -> None:
     assert every == {"phase": whole["phase"][::3]}
 
 
+def _csv_module(path, columns) -> None:
+    """The CSV of ``columns`` as the csv module writes cells formatted one by one (floats with
+    12 significant digits, empty where not finite): what write_csv must give, byte for byte."""
+    import csv
+    import math
+
+    def cells(column):
+        if isinstance(column, np.ndarray) and column.dtype.kind == "f":
+            return [f"{v:.12g}" if math.isfinite(v) else "" for v in column.tolist()]
+        return [str(v) for v in column]
+
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(list(columns))
+        writer.writerows(zip(*(cells(c) for c in columns.values()), strict=True))
+
+
+def test_write_csv_writes_what_the_csv_module_writes(tmp_path) -> None:
+    rng = np.random.default_rng(6)
+    n = 40
+    floats = rng.normal(size=n) * 10.0 ** rng.integers(-30, 30, n)
+    floats[:6] = (0.0, -0.0, 1e-300, 123456789012345.0, 0.1, 2.0 / 3.0)
+    with_gaps = rng.normal(size=n)
+    with_gaps[[3, 17]], with_gaps[20], with_gaps[21] = np.nan, np.inf, -np.inf
+    texts = ["DS", "a,b", 'say "hi"', "two\nlines", "", "nan", "inf", "100%"] * 5
+    columns = {"x": floats, "gaps": with_gaps, "text": texts, "count": np.arange(n), "empty": [""] * n}
+    for chosen in (columns, {"gaps": with_gaps}, {"empty": [""] * n}, {"text": texts}):
+        write_csv(tmp_path / "ours.csv", chosen)
+        _csv_module(tmp_path / "csv.csv", chosen)
+        assert (tmp_path / "ours.csv").read_bytes() == (tmp_path / "csv.csv").read_bytes()
+
+
+def test_a_closed_stream_keeps_every_kth_row_as_read_back(tmp_path, monkeypatch) -> None:
+    monkeypatch.setattr(CsvStream, "CHUNK", 7)  # chunks that do not line up with the rows kept
+    rng = np.random.default_rng(7)
+    stream = CsvStream(tmp_path / "s.csv", sample_rows=9)
+    blocks = [5, 11, 1, 26]  # 43 rows: every 5th kept (9 rows at most)
+    for n in blocks:
+        t = rng.normal(size=n)
+        t[rng.random(n) < 0.2] = np.nan
+        stream.write({"t": t, "phase": [str(p) for p in rng.choice(["LS", "RS", "DS"], n)]})
+    stream.close()
+    read = read_csv(tmp_path / "s.csv", every=5)
+    sample = stream.sample
+    assert len(sample["phase"]) == 9 and sample["phase"] == read["phase"]
+    t, back = np.asarray(sample["t"]), np.asarray(read["t"])
+    assert np.array_equal(np.isnan(t), np.isnan(back))
+    assert np.allclose(t[~np.isnan(t)], back[~np.isnan(back)], rtol=1e-11, atol=0.0)  # 12 digits in the file
+
+
 def test_a_streamed_run_writes_what_the_in_memory_run_holds(table, tmp_path, monkeypatch) -> None:
     monkeypatch.setattr(controller, "LOG_BLOCK", BLOCK)  # the default, 10 000 rows, takes 10 s
     walk = Scenario("fake", "six steps, cut at 5 s", (TimedCommand(0.0, forward_command(6)),), DURATION)

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from shortcycle.closed_loop import PushProfile, WalkingController, WalkResult
 from shortcycle.closed_loop.realtime import RealtimeOptions
 from shortcycle.generation.generator import PatternGenerator
-from shortcycle.generation.pattern import read_csv, write_csv
+from shortcycle.generation.pattern import write_csv
 from shortcycle.preview.table import GainTable, load_gain_table
 from shortcycle.robot.description import RobotDescription
 from shortcycle.robot.robot_file import JVRC1
@@ -180,23 +180,17 @@ def _realtime_summary(result: WalkResult) -> dict[str, Any] | None:
     return figures
 
 
-#: Rows of the logs read back for the plots of a streamed run, at most (every k-th row).
-PLOT_ROWS = 40_000
-
-
 def write_logs(
     result: WalkResult, gen: PatternGenerator, backend: Any, scenario: Scenario, out: Path
 ) -> tuple[dict[str, Array | list[str]], dict[str, Array | list[str]], dict[str, Any]]:
     """Write ``pattern.csv`` and ``sim.csv`` into ``out`` (a run streamed into ``out`` has
-    written them already: they are read back, every k-th row for at most
-    :data:`PLOT_ROWS`); return their columns and the summary."""
+    written them already; their columns are then the samples their streams kept, every k-th
+    row for at most :data:`~shortcycle.generation.pattern.SAMPLE_ROWS`); return their
+    columns and the summary."""
     out.mkdir(parents=True, exist_ok=True)
-    if result.pattern.stream is not None:
-        rows = max(1, result.log.figures.rows)
-        sim = read_csv(out / "sim.csv", every=max(1, -(-rows // PLOT_ROWS)))
-        samples = max(1, result.pattern.stream.rows)
-        pattern = read_csv(out / "pattern.csv", every=max(1, -(-samples // PLOT_ROWS)))
-        return pattern, sim, walk_summary(result, gen, backend, scenario)
+    pattern_stream, log_stream = result.pattern.stream, result.log.stream
+    if pattern_stream is not None and log_stream is not None:
+        return pattern_stream.sample, log_stream.sample, walk_summary(result, gen, backend, scenario)
     pattern = result.pattern.columns()
     sim = result.log.columns(gen.robot.joint_names)
     write_csv(out / "pattern.csv", pattern)

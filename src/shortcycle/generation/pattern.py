@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -15,6 +16,9 @@ from shortcycle.exceptions import InputError
 from shortcycle.generation.segment import Segment
 
 Array = NDArray[np.float64]
+
+#: Rows of a streamed CSV kept for the plots, at most (:attr:`CsvStream.sample`).
+SAMPLE_ROWS = 40_000
 
 
 class Pattern:
@@ -117,12 +121,40 @@ class Pattern:
 def write_csv(path: Path, columns: dict[str, Array | list[str]]) -> None:
     """Write named columns as CSV with a header row (floats with 12 significant digits, enough
     to recompute accelerations from positions by finite differences; an empty cell where a
-    value is not finite, e.g. the measured ZMP when no foot is loaded)."""
+    value is not finite, e.g. the measured ZMP when no foot is loaded), as :mod:`csv`'s
+    writer writes them (its quoting, its ``\\r\\n`` line ends)."""
     names = list(columns)
     with open(path, "w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(names)
-        writer.writerows(zip(*(_cells(columns[name]) for name in names), strict=True))
+        csv.writer(fh).writerow(names)
+        fh.writelines(_lines([columns[name] for name in names]))
+
+
+def _lines(columns: Sequence[Array | list[str]]) -> list[str]:
+    """The CSV lines of the rows of ``columns`` (of one length), each formatted by one
+    ``%`` of a line of cell formats: about three times as fast as :mod:`csv`'s writer on
+    cells formatted one by one (a walk of 30 s logs 30 000 rows of 63 columns)."""
+    if len(columns) == 1:  # csv writes a lone empty cell as "": its writer, then
+        buffer = io.StringIO(newline="")
+        csv.writer(buffer).writerows([cell] for cell in _cells(columns[0]))
+        return buffer.getvalue().splitlines(keepends=True)
+    formats, values = [], []
+    for column in columns:
+        if _is_float(column) and bool(np.isfinite(column).all()):
+            formats.append("%.12g")  # as f"{v:.12g}" formats v
+            values.append(column.tolist())  # type: ignore[union-attr]
+        else:
+            formats.append("%s")
+            values.append([_quoted(cell) for cell in _cells(column)])
+    line = ",".join(formats) + "\r\n"
+    return [line % row for row in zip(*values, strict=True)]
+
+
+def _quoted(cell: str) -> str:
+    """``cell`` as :mod:`csv`'s writer writes it by default: in double quotes, its own doubled,
+    if it holds a comma, a double quote or a line break."""
+    if any(c in cell for c in ',"\r\n'):
+        return '"' + cell.replace('"', '""') + '"'
+    return cell
 
 
 def _cells(column: Array | list[str]) -> list[str]:
@@ -139,21 +171,30 @@ class CsvStream:
 
     A block is appended to a binary spool beside the file at once (tens of microseconds:
     a loop can stream without pausing); :meth:`close` turns the spool into the CSV a chunk
-    of rows at a time (formatting the numbers takes about 30 us a row of 60 columns, which
-    no control period could spare) and removes it. Memory stays bounded either way.
+    of rows at a time (formatting the numbers takes about 10 us a row of 60 columns, which
+    no control period could spare) and removes it, keeping every k-th row, at most
+    ``sample_rows`` of them, in :attr:`sample` (for the plots: the file need not be read
+    back). Memory stays bounded either way.
 
     Args:
         path: The CSV file, written when the stream is closed.
+        sample_rows: The most rows :attr:`sample` keeps.
     """
 
     #: Rows formatted at a time when the spool becomes the CSV.
     CHUNK = 10_000
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, sample_rows: int = SAMPLE_ROWS) -> None:
         self.path = Path(path)
         self.spool = self.path.with_name(f".{self.path.name}.spool")
         self.names: list[str] | None = None
         self.rows = 0
+        self.sample_rows = max(1, sample_rows)
+        #: After :meth:`close`: every k-th row from the first, at most ``sample_rows`` of them,
+        #: the columns :func:`read_csv` reads from the file with ``every = k``, but with the
+        #: numbers as they were written to the stream (the file rounds them to 12 digits and
+        #: leaves a cell empty where a number is not finite, which it reads as NaN).
+        self.sample: dict[str, Array | list[str]] = {}
         self._labels: dict[str, list[str]] = {}  # per text column, the texts met, by code
         self._file: Any = None
 
@@ -184,29 +225,36 @@ class CsvStream:
         self.rows += block.shape[0]
 
     def close(self) -> None:
-        """Write the CSV from the spool, a chunk at a time, and remove the spool (a stream
-        that got no block writes nothing)."""
+        """Write the CSV from the spool, a chunk at a time, keep its :attr:`sample`, and remove
+        the spool (a stream that got no block writes nothing)."""
         if self._file is None or self.names is None:
             return
         self._file.close()
         self._file = None
         names, width = self.names, len(self.names)
+        every = -(-self.rows // self.sample_rows)
+        kept: list[Array] = []
         with open(self.path, "w", newline="") as fh, open(self.spool, "rb") as spool:
-            writer = csv.writer(fh)
-            writer.writerow(names)
+            csv.writer(fh).writerow(names)
+            first = 0  # the row the chunk begins with
             while True:
                 block = np.fromfile(spool, count=self.CHUNK * width)
                 if not block.size:
                     break
                 block = block.reshape(-1, width)
-                cells = (
-                    [self._labels[name][int(c)] for c in block[:, j].tolist()]
-                    if name in self._labels
-                    else _cells(block[:, j])
-                    for j, name in enumerate(names)
-                )
-                writer.writerows(zip(*cells, strict=True))
+                kept.append(block[(-first) % every :: every])
+                first += block.shape[0]
+                fh.writelines(_lines([self._column(block[:, j], name) for j, name in enumerate(names)]))
         self.spool.unlink()
+        rows = np.concatenate(kept)
+        self.sample = {name: self._column(rows[:, j], name) for j, name in enumerate(names)}
+
+    def _column(self, values: Array, name: str) -> Array | list[str]:
+        """A column of the spool: its texts for a text column, else its numbers."""
+        if name in self._labels:
+            labels = self._labels[name]
+            return [labels[int(c)] for c in values.tolist()]
+        return np.ascontiguousarray(values)
 
     def __enter__(self) -> CsvStream:
         return self
