@@ -59,6 +59,68 @@ def _targets(
     return True
 
 
+@njit(cache=True)
+def _gather(
+    qpos: Array,
+    qvel: Array,
+    sensordata: Array,
+    site_xmat: Array,
+    site_xpos: Array,
+    pose_rows: NDArray[np.intp],
+    qvel_rows: NDArray[np.intp],
+    sensor_rows: NDArray[np.intp],
+    xmat_rows: NDArray[np.intp],
+    xpos_rows: NDArray[np.intp],
+    out: Array,
+) -> None:
+    """One observation into ``out`` (the layout of :func:`_observation`): the pose rows of
+    ``qpos``, the joint rates, the sole wrenches (minus what the sensors report in their site
+    frames, turned into the world frame by the sites' rotations ``site_xmat``, and as
+    reported), the gyro, the accelerometer and the soles' positions."""
+    k = 0
+    for r in pose_rows:
+        out[k] = qpos[r]
+        k += 1
+    for r in qvel_rows:
+        out[k] = qvel[r]
+        k += 1
+    world, local = k, k + 18
+    for side in range(2):
+        for kind in range(2):  # force, torque: the sensor's reading, (x, y, z) in its frame
+            base, row = 6 * side + 3 * kind, 6 * kind + 3 * side  # in the sensors, in out
+            for i in range(3):
+                total = 0.0
+                for j in range(3):
+                    total += site_xmat[xmat_rows[9 * side + 3 * i + j]] * sensordata[sensor_rows[base + j]]
+                out[world + row + i] = -total
+                out[local + 6 + row + i] = -sensordata[sensor_rows[base + i]]
+    for i in range(6):
+        out[world + 12 + i] = site_xpos[xpos_rows[i]]
+    for i in range(6):  # gyro, accelerometer
+        out[local + i] = sensordata[sensor_rows[12 + i]]
+
+
+def _observation(t: float, values: Array, n: int) -> Observation:
+    """The :class:`Observation` of the values :func:`_gather` wrote for ``n`` joints: base
+    position, quaternion, joints, joint rates, world sole forces, torques, sole positions,
+    gyro, accelerometer, local sole forces, torques (views of ``values``)."""
+    j = 7 + 2 * n
+    return Observation(
+        t=t,
+        base_position=values[:3],
+        base_quaternion=values[3:7],
+        joint_positions=values[7 : 7 + n],
+        joint_velocities=values[7 + n : j],
+        sole_force=values[j : j + 6].reshape(2, 3),
+        sole_torque=values[j + 6 : j + 12].reshape(2, 3),
+        sole_position=values[j + 12 : j + 18].reshape(2, 3),
+        gyro=values[j + 18 : j + 21],
+        accelerometer=values[j + 21 : j + 24],
+        sole_force_local=values[j + 24 : j + 30].reshape(2, 3),
+        sole_torque_local=values[j + 30 : j + 36].reshape(2, 3),
+    )
+
+
 def _warm_up() -> None:
     """Call the step's kernels once with its types (feed-forward torques a read-only row, or
     none), so that the first period does not load them from numba's cache."""
@@ -68,6 +130,8 @@ def _warm_up() -> None:
     for torques in (row, _NO_TORQUES):
         _targets(ctrl, act, x, x, torques, x, x)
     _count_torques(x, act, x, np.zeros(1, dtype=np.int64), np.zeros(1))
+    rows = np.zeros(18, dtype=np.intp)
+    _gather(x, x, x, x, x, rows[:1], rows[:1], rows, rows, rows, np.zeros(1 + 1 + 36))
 
 
 @njit(cache=True)
@@ -278,28 +342,24 @@ class MujocoBackend:
         return obs
 
     def _measure(self) -> Observation:
-        """The sensors as they are."""
-        pose = self._qpos_all[self._pose_rows]  # base position, quaternion, joints
-        sensors = self._sensordata[self._sensor_rows]  # sole wrenches, gyro, accelerometer
-        R = self._site_xmat_flat[self._sole_xmat_rows].reshape(2, 3, 3)
-        local = sensors[:12].reshape(2, 2, 3)  # (side, force/torque, xyz)
-        # the sensor reports what the ankle exerts on the sole, in the site frame:
-        # minus the ground reaction, turned into the world frame
-        world = -np.einsum("sij,skj->ski", R, local)
-        return Observation(
-            t=float(self.data.time),
-            base_position=pose[:3],
-            base_quaternion=pose[3:7],
-            joint_positions=pose[7:],
-            joint_velocities=self._qvel_all[self._qvel],
-            sole_force=world[:, 0],
-            sole_torque=world[:, 1],
-            sole_position=self._site_xpos_flat[self._sole_xpos_rows].reshape(2, 3),
-            gyro=sensors[12:15],
-            accelerometer=sensors[15:18],
-            sole_force_local=-local[:, 0],
-            sole_torque_local=-local[:, 1],
+        """The sensors as they are (the sole sensors report what the ankle exerts on the sole,
+        in the site frame: minus the ground reaction)."""
+        n = self._qvel.shape[0]
+        values = np.empty(7 + 2 * n + 36)
+        _gather(
+            self._qpos_all,
+            self._qvel_all,
+            self._sensordata,
+            self._site_xmat_flat,
+            self._site_xpos_flat,
+            self._pose_rows,
+            self._qvel,
+            self._sensor_rows,
+            self._sole_xmat_rows,
+            self._sole_xpos_rows,
+            values,
         )
+        return _observation(float(self.data.time), values, n)
 
     def non_sole_floor_contact(self) -> bool:
         """True if a body other than a sole is within 2 cm of the floor (the bodies have
