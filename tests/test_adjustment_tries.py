@@ -199,3 +199,40 @@ def test_small_moves_are_generated_once_larger_ones_each(table, monkeypatch) -> 
     monkeypatch.setattr(core, "PREDICTED_MOVE", 0.0)
     attempts, messages = generations(table, "quick-side")
     assert max(attempts) >= 3 and not any("tries, 1 generated" in m for m in messages)
+
+
+def test_the_next_landing_moves_for_its_own_touch_down(table) -> None:
+    """The quick side steps' first step began at 0 s (its stance of 1.6 s, lift-off at
+    1.6 s) and lands at 1.81 s; at 1.78 s its landing is fixed (after te) and the
+    adjustment moves the next one, which touches down at 2.06 s. Eqs. (16)-(18): the shift,
+    put on the reference from that touch-down on, moves the ZMP of the next sample by the
+    dP of eq. (20), here checked by the recursion of eq. (8) run on the shifted reference.
+    (The touch-down was taken one step's duration after the step in progress ends, at
+    3.64 s, past the preview: the shifts asked were 2 to 13 m, clamped to the region.)"""
+    from shortcycle.footsteps.step import Step
+    from shortcycle.generation.adjustment import zmp_change
+
+    scenario = load_scenario("quick-side")
+    gen = PatternGenerator(table=table)
+    pending = list(scenario.commands)
+    while gen.t < 1.78 - 1e-9:
+        submit_due(gen, pending)
+        gen.cycle()
+    setup, state = gen.setup, gen.state
+    attempt = core.generate(setup, state, gen.inputs())
+    shift = tries.adjustment_shift(setup, attempt)
+    assert shift is not None and attempt.zmp_errors is not None
+    references = attempt.state.references
+    assert references is not None
+    moved = next(i for i in references.items if isinstance(i, Step) and abs(i.t_begin - shift.t_begin) < 1e-9)
+    assert abs(moved.t_land - 2.06) < 1e-9  # the next step, not the one in the air
+    p = setup.params
+    l = round((moved.t_land - state.t) / p.preview.dt)
+    gains = setup.main.gains(attempt.state.com_height)
+    change = np.zeros((1 + gains.n_preview, 2))
+    change[l:] = shift.shift
+    q, _ = simulate_preview(gains, np.zeros((3, 2)), np.zeros(2), change, 1)
+    c = np.array([1.0, 0.0, -gains.zh / gains.gravity])
+    wanted = zmp_change(worst_error(attempt.zmp_errors), p.landing.zmp_tolerance)
+    np.testing.assert_allclose(c @ q[1], wanted, rtol=1e-9, atol=1e-12)
+    assert float(np.linalg.norm(shift.shift)) < 0.1  # a move the landing region can make

@@ -102,6 +102,10 @@ def test_without_the_tilt_term_the_imu_tipping_changes_nothing(table, open_loop)
 
 
 def test_with_the_tilt_term_the_step_in_the_air_lands_behind_the_tipping(table, open_loop) -> None:
+    """... and the walk goes on: the next step, commanded 0.4 m ahead of a first step that
+    landed 0.16 m behind, is placed on the landing region's edge, and the adjustment moves it
+    from there (a shift added to the command outside the region moved it 3.5 of 163 mm, and
+    the robot fell)."""
     backend = tipping_robot(open_loop)
     gen = PatternGenerator(table=table)
     result = WalkingController(gen, backend, tilt_term=True, follow_floor=False).run(walk_scenario())

@@ -127,6 +127,8 @@ def plan_footstep(
     held = None
     if message is not None and offset is not None:  # as held_offset
         held = (landing.x - pose.x, landing.y - pose.y)
+    if message is None and offset is not None:  # the command itself beyond the region: said
+        message = rules.clamp(pose, feet[side.other], side)[1]
     step = step_from_footstep(
         Footstep(side, landing, footstep.duration, footstep.double_support),
         t_begin,
@@ -191,6 +193,10 @@ def retarget(
     if message is not None:
         book = report_once(book, key, EventKind.CLAMPED, message, report)
         book = held_offset(book, key, commanded, pose)
+    elif requested is not None:  # adjusted into the region, the command beyond it: said
+        said = rules.clamp(commanded, step.support, step.swing_side)[1]
+        if said is not None:
+            book = report_once(book, key, EventKind.CLAMPED, said, report)
     new, limited = step.with_target(pose, t_now, rules.limits, rules.resolution)
     if limited and not book.was_reported(key, EventKind.LIMITED):  # worded once
         book = report_once(

@@ -63,6 +63,7 @@ def placement_adjustment(
     dt: float,
     preview_gains: Array,
     CB: float,
+    following: Step | None = None,
 ) -> LandingShift | None:
     """The landing shift of eqs. (16)-(20) for the ZMP errors of a cycle, or None.
 
@@ -75,10 +76,12 @@ def placement_adjustment(
         dt: Sampling period T [s].
         preview_gains: Gp(1..N) of the main pass at this cycle's CoM height.
         CB: ``C B`` of the cart-table model (eq. 1) at that height.
+        following: The step the timeline takes after the one in progress, if any.
 
     The target ZMP can next change at the landing of the step in progress (until ``te``)
-    or, later in the single support, at the one after it: ``l`` is the sample of that
-    touch-down, where the reference starts to move towards the new foot.
+    or, later in the single support, at the one after it, ``following``: ``l`` is the
+    sample of that touch-down, where the reference starts to move towards the new foot.
+    Without a step after it in the timeline (the walk ends), no landing can move.
     """
     error = worst_error(errors)
     delta_p = zmp_change(error, tolerance)
@@ -86,7 +89,9 @@ def placement_adjustment(
         return None
     step = steps[-1]
     if t0 + cycle >= step.te:  # this landing is fixed: move the next one
-        t_begin, t_change = step.t_end, step.t_end + (step.t_land - step.t_begin)
+        if following is None:
+            return None
+        t_begin, t_change = following.t_begin, following.t_land
     else:
         t_begin, t_change = step.t_begin, step.t_land
     l = min(max(round((t_change - t0) / dt), 1), preview_gains.shape[0])

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from shortcycle.footsteps.landing_book import LandingBook
 from shortcycle.footsteps.step import Step
 from shortcycle.generation.adjustment import LandingShift, placement_adjustment, worst_size
 from shortcycle.generation.design import evolve, first_step
@@ -99,7 +100,15 @@ def adjustment_shift(
         p.preview.dt,
         gains.Gp,
         float(c @ b),
+        _following(attempt, steps[-1]) if steps else None,
     )
+
+
+def _following(attempt: Attempt, step: Step) -> Step | None:
+    """The step the timeline of ``attempt`` takes after ``step``, or None."""
+    references = attempt.state.references
+    items = () if references is None else references.items
+    return next((i for i in items if isinstance(i, Step) and i.t_begin >= step.t_end - 1e-9), None)
 
 
 def futile(
@@ -209,12 +218,32 @@ def retry_state(
     (or those of the try ``tried``) plus ``shift``, and the model error of the attempt's own
     motion (the one kept from the last cycle belongs to the swing before the change)."""
     offsets = attempt.state.book.offsets if tried is None else tried.book.offsets
+    key = setup.key(shift.t_begin)
     book = state.book.with_offsets(offsets)
-    book = book.added_offset(setup.key(shift.t_begin), float(shift.shift[0]), float(shift.shift[1]))
+    if book.offset(key) is None:  # the shift moves the landing from where it is placed
+        book = _placed_offset(setup, attempt, key, book)
+    book = book.added_offset(key, float(shift.shift[0]), float(shift.shift[1]))
     stage = state.stage
     if stage is not None and attempt.model_error_now is not None:
         stage = replace(stage, model_error=attempt.model_error_now)
     return replace(state, book=book, stage=stage)
+
+
+def _placed_offset(setup: GeneratorSetup, attempt: Attempt, key: int, book: LandingBook) -> LandingBook:
+    """``book`` with the offset of step ``key`` from its commanded landing to where the
+    landing region places it, if that is elsewhere (by more than 1 um): a commanded landing
+    beyond the region (the steps after a push, planned from where the feet were) lands on
+    its edge, and a shift added to the commanded landing would move the landing only once
+    it brought that command inside. (Where the free-leg limits hold a landing back, they
+    do so again on the landing shifted: their share is not an offset.)"""
+    step, commanded = _landing(setup, attempt, key), attempt.state.book.commanded_landing(key)
+    if step is None or commanded is None:
+        return book
+    placed, _ = setup.rules.clamp(commanded, step.support, step.swing_side)
+    dx, dy = placed.x - commanded.x, placed.y - commanded.y
+    if math.hypot(dx, dy) <= 1e-6:
+        return book
+    return book.with_offset(key, (dx, dy))
 
 
 def _landing(setup: GeneratorSetup, attempt: Attempt, key: int) -> Step | None:
