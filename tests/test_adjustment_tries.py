@@ -229,6 +229,7 @@ def test_the_next_landing_moves_for_its_own_touch_down(table) -> None:
     p = setup.params
     l = round((moved.t_land - state.t) / p.preview.dt)
     gains = setup.main.gains(attempt.state.com_height)
+    assert l < gains.n_preview  # within the preview: a gain that answers
     change = np.zeros((1 + gains.n_preview, 2))
     change[l:] = shift.shift
     q, _ = simulate_preview(gains, np.zeros((3, 2)), np.zeros(2), change, 1)

@@ -114,6 +114,8 @@ def test_with_the_tilt_term_the_step_in_the_air_lands_behind_the_tipping(table, 
     # nothing before the tipping; the first adjustment within two cycles of it (the
     # generation starting at ts >= TILT_START sees it and connects 20 ms later)
     assert adjusted and TILT_START < adjusted[0] <= TILT_START + 0.04 + 1e-9
+    clamps = [e.message for e in gen.events if e.kind == "clamped"]
+    assert any("the adjustment places it at" in m for m in clamps), "the next landing, beyond the region"
     x, _ = first_landing(backend)
     # the robot is left tipped back by h θ: its capture point at least that far behind; a
     # step that catches it lands at least that much further back than commanded (LIPM)

@@ -38,6 +38,10 @@ def test_a_stream_of_blocks_writes_the_file_write_csv_writes(tmp_path) -> None:
     assert not any(p.name.endswith(".spool") for p in tmp_path.iterdir())
     every = read_csv(tmp_path / "whole.csv", columns=["phase"], every=3)
     assert every == {"phase": whole["phase"][::3]}
+    with CsvStream(tmp_path / "empty.csv") as stream:  # a block of no rows: the header alone
+        stream.write({"t": np.zeros(0), "phase": []})
+    assert (tmp_path / "empty.csv").read_bytes() == b"t,phase\r\n"
+    assert len(stream.sample["t"]) == 0 and stream.sample["phase"] == []
 
 
 def _csv_module(path, columns) -> None:

@@ -128,7 +128,7 @@ def plan_footstep(
     if message is not None and offset is not None:  # as held_offset
         held = (landing.x - pose.x, landing.y - pose.y)
     if message is None and offset is not None:  # the command itself beyond the region: said
-        message = rules.clamp(pose, feet[side.other], side)[1]
+        message = _beyond(rules, pose, landing, feet[side.other], side)
     step = step_from_footstep(
         Footstep(side, landing, footstep.duration, footstep.double_support),
         t_begin,
@@ -142,6 +142,19 @@ def plan_footstep(
     note = message if limit_note is None else limit_note if message is None else f"{message}; {limit_note}"
     planned = PlannedStep(step, rules.key(t_begin), pose, held, note)
     return rules.memo.planned.put(memo_key, planned)
+
+
+def _beyond(
+    rules: LandingRules, commanded: Pose2D, landing: Pose2D, support: Pose2D, side: Side
+) -> str | None:
+    """What to say of a commanded landing beyond the landing region that its adjustment
+    brought inside, to ``landing``; None if the command is inside."""
+    if rules.clamp(commanded, support, side)[1] is None:
+        return None
+    return (
+        f"{side.value} landing ({commanded.x:.3f}, {commanded.y:.3f}, {commanded.yaw:.3f}) is outside the "
+        f"landing region; the adjustment places it at ({landing.x:.3f}, {landing.y:.3f}, {landing.yaw:.3f})"
+    )
 
 
 def _pose_values(pose: Pose2D) -> tuple[float, float, float]:
@@ -194,7 +207,7 @@ def retarget(
         book = report_once(book, key, EventKind.CLAMPED, message, report)
         book = held_offset(book, key, commanded, pose)
     elif requested is not None:  # adjusted into the region, the command beyond it: said
-        said = rules.clamp(commanded, step.support, step.swing_side)[1]
+        said = _beyond(rules, commanded, pose, step.support, step.swing_side)
         if said is not None:
             book = report_once(book, key, EventKind.CLAMPED, said, report)
     new, limited = step.with_target(pose, t_now, rules.limits, rules.resolution)

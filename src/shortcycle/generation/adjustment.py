@@ -81,7 +81,8 @@ def placement_adjustment(
     The target ZMP can next change at the landing of the step in progress (until ``te``)
     or, later in the single support, at the one after it, ``following``: ``l`` is the
     sample of that touch-down, where the reference starts to move towards the new foot.
-    Without a step after it in the timeline (the walk ends), no landing can move.
+    Without a step right after it in the timeline (the walk stops), or with that touch-down
+    beyond the preview, no landing can move.
     """
     error = worst_error(errors)
     delta_p = zmp_change(error, tolerance)
@@ -94,7 +95,9 @@ def placement_adjustment(
         t_begin, t_change = following.t_begin, following.t_land
     else:
         t_begin, t_change = step.t_begin, step.t_land
-    l = min(max(round((t_change - t0) / dt), 1), preview_gains.shape[0])
+    l = max(round((t_change - t0) / dt), 1)
+    if l > preview_gains.shape[0]:
+        return None  # a touch-down beyond the preview: Gp(l) ~ 0, no landing answers now
     shift = -delta_p / (CB * preview_gains[l - 1])  # eqs. (16)-(18), with the sign of eq. (8)
     if not np.all(np.isfinite(shift)):
         return None

@@ -191,9 +191,9 @@ class CsvStream:
         self.rows = 0
         self.sample_rows = max(1, sample_rows)
         #: After :meth:`close`: every k-th row from the first, at most ``sample_rows`` of them,
-        #: the columns :func:`read_csv` reads from the file with ``every = k``, but with the
-        #: numbers as they were written to the stream (the file rounds them to 12 digits and
-        #: leaves a cell empty where a number is not finite, which it reads as NaN).
+        #: the columns as they were written to the stream (numbers unrounded, where the file
+        #: has 12 digits and an empty cell, read as NaN, for a number not finite; text as
+        #: text, even where :func:`read_csv` would read it as numbers).
         self.sample: dict[str, Array | list[str]] = {}
         self._labels: dict[str, list[str]] = {}  # per text column, the texts met, by code
         self._file: Any = None
@@ -232,7 +232,7 @@ class CsvStream:
         self._file.close()
         self._file = None
         names, width = self.names, len(self.names)
-        every = -(-self.rows // self.sample_rows)
+        every = max(1, -(-self.rows // self.sample_rows))
         kept: list[Array] = []
         with open(self.path, "w", newline="") as fh, open(self.spool, "rb") as spool:
             csv.writer(fh).writerow(names)
@@ -246,7 +246,7 @@ class CsvStream:
                 first += block.shape[0]
                 fh.writelines(_lines([self._column(block[:, j], name) for j, name in enumerate(names)]))
         self.spool.unlink()
-        rows = np.concatenate(kept)
+        rows = np.concatenate(kept) if kept else np.empty((0, width))
         self.sample = {name: self._column(rows[:, j], name) for j, name in enumerate(names)}
 
     def _column(self, values: Array, name: str) -> Array | list[str]:

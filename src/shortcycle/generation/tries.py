@@ -105,10 +105,11 @@ def adjustment_shift(
 
 
 def _following(attempt: Attempt, step: Step) -> Step | None:
-    """The step the timeline of ``attempt`` takes after ``step``, or None."""
+    """The step the timeline of ``attempt`` takes right after ``step`` (beginning as it ends),
+    or None (the walk stops or stands there)."""
     references = attempt.state.references
     items = () if references is None else references.items
-    return next((i for i in items if isinstance(i, Step) and i.t_begin >= step.t_end - 1e-9), None)
+    return next((i for i in items if isinstance(i, Step) and abs(i.t_begin - step.t_end) < 1e-9), None)
 
 
 def futile(

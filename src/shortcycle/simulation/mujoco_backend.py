@@ -231,6 +231,9 @@ class MujocoBackend:
         )
         self._sole_xmat_rows = (9 * self._sole_sites[:, None] + np.arange(9)).ravel()
         self._sole_xpos_rows = (3 * self._sole_sites[:, None] + np.arange(3)).ravel()
+        # the layout _gather writes without bounds checks (numba): one row per joint and sensor
+        assert self._qvel.shape == self._qpos.shape and self._sensor_rows.shape == (18,)
+        assert self._sole_xmat_rows.shape == (18,) and self._sole_xpos_rows.shape == (6,)
         # what non_sole_floor_contact watches: not the world, a sole, a body hung from the
         # world (the free-flying pelvis) or a foot (the bodies the two ankle joints move, and
         # what hangs from them)
