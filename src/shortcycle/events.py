@@ -14,7 +14,8 @@ class EventKind(enum.StrEnum):
 
     #: A command was malformed and refused; the last good command stays in force.
     REFUSED = "refused"
-    #: A landing was moved into the landing region, or a velocity command to the stride limits.
+    #: A landing was moved into the landing region (or its command lay beyond it and the foot
+    #: placement adjustment brought it inside), or a velocity command to the stride limits.
     CLAMPED = "clamped"
     #: The free-leg limits held a landing change of the step in the air back.
     LIMITED = "limited"
