@@ -168,6 +168,11 @@ def adjust(
     """
     attempts, shifts, spent = [first], list[LandingShift](), dict[str, float]()
     attempt, origin, kept = first, state, 0  # the last generation, its start, its shifts
+
+    def done(laps: dict[str, float], stopped: bool = False) -> Adjusted:
+        """What was done: the generations kept, the shifts the last one took."""
+        return Adjusted(attempts, shifts[:kept], laps, stopped)
+
     pending: Found | None = None  # the last landing tried on predicted errors, not generated
     predicted, began = first.zmp_errors, 0.0
     for _ in range(MAX_ADJUSTMENTS):
@@ -178,7 +183,7 @@ def adjust(
             break  # the last landing left the error where it was: moving on won't help
         if pending is None:
             if _past_deadline(inputs.deadline, starts):
-                return Adjusted(attempts, shifts[:kept], spent, True)
+                return done(spent, True)
             began = time.perf_counter()
         candidate = retry_state(setup, state, attempt, shift, None if pending is None else pending.tried)
         taken = take(setup, candidate, inputs)
@@ -203,26 +208,26 @@ def adjust(
             continue
         pending = None
         if _past_deadline(inputs.deadline, starts):
-            return Adjusted(attempts, shifts[:kept], _added(spent, tried.laps), True)
+            return done(_added(spent, tried.laps), True)
         retry = generate(setup, candidate, inputs, planned or plan(setup, taken))
         starts.append(began)
         if not retry.segment.is_finite():
-            return Adjusted(attempts, shifts[:kept], _added(spent, retry.laps), False)
+            return done(_added(spent, retry.laps))
         attempts.append(retry)
         attempt, origin, kept, predicted = retry, candidate, len(shifts), retry.zmp_errors
     if pending is not None:
         planned = pending.planned or plan(setup, pending.taken)
         if futile(setup, origin, attempt, pending.start, planned_move(setup, attempt, planned)):
-            return Adjusted(attempts, shifts[:kept], _added(spent, planned.laps), False)
+            return done(_added(spent, planned.laps))
         if _past_deadline(inputs.deadline, starts):
-            return Adjusted(attempts, shifts[:kept], _added(spent, planned.laps), True)
+            return done(_added(spent, planned.laps), True)
         retry = generate(setup, pending.start, inputs, planned)
         starts.append(began)
         if not retry.segment.is_finite():
-            return Adjusted(attempts, shifts[:kept], _added(spent, retry.laps), False)
+            return done(_added(spent, retry.laps))
         attempts.append(retry)
         kept = len(shifts)
-    return Adjusted(attempts, shifts[:kept], spent, False)
+    return done(spent)
 
 
 @dataclass(frozen=True)

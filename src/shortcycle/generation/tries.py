@@ -100,16 +100,9 @@ def adjustment_shift(
         p.preview.dt,
         gains.Gp,
         float(c @ b),
-        _following(attempt, steps[-1]) if steps else None,
+        # the step that begins as the one in progress ends, if any (none: the walk stops)
+        _landing(setup, attempt, setup.key(steps[-1].t_end)) if steps else None,
     )
-
-
-def _following(attempt: Attempt, step: Step) -> Step | None:
-    """The step the timeline of ``attempt`` takes right after ``step`` (beginning as it ends),
-    or None (the walk stops or stands there)."""
-    references = attempt.state.references
-    items = () if references is None else references.items
-    return next((i for i in items if isinstance(i, Step) and abs(i.t_begin - step.t_end) < 1e-9), None)
 
 
 def futile(
