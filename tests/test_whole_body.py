@@ -188,6 +188,31 @@ def test_multibody_zmp_agrees_with_mujoco_inverse_dynamics(robot, body) -> None:
     assert np.ptp(zmp_pin[:, 0]) > 0.01  # the motion is dynamic enough to move the ZMP
 
 
+@pytest.mark.parametrize("angle", [0.0, 1e-9, 1e-6, 3e-5, 1e-3, 0.3, 2.0, 3.1])
+def test_compiled_differences_are_pinocchios(robot, body, angle) -> None:
+    """The finite differences' ``q(k+1) ⊖ q(k)`` (compiled) against pinocchio's ``difference``
+    row by row: base rotations between samples of every size, on both sides of pinocchio's
+    Taylor thresholds (0 to 3.1 rad), quaternions of either sign, the joints moved too."""
+    rng = np.random.default_rng(7)
+    m = 40
+    q = np.tile(robot.neutral(), (m, 1))
+    q[:, :3] = rng.normal(size=(m, 3))
+    q[:, 7:] += rng.normal(size=(m, robot.model.nq - 7))
+    rotation = pin.exp3(rng.normal(size=3))
+    for k in range(m):
+        axis = rng.normal(size=3)
+        step = pin.exp3(angle * axis / np.linalg.norm(axis))
+        rotation = rotation @ step
+        coeffs = pin.Quaternion(rotation).coeffs()  # x, y, z, w
+        q[k, 3:7] = coeffs if k % 3 else -coeffs  # the same rotation, the other sign
+    T = 0.01
+    v, a = body.finite_differences(q, T)
+    d = np.array([pin.difference(robot.model, q[k], q[k + 1]) for k in range(m - 1)])
+    # rounding: pinocchio's own expression, other order of products (eps times the motion)
+    np.testing.assert_allclose(v, (d[:-1] + d[1:]) / (2 * T), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a, (d[1:] - d[:-1]) / (T * T), rtol=0, atol=1e-9)
+
+
 def test_configurations_put_pelvis_and_soles_where_asked(robot, body) -> None:
     """The configurations' base orientation is pinocchio's roll-pitch-yaw (quaternion x-y-z-w,
     w >= 0), and pinocchio's forward kinematics puts each sole at the asked (x, y, z, yaw)."""

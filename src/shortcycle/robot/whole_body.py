@@ -226,10 +226,15 @@ class WholeBody:
 
 
 def _differences(model: pin.Model, q: Array, T: float) -> tuple[Array, Array]:
-    """:meth:`WholeBody.finite_differences` on ``model``."""
+    """:meth:`WholeBody.finite_differences` on ``model`` (a free flyer at the root, as every
+    model of the package has): compiled where its other joints have one coordinate each (nq =
+    nv + 1), pinocchio's ``difference`` row by row otherwise."""
     d = np.empty((q.shape[0] - 1, model.nv))
-    for k in range(q.shape[0] - 1):
-        d[k] = pin.difference(model, q[k], q[k + 1])
+    if model.nq == model.nv + 1:
+        _free_flyer_differences(_plain(q, np.float64), d)
+    else:
+        for k in range(q.shape[0] - 1):
+            d[k] = pin.difference(model, q[k], q[k + 1])
     v = (d[:-1] + d[1:]) / (2.0 * T)
     a = (d[1:] - d[:-1]) / (T * T)
     return v, a
@@ -270,3 +275,60 @@ def _world_wrench(q, tau, wrench):
         wrench[k, 3] += py * fz - pz * fy  # + p x f: the moment moved to the origin
         wrench[k, 4] += pz * fx - px * fz
         wrench[k, 5] += px * fy - py * fx
+
+
+_EPS = float(np.finfo(np.float64).eps)
+_PRECISION_2, _PRECISION_3 = _EPS ** (1.0 / 3.0), _EPS**0.25  # pinocchio's TaylorSeriesExpansion
+
+
+@njit(cache=True)
+def _free_flyer_differences(q, d):
+    """``d[k] = q[k+1] ⊖ q[k]`` for a free flyer (position, quaternion x, y, z, w) followed by
+    joints of one coordinate each: pinocchio's ``difference`` (SE(3): the twist ``log6(M_k⁻¹
+    M_k+1)``, linear then angular, in the base frame of k; its quaternion log3 and log6,
+    their Taylor expansions and thresholds as pinocchio 3 and 4 have them), then the joints'
+    ``q[k+1] - q[k]``."""
+    eps = _EPS
+    for k in range(q.shape[0] - 1):
+        x0, y0, z0, w0 = -q[k, 3], -q[k, 4], -q[k, 5], q[k, 6]  # the conjugate of quaternion k
+        x1, y1, z1, w1 = q[k + 1, 3], q[k + 1, 4], q[k + 1, 5], q[k + 1, 6]
+        rw = w0 * w1 - x0 * x1 - y0 * y1 - z0 * z1  # r = conj(q_k) q_k+1
+        rx = w0 * x1 + x0 * w1 + y0 * z1 - z0 * y1
+        ry = w0 * y1 + y0 * w1 + z0 * x1 - x0 * z1
+        rz = w0 * z1 + z0 * w1 + x0 * y1 - y0 * x1
+        px, py, pz = q[k + 1, 0] - q[k, 0], q[k + 1, 1] - q[k, 1], q[k + 1, 2] - q[k, 2]
+        ux, uy, uz = y0 * pz - z0 * py, z0 * px - x0 * pz, x0 * py - y0 * px  # conj(q_k) p
+        ux, uy, uz = ux + ux, uy + uy, uz + uz
+        px, py, pz = (
+            px + w0 * ux + (y0 * uz - z0 * uy),
+            py + w0 * uy + (z0 * ux - x0 * uz),
+            pz + w0 * uz + (x0 * uy - y0 * ux),
+        )
+        # log3 of r
+        norm_squared = rx * rx + ry * ry + rz * rz
+        norm = math.sqrt(norm_squared + eps * eps)
+        sign = 1.0 if rw >= 0.0 else -1.0
+        cw = sign * rw
+        if norm_squared < _PRECISION_2:
+            y_x = norm / cw
+            theta = 2.0 * (1.0 - norm_squared / (cw * cw) / 3.0) * y_x
+            th2_2 = theta * theta / 4.0
+            inv_sinc = 2.0 * (1.0 + th2_2 / 6.0 + 7.0 / 360.0 * th2_2 * th2_2)
+        else:
+            theta_2 = math.atan2(norm, cw)
+            theta = 2.0 * theta_2
+            inv_sinc = theta / math.sin(theta_2)
+        wx, wy, wz = inv_sinc * sign * rx, inv_sinc * sign * ry, inv_sinc * sign * rz
+        # log6's linear part: p - w x p / 2 + beta w x (w x p)
+        t2 = wx * wx + wy * wy + wz * wz
+        if theta <= _PRECISION_3:
+            beta = (1.0 / 3.0 - t2 / 4.0 / 45.0) / 4.0
+        else:
+            beta = 1.0 / t2 - cw / norm * 0.5 / theta
+        cx, cy, cz = wy * pz - wz * py, wz * px - wx * pz, wx * py - wy * px
+        d[k, 0] = px - 0.5 * cx + beta * (wy * cz - wz * cy)
+        d[k, 1] = py - 0.5 * cy + beta * (wz * cx - wx * cz)
+        d[k, 2] = pz - 0.5 * cz + beta * (wx * cy - wy * cx)
+        d[k, 3], d[k, 4], d[k, 5] = wx, wy, wz
+        for j in range(7, q.shape[1]):
+            d[k, j - 1] = q[k + 1, j] - q[k, j]
