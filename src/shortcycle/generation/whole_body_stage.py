@@ -391,5 +391,9 @@ def _com_figures(com: Array) -> tuple[Array, Array, Array, Array]:
 
 def _shift(x: Array, n: int) -> Array:
     """``x`` advanced by ``n`` samples, the last ones extrapolated linearly."""
-    tail = x[-1] + np.arange(1, n + 1)[:, None] * (x[-1] - x[-2])
-    return np.vstack([x[n:], tail])
+    shifted = np.empty(x.shape)
+    shifted[: x.shape[0] - n] = x[n:]
+    last, step = x[-1], x[-1] - x[-2]
+    for j in range(1, n + 1):
+        shifted[x.shape[0] - n - 1 + j] = last + j * step
+    return shifted

@@ -9,6 +9,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from shortcycle.exceptions import InputError
+from shortcycle.kernel_arrays import plain
 from shortcycle.preview.gains import PreviewGains
 from shortcycle.preview.model import cart_table_matrices
 from shortcycle.preview.table import GainTable
@@ -125,11 +126,10 @@ class PreviewController:
         """K samples of eq. (8) from ``q0`` (3, n_axes) after jerk ``u_prev`` (n_axes,) on ``pref``."""
         gains, A, b, c, A_inv = self._system(zh)
         q_before = A_inv @ (q0 - np.outer(b, u_prev))  # q(-1) from q(0) = A q(-1) + B u(-1)
-        q = np.empty((K + 1, 3, q0.shape[1]))
-        u = np.empty((K, q0.shape[1]))
-        plain = (np.require(x, np.float64, ("C", "W")) for x in (q0, q_before, u_prev, pref))
-        _recursion(A, b, c, gains.Gx, gains.Gp, *plain, q, u)
-        p = q[:, 0, :] - (gains.zh / gains.gravity) * q[:, 2, :]
+        axes = q0.shape[1]
+        q, u, p = np.empty((K + 1, 3, axes)), np.empty((K, axes)), np.empty((K + 1, axes))
+        inputs = (plain(q0), plain(q_before), plain(u_prev), plain(pref))
+        _recursion(A, b, c, gains.Gx, gains.Gp, gains.zh / gains.gravity, *inputs, q, u, p)
         return PreviewResult(q=q, u=u, p=p)
 
     def state_response(self, zh: float, dq0: Array, n: int) -> Array:
@@ -184,8 +184,9 @@ class PreviewController:
 
 
 @njit(cache=True)
-def _recursion(A, b, c, Gx, Gp, q0, q_before, u_prev, pref, q, u):
-    """Eq. (8) sample by sample, axis by axis, as :func:`simulate_preview` (into ``q``, ``u``)."""
+def _recursion(A, b, c, Gx, Gp, zh_g, q0, q_before, u_prev, pref, q, u, p):
+    """Eq. (8) sample by sample, axis by axis, as :func:`simulate_preview` (into ``q``, ``u``),
+    and the cart-table ZMP ``p = x - (zh / g) ẍ`` (eq. 1, ``zh_g`` = zh / g [s²]) into ``p``."""
     K, N = u.shape[0], Gp.shape[0]
     dpref = pref[1:] - pref[:-1]
     for axis in range(q0.shape[1]):
@@ -208,3 +209,5 @@ def _recursion(A, b, c, Gx, Gp, q0, q_before, u_prev, pref, q, u):
                     A[i, 0] * q[k, 0, axis] + A[i, 1] * q[k, 1, axis] + A[i, 2] * q[k, 2, axis]
                 )
                 q[k + 1, i, axis] += b[i] * u_last
+        for k in range(K + 1):
+            p[k, axis] = q[k, 0, axis] - zh_g * q[k, 2, axis]

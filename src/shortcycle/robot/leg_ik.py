@@ -44,6 +44,8 @@ import numpy as np
 from numba import njit, types
 from numpy.typing import NDArray
 
+from shortcycle.kernel_arrays import plain
+
 Array = NDArray[np.float64]
 
 
@@ -104,8 +106,8 @@ class LegIK:
         m = p_pelvis.shape[0]
         q = np.empty((m, 6))
         clamped = np.zeros(m, dtype=np.bool_)
-        poses = (np.require(x, np.float64, ("C", "W")) for x in (p_pelvis, R_pelvis, p_ankle, R_ankle))
-        leg = (np.require(x, np.float64, ("C", "W")) for x in (self.hip, self.lower, self.upper))
+        poses = (plain(x) for x in (p_pelvis, R_pelvis, p_ankle, R_ankle))
+        leg = (plain(x) for x in (self.hip, self.lower, self.upper))
         _solve_rows(*poses, *leg, self.constants, self.order_codes, q, clamped)
         return LegSolution(q=q, clamped=clamped)
 

@@ -22,6 +22,8 @@ import pinocchio as pin
 from numba import njit
 from numpy.typing import NDArray
 
+from shortcycle.kernel_arrays import plain
+
 Array = NDArray[np.float64]
 
 #: Locked models kept (one per set of still joints and their angles).
@@ -93,7 +95,7 @@ class StillJoints:
         """The model with the joints locked that are still over the configurations ``q``
         (m, nq) and, if given, have zero velocity ``v`` and acceleration ``a`` (m, nv)."""
         still = np.empty(self._q.shape[0], dtype=np.bool_)
-        _still(np.require(q, np.float64, ("C", "W")), self._q, still)
+        _still(plain(q), self._q, still)
         for rates in (v, a):
             if rates is not None:
                 still &= np.all(rates[:, self._v] == 0.0, axis=0)
@@ -104,7 +106,7 @@ class StillJoints:
         ``angles`` (m, n_candidates: the candidates' angles, in the order given to the
         constructor) — valid for any configuration batch whose candidate angles are rows of
         ``angles``; ``q_reference`` (nq,) has those of the first row."""
-        angles = np.require(angles, np.float64, ("C", "W"))[:, self._kept]
+        angles = plain(angles)[:, self._kept]
         still = np.empty(self._q.shape[0], dtype=np.bool_)
         _still(angles, np.arange(self._q.shape[0]), still)
         return self._get(still, angles[0, still], q_reference)

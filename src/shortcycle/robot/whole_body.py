@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -15,6 +14,7 @@ from numpy.typing import NDArray
 
 from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Side
+from shortcycle.kernel_arrays import plain
 from shortcycle.robot.leg_ik import LegIK, fill_configurations
 from shortcycle.robot.model import RobotModel
 from shortcycle.robot.still_joints import LockedModel, StillJoints
@@ -141,7 +141,9 @@ class WholeBody:
         if locked is None:
             locked = self._still.for_batch(q)
         model, data, com = locked.model, locked.data, pin.centerOfMass
-        return np.array([com(model, data, row, False) for row in q[:, locked.q_index]]).reshape(-1, 3)
+        return np.array(
+            [com(model, data, row, False) for row in list(q.take(locked.q_index, axis=1))]
+        ).reshape(-1, 3)
 
     def com_per_pelvis_shift(self, q: Array, e: float = 1e-3) -> Array:
         """How far the CoM moves per metre the pelvis moves with the soles and the upper-body
@@ -188,7 +190,8 @@ class WholeBody:
             (fx, fy, fz, nx, ny, nz) [N, N m] per sample, shape (m, 6).
         """
         locked = self._still.for_batch(q, v, a)
-        return self._wrench(locked, q[:, locked.q_index], v[:, locked.v_index], a[:, locked.v_index])
+        kept = locked.q_index, locked.v_index
+        return self._wrench(locked, q.take(kept[0], axis=1), v.take(kept[1], axis=1), a.take(kept[1], axis=1))
 
     def _wrench(self, locked: LockedModel, q: Array, v: Array, a: Array) -> Array:
         """:meth:`base_wrench` on a locked model, ``q``, ``v``, ``a`` in its coordinates."""
@@ -203,7 +206,7 @@ class WholeBody:
             tau,
         )
         wrench = np.empty((m, 6))
-        _world_wrench(_plain(q, np.float64), tau, wrench)
+        _world_wrench(plain(q), tau, wrench)
         return wrench
 
     def zmp(self, q: Array, T: float, locked: LockedModel | None = None) -> Array:
@@ -220,7 +223,7 @@ class WholeBody:
         """
         if locked is None:  # the joints still over the batch: zero velocity there
             locked = self._still.for_batch(q)
-        q_kept = q[:, locked.q_index]
+        q_kept = q.take(locked.q_index, axis=1)  # C-contiguous (q[:, index] is not)
         v, a = _differences(locked.model, q_kept, T)
         return zmp_from_wrench(self._wrench(locked, q_kept[1:-1], v, a))
 
@@ -231,19 +234,13 @@ def _differences(model: pin.Model, q: Array, T: float) -> tuple[Array, Array]:
     nv + 1), pinocchio's ``difference`` row by row otherwise."""
     d = np.empty((q.shape[0] - 1, model.nv))
     if model.nq == model.nv + 1:
-        _free_flyer_differences(_plain(q, np.float64), d)
+        _free_flyer_differences(plain(q), d)
     else:
         for k in range(q.shape[0] - 1):
             d[k] = pin.difference(model, q[k], q[k + 1])
     v = (d[:-1] + d[1:]) / (2.0 * T)
     a = (d[1:] - d[:-1]) / (T * T)
     return v, a
-
-
-def _plain(a: object, dtype: type) -> NDArray[Any]:
-    """``a`` as a C-contiguous, writable array of ``dtype`` (copied only if it is not one), so
-    that the compiled kernels see one array type (numba compiles read-only arrays apart)."""
-    return np.require(a, dtype=dtype, requirements=("C", "W"))
 
 
 def zmp_from_wrench(wrench: Array) -> Array:
@@ -253,7 +250,11 @@ def zmp_from_wrench(wrench: Array) -> Array:
     at ``px = -ny / fz``, ``py = nx / fz``.
     """
     fz = wrench[:, 2]
-    return np.column_stack([-wrench[:, 4] / fz, wrench[:, 3] / fz])
+    zmp = np.empty((wrench.shape[0], 2))
+    np.divide(wrench[:, 4], fz, out=zmp[:, 0])
+    np.negative(zmp[:, 0], out=zmp[:, 0])
+    np.divide(wrench[:, 3], fz, out=zmp[:, 1])
+    return zmp
 
 
 @njit(cache=True)
