@@ -309,3 +309,22 @@ def test_the_model_locked_over_references_serves_every_batch_of_them(robot, body
     for rows in ([0], [3, 4], list(range(m))):  # single rows are still everywhere, yet valid
         expected = [pin.centerOfMass(robot.model, data, qk, False) for qk in q[rows]]
         np.testing.assert_allclose(body.coms(q[rows], locked), expected, atol=1e-12)
+
+
+def test_kernel_inputs_are_passed_through_only_when_plain() -> None:
+    """``plain``: a C-contiguous, writable float64 array goes to a kernel as it is; a
+    read-only, F-ordered (``q[:, index]`` is), strided or integer one is copied into one."""
+    from shortcycle.kernel_arrays import plain
+
+    a = np.arange(12.0).reshape(3, 4)
+    assert plain(a) is a
+    frozen = a.copy()
+    frozen.setflags(write=False)
+    taken = a[:, [0, 2]]  # advanced indexing gives an F-ordered array
+    assert not taken.flags.c_contiguous
+    for other in (frozen, taken, a[:, ::2], np.arange(12).reshape(3, 4), [[1.0, 2.0]]):
+        out = plain(other)
+        assert out is not other and out.dtype == np.float64
+        assert out.flags.c_contiguous and out.flags.writeable
+        np.testing.assert_array_equal(out, np.asarray(other, dtype=float))
+    assert plain(np.arange(3), np.int64).dtype == np.int64
