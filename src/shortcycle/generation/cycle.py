@@ -12,6 +12,7 @@ forward (beyond the paper).
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass, replace
@@ -123,7 +124,7 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
             new = replace(new, events=(*new.events, *timed))
     laps = _added(adjusted.spent, *(a.laps for a in attempts))
     bounds = [*starts, time.perf_counter()]
-    tries_ms = tuple(float(ms) for ms in 1e3 * np.diff(bounds))
+    tries_ms = tuple(1e3 * (end - begin) for begin, end in itertools.pairwise(bounds))
     return CycleResult(attempt.segment, new, len(attempts), laps, tries_ms)
 
 
