@@ -190,9 +190,13 @@ def test_multibody_zmp_agrees_with_mujoco_inverse_dynamics(robot, body) -> None:
 
 @pytest.mark.parametrize("angle", [0.0, 1e-9, 1e-6, 3e-5, 1e-3, 0.3, 2.0, 3.1])
 def test_compiled_differences_are_pinocchios(robot, body, angle) -> None:
-    """The finite differences' ``q(k+1) ⊖ q(k)`` (compiled) against pinocchio's ``difference``
-    row by row: base rotations between samples of every size, on both sides of pinocchio's
-    Taylor thresholds (0 to 3.1 rad), quaternions of either sign, the joints moved too."""
+    """The compiled ``q(k+1) ⊖ q(k)`` against pinocchio's ``difference`` row by row: base
+    rotations between samples of every size, on both sides of pinocchio's Taylor thresholds
+    (0 to 3.1 rad), quaternions of either sign, the joints moved too; and the finite
+    differences built on them."""
+    from shortcycle.robot.whole_body import _free_flyer_differences
+
+    assert robot.model.nq == robot.model.nv + 1  # the compiled path serves this model
     rng = np.random.default_rng(7)
     m = 40
     q = np.tile(robot.neutral(), (m, 1))
@@ -205,12 +209,36 @@ def test_compiled_differences_are_pinocchios(robot, body, angle) -> None:
         rotation = rotation @ step
         coeffs = pin.Quaternion(rotation).coeffs()  # x, y, z, w
         q[k, 3:7] = coeffs if k % 3 else -coeffs  # the same rotation, the other sign
+    d = np.empty((m - 1, robot.model.nv))
+    _free_flyer_differences(q, d)
+    d_pin = np.array([pin.difference(robot.model, q[k], q[k + 1]) for k in range(m - 1)])
+    # the same expression (on x86-64 the same digits); elsewhere its sums may round otherwise
+    np.testing.assert_allclose(d, d_pin, rtol=0, atol=1e-13)
     T = 0.01
     v, a = body.finite_differences(q, T)
-    d = np.array([pin.difference(robot.model, q[k], q[k + 1]) for k in range(m - 1)])
-    # rounding: pinocchio's own expression, other order of products (eps times the motion)
-    np.testing.assert_allclose(v, (d[:-1] + d[1:]) / (2 * T), rtol=0, atol=1e-12)
-    np.testing.assert_allclose(a, (d[1:] - d[:-1]) / (T * T), rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(v, (d[:-1] + d[1:]) / (2 * T))
+    np.testing.assert_array_equal(a, (d[1:] - d[:-1]) / (T * T))
+
+
+def test_models_the_compiled_differences_cannot_serve_use_pinocchios() -> None:
+    """A continuous joint (cos, sin: nq = nv + 1 on a fixed base, nq = nv + 2 after a free
+    flyer) is differenced by pinocchio, not by the free flyer's kernel."""
+    from shortcycle.robot.whole_body import _differences
+
+    for root in (None, pin.JointModelFreeFlyer()):
+        model = pin.Model()
+        parent = 0
+        if root is not None:
+            parent = model.addJoint(0, root, pin.SE3.Identity(), "root")
+            model.appendBodyToJoint(parent, pin.Inertia.Random(), pin.SE3.Identity())
+        wheel = model.addJoint(parent, pin.JointModelRUBZ(), pin.SE3.Identity(), "wheel")
+        model.appendBodyToJoint(wheel, pin.Inertia.Random(), pin.SE3.Identity())
+        bounds = -np.ones(model.nq), np.ones(model.nq)
+        q = np.array([pin.randomConfiguration(model, *bounds) for _ in range(6)])
+        q[:, -2:] = np.column_stack([np.cos(np.arange(6.0)), np.sin(np.arange(6.0))])
+        d = np.array([pin.difference(model, q[k], q[k + 1]) for k in range(5)])
+        v, _ = _differences(model, q, 0.01)
+        np.testing.assert_allclose(v, (d[:-1] + d[1:]) / 0.02, rtol=0, atol=1e-12)
 
 
 def test_configurations_put_pelvis_and_soles_where_asked(robot, body) -> None:
@@ -328,3 +356,16 @@ def test_kernel_inputs_are_passed_through_only_when_plain() -> None:
         assert out.flags.c_contiguous and out.flags.writeable
         np.testing.assert_array_equal(out, np.asarray(other, dtype=float))
     assert plain(np.arange(3), np.int64).dtype == np.int64
+
+
+def test_a_kernel_fed_through_plain_is_compiled_once(robot) -> None:
+    """The point of ``plain``: configurations F-ordered, read-only or C-ordered reach the
+    differences' kernel as one array type, one compiled signature."""
+    from shortcycle.robot.whole_body import _differences, _free_flyer_differences
+
+    q = np.tile(robot.neutral(), (5, 1))
+    frozen = q.copy()
+    frozen.setflags(write=False)
+    for batch in (q, np.asfortranarray(q), frozen, q[:, np.arange(robot.model.nq)]):
+        _differences(robot.model, batch, 0.01)
+    assert len(_free_flyer_differences.signatures) == 1

@@ -11,8 +11,9 @@ from numpy.typing import NDArray
 
 
 def plain(a: Any, dtype: type = np.float64) -> NDArray[Any]:
-    """``a`` as a C-contiguous, writable array of ``dtype``: ``a`` itself if it is one (checked
-    in 0.2 us, where ``np.require`` takes 1 us), a copy otherwise."""
+    """``a`` as a C-contiguous, writable array of ``dtype``: ``a`` itself if it is a plain
+    ndarray of that kind (checked in 0.2 us, where ``np.require`` takes 1 us), otherwise what
+    ``np.require`` makes of it (a copy where it is not one)."""
     if type(a) is np.ndarray and a.dtype == dtype:
         flags = a.flags
         if flags.c_contiguous and flags.writeable:

@@ -106,7 +106,7 @@ class StillJoints:
         ``angles`` (m, n_candidates: the candidates' angles, in the order given to the
         constructor) — valid for any configuration batch whose candidate angles are rows of
         ``angles``; ``q_reference`` (nq,) has those of the first row."""
-        angles = plain(angles).take(self._kept, axis=1)
+        angles = np.asarray(angles, dtype=np.float64).take(self._kept, axis=1)  # a new C-ordered array
         still = np.empty(self._q.shape[0], dtype=np.bool_)
         _still(angles, np.arange(self._q.shape[0]), still)
         return self._get(still, angles[0, still], q_reference)

@@ -141,9 +141,9 @@ class WholeBody:
         if locked is None:
             locked = self._still.for_batch(q)
         model, data, com = locked.model, locked.data, pin.centerOfMass
-        return np.array(
-            [com(model, data, row, False) for row in list(q.take(locked.q_index, axis=1))]
-        ).reshape(-1, 3)
+        return np.array([com(model, data, row, False) for row in q.take(locked.q_index, axis=1)]).reshape(
+            -1, 3
+        )
 
     def com_per_pelvis_shift(self, q: Array, e: float = 1e-3) -> Array:
         """How far the CoM moves per metre the pelvis moves with the soles and the upper-body
@@ -229,11 +229,11 @@ class WholeBody:
 
 
 def _differences(model: pin.Model, q: Array, T: float) -> tuple[Array, Array]:
-    """:meth:`WholeBody.finite_differences` on ``model`` (a free flyer at the root, as every
-    model of the package has): compiled where its other joints have one coordinate each (nq =
-    nv + 1), pinocchio's ``difference`` row by row otherwise."""
+    """:meth:`WholeBody.finite_differences` on ``model``: compiled where its root is a free
+    flyer and its other joints have nq = nv (the package's models: revolute and prismatic
+    joints), pinocchio's ``difference`` row by row otherwise."""
     d = np.empty((q.shape[0] - 1, model.nv))
-    if model.nq == model.nv + 1:
+    if model.nq == model.nv + 1 and model.joints[1].shortname() == "JointModelFreeFlyer":
         _free_flyer_differences(plain(q), d)
     else:
         for k in range(q.shape[0] - 1):
@@ -284,19 +284,21 @@ _PRECISION_2, _PRECISION_3 = _EPS ** (1.0 / 3.0), _EPS**0.25  # pinocchio's Tayl
 
 @njit(cache=True)
 def _free_flyer_differences(q, d):
-    """``d[k] = q[k+1] ⊖ q[k]`` for a free flyer (position, quaternion x, y, z, w) followed by
-    joints of one coordinate each: pinocchio's ``difference`` (SE(3): the twist ``log6(M_k⁻¹
-    M_k+1)``, linear then angular, in the base frame of k; its quaternion log3 and log6,
-    their Taylor expansions and thresholds as pinocchio 3 and 4 have them), then the joints'
+    """``d[k] = q[k+1] ⊖ q[k]``, the displacement from sample k to k + 1 [m, rad], for a free
+    flyer (position [m], unit quaternion x, y, z, w) followed by joints with nq = nv:
+    pinocchio's ``difference`` (SE(3): the twist ``log6(M_k⁻¹ M_k+1)``, linear then angular,
+    in the base frame of k; its quaternion log3 and log6, their Taylor expansions and
+    thresholds as pinocchio 3 and 4 have them: the same digits on x86-64), then the joints'
     ``q[k+1] - q[k]``."""
     eps = _EPS
     for k in range(q.shape[0] - 1):
         x0, y0, z0, w0 = -q[k, 3], -q[k, 4], -q[k, 5], q[k, 6]  # the conjugate of quaternion k
         x1, y1, z1, w1 = q[k + 1, 3], q[k + 1, 4], q[k + 1, 5], q[k + 1, 6]
-        rw = w0 * w1 - x0 * x1 - y0 * y1 - z0 * z1  # r = conj(q_k) q_k+1
-        rx = w0 * x1 + x0 * w1 + y0 * z1 - z0 * y1
-        ry = w0 * y1 + y0 * w1 + z0 * x1 - x0 * z1
-        rz = w0 * z1 + z0 * w1 + x0 * y1 - y0 * x1
+        # r = conj(q_k) q_k+1, its sums grouped as Eigen's SSE2 product in pinocchio's x86-64 wheels
+        rw = (w0 * w1 - y0 * y1) - (z0 * z1 + x0 * x1)
+        rx = (w0 * x1 + y0 * z1) - (z0 * y1 - x0 * w1)
+        ry = (w0 * y1 + y0 * w1) + (z0 * x1 - x0 * z1)
+        rz = (w0 * z1 - y0 * x1) + (z0 * w1 + x0 * y1)
         px, py, pz = q[k + 1, 0] - q[k, 0], q[k + 1, 1] - q[k, 1], q[k + 1, 2] - q[k, 2]
         ux, uy, uz = y0 * pz - z0 * py, z0 * px - x0 * pz, x0 * py - y0 * px  # conj(q_k) p
         ux, uy, uz = ux + ux, uy + uy, uz + uz
