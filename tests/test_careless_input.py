@@ -5,7 +5,6 @@ prints a traceback."""
 from __future__ import annotations
 
 import json
-import math
 import os
 import re
 import shutil
@@ -642,7 +641,6 @@ def test_scenario_commands_that_would_be_lost_are_refused(capsys, no_runs, comma
         (lambda: LandingParameters(min_distance=-0.1), "landing.min_distance"),
         (lambda: LandingParameters(max_velocity=(1.5, float("inf"), 3.0)), "landing.max_velocity[1]"),
         (lambda: LandingParameters(max_acceleration=(15.0, -5.0, 30.0)), "landing.max_acceleration[1]"),
-        (lambda: LandingParameters(quick_max_velocity=(3.0, math.nan, 6.0)), "landing.quick_max_velocity[1]"),
         (lambda: LandingParameters(retreat_step=(0.0025, 0.0025)), "landing.retreat_step"),
         (lambda: LandingParameters(band="wide"), "landing.band"),
         (lambda: LandingParameters(adjust="no"), "landing.adjust"),

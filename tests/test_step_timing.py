@@ -21,7 +21,6 @@ from shortcycle.generation.step_timing import quick_footstep, tipping_error, tow
 from shortcycle.generation.whole_body_stage import LOOK_AHEAD
 from shortcycle.parameters import LandingParameters, Parameters
 from shortcycle.references.feet import feet_reference
-from shortcycle.robot.robot_file import JVRC1
 from shortcycle.swing.limits import SwingLimits
 from shortcycle.swing.trajectory import swing_height
 
@@ -313,37 +312,3 @@ def test_without_a_measured_tipping_the_timing_stays(table) -> None:
     deviation = unit * (2.0 * gen.params.landing.quick_tipping / _tipping(gen, unit))
     state, events = adjust_timing(gen.setup, gen.state, worst, deviation, CHECKED)
     assert events and all(e.kind is EventKind.QUICKENED for e in events)
-
-
-def _quick_steps_walked(table, landing: LandingParameters, quick: bool, cycles: int = 150) -> float:
-    """How far the feet are [m] after ``cycles`` of the quick steps (0.5 m/s commanded on
-    0.25 s steps, whose landings Table 2 holds back), every step on the quick timing if
-    ``quick``; the generator alone, without the whole-body model (the limits act in the
-    design)."""
-    from shortcycle.planning import submit_due
-    from shortcycle.scenarios import load_scenario
-
-    scenario = load_scenario("quick-steps")
-    params = replace(JVRC1.parameters(), landing=landing)
-    gen = PatternGenerator(params=params, table=table, whole_body=False)
-    if quick:
-        gen.state = replace(gen.state, quick_until=math.inf)
-    pending = list(scenario.commands)
-    for _ in range(cycles):
-        submit_due(gen, pending)
-        gen.cycle()
-    return min(gen.feet[Side.LEFT].x, gen.feet[Side.RIGHT].x)
-
-
-def test_the_quick_steps_swing_within_their_own_limits(table) -> None:
-    """Steps on the quick timing take ``quick_max_velocity`` and ``quick_max_acceleration``
-    where they are larger: by default (Table 2, no faster) the walk is the same; twice as fast
-    (three times in y), the 0.25 s steps that Table 2 holds back to about 0.07 m go further
-    towards the 0.125 m the command asks (at most 1.8 times as far: measured 0.28 against
-    0.14 m after 3 s); steps not on the quick timing keep Table 2."""
-    table2 = LandingParameters()
-    faster = LandingParameters(quick_max_velocity=(3.0, 1.5, 6.0), quick_max_acceleration=(30.0, 15.0, 60.0))
-    held = _quick_steps_walked(table, table2, quick=False)
-    assert _quick_steps_walked(table, table2, quick=True) == held
-    assert _quick_steps_walked(table, faster, quick=False) == held
-    assert _quick_steps_walked(table, faster, quick=True) > 1.3 * held

@@ -216,12 +216,6 @@ class LandingParameters:
         quick_step_duration, quick_double_support: Duration and double support of the steps
             that begin within ``quick_for`` of the decision, when shorter than commanded [s].
         quick_for: See above [s]; zero: the steps not yet begun keep their timing.
-        quick_max_velocity, quick_max_acceleration: The free-leg limits of the steps taken
-            on the quick timing (those that begin before the window's end, the step in the air
-            when it opens among them; beyond the paper): the larger of these and
-            ``max_velocity``, ``max_acceleration`` component by component. Table 2 by default
-            (no faster than any other step); a robot whose legs are faster than its walk needs
-            sets them (JVRC-1's robot file, measured in the README's push map section).
     """
 
     radius: float = 0.25
@@ -244,8 +238,6 @@ class LandingParameters:
     quick_step_duration: float = 0.5
     quick_double_support: float = 0.1
     quick_for: float = 1.0
-    quick_max_velocity: tuple[float, float, float] = (1.5, 0.5, 3.0)
-    quick_max_acceleration: tuple[float, float, float] = (15.0, 5.0, 30.0)
 
     prefix: ClassVar[str] = "landing"
     non_negative: ClassVar[frozenset[str]] = frozenset(

@@ -45,16 +45,11 @@ class LandingRules:
     memo: DesignMemo = field(default_factory=DesignMemo, compare=False, repr=False)
 
     @staticmethod
-    def of(params: Parameters, quick: bool = False) -> LandingRules:
-        """The rules of ``params``; with ``quick``, those of the steps on the quick timing
-        (free-leg limits ``quick_max_velocity``, ``quick_max_acceleration``, where larger)."""
+    def of(params: Parameters) -> LandingRules:
         lp = params.landing
-        limits = SwingLimits.of(lp.max_velocity, lp.max_acceleration)
-        if quick:
-            faster = SwingLimits.of(lp.quick_max_velocity, lp.quick_max_acceleration)
-            velocity = np.maximum(limits.velocity, faster.velocity)
-            limits = SwingLimits(velocity, np.maximum(limits.acceleration, faster.acceleration))
-        return LandingRules(params, limits, np.array(lp.retreat_step))
+        return LandingRules(
+            params, SwingLimits.of(lp.max_velocity, lp.max_acceleration), np.array(lp.retreat_step)
+        )
 
     def key(self, t_begin: float) -> int:
         """The key of the step that begins at ``t_begin`` [s] (its sample index)."""

@@ -93,8 +93,7 @@ def take_commands(
             report(EventKind.LATE_LANDING_CHANGE, late)
         if requested is not None and upper.velocity is not None and upper.velocity.eased:
             requested = _eased(setup, state, book, step, requested)
-        rules = setup.rules_for(step.t_begin, state.quick_until)
-        new, book = retarget(rules, book, step, requested, t0, report)
+        new, book = retarget(setup.rules, book, step, requested, t0, report)
         committed = (*committed[:-1], new)
     return evolve(state, posture=posture, upper=upper.stale(), committed=committed, book=book)
 
@@ -236,8 +235,7 @@ def _extend(setup: GeneratorSetup, state: GeneratorState, ahead: Lookahead) -> N
     if ahead.t < state.quick_until - 1e-9:
         footstep = quick_footstep(footstep, setup.params.landing)
     offset = state.book.offset(setup.key(ahead.t))
-    rules = setup.rules_for(ahead.t, state.quick_until)
-    planned = plan_footstep(rules, footstep, ahead.t, ahead.feet, ahead.walking, offset, g)
+    planned = plan_footstep(setup.rules, footstep, ahead.t, ahead.feet, ahead.walking, offset, g)
     ahead.steps.append(planned)
     ahead.clamped.append(was_clamped)
     step = planned.step

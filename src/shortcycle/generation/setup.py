@@ -41,8 +41,6 @@ class GeneratorSetup:
         table: Preview gain table.
         main: The main preview pass (s + tp2 generated, tp1 previewed).
         rules: Landing region, free-leg limits, step keys.
-        quick_rules: The same for the steps on the quick timing (:mod:`.step_timing`): their
-            free-leg limits may be faster; ``rules`` itself where they are not.
         model: The robot's pinocchio model, or None without the whole-body model.
         stage: The whole-body stage (c)(d), (f)-(i), or None.
         n_segment: Samples emitted per cycle, s / T.
@@ -56,7 +54,6 @@ class GeneratorSetup:
     table: GainTable
     main: PreviewController
     rules: LandingRules
-    quick_rules: LandingRules
     model: RobotModel | None
     stage: WholeBodyStage | None
     n_segment: int
@@ -67,11 +64,6 @@ class GeneratorSetup:
     def key(self, t_begin: float) -> int:
         """The key of the step that begins at ``t_begin`` [s] in the landing book."""
         return self.rules.key(t_begin)
-
-    def rules_for(self, t_begin: float, quick_until: float) -> LandingRules:
-        """The rules of the step that begins at ``t_begin`` [s]: the quick timing's if it
-        begins before ``quick_until`` (``GeneratorState.quick_until``) [s]."""
-        return self.quick_rules if t_begin < quick_until - 1e-9 else self.rules
 
 
 def build_setup(
@@ -93,15 +85,12 @@ def build_setup(
         stage = WholeBodyStage(
             WholeBody(model), table, p.dt, n_segment, p.n_correction, correction, start_method
         )
-    rules = LandingRules.of(params)
-    quick_rules = LandingRules.of(params, quick=True)
     setup = GeneratorSetup(
         params=params,
         robot=robot,
         table=table,
         main=main,
-        rules=rules,
-        quick_rules=quick_rules if quick_rules.limits.faster_than(rules.limits) else rules,
+        rules=LandingRules.of(params),
         model=model,
         stage=stage,
         n_segment=n_segment,

@@ -164,7 +164,7 @@ def _land_sooner(
     last = round(step.t_land / dt)  # the sample of the touch-down planned
     for sample in range(first, last):
         sooner = step.landing_sooner(
-            t, sample * dt, g.step_height, g.swing_xy_end, setup.quick_rules.limits, lp.quick_clearance
+            t, sample * dt, g.step_height, g.swing_xy_end, setup.rules.limits, lp.quick_clearance
         )
         if sooner is not None:
             break

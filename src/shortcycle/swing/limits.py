@@ -36,10 +36,6 @@ class SwingLimits:
         """Limits from tuples."""
         return SwingLimits(np.array(velocity, dtype=float), np.array(acceleration, dtype=float))
 
-    def faster_than(self, other: SwingLimits) -> bool:
-        """Whether any of these limits is larger than ``other``'s."""
-        return bool(np.any(self.velocity > other.velocity) or np.any(self.acceleration > other.acceleration))
-
 
 def peaks_in_support_frame(cubic: Cubic, support_yaw: float) -> tuple[Array, Array]:
     """Peak |velocity| and |acceleration| of a (x, y, yaw) cubic over its interval, in the
