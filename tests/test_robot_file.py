@@ -95,8 +95,15 @@ def test_a_name_the_urdf_has_not_is_refused(tmp_path, old, new, field) -> None:
     assert info.value.field == field
 
 
+def _with_landing(text: str, lines: str) -> str:
+    """A robot file's text with ``lines`` in its ``[landing]`` table (added if it has none)."""
+    if "\n[landing]\n" in text:
+        return text.replace("\n[landing]\n", "\n[landing]\n" + lines, 1)
+    return text + "\n[landing]\n" + lines
+
+
 def test_the_gait_and_landing_tables_set_the_parameters(tmp_path) -> None:
-    text = JVRC1_FILE.read_text() + "\n[landing]\nradius = 0.3\nmax_velocity = [1.0, 0.4, 2.0]\n"
+    text = _with_landing(JVRC1_FILE.read_text(), "radius = 0.3\nmax_velocity = [1.0, 0.4, 2.0]\n")
     path = tmp_path / "robot.toml"
     path.write_text(text)
     params = load_robot(path).parameters()
@@ -114,11 +121,11 @@ def test_the_landing_flags_are_true_or_false(tmp_path) -> None:
     """``[landing] quicken = true`` (``false``: the README's way to turn the step timing off)
     and ``adjust = false`` are taken; a number or a word for a flag is refused, named."""
     path = tmp_path / "robot.toml"
-    path.write_text(JVRC1_FILE.read_text() + "\n[landing]\nquicken = true\nadjust = false\n")
+    path.write_text(_with_landing(JVRC1_FILE.read_text(), "quicken = true\nadjust = false\n"))
     landing = load_robot(path).parameters().landing
     assert landing.quicken is True and landing.adjust is False
     for value in ('"yes"', "1"):
-        path.write_text(JVRC1_FILE.read_text() + f"\n[landing]\nquicken = {value}\n")
+        path.write_text(_with_landing(JVRC1_FILE.read_text(), f"quicken = {value}\n"))
         with pytest.raises(InputError, match=r"robot\.landing\.quicken: must be true or false"):
             load_robot(path)
 
