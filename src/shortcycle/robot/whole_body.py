@@ -141,9 +141,8 @@ class WholeBody:
         if locked is None:
             locked = self._still.for_batch(q)
         model, data, com = locked.model, locked.data, pin.centerOfMass
-        return np.array([com(model, data, row, False) for row in q.take(locked.q_index, axis=1)]).reshape(
-            -1, 3
-        )
+        rows = q.take(locked.q_index, axis=1)  # C-ordered: each row goes to pinocchio uncopied
+        return np.array([com(model, data, row, False) for row in rows]).reshape(-1, 3)
 
     def com_per_pelvis_shift(self, q: Array, e: float = 1e-3) -> Array:
         """How far the CoM moves per metre the pelvis moves with the soles and the upper-body
