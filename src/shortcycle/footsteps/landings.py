@@ -206,7 +206,7 @@ def retarget(
     if message is not None:
         book = report_once(book, key, EventKind.CLAMPED, message, report)
         book = held_offset(book, key, commanded, pose)
-    elif requested is not None:  # adjusted into the region, the command beyond it: said
+    elif requested is not None and book.offset(key) is not None:  # adjusted inside, the command beyond: said
         said = _beyond(rules, commanded, pose, step.support, step.swing_side)
         if said is not None:
             book = report_once(book, key, EventKind.CLAMPED, said, report)
