@@ -131,6 +131,50 @@ def test_tries_held_by_the_limits_are_not_generated(table) -> None:
     assert messages and all(m.endswith("(1 try, 1 generated)") for m in messages), messages
 
 
+def test_a_generation_again_whose_legs_leave_their_reach_is_not_taken(table, monkeypatch) -> None:
+    """The cycles of ``quick-side`` that generate again, with every generation after the first
+    made to report a leg out of reach (as the IK reports it): the first generation stands,
+    bit for bit; where the first one's legs were out of reach too, the second is taken as
+    before."""
+    import dataclasses
+
+    real = core.generate
+    scenario = load_scenario("quick-side")
+    gen = PatternGenerator(table=table)
+    pending = list(scenario.commands)
+    checked = 0
+    for _ in range(round(scenario.duration / 0.02)):
+        submit_due(gen, pending)
+        setup, state, inputs = gen.setup, gen.state, gen.inputs()
+        free = core.cycle(setup, state, inputs)
+        if free.attempts > 1 and checked < 2:
+            checked += 1
+            for first_clamped in (False, True):
+                calls: list[core.Attempt] = []
+
+                def clamping(*args, _first=first_clamped, _calls=calls, **kwargs):
+                    result = real(*args, **kwargs)
+                    if _calls or _first:
+                        result = dataclasses.replace(
+                            result, state=dataclasses.replace(result.state, leg_clamped=True)
+                        )
+                    _calls.append(result)
+                    return result
+
+                monkeypatch.setattr(core, "generate", clamping)
+                out = core.cycle(setup, state, inputs)
+                monkeypatch.setattr(core, "generate", real)
+                if first_clamped:
+                    assert out.attempts == free.attempts
+                    np.testing.assert_array_equal(out.segment.zmp_gen, free.segment.zmp_gen)
+                else:
+                    assert out.attempts == 1 and len(calls) == 2  # one generated again, dropped
+                    np.testing.assert_array_equal(out.segment.zmp_gen, calls[0].segment.zmp_gen)
+                    assert not any(e.kind == "adjusted" for e in out.state.events)
+        gen.cycle()
+    assert checked == 2
+
+
 def test_no_try_starts_that_would_end_past_the_deadline(table) -> None:
     """The cycles of ``quick-side`` whose adjustment tries again: with a deadline already
     past, only the first generation is made and the event says why; with one far ahead,

@@ -84,7 +84,8 @@ def test_a_leg_held_out_of_reach_is_reported_once_not_every_cycle(table) -> None
     from shortcycle.footsteps.footstep import Pose2D, Side
     from shortcycle.generation.generator import PatternGenerator
 
-    wide = {Side.LEFT: Pose2D(0.0, 0.5), Side.RIGHT: Pose2D(0.0, -0.5)}  # 1 m apart: out of reach
+    # 1.6 m apart: out of reach even with the pelvis lowered by as much as it comes down
+    wide = {Side.LEFT: Pose2D(0.0, 0.8), Side.RIGHT: Pose2D(0.0, -0.8)}
     gen = PatternGenerator(table=table, feet=wide)
     for _ in range(20):
         gen.cycle()

@@ -96,3 +96,17 @@ def test_on_a_slope_the_lean_removes_most_of_the_zmp_offset(table) -> None:
     # leaning into it: under 40 % of it is left (measured 27 %: the floor estimate converges
     # with a 1 s time constant, the orientation estimate's own error is a few mrad)
     assert abs(offsets[True]) < 0.4 * abs(expected)
+
+
+@pytest.mark.slow
+def test_uphill_the_walk_tour_keeps_its_legs_within_reach(table) -> None:
+    """On a 0.025 rad slope the adjustment moves the walk's landings back, so its last forward
+    stride (to the commanded 3.2 m) grows to 0.24 m with the pelvis left behind the CoM. With
+    a pelvis height kept whatever the stride, that leg stretched out of reach for 0.3 s, the
+    multibody ZMP of the clamped leg was off by decimetres, and the robot fell at 16.5 s;
+    the pelvis comes down instead (robot file ``knee_margin``) and no leg is clamped."""
+    gen = PatternGenerator(table=table)
+    backend = MujocoBackend(joint_names=gen.robot.joint_names, perturbation=Perturbation(slope_pitch=0.025))
+    result = WalkingController(gen, backend).run(builtin_scenarios()["walk-tour"])
+    assert not result.fell
+    assert not [e for e in gen.events if e.kind == "unreachable"]

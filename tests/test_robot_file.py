@@ -63,6 +63,9 @@ def test_the_builtin_robots_load() -> None:
         ("com_height_range = [0.001, 1.0]", "com_height_range = [0.9, 0.5]", "robot.com_height_range"),
         ("push_impulse = 24.0", "push_impulse = 5000.0", "robot.push_impulse"),  # as --impulse
         ("push_impulse = 24.0", "push_impulse = -1.0", "robot.push_impulse"),
+        ("knee_margin = 0.3", "knee_margin = -0.1", "robot.knee_margin"),
+        ("knee_margin = 0.3", "knee_margin = 1.2", "robot.knee_margin"),  # the bound is excluded
+        ("knee_margin = 0.3", 'knee_margin = "a"', "robot.knee_margin"),
     ],
 )
 def test_a_malformed_robot_file_is_refused_naming_the_field(tmp_path, old, new, field) -> None:
@@ -276,8 +279,9 @@ def test_a_robot_standing_beyond_the_gain_table_is_refused_before_the_first_cycl
 
 def test_robot_check_fails_a_pelvis_too_high_to_walk(tmp_path, capsys) -> None:
     """At 0.87 m the robot stands (the legs nearly straight) but cannot take a 0.2 m stride:
-    the plan clamps the legs and its ZMP goes metres off (5.3 m measured); JVRC-1's own
-    0.82 m plans forward within 12.6 mm."""
+    the plan lowers the pelvis by up to 46 mm to reach (it clamped the legs, 5.3 m of ZMP
+    error, before the pelvis came down), which a planned walk should not need; JVRC-1's own
+    0.82 m plans forward within 12.6 mm with its pelvis at its height."""
     from shortcycle.cli import EXIT_FELL, main
 
     path = tmp_path / "high.toml"

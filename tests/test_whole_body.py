@@ -369,3 +369,74 @@ def test_a_kernel_fed_through_plain_is_compiled_once(robot) -> None:
     for batch in (q, np.asfortranarray(q), frozen, q[:, np.arange(robot.model.nq)]):
         _differences(robot.model, batch, 0.01)
     assert len(_free_flyer_differences.signatures) == 1
+
+
+def _stride(body: WholeBody, reach_x: np.ndarray, pelvis_z: float = 0.82) -> tuple[np.ndarray, np.ndarray]:
+    """Configurations with the pelvis at (0, 0, ``pelvis_z``) and level, the right sole under
+    its hip and the left one on the floor ``reach_x`` [m] ahead, each row one stride."""
+    m = reach_x.shape[0]
+    feet = np.zeros((m, 2, 4))
+    feet[:, 0, 0], feet[:, 0, 1], feet[:, 1, 1] = reach_x, 0.096, -0.096
+    result = body.configurations_at(
+        np.zeros((m, 2)),
+        np.full(m, pelvis_z),
+        np.zeros((m, 3)),
+        feet,
+        np.zeros((m, len(body.robot.upper_q))),
+        np.arange(m),
+        lower=True,
+    )
+    return result.q, feet
+
+
+def test_the_pelvis_comes_down_where_a_leg_would_stretch(robot, body) -> None:
+    """A stride the legs take at the pelvis height asked leaves the pelvis there; a longer one
+    lowers it until the knee keeps the robot file's bend beyond the stretched leg, the sole
+    still where asked (pinocchio's forward kinematics, independent of the IK's geometry)."""
+    from shortcycle.robot.leg_ik import MAX_PELVIS_DROP, PELVIS_BLEND
+
+    knee = robot.model.names.tolist().index("L_KNEE")
+    stretched = body.ik[Side.LEFT].constants[5]  # φ, the knee angle of the longest leg
+    q, feet = _stride(body, np.array([0.15, 0.3, 0.38, 0.45]))
+    assert q[0, 2] == 0.82  # JVRC-1 walks with its knees bent 0.67 rad or more (README)
+    offset = np.array(robot.description.sole_offset)
+    for k in range(1, 4):
+        assert 0.82 - MAX_PELVIS_DROP < q[k, 2] < q[k - 1, 2]
+        angle = q[k, robot.model.joints[knee].idx_q]
+        np.testing.assert_allclose(angle, stretched + robot.description.knee_margin, atol=1e-9)
+        pin.framesForwardKinematics(robot.model, robot.data, q[k])
+        ankle = robot.data.oMf[robot.model.getFrameId(robot.description.ankle_frames[Side.LEFT])]
+        np.testing.assert_allclose(ankle.translation + ankle.rotation @ offset, feet[k, 0, :3], atol=1e-9)
+    # continuous with its slope: along strides 0.1 mm apart the height's slope changes by
+    # at most (dg/dx)² dx / (2 PELVIS_BLEND) per stride in the blend (g: the drop the reach
+    # needs; its slope dg/dx is below 1 here), where a drop of max(0, g) would turn by
+    # dg/dx (about 0.4) from one stride to the next
+    dx = 1e-4
+    z = _stride(body, np.arange(0.15, 0.35, dx))[0][:, 2]
+    slope = np.diff(z) / dx
+    assert slope.min() < -0.3  # it does come down
+    assert np.abs(np.diff(slope)).max() <= dx / (2.0 * PELVIS_BLEND) + 1e-6
+
+
+def test_the_zmp_is_trusted_where_the_knees_are_bent_and_the_floor_carries_the_robot(robot, body) -> None:
+    """A robot held in a walking pose and moved straight down with acceleration a: the floor
+    carries m (g - a) (analytic), so the ZMP is trusted at a = 0.5 g and not at 0.8 g; the
+    same pose with one knee within half the margin of the stretched leg is not trusted, at
+    that sample and its two neighbours, and the ZMP reported is :meth:`zmp`'s."""
+    from shortcycle.robot.whole_body import LEAST_FLOOR_FORCE
+
+    q0 = _stride(body, np.array([0.1]))[0][0]
+    T, m = 0.01, 9
+    g = float(np.linalg.norm(robot.model.gravity.linear))
+    for share, trusted_expected in ((0.5, True), (0.8, False)):
+        q = np.tile(q0, (m + 2, 1))
+        q[:, 2] -= 0.5 * share * g * (T * np.arange(m + 2)) ** 2
+        zmp, trusted = body.trusted_zmp(q, T)
+        assert trusted.all() == trusted_expected and trusted.any() == trusted_expected
+        assert (1.0 - share > LEAST_FLOOR_FORCE) == trusted_expected  # the bound between them
+        np.testing.assert_array_equal(zmp, body.zmp(q, T))
+    q = np.tile(q0, (m + 2, 1))
+    knee = robot.leg_q[Side.RIGHT][3]
+    q[5, knee] = body.ik[Side.RIGHT].constants[5] + 0.4 * robot.description.knee_margin
+    _, trusted = body.trusted_zmp(q, T)
+    assert np.flatnonzero(~trusted).tolist() == [3, 4, 5]  # samples 4..6 of q: inner rows 3..5

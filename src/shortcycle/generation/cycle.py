@@ -165,7 +165,9 @@ def adjust(
 
     With ``inputs.deadline``, no generation's tries are started if they would end after it,
     taking as long as the longest generation so far (``starts``: when each began, appended
-    to); ``stopped`` says so. A generation that diverged is dropped: the last finite stands.
+    to); ``stopped`` says so. A generation that diverged is dropped: the last finite stands;
+    so is one whose legs left their reach where the last one's were within it
+    (:func:`_unreliable`), and the adjustment ends there.
     """
     attempts, shifts, spent = [first], list[LandingShift](), dict[str, float]()
     attempt, origin, kept = first, state, 0  # the last generation, its start, its shifts
@@ -212,7 +214,7 @@ def adjust(
             return done(_added(spent, tried.laps), True)
         retry = generate(setup, candidate, inputs, planned or plan(setup, taken))
         starts.append(began)
-        if not retry.segment.is_finite():
+        if _unreliable(attempt, retry):
             return done(_added(spent, retry.laps))
         attempts.append(retry)
         attempt, origin, kept, predicted = retry, candidate, len(shifts), retry.zmp_errors
@@ -224,7 +226,7 @@ def adjust(
             return done(_added(spent, planned.laps), True)
         retry = generate(setup, pending.start, inputs, planned)
         starts.append(began)
-        if not retry.segment.is_finite():
+        if _unreliable(attempt, retry):
             return done(_added(spent, retry.laps))
         attempts.append(retry)
         kept = len(shifts)
@@ -268,6 +270,16 @@ class Found:
         return (
             apart < SMALL_MOVE[0] and abs(worst_size(other.predicted) - worst_size(self.predicted)) < STALLED
         )
+
+
+def _unreliable(kept: Attempt, retry: Attempt) -> bool:
+    """Whether the generation again ``retry`` is not to be taken over ``kept``, the last one
+    taken: it diverged, or the landing it tried took a leg out of its reach (the IK clamped
+    it) where ``kept``'s legs were within it. A clamped leg's joints jump between samples,
+    and the multibody ZMP of that motion is not the robot's: measured off by metres after a
+    push (the README's push map section), errors the next tries would answer with shifts
+    of metres."""
+    return not retry.segment.is_finite() or (retry.state.leg_clamped and not kept.state.leg_clamped)
 
 
 def _added(*laps: dict[str, float]) -> dict[str, float]:

@@ -168,7 +168,7 @@ class WholeBodyStage:
         if isinstance(rows, slice):
             rows = np.arange(rows.start or 0, rows.stop)
         heights = np.full(torso_xy.shape[0], refs.pelvis_height)
-        result = self.body.configurations_at(torso_xy, heights, refs.rpy, refs.feet, refs.upper, rows)
+        result = self.body.configurations_at(torso_xy, heights, refs.rpy, refs.feet, refs.upper, rows, True)
         return result.q, bool(result.clamped.any())
 
     def _locked(self, state: StageState, refs: BodyReferences) -> LockedModel:
@@ -281,7 +281,8 @@ class WholeBodyStage:
         torso = torso + (Qh - self.body.coms(q_guess, locked)[:, :2]) / rho
         torso -= torso[0] - state.torso.position  # the connection stays where it is
         q_main, c2 = self._configurations(torso, refs, rows)
-        zmp_main = self.body.zmp(np.vstack([state.q_previous[None, :], q_main]), T, locked)
+        zmp_main, trusted = self.body.trusted_zmp(np.vstack([state.q_previous[None, :], q_main]), T, locked)
+        zmp_main = np.where(trusted[:, None], zmp_main, main.p[:K])  # the cart-table's elsewhere
         timer("f")
         model_error_now, model_error = None, state.model_error
         if self.enabled and self.feedforward:
@@ -291,9 +292,10 @@ class WholeBodyStage:
         # (g) correction with zero initial state, previewing the error over s + tp2
         if self.enabled:
             error_ref = zmp_ref[:K] - zmp_main
-            delta = self.correction.run(zh, np.zeros((3, 2)), np.zeros(2), error_ref).q  # (n + 1, 3, 2)
+            correction = self.correction.run(zh, np.zeros((3, 2)), np.zeros(2), error_ref)
+            delta, delta_zmp = correction.q, correction.p[:n]  # (n + 1, 3, 2), (n, 2)
         else:
-            delta = np.zeros((n + 1, 3, 2))
+            delta, delta_zmp = np.zeros((n + 1, 3, 2)), np.zeros((n, 2))
         timer("g")
         # (h) corrected torso for the emitted samples and the next start; the torso state at
         # the next connection, first from the torso trajectory (its IK in the same batch)
@@ -308,7 +310,8 @@ class WholeBodyStage:
         q_corr = q_all[: n + 1]
         timer("h")
         # (i) multibody ZMP of the corrected 20 ms
-        zmp_gen = self.body.zmp(np.vstack([state.q_previous[None, :], q_corr]), T, locked)
+        zmp_gen, trusted = self.body.trusted_zmp(np.vstack([state.q_previous[None, :], q_corr]), T, locked)
+        zmp_gen = np.where(trusted[:, None], zmp_gen, main.p[:n] + delta_zmp)
         coms = self.body.coms(np.concatenate([q_corr[:n], q_all[n + 1 :]]), locked)
         com = coms[:n]
         # one Newton step on the torso velocity and acceleration so that the next cycle's

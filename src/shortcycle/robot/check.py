@@ -92,10 +92,17 @@ def check_robot(robot: RobotDescription, report: Callable[[Check], None] | None 
     return checks
 
 
+#: How far the pelvis of the planned ``forward`` walk may come down for the legs' reach [m]
+#: (``knee_margin``; :func:`_plans_a_walk`): a planned walk on a robot whose pelvis height
+#: suits its strides needs none (JVRC-1's at 0.82 m: none), a pushed or tipped one may.
+PLANNED_DROP = 1e-3
+
+
 def _plans_a_walk(robot: RobotDescription) -> Check:
     """Whether the generator plans the built-in ``forward`` walk (10 steps of 0.2 m) with the
     legs reaching every pose of it: no leg pose clamped (a pelvis too high for the strides,
-    a joint limit in the way), the multibody ZMP's largest error said."""
+    a joint limit in the way) and the pelvis at its height (:data:`PLANNED_DROP`), the
+    multibody ZMP's largest error said."""
     from shortcycle.events import EventKind, unprinted
     from shortcycle.planning import error_figures, run_plan
     from shortcycle.scenarios import load_scenario
@@ -115,7 +122,15 @@ def _plans_a_walk(robot: RobotDescription) -> Check:
             f"; the legs could not reach the pattern from t = {clamped[0].t:.2f} s (out of reach: "
             "the pelvis too high for the strides; or at a joint limit: too low, the knees bent past theirs)"
         )
-    return Check("plans a walk", not clamped, found)
+    base_z = np.asarray(run.pattern.columns()["base_z"])
+    drop = robot.pelvis_height - float(base_z.min())
+    lowered = drop > PLANNED_DROP
+    if lowered:
+        found += (
+            f"; the pelvis came down by up to {1e3 * drop:.0f} mm for the legs to reach the strides "
+            f"(knee_margin): pelvis_height too high for them"
+        )
+    return Check("plans a walk", not clamped and not lowered, found)
 
 
 def _standing_torques(robot: RobotDescription, model: RobotModel, q0: np.ndarray) -> Check:

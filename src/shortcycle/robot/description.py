@@ -31,6 +31,13 @@ from shortcycle.parameters import (
 #: steps; a CoM higher than 3 m is no humanoid's).
 COM_HEIGHT_LIMITS = (0.0, 3.0)
 
+#: The largest ``knee_margin`` [rad] (excluded): a knee kept bent by 1.2 rad or more lowers the
+#: pelvis of any walking posture.
+MAX_KNEE_MARGIN = 1.2
+
+#: ``knee_margin`` where a robot file does not say [rad] (the field's docstring).
+DEFAULT_KNEE_MARGIN = 0.3
+
 
 def first_match(patterns: tuple[str, ...] | list[str], name: str) -> int | None:
     """The index of the first shell pattern of ``patterns`` that matches ``name``, or None
@@ -71,6 +78,12 @@ class RobotDescription:
         push_impulse: The backward push of ``shortcycle experiment push`` [N s]: one the
             robot survives with the foot placement adjustment and not without
             (``experiment push-sweep`` finds the two thresholds).
+        knee_margin: The least bend of the pattern's knees beyond the stretched leg [rad]:
+            where a leg would stretch farther (a long stride under a pelvis left behind),
+            the pattern's pelvis comes down instead, smoothly, until the knee keeps this
+            bend (:func:`shortcycle.robot.leg_ik.fill_configurations`; a knee near the
+            stretched leg turns fast for a small change of reach, which the multibody ZMP
+            sees as spikes of decimetres). In [0, 1.2); 0.3 by default.
         meshes: Where the URDF's ``package://NAME/...`` mesh files are: a callable giving
             the folder that stands for ``package://NAME``, a path, or None (no video meshes).
     """
@@ -92,6 +105,7 @@ class RobotDescription:
     com_height_range: tuple[float, float] = (0.001, 1.0)
     meshes: object = None
     push_impulse: float = 24.0
+    knee_margin: float = DEFAULT_KNEE_MARGIN
 
     def __post_init__(self) -> None:
         for side in Side:
@@ -116,6 +130,11 @@ class RobotDescription:
         if self.push_impulse > MAX_IMPULSE:  # as --impulse
             raise InputError(
                 "robot.push_impulse", f"must be in (0, {MAX_IMPULSE:g}] N s, got {self.push_impulse:g}"
+            )
+        _check_numbers("robot.knee_margin", (self.knee_margin,), 1, positive=False)
+        if not 0.0 <= self.knee_margin < MAX_KNEE_MARGIN:
+            raise InputError(
+                "robot.knee_margin", f"must be in [0, {MAX_KNEE_MARGIN:g}) rad, got {self.knee_margin:g}"
             )
         for name, angle in self.nominal_joints.items():
             _check_numbers(f"robot.nominal_joints.{name}", (angle,), 1, positive=False)

@@ -273,6 +273,53 @@ def _quaternion_rpy(roll, pitch, yaw):
     )
 
 
+#: Where the drop of :func:`_pelvis_drop` blends in [m]: within this of the reach the drop is
+#: ``(g + PELVIS_BLEND)² / (4 PELVIS_BLEND)`` (``g`` the drop the reach needs, negative while
+#: within it), so that the pelvis height and its velocity stay continuous along a pattern (a
+#: kink would be a step of acceleration, which the multibody ZMP sees); from ``g =
+#: PELVIS_BLEND`` on, exactly ``g``. 5 mm of reach is about 0.07 rad of JVRC-1's knee there.
+PELVIS_BLEND = 0.005
+
+#: The most the pelvis comes down for the legs' reach [m]; a foot still beyond it is clamped
+#: (:func:`leg_angles`). A tenth of a metre: far more than the strides of the README's walks,
+#: pushes and slopes took (at most a few millimetres), and within what the other knee folds.
+MAX_PELVIS_DROP = 0.1
+
+
+@njit(cache=True)
+def _pelvis_drop(base, R_pelvis, feet, sole_offset, hip, reach_sq):
+    """How far to lower the pelvis [m] so that each leg's hip-to-ankle distance is at most
+    ``sqrt(reach_sq[side])`` [m]: with ``g``, over the legs, the largest ``dz - sqrt(reach² -
+    dx² - dy²)`` (the hip above the ankle by dz, apart from it by dx, dy horizontally), 0
+    while ``g <= -PELVIS_BLEND``, ``g`` from ``g >= PELVIS_BLEND`` on, blended in between
+    (:data:`PELVIS_BLEND`); at most :data:`MAX_PELVIS_DROP`.
+
+    Args:
+        base: Pelvis position, world [m], (3,).
+        R_pelvis: Pelvis orientation, world, (3, 3).
+        feet: Sole (x, y, z, yaw) per side (left, right), world [m, rad], (2, 4).
+        sole_offset: The sole centre in the ankle frame [m], (3,).
+        hip: Hip centres in the pelvis frame per side [m], (2, 3).
+        reach_sq: Squared reach per side [m²], (2,).
+    """
+    g = -math.inf
+    for side in range(2):
+        c, s = math.cos(feet[side, 3]), math.sin(feet[side, 3])
+        h0, h1, h2 = hip[side, 0], hip[side, 1], hip[side, 2]
+        dx = base[0] + R_pelvis[0, 0] * h0 + R_pelvis[0, 1] * h1 + R_pelvis[0, 2] * h2
+        dy = base[1] + R_pelvis[1, 0] * h0 + R_pelvis[1, 1] * h1 + R_pelvis[1, 2] * h2
+        dz = base[2] + R_pelvis[2, 0] * h0 + R_pelvis[2, 1] * h1 + R_pelvis[2, 2] * h2
+        dx -= feet[side, 0] - (c * sole_offset[0] - s * sole_offset[1])
+        dy -= feet[side, 1] - (s * sole_offset[0] + c * sole_offset[1])
+        dz -= feet[side, 2] - sole_offset[2]
+        rest = reach_sq[side] - dx * dx - dy * dy
+        g = max(g, dz - math.sqrt(rest) if rest > 0.0 else MAX_PELVIS_DROP)
+    if g <= -PELVIS_BLEND:
+        return 0.0
+    drop = g if g >= PELVIS_BLEND else (g + PELVIS_BLEND) ** 2 / (4.0 * PELVIS_BLEND)
+    return min(drop, MAX_PELVIS_DROP)
+
+
 def _read(dtype: Any, ndim: int) -> Any:
     """numba's type of an input array: any layout, read-only or not (numba converts to it)."""
     return types.Array(dtype, ndim, "A", readonly=True)
@@ -285,7 +332,8 @@ _FILL_SIGNATURE = types.void(
     _read(types.int64, 1),  # rows
     _read(types.float64, 1),  # neutral
     _read(types.int64, 1),  # upper_q
-    *(_read(types.float64, n) for n in (1, 2, 2, 2, 1)),  # sole_offset .. constants
+    *(_read(types.float64, n) for n in (1, 2, 2, 2, 1, 1)),  # sole_offset .. constants, reach_sq
+    types.boolean,  # lower
     _read(types.int64, 1),  # orders
     _read(types.int64, 2),  # leg_q
     types.Array(types.float64, 2, "C"),  # q, written
@@ -320,6 +368,8 @@ def _fill_configurations(
     lower_limit,
     upper_limit,
     constants,
+    reach_sq,
+    lower,
     orders,
     leg_q,
     q,
@@ -333,7 +383,11 @@ def _fill_configurations(
     (x, y, z, yaw) per side [m, rad], upper-body angles ``upper`` at the indices ``upper_q`` of
     q; the other joints at ``neutral``; legs 0 left, 1 right, their angles at ``leg_q[side]``
     from :func:`leg_angles` (one leg's ``hip``, limits and the shared ``constants``); the
-    ankle is ``sole_offset`` [m] above the sole, in the sole frame. Kept in this module with
+    ankle is ``sole_offset`` [m] above the sole, in the sole frame. With ``lower``, the pelvis
+    comes down from ``pelvis_z[k]`` where a leg would reach farther than
+    ``sqrt(reach_sq[side])`` [m] (:func:`_pelvis_drop`; the pattern's heights are the
+    nominal ones, so that a configuration rebuilt from a pattern's pelvis, already lowered,
+    is not lowered twice). Kept in this module with
     :func:`leg_angles`: numba's cache of a compiled function does not follow calls into
     other files.
     """
@@ -354,6 +408,8 @@ def _fill_configurations(
         for j in range(neutral.shape[0]):
             q[k, j] = neutral[j]
         base[0], base[1], base[2] = pelvis_xy[k, 0], pelvis_xy[k, 1], pelvis_z[k]
+        if lower:
+            base[2] -= _pelvis_drop(base, R, feet[r], sole_offset, hip, reach_sq)
         q[k, 0], q[k, 1], q[k, 2] = base[0], base[1], base[2]
         q[k, 3], q[k, 4], q[k, 5], q[k, 6] = _quaternion_rpy(rpy[r, 0], rpy[r, 1], rpy[r, 2])
         for j in range(upper_q.shape[0]):

@@ -13,7 +13,7 @@ from typing import Any
 from shortcycle.exceptions import InputError
 from shortcycle.footsteps.footstep import Side
 from shortcycle.parameters import GaitParameters, LandingParameters, check_fields
-from shortcycle.robot.description import InstalledFile, RobotDescription
+from shortcycle.robot.description import DEFAULT_KNEE_MARGIN, InstalledFile, RobotDescription
 from shortcycle.tomlfile import read_toml
 
 #: The robots that come with shortcycle, by name: their files in ``shortcycle/robots``.
@@ -36,6 +36,7 @@ _TOP_KEYS = {
     "servo",
     "meshes",
     "push_impulse",
+    "knee_margin",
     "landing",
     "torque_limit",
     "com_height_range",
@@ -180,6 +181,7 @@ def robot_from_data(data: Mapping[str, Any], folder: Path) -> RobotDescription:
         com_height_range=_com_heights(data),
         meshes=_meshes(data.get("meshes"), folder, location),
         push_impulse=_number(data, "push_impulse") if "push_impulse" in data else 24.0,
+        knee_margin=_number(data, "knee_margin") if "knee_margin" in data else DEFAULT_KNEE_MARGIN,
     )
 
 

@@ -21,6 +21,12 @@ from shortcycle.robot.still_joints import LockedModel, StillJoints
 
 Array = NDArray[np.float64]
 
+#: The least floor force, as a share of the robot's weight, at which :meth:`WholeBody.trusted_zmp`
+#: trusts a sample's multibody ZMP: a third of the weight is far below what a walk asks (its
+#: vertical accelerations are a few tenths of g) and far above the zero where the ZMP is
+#: undefined.
+LEAST_FLOOR_FORCE = 0.3
+
 
 @dataclass(frozen=True)
 class Configurations:
@@ -70,6 +76,13 @@ class WholeBody:
         self._lower = np.stack([left.lower, right.lower])
         self._upper = np.stack([left.upper, right.upper])
         self.sole_offset = np.array(robot.description.sole_offset)
+        #: Per leg, the squared hip-to-ankle distance at the least knee bend of the robot
+        #: file's ``knee_margin`` beyond the stretched leg [m²]: the pattern's pelvis comes
+        #: down where a leg would reach farther (:func:`~shortcycle.robot.leg_ik.fill_configurations`).
+        margin = robot.description.knee_margin
+        self.reach_sq = np.array([_reach_sq(self.ik[side], margin) for side in (Side.LEFT, Side.RIGHT)])
+        weight = robot.mass * float(np.linalg.norm(model.gravity.linear))  # [N]
+        self._least_fz = LEAST_FLOOR_FORCE * weight
         self.threads = max(1, threads if threads is not None else 1)
         self._still = StillJoints(model, tuple(robot.description.upper_body_joints), self.threads)
         self._neutral = robot.neutral()
@@ -101,12 +114,16 @@ class WholeBody:
         feet: Array,
         upper: Array,
         rows: NDArray[np.int_],
+        lower: bool = False,
     ) -> Configurations:
         """:meth:`configurations` with the pelvis at ``pelvis_xy`` (m, 2) and heights ``pelvis_z``
         (m,) [m], and the references of sample ``rows[k]`` (rows of ``rpy``, ``feet``,
         ``upper``, shapes as in :meth:`configurations`) for configuration k. Float64 arrays
         and int64 ``rows`` go to the compiled kernel as they are, read-only and strided ones
-        too; other dtypes and sequences are converted first."""
+        too; other dtypes and sequences are converted first. With ``lower``, ``pelvis_z`` are
+        the pattern's nominal heights and the pelvis comes down where a leg would stretch
+        beyond :attr:`reach_sq` (the robot file's ``knee_margin``); without, the pelvis is
+        where asked (a configuration rebuilt from a pattern's pelvis, already lowered)."""
         m = pelvis_xy.shape[0]
         q = np.empty((m, self.robot.nq))
         clamped = np.zeros(m, dtype=np.bool_)
@@ -121,6 +138,8 @@ class WholeBody:
             self._lower,
             self._upper,
             self.ik[Side.LEFT].constants,
+            self.reach_sq,
+            lower,
             self.ik[Side.LEFT].order_codes,
             self._leg_q,
             q,
@@ -220,11 +239,47 @@ class WholeBody:
         Returns:
             ZMP (x, y) at samples 1..m, shape (m, 2).
         """
+        return zmp_from_wrench(self._inner_wrench(q, T, locked))
+
+    def trusted_zmp(
+        self, q: Array, T: float, locked: LockedModel | None = None
+    ) -> tuple[Array, NDArray[np.bool_]]:
+        """:meth:`zmp`, and at which of its samples it is the robot's (True): where the knees of
+        the sample and of its two neighbours (the finite differences) are bent by at least
+        half the robot file's ``knee_margin`` beyond the stretched leg, and the floor's normal
+        force is at least :data:`LEAST_FLOOR_FORCE` of the weight.
+
+        Near the stretched leg the knee turns fast for a small change of reach (the lowered
+        pelvis keeps it at ``knee_margin`` up to its largest drop), and a motion that lets
+        the floor carry less than that share of the weight divides the floor's moment by a
+        small force: measured off by metres after pushes, where the robot could not follow
+        such a motion either (the README's "Landing changes").
+        """
+        wrench = self._inner_wrench(q, T, locked)
+        bent = np.ones(q.shape[0], dtype=np.bool_)
+        for side in (Side.LEFT, Side.RIGHT):
+            least = self.ik[side].constants[5] + 0.5 * self.robot.description.knee_margin
+            bent &= q[:, self.robot.leg_q[side][3]] >= least
+        trusted = bent[:-2] & bent[1:-1] & bent[2:]
+        trusted &= wrench[:, 2] >= self._least_fz
+        return zmp_from_wrench(wrench), trusted
+
+    def _inner_wrench(self, q: Array, T: float, locked: LockedModel | None) -> Array:
+        """:meth:`base_wrench` of the inner samples of ``q`` (as :meth:`zmp`), by finite
+        differences on the model ``locked`` (by default the joints still over ``q`` locked)."""
         if locked is None:  # the joints still over the batch: zero velocity there
             locked = self._still.for_batch(q)
         q_kept = q.take(locked.q_index, axis=1)  # C-contiguous (q[:, index] is not)
         v, a = _differences(locked.model, q_kept, T)
-        return zmp_from_wrench(self._wrench(locked, q_kept[1:-1], v, a))
+        return self._wrench(locked, q_kept[1:-1], v, a)
+
+
+def _reach_sq(leg: LegIK, margin: float) -> float:
+    """The squared hip-to-ankle distance of ``leg`` with the knee bent ``margin`` [rad] beyond
+    its stretched angle φ [m²]: ``|d1|² + |d2|² + 2 ρ cos(margin)``
+    (:func:`~shortcycle.robot.leg_ik.leg_angles`)."""
+    rho, d_sq = leg.constants[4], leg.constants[6]
+    return float(d_sq + 2.0 * rho * math.cos(margin))
 
 
 def _differences(model: pin.Model, q: Array, T: float) -> tuple[Array, Array]:
