@@ -55,6 +55,15 @@ RMS x error of the multibody ZMP: ``forward`` 23.6 mm uncorrected, 7.1 mm
 with (g) alone, 2.4 mm with both; ``posture-walk`` 12.8, 4.0, 1.8 mm;
 ``turn`` 15.8, 4.5, 1.7 mm.
 
+Beyond the paper: where the multibody ZMP is trusted. The configurations of (f) and (h)
+lower the pelvis where a leg would stretch beyond the robot file's ``knee_margin``
+(``WholeBody.configurations_at(..., lower=True)``); at a sample whose knees still come
+within half of it (the pelvis at its largest drop) or whose floor would carry under 0.3
+of the weight, the multibody ZMP is not the robot's (``WholeBody.trusted_zmp``: decimetres
+to metres off, measured), and the cart-table ZMP stands for it: in (f) the model error
+there is zero and (g) corrects towards the cart-table's, in (i) the cart-table ZMP plus
+the correction's is what the feedback and the adjustment see.
+
 The stage itself holds only what does not change (the robot, the correction
 controller, the options); what one cycle hands to the next is a
 :class:`StageState`, a value: every method returns a new one.

@@ -83,7 +83,10 @@ class RobotDescription:
             the pattern's pelvis comes down instead, smoothly, until the knee keeps this
             bend (:func:`shortcycle.robot.leg_ik.fill_configurations`; a knee near the
             stretched leg turns fast for a small change of reach, which the multibody ZMP
-            sees as spikes of decimetres). In [0, 1.2); 0.3 by default.
+            sees as spikes of decimetres; where even the lowered pelvis leaves a knee within
+            half of it, the multibody ZMP is not trusted,
+            :meth:`shortcycle.robot.whole_body.WholeBody.trusted_zmp`). In [0, 1.2); 0.3 by
+            default.
         meshes: Where the URDF's ``package://NAME/...`` mesh files are: a callable giving
             the folder that stands for ``package://NAME``, a path, or None (no video meshes).
     """

@@ -277,12 +277,12 @@ def _quaternion_rpy(roll, pitch, yaw):
 #: ``(g + PELVIS_BLEND)² / (4 PELVIS_BLEND)`` (``g`` the drop the reach needs, negative while
 #: within it), so that the pelvis height and its velocity stay continuous along a pattern (a
 #: kink would be a step of acceleration, which the multibody ZMP sees); from ``g =
-#: PELVIS_BLEND`` on, exactly ``g``. 5 mm of reach is about 0.07 rad of JVRC-1's knee there.
+#: PELVIS_BLEND`` on, exactly ``g``. 5 mm of reach is about 0.06 rad of JVRC-1's knee there.
 PELVIS_BLEND = 0.005
 
 #: The most the pelvis comes down for the legs' reach [m]; a foot still beyond it is clamped
-#: (:func:`leg_angles`). A tenth of a metre: far more than the strides of the README's walks,
-#: pushes and slopes took (at most a few millimetres), and within what the other knee folds.
+#: (:func:`leg_angles`). A tenth of a metre: more than the README's walks, pushes and slopes
+#: took (24 mm at most, measured), and within what the other knee folds.
 MAX_PELVIS_DROP = 0.1
 
 

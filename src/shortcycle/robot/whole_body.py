@@ -22,7 +22,7 @@ from shortcycle.robot.still_joints import LockedModel, StillJoints
 Array = NDArray[np.float64]
 
 #: The least floor force, as a share of the robot's weight, at which :meth:`WholeBody.trusted_zmp`
-#: trusts a sample's multibody ZMP: a third of the weight is far below what a walk asks (its
+#: trusts a sample's multibody ZMP: 0.3 of the weight is far below what a walk asks (its
 #: vertical accelerations are a few tenths of g) and far above the zero where the ZMP is
 #: undefined.
 LEAST_FLOOR_FORCE = 0.3
