@@ -292,6 +292,7 @@ def test_robot_check_fails_a_pelvis_too_high_to_walk(tmp_path, capsys) -> None:
     assert main(["robot", "check", str(path)]) == EXIT_FELL
     out = capsys.readouterr().out
     assert "ok   stands in MuJoCo" in out and "FAIL plans a walk" in out
+    assert "the pelvis came down by up to" in out and "could not reach" not in out
 
 
 def test_robot_check_refuses_a_five_joint_leg(tmp_path, capsys) -> None:

@@ -371,12 +371,14 @@ def test_a_kernel_fed_through_plain_is_compiled_once(robot) -> None:
     assert len(_free_flyer_differences.signatures) == 1
 
 
-def _stride(body: WholeBody, reach_x: np.ndarray, pelvis_z: float = 0.82) -> tuple[np.ndarray, np.ndarray]:
-    """Configurations with the pelvis at (0, 0, ``pelvis_z``) and level, the right sole under
-    its hip and the left one on the floor ``reach_x`` [m] ahead, each row one stride."""
+def _stride(body: WholeBody, reach_x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Configurations with the pelvis at (0, 0) at the robot's pelvis height and level, the
+    right sole under its hip and the left one on the floor ``reach_x`` [m] ahead, each row
+    one stride."""
     m = reach_x.shape[0]
+    pelvis_z, hip_y = body.robot.description.pelvis_height, 0.5 * body.robot.description.hip_width
     feet = np.zeros((m, 2, 4))
-    feet[:, 0, 0], feet[:, 0, 1], feet[:, 1, 1] = reach_x, 0.096, -0.096
+    feet[:, 0, 0], feet[:, 0, 1], feet[:, 1, 1] = reach_x, hip_y, -hip_y
     result = body.configurations_at(
         np.zeros((m, 2)),
         np.full(m, pelvis_z),
@@ -396,12 +398,13 @@ def test_the_pelvis_comes_down_where_a_leg_would_stretch(robot, body) -> None:
     from shortcycle.robot.leg_ik import MAX_PELVIS_DROP, PELVIS_BLEND
 
     knee = robot.model.names.tolist().index("L_KNEE")
-    stretched = body.ik[Side.LEFT].constants[5]  # φ, the knee angle of the longest leg
+    stretched = body.ik[Side.LEFT].stretched_knee
+    height = robot.description.pelvis_height
     q, feet = _stride(body, np.array([0.15, 0.3, 0.38, 0.45]))
-    assert q[0, 2] == 0.82  # JVRC-1 walks with its knees bent 0.67 rad or more (README)
+    assert q[0, 2] == height  # JVRC-1 walks with its knees bent 0.67 rad or more (README)
     offset = np.array(robot.description.sole_offset)
     for k in range(1, 4):
-        assert 0.82 - MAX_PELVIS_DROP < q[k, 2] < q[k - 1, 2]
+        assert height - MAX_PELVIS_DROP < q[k, 2] < q[k - 1, 2]
         angle = q[k, robot.model.joints[knee].idx_q]
         np.testing.assert_allclose(angle, stretched + robot.description.knee_margin, atol=1e-9)
         pin.framesForwardKinematics(robot.model, robot.data, q[k])
@@ -435,8 +438,22 @@ def test_the_zmp_is_trusted_where_the_knees_are_bent_and_the_floor_carries_the_r
         assert trusted.all() == trusted_expected and trusted.any() == trusted_expected
         assert (1.0 - share > LEAST_FLOOR_FORCE) == trusted_expected  # the bound between them
         np.testing.assert_array_equal(zmp, body.zmp(q, T))
+    # one knee within half the margin at sample 5 of a pose held still for a long period
+    # (T = 1 s: the knee's jump then asks the floor for nearly the weight alone, measured
+    # within 0.1 %), so that only the knees' rule can refuse it
+    slow = 1.0
     q = np.tile(q0, (m + 2, 1))
     knee = robot.leg_q[Side.RIGHT][3]
-    q[5, knee] = body.ik[Side.RIGHT].constants[5] + 0.4 * robot.description.knee_margin
-    _, trusted = body.trusted_zmp(q, T)
+    q[5, knee] = body.ik[Side.RIGHT].stretched_knee + 0.4 * robot.description.knee_margin
+    _, trusted = body.trusted_zmp(q, slow)
+    fz = body.base_wrench(q[1:-1], *_velocities(body, q, slow))[:, 2]
+    assert fz.min() > 0.9 * robot.mass * g  # the floor carries the robot at every sample
     assert np.flatnonzero(~trusted).tolist() == [3, 4, 5]  # samples 4..6 of q: inner rows 3..5
+
+
+def _velocities(body: WholeBody, q: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
+    """Central-difference velocities and accelerations of the inner samples of ``q`` (pinocchio's
+    ``difference``, independent of the compiled one)."""
+    model = body.robot.model
+    d = np.array([pin.difference(model, q[k], q[k + 1]) for k in range(q.shape[0] - 1)])
+    return (d[:-1] + d[1:]) / (2.0 * T), (d[1:] - d[:-1]) / (T * T)

@@ -61,3 +61,32 @@ def test_correction_at_least_halves_the_multibody_zmp_error(table, robot, tmp_pa
     assert error.max() < error_raw.max()
     # the whole body really walked: the feet of the CSV are where the IK put them
     assert not any(e.kind == "unreachable" for e in corrected.events)
+
+
+def test_an_untrusted_sample_takes_the_cart_table_zmp_and_the_held_model_error(table, monkeypatch) -> None:
+    """Where the multibody ZMP is not trusted (every sample, made so here), (f) reports the
+    cart-table ZMP plus the model error of the last cycle (so the model error is held there,
+    not zeroed), and the generation goes on finite."""
+    from helpers import forward_command
+    from shortcycle.generation import cycle as core
+    from shortcycle.robot.whole_body import WholeBody
+
+    gen = PatternGenerator(table=table)
+    gen.submit(forward_command(4))
+    for _ in range(100):  # into the walk: a model error of some mm
+        gen.cycle()
+    held = gen.state.stage.model_error
+    assert np.abs(held).max() > 1e-3
+    real = WholeBody.trusted_zmp
+
+    def nothing_trusted(self, q, T, locked=None):
+        zmp, trusted = real(self, q, T, locked)
+        return zmp, np.zeros_like(trusted)
+
+    monkeypatch.setattr(WholeBody, "trusted_zmp", nothing_trusted)
+    out = core.cycle(gen.setup, gen.state, gen.inputs())
+    n = len(out.segment)
+    assert out.segment.is_finite()
+    np.testing.assert_allclose(out.segment.zmp_main, out.segment.zmp_cart + held[:n], rtol=0, atol=1e-12)
+    # the model error handed on is the held one, one cycle on
+    np.testing.assert_allclose(out.state.stage.model_error[: held.shape[0] - n], held[n:], rtol=0, atol=1e-12)

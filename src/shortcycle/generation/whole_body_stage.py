@@ -61,8 +61,8 @@ lower the pelvis where a leg would stretch beyond the robot file's ``knee_margin
 within half of it (the pelvis at its largest drop) or whose floor would carry under 0.3
 of the weight, the multibody ZMP is not the robot's (``WholeBody.trusted_zmp``: decimetres
 to metres off, measured), and the cart-table ZMP stands for it: in (f) the model error
-there is zero and (g) corrects towards the cart-table's, in (i) the cart-table ZMP plus
-the correction's is what the feedback and the adjustment see.
+there is the last cycle's, held, and in (i) the cart-table ZMP plus that error plus the
+correction's is what the feedback and the adjustment see.
 
 The stage itself holds only what does not change (the robot, the correction
 controller, the options); what one cycle hands to the next is a
@@ -211,8 +211,16 @@ class WholeBodyStage:
         # the last emitted sample, with the torso moved and the feet where they were (leg IK again)
         last = state.last_sample
         moved = last.torso + delta
-        base = np.array([[moved[0], moved[1], state.q_previous[2]]])
-        q = self.body.configurations(base, last.rpy[None, :], last.feet[None, :], last.upper[None, :]).q[0]
+        height = np.array([self.body.robot.description.pelvis_height])  # lowered again if need be
+        q = self.body.configurations_at(
+            moved[None, :],
+            height,
+            last.rpy[None, :],
+            last.feet[None, :],
+            last.upper[None, :],
+            np.zeros(1, np.int64),
+            True,
+        ).q[0]
         plan = None if state.plan is None else state.plan.moved(delta)
         return replace(
             state,
@@ -291,7 +299,9 @@ class WholeBodyStage:
         torso -= torso[0] - state.torso.position  # the connection stays where it is
         q_main, c2 = self._configurations(torso, refs, rows)
         zmp_main, trusted = self.body.trusted_zmp(np.vstack([state.q_previous[None, :], q_main]), T, locked)
-        zmp_main = np.where(trusted[:, None], zmp_main, main.p[:K])  # the cart-table's elsewhere
+        # elsewhere the cart-table's plus the last model error (the error held there)
+        held = np.zeros((K, 2)) if state.model_error is None else state.model_error[:K]
+        zmp_main = np.where(trusted[:, None], zmp_main, main.p[:K] + held)
         timer("f")
         model_error_now, model_error = None, state.model_error
         if self.enabled and self.feedforward:
@@ -320,7 +330,7 @@ class WholeBodyStage:
         timer("h")
         # (i) multibody ZMP of the corrected 20 ms
         zmp_gen, trusted = self.body.trusted_zmp(np.vstack([state.q_previous[None, :], q_corr]), T, locked)
-        zmp_gen = np.where(trusted[:, None], zmp_gen, main.p[:n] + delta_zmp)
+        zmp_gen = np.where(trusted[:, None], zmp_gen, main.p[:n] + held[:n] + delta_zmp)
         coms = self.body.coms(np.concatenate([q_corr[:n], q_all[n + 1 :]]), locked)
         com = coms[:n]
         # one Newton step on the torso velocity and acceleration so that the next cycle's

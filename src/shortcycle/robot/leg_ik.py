@@ -89,6 +89,12 @@ class LegIK:
         """:attr:`orders` as the kernels take them."""
         return np.array(self.orders, dtype=np.int64)
 
+    @property
+    def stretched_knee(self) -> float:
+        """φ, the knee angle of the longest leg [rad] (0.163 on JVRC-1: its offsets); the IK's
+        knees are never below it."""
+        return float(self.constants[5])
+
     @cached_property
     def constants(self) -> Array:
         """The leg's offsets and knee constants as :func:`leg_angles` takes them."""
@@ -273,11 +279,12 @@ def _quaternion_rpy(roll, pitch, yaw):
     )
 
 
-#: Where the drop of :func:`_pelvis_drop` blends in [m]: within this of the reach the drop is
-#: ``(g + PELVIS_BLEND)² / (4 PELVIS_BLEND)`` (``g`` the drop the reach needs, negative while
-#: within it), so that the pelvis height and its velocity stay continuous along a pattern (a
-#: kink would be a step of acceleration, which the multibody ZMP sees); from ``g =
-#: PELVIS_BLEND`` on, exactly ``g``. 5 mm of reach is about 0.06 rad of JVRC-1's knee there.
+#: Where the drop of :func:`_pelvis_drop` blends in [m]: for ``g`` (the drop the reach needs,
+#: negative while within it) within this of 0 the drop is ``(g + PELVIS_BLEND)² / (4
+#: PELVIS_BLEND)``, so that the pelvis height and its velocity stay continuous where one leg
+#: decides the drop (a kink would be a step of acceleration, which the multibody ZMP sees);
+#: from ``g = PELVIS_BLEND`` on, exactly ``g``. 5 mm of reach is 0.08 to 0.11 rad of JVRC-1's
+#: knee there.
 PELVIS_BLEND = 0.005
 
 #: The most the pelvis comes down for the legs' reach [m]; a foot still beyond it is clamped
@@ -292,7 +299,12 @@ def _pelvis_drop(base, R_pelvis, feet, sole_offset, hip, reach_sq):
     ``sqrt(reach_sq[side])`` [m]: with ``g``, over the legs, the largest ``dz - sqrt(reach² -
     dx² - dy²)`` (the hip above the ankle by dz, apart from it by dx, dy horizontally), 0
     while ``g <= -PELVIS_BLEND``, ``g`` from ``g >= PELVIS_BLEND`` on, blended in between
-    (:data:`PELVIS_BLEND`); at most :data:`MAX_PELVIS_DROP`.
+    (:data:`PELVIS_BLEND`); at most :data:`MAX_PELVIS_DROP` (a foot beyond the reach
+    horizontally asks for it). The height's velocity is continuous where one leg decides the
+    drop; where both legs need one and the larger changes leg, and at the cap, it turns
+    (strides of about 0.35 m with the pelvis between the feet, on JVRC-1): those samples'
+    knees then come near the stretched leg, whose ZMP is not trusted
+    (:meth:`shortcycle.robot.whole_body.WholeBody.trusted_zmp`).
 
     Args:
         base: Pelvis position, world [m], (3,).

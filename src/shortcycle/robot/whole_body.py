@@ -258,8 +258,8 @@ class WholeBody:
         wrench = self._inner_wrench(q, T, locked)
         bent = np.ones(q.shape[0], dtype=np.bool_)
         for side in (Side.LEFT, Side.RIGHT):
-            least = self.ik[side].constants[5] + 0.5 * self.robot.description.knee_margin
-            bent &= q[:, self.robot.leg_q[side][3]] >= least
+            least = self.ik[side].stretched_knee + 0.5 * self.robot.description.knee_margin
+            bent &= q[:, self.robot.leg_q[side][3]] > least  # a clamped leg is at φ: never
         trusted = bent[:-2] & bent[1:-1] & bent[2:]
         trusted &= wrench[:, 2] >= self._least_fz
         return zmp_from_wrench(wrench), trusted
