@@ -279,7 +279,7 @@ def test_a_robot_standing_beyond_the_gain_table_is_refused_before_the_first_cycl
 
 def test_robot_check_fails_a_pelvis_too_high_to_walk(tmp_path, capsys) -> None:
     """At 0.87 m the robot stands (the legs nearly straight) but cannot take a 0.2 m stride:
-    the plan lowers the pelvis by up to 46 mm to reach (it clamped the legs, 5.3 m of ZMP
+    the plan lowers the pelvis by up to 44 mm to reach (it clamped the legs, 5.3 m of ZMP
     error, before the pelvis came down), which a planned walk should not need; JVRC-1's own
     0.82 m plans forward within 12.6 mm with its pelvis at its height."""
     from shortcycle.cli import EXIT_FELL, main
