@@ -139,40 +139,53 @@ def test_a_generation_again_whose_legs_leave_their_reach_is_not_taken(table, mon
     import dataclasses
 
     real = core.generate
+    checked = 0
+    for setup, state, inputs, free in _generating_again(table, 2):
+        checked += 1
+        for first_clamped in (False, True):
+            calls: list[core.Attempt] = []
+
+            def clamping(*args, _first=first_clamped, _calls=calls, **kwargs):
+                result = real(*args, **kwargs)
+                if _calls or _first:
+                    result = dataclasses.replace(
+                        result, state=dataclasses.replace(result.state, leg_clamped=True)
+                    )
+                _calls.append(result)
+                return result
+
+            monkeypatch.setattr(core, "generate", clamping)
+            out = core.cycle(setup, state, inputs)
+            monkeypatch.setattr(core, "generate", real)
+            if first_clamped:
+                assert out.attempts == free.attempts
+                np.testing.assert_array_equal(out.segment.zmp_gen, free.segment.zmp_gen)
+            else:
+                assert out.attempts == 1 and len(calls) == 2  # one generated again, dropped
+                np.testing.assert_array_equal(out.segment.zmp_gen, calls[0].segment.zmp_gen)
+                assert not any(e.kind == "adjusted" for e in out.state.events)
+    assert checked == 2
+
+
+def _generating_again(
+    table, count: int
+) -> Iterator[tuple[GeneratorSetup, GeneratorState, CycleInputs, core.CycleResult]]:
+    """The first ``count`` cycles of ``quick-side`` whose adjustment generates again: their
+    setup, start state, inputs and the cycle as it runs (the walk goes on between them)."""
     scenario = load_scenario("quick-side")
     gen = PatternGenerator(table=table)
     pending = list(scenario.commands)
-    checked = 0
+    found = 0
     for _ in range(round(scenario.duration / 0.02)):
         submit_due(gen, pending)
         setup, state, inputs = gen.setup, gen.state, gen.inputs()
         free = core.cycle(setup, state, inputs)
-        if free.attempts > 1 and checked < 2:
-            checked += 1
-            for first_clamped in (False, True):
-                calls: list[core.Attempt] = []
-
-                def clamping(*args, _first=first_clamped, _calls=calls, **kwargs):
-                    result = real(*args, **kwargs)
-                    if _calls or _first:
-                        result = dataclasses.replace(
-                            result, state=dataclasses.replace(result.state, leg_clamped=True)
-                        )
-                    _calls.append(result)
-                    return result
-
-                monkeypatch.setattr(core, "generate", clamping)
-                out = core.cycle(setup, state, inputs)
-                monkeypatch.setattr(core, "generate", real)
-                if first_clamped:
-                    assert out.attempts == free.attempts
-                    np.testing.assert_array_equal(out.segment.zmp_gen, free.segment.zmp_gen)
-                else:
-                    assert out.attempts == 1 and len(calls) == 2  # one generated again, dropped
-                    np.testing.assert_array_equal(out.segment.zmp_gen, calls[0].segment.zmp_gen)
-                    assert not any(e.kind == "adjusted" for e in out.state.events)
+        if free.attempts > 1:
+            found += 1
+            yield setup, state, inputs, free
+            if found == count:
+                return
         gen.cycle()
-    assert checked == 2
 
 
 def test_no_try_starts_that_would_end_past_the_deadline(table) -> None:
@@ -182,26 +195,18 @@ def test_no_try_starts_that_would_end_past_the_deadline(table) -> None:
     import dataclasses
     import time
 
-    scenario = load_scenario("quick-side")
-    gen = PatternGenerator(table=table)
-    pending = list(scenario.commands)
     checked = 0
-    for _ in range(round(scenario.duration / 0.02)):
-        submit_due(gen, pending)
-        setup, state, inputs = gen.setup, gen.state, gen.inputs()
-        free = core.cycle(setup, state, inputs)
-        if free.attempts > 1 and checked < 3:
-            checked += 1
-            past = core.cycle(setup, state, dataclasses.replace(inputs, deadline=time.monotonic() - 1.0))
-            assert past.attempts == 1
-            cut = [e.message for e in past.state.events if e.kind == "tries-cut"]
-            assert len(cut) == 1 and cut[0].endswith("the deadline left no time to generate again")
-            assert not any(e.kind == "adjusted" for e in past.state.events)  # no landing moved
-            ahead = core.cycle(setup, state, dataclasses.replace(inputs, deadline=time.monotonic() + 60.0))
-            assert ahead.attempts == free.attempts
-            for name in ("joints", "base_pose", "zmp_gen", "feet"):
-                np.testing.assert_array_equal(getattr(ahead.segment, name), getattr(free.segment, name))
-        gen.cycle()
+    for setup, state, inputs, free in _generating_again(table, 3):
+        checked += 1
+        past = core.cycle(setup, state, dataclasses.replace(inputs, deadline=time.monotonic() - 1.0))
+        assert past.attempts == 1
+        cut = [e.message for e in past.state.events if e.kind == "tries-cut"]
+        assert len(cut) == 1 and cut[0].endswith("the deadline left no time to generate again")
+        assert not any(e.kind == "adjusted" for e in past.state.events)  # no landing moved
+        ahead = core.cycle(setup, state, dataclasses.replace(inputs, deadline=time.monotonic() + 60.0))
+        assert ahead.attempts == free.attempts
+        for name in ("joints", "base_pose", "zmp_gen", "feet"):
+            np.testing.assert_array_equal(getattr(ahead.segment, name), getattr(free.segment, name))
     assert checked == 3  # three of the walk's cycles tried again, each checked
 
 
