@@ -294,7 +294,7 @@ MAX_PELVIS_DROP = 0.1
 
 
 @njit(cache=True)
-def _pelvis_drop(base, R_pelvis, feet, sole_offset, hip, reach_sq):
+def _pelvis_drop(base, R_pelvis, ankles, hip, reach_sq):
     """How far to lower the pelvis [m] so that each leg's hip-to-ankle distance is at most
     ``sqrt(reach_sq[side])`` [m]: with ``g``, over the legs, the largest ``dz - sqrt(reach² -
     dx² - dy²)`` (the hip above the ankle by dz, apart from it by dx, dy horizontally), 0
@@ -309,21 +309,16 @@ def _pelvis_drop(base, R_pelvis, feet, sole_offset, hip, reach_sq):
     Args:
         base: Pelvis position, world [m], (3,).
         R_pelvis: Pelvis orientation, world, (3, 3).
-        feet: Sole (x, y, z, yaw) per side (left, right), world [m, rad], (2, 4).
-        sole_offset: The sole centre in the ankle frame [m], (3,).
+        ankles: Ankle joint positions per side (left, right), world [m], (2, 3).
         hip: Hip centres in the pelvis frame per side [m], (2, 3).
         reach_sq: Squared reach per side [m²], (2,).
     """
     g = -math.inf
     for side in range(2):
-        c, s = math.cos(feet[side, 3]), math.sin(feet[side, 3])
         h0, h1, h2 = hip[side, 0], hip[side, 1], hip[side, 2]
-        dx = base[0] + R_pelvis[0, 0] * h0 + R_pelvis[0, 1] * h1 + R_pelvis[0, 2] * h2
-        dy = base[1] + R_pelvis[1, 0] * h0 + R_pelvis[1, 1] * h1 + R_pelvis[1, 2] * h2
-        dz = base[2] + R_pelvis[2, 0] * h0 + R_pelvis[2, 1] * h1 + R_pelvis[2, 2] * h2
-        dx -= feet[side, 0] - (c * sole_offset[0] - s * sole_offset[1])
-        dy -= feet[side, 1] - (s * sole_offset[0] + c * sole_offset[1])
-        dz -= feet[side, 2] - sole_offset[2]
+        dx = base[0] + R_pelvis[0, 0] * h0 + R_pelvis[0, 1] * h1 + R_pelvis[0, 2] * h2 - ankles[side, 0]
+        dy = base[1] + R_pelvis[1, 0] * h0 + R_pelvis[1, 1] * h1 + R_pelvis[1, 2] * h2 - ankles[side, 1]
+        dz = base[2] + R_pelvis[2, 0] * h0 + R_pelvis[2, 1] * h1 + R_pelvis[2, 2] * h2 - ankles[side, 2]
         rest = reach_sq[side] - dx * dx - dy * dy
         g = max(g, dz - math.sqrt(rest) if rest > 0.0 else MAX_PELVIS_DROP)
     if g <= -PELVIS_BLEND:
@@ -403,8 +398,8 @@ def _fill_configurations(
     :func:`leg_angles`: numba's cache of a compiled function does not follow calls into
     other files.
     """
-    R_pelvis, R_sole, p_ankle, angles = np.empty((3, 3)), np.zeros((3, 3)), np.empty(3), np.empty(6)
-    base = np.empty(3)
+    R_pelvis, R_sole, angles = np.empty((3, 3)), np.zeros((3, 3)), np.empty(6)
+    base, ankles, yaws = np.empty(3), np.empty((2, 3)), np.empty((2, 2))  # per side: (cos, sin)
     R_sole[2, 2] = 1.0
     for k in range(q.shape[0]):
         r = rows[k]
@@ -419,21 +414,26 @@ def _fill_configurations(
         # took 9 of the 10.6 s this function's first compilation took (measured)
         for j in range(neutral.shape[0]):
             q[k, j] = neutral[j]
+        for side in range(2):
+            c, s = math.cos(feet[r, side, 3]), math.sin(feet[r, side, 3])
+            yaws[side, 0], yaws[side, 1] = c, s
+            ankles[side, 0] = feet[r, side, 0] - (c * sole_offset[0] - s * sole_offset[1])
+            ankles[side, 1] = feet[r, side, 1] - (s * sole_offset[0] + c * sole_offset[1])
+            ankles[side, 2] = feet[r, side, 2] - sole_offset[2]
         base[0], base[1], base[2] = pelvis_xy[k, 0], pelvis_xy[k, 1], pelvis_z[k]
         if lower:
-            base[2] -= _pelvis_drop(base, R, feet[r], sole_offset, hip, reach_sq)
+            base[2] -= _pelvis_drop(base, R, ankles, hip, reach_sq)
         q[k, 0], q[k, 1], q[k, 2] = base[0], base[1], base[2]
         q[k, 3], q[k, 4], q[k, 5], q[k, 6] = _quaternion_rpy(rpy[r, 0], rpy[r, 1], rpy[r, 2])
         for j in range(upper_q.shape[0]):
             q[k, upper_q[j]] = upper[r, j]
         for side in range(2):
-            c, s = math.cos(feet[r, side, 3]), math.sin(feet[r, side, 3])
+            c, s = yaws[side, 0], yaws[side, 1]
             R_sole[0, 0], R_sole[0, 1], R_sole[1, 0], R_sole[1, 1] = c, -s, s, c
-            p_ankle[0] = feet[r, side, 0] - (c * sole_offset[0] - s * sole_offset[1])
-            p_ankle[1] = feet[r, side, 1] - (s * sole_offset[0] + c * sole_offset[1])
-            p_ankle[2] = feet[r, side, 2] - sole_offset[2]
             limits = (lower_limit[side], upper_limit[side])
-            if leg_angles(base, R_pelvis, p_ankle, R_sole, hip[side], *limits, constants, orders, angles):
+            if leg_angles(
+                base, R_pelvis, ankles[side], R_sole, hip[side], *limits, constants, orders, angles
+            ):
                 clamped[k] = True
             for j in range(6):
                 q[k, leg_q[side, j]] = angles[j]
