@@ -300,8 +300,9 @@ class WholeBodyStage:
         q_main, c2 = self._configurations(torso, refs, rows)
         zmp_main, trusted = self.body.trusted_zmp(np.vstack([state.q_previous[None, :], q_main]), T, locked)
         # elsewhere the cart-table's plus the last model error (the error held there)
-        held = np.zeros((K, 2)) if state.model_error is None else state.model_error[:K]
-        zmp_main = np.where(trusted[:, None], zmp_main, main.p[:K] + held)
+        held = np.zeros((K, 2)) if state.model_error is None else state.model_error[:K]  # a view
+        if not trusted.all():
+            zmp_main = np.where(trusted[:, None], zmp_main, main.p[:K] + held)
         timer("f")
         model_error_now, model_error = None, state.model_error
         if self.enabled and self.feedforward:
@@ -330,7 +331,8 @@ class WholeBodyStage:
         timer("h")
         # (i) multibody ZMP of the corrected 20 ms
         zmp_gen, trusted = self.body.trusted_zmp(np.vstack([state.q_previous[None, :], q_corr]), T, locked)
-        zmp_gen = np.where(trusted[:, None], zmp_gen, main.p[:n] + held[:n] + delta_zmp)
+        if not trusted.all():
+            zmp_gen = np.where(trusted[:, None], zmp_gen, main.p[:n] + held[:n] + delta_zmp)
         coms = self.body.coms(np.concatenate([q_corr[:n], q_all[n + 1 :]]), locked)
         com = coms[:n]
         # one Newton step on the torso velocity and acceleration so that the next cycle's

@@ -83,6 +83,11 @@ class WholeBody:
         self.reach_sq = np.array([_reach_sq(self.ik[side], margin) for side in (Side.LEFT, Side.RIGHT)])
         weight = robot.mass * float(np.linalg.norm(model.gravity.linear))  # [N]
         self._least_fz = LEAST_FLOOR_FORCE * weight
+        # :meth:`trusted_zmp`'s knees: their q columns, and the angle each must exceed [rad]
+        # (half the margin beyond the stretched leg; a clamped leg is at φ: never trusted)
+        legs = (Side.LEFT, Side.RIGHT)
+        self._knee_q = np.array([robot.leg_q[side][3] for side in legs], dtype=np.int64)
+        self._least_knee = np.array([self.ik[side].stretched_knee + 0.5 * margin for side in legs])
         self.threads = max(1, threads if threads is not None else 1)
         self._still = StillJoints(model, tuple(robot.description.upper_body_joints), self.threads)
         self._neutral = robot.neutral()
@@ -256,12 +261,8 @@ class WholeBody:
         such a motion either (the README's "Landing changes").
         """
         wrench = self._inner_wrench(q, T, locked)
-        bent = np.ones(q.shape[0], dtype=np.bool_)
-        for side in (Side.LEFT, Side.RIGHT):
-            least = self.ik[side].stretched_knee + 0.5 * self.robot.description.knee_margin
-            bent &= q[:, self.robot.leg_q[side][3]] > least  # a clamped leg is at φ: never
-        trusted = bent[:-2] & bent[1:-1] & bent[2:]
-        trusted &= wrench[:, 2] >= self._least_fz
+        trusted = np.empty(q.shape[0] - 2, dtype=np.bool_)
+        _trusted(plain(q), self._knee_q, self._least_knee, wrench, self._least_fz, trusted)
         return zmp_from_wrench(wrench), trusted
 
     def _inner_wrench(self, q: Array, T: float, locked: LockedModel | None) -> Array:
@@ -309,6 +310,19 @@ def zmp_from_wrench(wrench: Array) -> Array:
     np.negative(zmp[:, 0], out=zmp[:, 0])
     np.divide(wrench[:, 3], fz, out=zmp[:, 1])
     return zmp
+
+
+@njit(cache=True)
+def _trusted(q, knee_q, least_knee, wrench, least_fz, trusted):
+    """Into ``trusted[k]`` (m,): whether both knees (columns ``knee_q`` of ``q``, (m + 2, nq))
+    exceed ``least_knee`` [rad] at rows k, k + 1 and k + 2 of ``q``, and the floor's normal
+    force ``wrench[k, 2]`` [N] is at least ``least_fz`` (:meth:`WholeBody.trusted_zmp`)."""
+    for k in range(trusted.shape[0]):
+        ok = wrench[k, 2] >= least_fz
+        for row in range(k, k + 3):
+            for side in range(2):
+                ok = ok and q[row, knee_q[side]] > least_knee[side]
+        trusted[k] = ok
 
 
 @njit(cache=True)
