@@ -289,7 +289,8 @@ PELVIS_BLEND = 0.005
 
 #: The most the pelvis comes down for the legs' reach [m]; a foot still beyond it is clamped
 #: (:func:`leg_angles`). A tenth of a metre: more than the README's walks, pushes and slopes
-#: took (24 mm at most, measured), and within what the other knee folds.
+#: took (24 mm at most, measured; a JVRC-1 with its pelvis at 0.87 m instead of 0.82, 44 mm),
+#: and within what the other knee folds.
 MAX_PELVIS_DROP = 0.1
 
 
