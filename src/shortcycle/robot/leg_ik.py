@@ -95,6 +95,12 @@ class LegIK:
         knees are never below it."""
         return float(self.constants[5])
 
+    def reach_sq(self, margin: float) -> float:
+        """The squared hip-to-ankle distance with the knee bent ``margin`` [rad] beyond
+        :attr:`stretched_knee` [m²]: ``|d1|² + |d2|² + 2 ρ cos(margin)`` (:func:`leg_angles`)."""
+        rho, d_sq = self.constants[4], self.constants[6]
+        return float(d_sq + 2.0 * rho * math.cos(margin))
+
     @cached_property
     def constants(self) -> Array:
         """The leg's offsets and knee constants as :func:`leg_angles` takes them."""

@@ -80,7 +80,7 @@ class WholeBody:
         #: file's ``knee_margin`` beyond the stretched leg [m²]: the pattern's pelvis comes
         #: down where a leg would reach farther (:func:`~shortcycle.robot.leg_ik.fill_configurations`).
         margin = robot.description.knee_margin
-        self.reach_sq = np.array([_reach_sq(self.ik[side], margin) for side in (Side.LEFT, Side.RIGHT)])
+        self.reach_sq = np.array([self.ik[side].reach_sq(margin) for side in (Side.LEFT, Side.RIGHT)])
         weight = robot.mass * float(np.linalg.norm(model.gravity.linear))  # [N]
         self._least_fz = LEAST_FLOOR_FORCE * weight
         # :meth:`trusted_zmp`'s knees: their q columns, and the angle each must exceed [rad]
@@ -273,14 +273,6 @@ class WholeBody:
         q_kept = q.take(locked.q_index, axis=1)  # C-contiguous (q[:, index] is not)
         v, a = _differences(locked.model, q_kept, T)
         return self._wrench(locked, q_kept[1:-1], v, a)
-
-
-def _reach_sq(leg: LegIK, margin: float) -> float:
-    """The squared hip-to-ankle distance of ``leg`` with the knee bent ``margin`` [rad] beyond
-    its stretched angle φ [m²]: ``|d1|² + |d2|² + 2 ρ cos(margin)``
-    (:func:`~shortcycle.robot.leg_ik.leg_angles`)."""
-    rho, d_sq = leg.constants[4], leg.constants[6]
-    return float(d_sq + 2.0 * rho * math.cos(margin))
 
 
 def _differences(model: pin.Model, q: Array, T: float) -> tuple[Array, Array]:
