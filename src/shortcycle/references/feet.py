@@ -7,6 +7,7 @@ import itertools
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from shortcycle.footsteps.footstep import Pose2D, Side
@@ -48,7 +49,8 @@ def feet_reference(
     (:class:`~shortcycle.swing.trajectory.SwingPlan`, :func:`~shortcycle.swing.trajectory.swing_height`)
     strictly between lift-off and touch-down, and leaves it on its target from touch-down on.
     The samples are split, in time order, into the stretches where each foot rests or swings
-    on one cubic; each stretch is then filled at once, all swings evaluated together. A
+    on one cubic; a resting stretch is filled at once, the swings' by one compiled loop
+    (:func:`_fill_swings`). A
     timeline with a swing whose touch-down was brought forward in the air (``Step.descent``,
     only while the robot recovers from a push) is sampled item by item.
 
@@ -81,12 +83,7 @@ def feet_reference(
             rest, begin = step.target, land
         both[begin:, j, :4] = (rest.x, rest.y, 0.0, rest.yaw)
     if swings:
-        evaluated = _evaluate(swings, ordered, times, step_height)
-        at = 0
-        for swing in swings:
-            n = swing.stop - swing.start
-            both[swing.start : swing.stop, swing.side] = evaluated[at : at + n]
-            at += n
+        _fill_swings(_swing_parts(swings, ordered, step_height), times, step_height, both)
     result = np.empty_like(both)
     result[order] = both
     return FeetReference(pose=result[:, :, :4], velocity=result[:, :, 4:])
@@ -123,15 +120,14 @@ def _add_swings(
         swings.append(_Swing(step, plan.cubic, start, stop, side))
 
 
-def _evaluate(swings: list[_Swing], ordered: list[float], times: Array, height: float) -> Array:
-    """Sole pose and velocity (x, y, z, yaw; then their rates) at the samples of ``swings``, in
-    their order, shape (samples, 8):
-    :func:`~shortcycle.swing.cubic.evaluate_cubic` and
-    :func:`~shortcycle.swing.trajectory.swing_height` of all of them at once, with the same
-    arithmetic sample by sample (what depends on the swing alone is computed once a swing:
-    its half duration, the rise or fall and its sign, ``2 c2``)."""
+def _swing_parts(swings: list[_Swing], ordered: list[float], height: float) -> Array:
+    """One row per stretch of ``swings`` on one side of its swing's top, for
+    :func:`_fill_swings`: the samples ``begin``, ``end`` (in time order), the foot, and
+    what depends on the swing alone (computed once a swing): its cubic's ``t0``, ``t1``,
+    span and coefficients ``c0``, ``c1``, ``2 c2``, ``c2``, ``c3`` (x, y, yaw each), the
+    half duration of the single support, and for the height (``height`` [m] at the top) the
+    nearer end (lift-off going up, touch-down coming down), its sign and ``±6 h``."""
     rows: list[list[float]] = []
-    counts: list[int] = []
     for swing in swings:
         cubic, step = swing.cubic, swing.step
         half = 0.5 * (step.t_land - step.t_lift)
@@ -154,24 +150,34 @@ def _evaluate(swings: list[_Swing], ordered: list[float], times: Array, height: 
             if begin < end:
                 # height from the nearer end: t - t_lift going up, t_land - t = -(t - t_land) coming down
                 sign = 1.0 if rising else -1.0
-                rows.append([*common, step.t_lift if rising else step.t_land, sign, sign * height * 6.0])
-                counts.append(end - begin)
-    # one row per sample: t0, t1, span, half, c0, c1, 2 c2, c2, c3 (x, y, yaw each), end, sign, ±6 h
-    table = np.repeat(np.array(rows).T, counts, axis=1)
-    t = np.concatenate([times[s.start : s.stop] for s in swings])
-    t0, t1, span, half = table[:4]
-    c0, c1, c2_twice, c2, c3 = table[4:7], table[7:10], table[10:13], table[13:16], table[16:19]
-    end, sign, slope = table[19:22]
-    tau = (t - t0).clip(0.0, span)
-    position = c0 + tau * (c1 + tau * (c2 + tau * c3))
-    rate = np.where((t >= t0) & (t <= t1), c1 + tau * (c2_twice + 3.0 * tau * c3), 0.0)
-    s = np.minimum((t - end) * sign / half, 1.0)  # > 0 inside the swing: np.clip(s, 0, 1)
-    out = np.empty((t.shape[0], 8))  # x, y, z, yaw, then their rates
-    out[:, 0:2], out[:, 3] = position[0:2].T, position[2]
-    out[:, 2] = height * s * s * (3.0 - 2.0 * s)
-    out[:, 4:6], out[:, 7] = rate[0:2].T, rate[2]
-    out[:, 6] = slope * s * (1.0 - s) / half
-    return out
+                end_time = step.t_lift if rising else step.t_land
+                rows.append([begin, end, swing.side, *common, end_time, sign, sign * height * 6.0])
+    return np.array(rows)
+
+
+@njit(cache=True)
+def _fill_swings(parts, times, height, both):
+    """Sole pose and velocity (x, y, z, yaw; then their rates) of the swinging feet into
+    ``both[i, side]`` (shape (m, 2, 8)) at the samples ``times[i]`` [s] of each row of
+    ``parts`` (:func:`_swing_parts`): :func:`~shortcycle.swing.cubic.evaluate_cubic` and
+    :func:`~shortcycle.swing.trajectory.swing_height` with the same arithmetic, sample by
+    sample (``tests/test_design_memo.py`` compares the bits with the item-by-item sampling)."""
+    for p in range(parts.shape[0]):
+        row = parts[p]
+        side = int(row[2])
+        t0, t1, span, half = row[3], row[4], row[5], row[6]
+        end, sign, slope = row[22], row[23], row[24]
+        for i in range(int(row[0]), int(row[1])):
+            t = times[i]
+            tau = min(max(t - t0, 0.0), span)
+            moving = t >= t0 and t <= t1
+            for j, column in ((0, 0), (1, 1), (2, 3)):
+                c1, c3 = row[10 + j], row[19 + j]
+                both[i, side, column] = row[7 + j] + tau * (c1 + tau * (row[16 + j] + tau * c3))
+                both[i, side, 4 + column] = c1 + tau * (row[13 + j] + 3.0 * tau * c3) if moving else 0.0
+            s = min((t - end) * sign / half, 1.0)  # > 0 inside the swing: np.clip(s, 0, 1)
+            both[i, side, 2] = height * s * s * (3.0 - 2.0 * s)
+            both[i, side, 6] = slope * s * (1.0 - s) / half
 
 
 def _in_sequence(steps: list[Step]) -> bool:
