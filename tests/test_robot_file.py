@@ -99,10 +99,15 @@ def test_a_name_the_urdf_has_not_is_refused(tmp_path, old, new, field) -> None:
 
 
 def _with_landing(text: str, lines: str) -> str:
-    """A robot file's text with ``lines`` in its ``[landing]`` table (added if it has none)."""
-    if "\n[landing]\n" in text:
-        return text.replace("\n[landing]\n", "\n[landing]\n" + lines, 1)
-    return text + "\n[landing]\n" + lines
+    """A robot file's text with ``lines`` in its ``[landing]`` table (added if it has none),
+    in place of the table's own lines for the keys they set."""
+    if "\n[landing]\n" not in text:
+        return text + "\n[landing]\n" + lines
+    keys = {line.split("=")[0].strip() for line in lines.splitlines() if "=" in line}
+    head, rest = text.split("\n[landing]\n", 1)
+    table, _, after = rest.partition("\n[")
+    kept = [line for line in table.splitlines() if line.split("=")[0].strip() not in keys]
+    return head + "\n[landing]\n" + lines + "\n".join(kept) + ("\n[" + after if after else "\n")
 
 
 def test_the_gait_and_landing_tables_set_the_parameters(tmp_path) -> None:
