@@ -101,3 +101,59 @@ def test_the_pelvis_path_counts_the_stretch_after_its_last_sampled_point() -> No
     summary = figures.summary()
     assert summary["distance_walked_m"] == pytest.approx(0.001 * (rows - 1), abs=1e-12)
     assert summary["distance_walked_m"] >= summary["displacement_m"] - 1e-12
+
+
+def _playback(joints: np.ndarray, slopes: np.ndarray):
+    from shortcycle.closed_loop.playback import Playback
+
+    periods, n = joints.shape
+    return Playback(
+        joints=joints,
+        slopes=slopes,
+        zmp=np.zeros((periods, 2)),
+        feet=np.zeros((periods, 2, 3)),
+        torques=None,
+        com_acceleration=np.zeros((periods, 3)),
+        last_configuration=np.zeros(7 + n),
+    )
+
+
+def test_the_velocity_targets_follow_a_ramp_as_a_first_order_filter() -> None:
+    """Angles rising at r [rad/s] from rest: the k-th velocity target is r (1 - (1 - a)^k),
+    a = dt / (tau + dt), the step response of the first-order low-pass, in closed form."""
+    from shortcycle.closed_loop.playback import VELOCITY_TIME_CONSTANT
+
+    dt, r, periods = 0.001, 0.7, 20
+    joints = (r * dt * np.arange(periods))[:, None] * np.array([1.0, -2.0])
+    playback = _playback(joints, np.zeros((periods, 2, 2)))
+    last, rates = None, []
+    for i in range(periods):
+        last = playback.command(i, np.zeros(2), last, dt)
+        assert last is not None
+        rates.append(last.velocities.copy())
+    a = dt / (VELOCITY_TIME_CONSTANT + dt)
+    k = np.arange(periods)
+    expected = (r * (1.0 - (1.0 - a) ** k))[:, None] * np.array([1.0, -2.0])
+    np.testing.assert_allclose(np.array(rates), expected, rtol=1e-9, atol=1e-12)
+
+
+def test_a_correction_that_swings_every_period_reaches_the_velocity_targets_damped() -> None:
+    """A torso correction of +-c [m] from one period to the next (a measured ZMP jumping between
+    the feet) moves the angles by +-c s (slopes s [rad/m]): differentiated raw, a rate of 2 c s
+    / dt of alternating sign. The low-pass answers that alternation with |H(-1)| = a / (2 - a)
+    of it (the filter's gain at half the control rate), once its start has died out."""
+    from shortcycle.closed_loop.playback import VELOCITY_TIME_CONSTANT
+
+    dt, c, periods = 0.001, 1e-4, 200
+    slopes = np.tile(np.array([[1.5, 0.0], [0.0, -0.8]]), (periods, 1, 1))
+    playback = _playback(np.zeros((periods, 2)), slopes)
+    last, rates = None, []
+    for i in range(periods):
+        swing = c if i % 2 else -c
+        last = playback.command(i, np.array([swing, swing]), last, dt)
+        assert last is not None
+        rates.append(last.velocities.copy())
+    a = dt / (VELOCITY_TIME_CONSTANT + dt)
+    raw = 2.0 * c * np.abs(slopes[0].sum(axis=1)) / dt
+    np.testing.assert_allclose(np.abs(rates[-1]), a / (2.0 - a) * raw, rtol=1e-6)
+    assert a / (2.0 - a) < 0.25  # what makes the loop of the measured ZMP lose that swing

@@ -32,24 +32,43 @@ Array = NDArray[np.float64]
 IK_SLOPE_STEP = 1e-3
 
 
+#: Time constant of the low-pass on the servos' velocity targets [s]: 2 ms, two control
+#: periods. The targets are the commanded angles' rate, and those angles carry the torso
+#: correction of eq. (13), which follows the measured ZMP every period; differentiated raw,
+#: a measured ZMP that jumps between the feet from one period to the next is handed to the
+#: servos' damping at once, and the loop can rock the robot between its feet at half the
+#: control rate (walk-tour with masses x1.25: the soles' forces swapping 550 N every
+#: millisecond for the last 6 s, 45 mm RMS of ZMP error; 8 mm with the filter). At 2 ms
+#: that period-2 swing passes at a fifth, the pattern's own rates within 2 ms of lag
+#: (the README's "Decisions the paper leaves open").
+VELOCITY_TIME_CONSTANT = 0.002
+
+
 @njit(cache=True)
 def _joint_targets(
     joints: Array,
     slopes: Array,
     correction: Array,
     before: Array,
+    before_rates: Array,
     at_rest: bool,
     dt: float,
+    smoothing: float,
     positions: Array,
     velocities: Array,
 ) -> bool:
     """One period's targets into ``positions`` (``joints`` with the legs moved by ``slopes``
-    (n, 2) times the torso ``correction`` (2,) [m]) and ``velocities`` (by difference with
-    the command ``before`` over ``dt`` [s]; zero ``at_rest``); whether they are finite."""
+    (n, 2) times the torso ``correction`` (2,) [m]) and ``velocities`` (the rate since the
+    command ``before`` over ``dt`` [s], low-passed from ``before_rates``: a first-order
+    filter of gain ``smoothing`` = dt / (tau + dt) per period; zero ``at_rest``); whether
+    they are finite."""
     total = 0.0
     for k in range(joints.shape[0]):
         p = joints[k] + (slopes[k, 0] * correction[0] + slopes[k, 1] * correction[1])
-        v = 0.0 if at_rest else (p - before[k]) / dt
+        if at_rest:
+            v = 0.0
+        else:
+            v = before_rates[k] + smoothing * ((p - before[k]) / dt - before_rates[k])
         positions[k], velocities[k] = p, v
         total += p + v
     return math.isfinite(total)
@@ -94,14 +113,19 @@ class Playback(Refrozen):
 
     def command(self, i: int, correction: Array, last: JointCommand | None, dt: float) -> JointCommand | None:
         """Joint targets at period ``i`` of the cycle, with the torso moved by ``correction``
-        [m] (the legs follow linearly), velocities by difference with ``last`` over ``dt`` [s];
+        [m] (the legs follow linearly), velocities the rate since ``last`` over ``dt`` [s]
+        low-passed with :data:`VELOCITY_TIME_CONSTANT` from ``last``'s (zero without ``last``);
         None if not finite (the caller keeps the last command)."""
         n = self.joints.shape[1]
         positions, velocities = np.empty(n), np.empty(n)
         at_rest = last is None
-        before = positions if last is None else last.positions
+        before, rates = (positions, velocities) if last is None else (last.positions, last.velocities)
         joints, slopes = self.joints[i], self.slopes[i]
-        if not _joint_targets(joints, slopes, correction, before, at_rest, dt, positions, velocities):
+        smoothing = dt / (VELOCITY_TIME_CONSTANT + dt)
+        finite = _joint_targets(
+            joints, slopes, correction, before, rates, at_rest, dt, smoothing, positions, velocities
+        )
+        if not finite:
             return None
         return JointCommand(positions, velocities, None if self.torques is None else self.torques[i])
 
@@ -247,4 +271,4 @@ def warm_up() -> None:
         a.setflags(write=False)
     out = np.zeros(1)
     for at_rest in (True, False):
-        _joint_targets(joints[0], slopes[0], np.zeros(2), out, at_rest, 0.001, out, np.zeros(1))
+        _joint_targets(joints[0], slopes[0], np.zeros(2), out, out, at_rest, 0.001, 0.5, out, np.zeros(1))
