@@ -40,7 +40,7 @@ IK_SLOPE_STEP = 1e-3
 #: control rate (walk-tour with masses x1.25: the soles' forces swapping 550 N every
 #: millisecond for the last 6 s, 45 mm RMS of ZMP error; 8 mm with the filter). At 2 ms
 #: that period-2 swing passes at a fifth, the pattern's own rates within 2 ms of lag
-#: (the README's "Decisions the paper leaves open").
+#: (the README's "The closed loop in MuJoCo" and "A world unlike the model").
 VELOCITY_TIME_CONSTANT = 0.002
 
 
