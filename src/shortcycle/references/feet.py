@@ -83,7 +83,7 @@ def feet_reference(
             rest, begin = step.target, land
         both[begin:, j, :4] = (rest.x, rest.y, 0.0, rest.yaw)
     if swings:
-        _fill_swings(_swing_parts(swings, ordered, step_height), times, step_height, both)
+        _fill_swings(_swing_parts(swings, ordered), times, step_height, both)
     result = np.empty_like(both)
     result[order] = both
     return FeetReference(pose=result[:, :, :4], velocity=result[:, :, 4:])
@@ -120,13 +120,13 @@ def _add_swings(
         swings.append(_Swing(step, plan.cubic, start, stop, side))
 
 
-def _swing_parts(swings: list[_Swing], ordered: list[float], height: float) -> Array:
+def _swing_parts(swings: list[_Swing], ordered: list[float]) -> Array:
     """One row per stretch of ``swings`` on one side of its swing's top, for
     :func:`_fill_swings`: the samples ``begin``, ``end`` (in time order), the foot, and
     what depends on the swing alone (computed once a swing): its cubic's ``t0``, ``t1``,
     span and coefficients ``c0``, ``c1``, ``2 c2``, ``c2``, ``c3`` (x, y, yaw each), the
-    half duration of the single support, and for the height (``height`` [m] at the top) the
-    nearer end (lift-off going up, touch-down coming down), its sign and ``±6 h``."""
+    half duration of the single support, and for the height the nearer end (lift-off going
+    up, touch-down coming down) and its sign."""
     rows: list[list[float]] = []
     for swing in swings:
         cubic, step = swing.cubic, swing.step
@@ -151,7 +151,7 @@ def _swing_parts(swings: list[_Swing], ordered: list[float], height: float) -> A
                 # height from the nearer end: t - t_lift going up, t_land - t = -(t - t_land) coming down
                 sign = 1.0 if rising else -1.0
                 end_time = step.t_lift if rising else step.t_land
-                rows.append([begin, end, swing.side, *common, end_time, sign, sign * height * 6.0])
+                rows.append([begin, end, swing.side, *common, end_time, sign])
     return np.array(rows)
 
 
@@ -159,14 +159,16 @@ def _swing_parts(swings: list[_Swing], ordered: list[float], height: float) -> A
 def _fill_swings(parts, times, height, both):
     """Sole pose and velocity (x, y, z, yaw; then their rates) of the swinging feet into
     ``both[i, side]`` (shape (m, 2, 8)) at the samples ``times[i]`` [s] of each row of
-    ``parts`` (:func:`_swing_parts`): :func:`~shortcycle.swing.cubic.evaluate_cubic` and
+    ``parts`` (:func:`_swing_parts`), ``height`` [m] the swings' peak:
+    :func:`~shortcycle.swing.cubic.evaluate_cubic` and
     :func:`~shortcycle.swing.trajectory.swing_height` with the same arithmetic, sample by
     sample (``tests/test_design_memo.py`` compares the bits with the item-by-item sampling)."""
     for p in range(parts.shape[0]):
         row = parts[p]
         side = int(row[2])
         t0, t1, span, half = row[3], row[4], row[5], row[6]
-        end, sign, slope = row[22], row[23], row[24]
+        end, sign = row[22], row[23]
+        slope = sign * height * 6.0
         for i in range(int(row[0]), int(row[1])):
             t = times[i]
             tau = min(max(t - t0, 0.0), span)
