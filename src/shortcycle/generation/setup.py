@@ -27,6 +27,7 @@ from shortcycle.references.posture import PostureReference
 from shortcycle.robot.description import RobotDescription
 from shortcycle.robot.model import RobotModel
 from shortcycle.robot.whole_body import WholeBody
+from shortcycle.swing import limits
 
 Array = NDArray[np.float64]
 
@@ -106,6 +107,7 @@ def _load_kernels(setup: GeneratorSetup) -> None:
     """Call the compiled kernels once: their first call loads them from numba's cache (a
     few tenths of a second), which the first cycle would otherwise pay against its 20 ms."""
     p = setup.params
+    limits.warm_up(setup.rules.limits)
     setup.main.run(p.gait.com_height, np.zeros((3, 2)), np.zeros(2), np.zeros((setup.main.n_reference, 2)))
     if setup.stage is not None:
         q = np.tile(setup.stage.body.robot.neutral(), (3, 1))

@@ -12,14 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from shortcycle.exceptions import InputError
-from shortcycle.swing.limits import (
-    SwingLimits,
-    bisect_fraction,
-    largest_fraction,
-    mean_velocity_bounds,
-    support_frame,
-    within_limits,
-)
+from shortcycle.swing.limits import SwingLimits, bisect_fraction, closed_form_fraction, within_limits
 from shortcycle.swing.trajectory import SwingPlan, Vector3, as_floats
 
 Array = NDArray[np.float64]
@@ -67,7 +60,7 @@ def search_segment(
     affine in the fraction ``s`` along the segment and each limit holds on an interval of ``s``
     around the feasible end: the feasible fractions are one interval [0, s*].
 
-    * ``"closed-form"``: ``s*`` from :func:`~shortcycle.swing.limits.mean_velocity_bounds` for the
+    * ``"closed-form"``: ``s*`` from :func:`~shortcycle.swing.limits.closed_form_fraction` for the
       cubic ``cubic = (start position, start velocity, duration)`` that ``build`` makes (from
       that state to the landing at rest), checked by one evaluation of the limits; if the check
       fails (it should not), bisection.
@@ -95,16 +88,17 @@ def search_segment(
     if search == "closed-form":
         if cubic is None:
             raise InputError("search", "the closed form needs the cubic's start state and duration")
-        p0, v0, duration = as_floats(cubic[0]), as_floats(cubic[1]), cubic[2]
-        v0_support = support_frame(v0, support_yaw)
-        w_feasible = support_frame([(a - p) / duration for a, p in zip(start, p0, strict=True)], support_yaw)
-        w_wanted = support_frame([(b - p) / duration for b, p in zip(end, p0, strict=True)], support_yaw)
-        lo, hi = mean_velocity_bounds(v0_support, duration, limits)
-        s_star = largest_fraction(w_feasible, w_wanted, lo, hi)
-        if s_star < 1.0:  # the wanted landing is still taken if within the limits' slack
-            lo, hi = mean_velocity_bounds(v0_support, duration, limits, 1.0 + 0.5 * LIMIT_TOLERANCE)
-            if largest_fraction(w_feasible, w_wanted, lo, hi) >= 1.0:
-                s_star = 1.0
+        s_star = closed_form_fraction(
+            np.array(start),
+            np.array(end),
+            np.asarray(cubic[0], dtype=float),
+            np.asarray(cubic[1], dtype=float),
+            float(cubic[2]),
+            support_yaw,
+            limits.velocity,
+            limits.acceleration,
+            LIMIT_TOLERANCE,
+        )
         if s_star <= 0.0:
             return SegmentSearch(0.0, np.asarray(feasible, dtype=float), None, 0)
         evaluations = 1

@@ -12,6 +12,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from shortcycle.swing.cubic import Cubic, cubic_peaks
@@ -49,30 +50,33 @@ def peaks_in_support_frame(cubic: Cubic, support_yaw: float) -> tuple[Array, Arr
 
 
 def within_limits(cubic: Cubic, support_yaw: float, limits: SwingLimits, tol: float = 1e-9) -> bool:
-    """True if the cubic respects the limits (with a relative slack ``tol``).
+    """True if the (x, y, yaw) cubic respects the limits (with a relative slack ``tol``).
 
-    The peaks of :func:`peaks_in_support_frame`, component by component in plain floats: this
-    check runs for every landing the generator considers, and on three components numpy's
-    per-call overhead would cost several times the arithmetic.
+    The peaks of :func:`peaks_in_support_frame`, component by component, compiled
+    (:func:`_within`): this check runs for every landing the generator considers.
     """
-    D = max(cubic.t1 - cubic.t0, 0.0)
-    _, c1, c2, c3 = cubic.c.tolist()
-    c, s = math.cos(support_yaw), math.sin(support_yaw)
-    turned = (
-        (c * c1[0] + s * c1[1], c * c2[0] + s * c2[1], c * c3[0] + s * c3[1]),
-        (-s * c1[0] + c * c1[1], -s * c2[0] + c * c2[1], -s * c3[0] + c * c3[1]),
-        (c1[2], c2[2], c3[2]),
-    )
-    slack = 1.0 + tol
-    for (b1, b2, b3), v_max, a_max in zip(
-        turned, limits.velocity.tolist(), limits.acceleration.tolist(), strict=True
-    ):
-        v_peak, a_peak = component_peaks(b1, b2, b3, D)
-        if v_peak > v_max * slack or a_peak > a_max * slack:
+    duration = max(cubic.t1 - cubic.t0, 0.0)
+    return bool(_within(cubic.c, duration, support_yaw, limits.velocity, limits.acceleration, 1.0 + tol))
+
+
+@njit(cache=True)
+def _within(
+    c: Array, duration: float, support_yaw: float, velocity: Array, acceleration: Array, slack: float
+) -> bool:
+    """:func:`within_limits` of the coefficients ``c`` (4, 3) over ``duration`` [s], the limits
+    times ``slack``."""
+    cs, sn = math.cos(support_yaw), math.sin(support_yaw)
+    c1 = _turned(cs, sn, c[1, 0], c[1, 1], c[1, 2])
+    c2 = _turned(cs, sn, c[2, 0], c[2, 1], c[2, 2])
+    c3 = _turned(cs, sn, c[3, 0], c[3, 1], c[3, 2])
+    for k in range(3):
+        v_peak, a_peak = component_peaks(c1[k], c2[k], c3[k], duration)
+        if v_peak > velocity[k] * slack or a_peak > acceleration[k] * slack:
             return False
     return True
 
 
+@njit(cache=True)
 def component_peaks(c1: float, c2: float, c3: float, duration: float) -> tuple[float, float]:
     """Largest |velocity| and |acceleration| over [0, duration] of ``c0 + c1 τ + c2 τ² + c3 τ³``:
     the velocity at the ends or at its vertex ``τ = -c2 / (3 c3)`` if inside; the acceleration,
@@ -89,9 +93,14 @@ def component_peaks(c1: float, c2: float, c3: float, duration: float) -> tuple[f
 def support_frame(vector: Sequence[float], support_yaw: float) -> tuple[float, float, float]:
     """(x, y, yaw) of a world-frame vector (a difference or a derivative) in the frame of a support
     foot turned by ``support_yaw`` [rad]."""
-    c, s = math.cos(support_yaw), math.sin(support_yaw)
     x, y, yaw = (float(v) for v in vector)
-    return c * x + s * y, -s * x + c * y, yaw
+    return _turned(math.cos(support_yaw), math.sin(support_yaw), x, y, yaw)
+
+
+@njit(cache=True)
+def _turned(cs: float, sn: float, x: float, y: float, yaw: float) -> tuple[float, float, float]:
+    """(x, y, yaw) turned into the frame whose yaw has cosine ``cs`` and sine ``sn``."""
+    return cs * x + sn * y, -sn * x + cs * y, yaw
 
 
 def mean_velocity_bounds(
@@ -121,26 +130,34 @@ def mean_velocity_bounds(
         scale: Factor on the limits (a tolerance).
 
     Returns:
-        ``lo`` and ``hi``, one value per component (plain floats: this runs every cycle on three
-        components, where numpy's per-call overhead would dominate).
+        ``lo`` and ``hi``, one value per component (:func:`_velocity_bounds`, compiled: this
+        runs for every landing designed).
     """
-    lo: list[float] = []
-    hi: list[float] = []
-    for v, V, A in zip(v0, limits.velocity.tolist(), limits.acceleration.tolist(), strict=True):
-        v, V, A = float(v), V * scale, A * scale
+    v = np.asarray(v0, dtype=float)
+    lo, hi = _velocity_bounds(v, float(duration), limits.velocity, limits.acceleration, float(scale))
+    return lo.tolist(), hi.tolist()
+
+
+@njit(cache=True)
+def _velocity_bounds(
+    v0: Array, duration: float, velocity: Array, acceleration: Array, scale: float
+) -> tuple[Array, Array]:
+    """:func:`mean_velocity_bounds` on arrays."""
+    n = v0.shape[0]
+    lo, hi = np.empty(n), np.empty(n)
+    for k in range(n):
+        v, V, A = v0[k], velocity[k] * scale, acceleration[k] * scale
         if abs(v) > V:
-            lo.append(math.inf)
-            hi.append(-math.inf)
+            lo[k], hi[k] = math.inf, -math.inf
             continue
         ad = A * duration
-        hi.append(min((V + v + math.sqrt(V * (V - v))) / 3.0, (min(2.0 * v, 4.0 * v) + ad) / 6.0))
-        lo.append(max(-(V - v + math.sqrt(V * (V + v))) / 3.0, (max(2.0 * v, 4.0 * v) - ad) / 6.0))
+        hi[k] = min((V + v + math.sqrt(V * (V - v))) / 3.0, (min(2.0 * v, 4.0 * v) + ad) / 6.0)
+        lo[k] = max(-(V - v + math.sqrt(V * (V + v))) / 3.0, (max(2.0 * v, 4.0 * v) - ad) / 6.0)
     return lo, hi
 
 
-def largest_fraction(
-    w_start: Sequence[float], w_end: Sequence[float], lo: Sequence[float], hi: Sequence[float]
-) -> float:
+@njit(cache=True)
+def largest_fraction(w_start: Array, w_end: Array, lo: Array, hi: Array) -> float:
     """The largest ``s`` in [0, 1] with ``lo <= w_start + s' (w_end - w_start) <= hi`` for every
     ``s'`` in [0, s], per component, ``w_start`` being taken as feasible (0 if even a small move
     away from it breaks a bound).
@@ -149,13 +166,46 @@ def largest_fraction(
     interval around 0; components that do not move are not checked.
     """
     s = 1.0
-    for start, end, low, high in zip(w_start, w_end, lo, hi, strict=True):
-        g = end - start
+    for k in range(w_start.shape[0]):
+        g = w_end[k] - w_start[k]
         if g > 0.0:
-            s = min(s, (high - start) / g)
+            s = min(s, (hi[k] - w_start[k]) / g)
         elif g < 0.0:
-            s = min(s, (low - start) / g)
+            s = min(s, (lo[k] - w_start[k]) / g)
     return max(s, 0.0)
+
+
+@njit(cache=True)
+def closed_form_fraction(
+    feasible: Array,
+    wanted: Array,
+    p0: Array,
+    v0: Array,
+    duration: float,
+    support_yaw: float,
+    velocity: Array,
+    acceleration: Array,
+    tolerance: float,
+) -> float:
+    """The largest fraction ``s*`` of the segment from ``feasible`` to ``wanted`` (x, y, yaw,
+    world frame) whose landing the cubic from ``p0`` with velocity ``v0`` reaches at rest
+    ``duration`` [s] later within the limits, in the frame of the support foot turned by
+    ``support_yaw`` [rad]: the mean velocities of the segment's ends against
+    :func:`mean_velocity_bounds` (:func:`largest_fraction`). The wanted end is taken if within
+    the limits' relative slack ``tolerance``. Arrays of shape (3,)."""
+    cs, sn = math.cos(support_yaw), math.sin(support_yaw)
+    a = (feasible - p0) / duration
+    b = (wanted - p0) / duration
+    v = np.array(_turned(cs, sn, v0[0], v0[1], v0[2]))
+    w_feasible = np.array(_turned(cs, sn, a[0], a[1], a[2]))
+    w_wanted = np.array(_turned(cs, sn, b[0], b[1], b[2]))
+    lo, hi = _velocity_bounds(v, duration, velocity, acceleration, 1.0)
+    s = largest_fraction(w_feasible, w_wanted, lo, hi)
+    if s < 1.0:
+        lo, hi = _velocity_bounds(v, duration, velocity, acceleration, 1.0 + 0.5 * tolerance)
+        if largest_fraction(w_feasible, w_wanted, lo, hi) >= 1.0:
+            s = 1.0
+    return s
 
 
 def bisect_fraction(feasible: Callable[[float], bool], resolution: float) -> tuple[float, int]:
@@ -179,3 +229,12 @@ def bisect_fraction(feasible: Callable[[float], bool], resolution: float) -> tup
         else:
             hi = mid
     return lo, evaluations
+
+
+def warm_up(limits: SwingLimits) -> None:
+    """Call the compiled checks once on arguments of their types: the first call of a
+    compiled function loads it from numba's cache (milliseconds, a few tenths of a second for
+    the first in a process), which the cycle that designs the first step would otherwise pay."""
+    zero = np.zeros(3)
+    closed_form_fraction(zero, zero, zero, zero, 1.0, 0.0, limits.velocity, limits.acceleration, 0.0)
+    _within(np.zeros((4, 3)), 1.0, 0.0, limits.velocity, limits.acceleration, 1.0)
