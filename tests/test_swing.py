@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from shortcycle.swing.cubic import Cubic, cubic_peaks, evaluate_cubic, hermite_cubic
 from shortcycle.swing.limits import SwingLimits, component_peaks, peaks_in_support_frame, within_limits
-from shortcycle.swing.trajectory import swing_height
+from shortcycle.swing.trajectory import SwingPlan, swing_height
 
 finite = st.floats(-2.0, 2.0)
 
@@ -89,3 +89,21 @@ def test_within_limits_agrees_with_the_array_peaks(c, duration, support_yaw, sca
             rtol=1e-12,
             atol=1e-12,
         )
+
+
+def test_a_plan_replanned_twice_at_one_instant_moves_as_before_until_then() -> None:
+    """A touch-down brought forward and then the landing moved in the same cycle replan the
+    swing twice at the cycle's start t: before t the foot must move as the first plan had it
+    (the start state's CoM acceleration is a second difference across t, 1 ms each side)."""
+    first = SwingPlan.pre_swing(0.1, 0.6, (0.0, 0.0, 0.0), (0.3, 0.1, 0.2))
+    t = 0.35
+    twice = first.replanned(t, (0.32, 0.12, 0.2), te=0.55).replanned(t, (0.34, 0.08, 0.25))
+    earlier = np.array([t - 0.01, t - 0.001])
+    np.testing.assert_allclose(twice.position(earlier), evaluate_cubic(first.cubic, earlier, 0), atol=1e-12)
+    np.testing.assert_allclose(twice.velocity(earlier), evaluate_cubic(first.cubic, earlier, 1), atol=1e-12)
+    # no jump of velocity at t: the second difference stays within the cubics' accelerations
+    h = 1e-3
+    x = twice.position(np.array([t - h, t, t + h]))
+    second = (x[2] - 2.0 * x[1] + x[0]) / h**2
+    bound = np.maximum(cubic_peaks(first.cubic)[1], cubic_peaks(twice.cubic)[1])
+    assert np.all(np.abs(second) <= bound + 1e-6)

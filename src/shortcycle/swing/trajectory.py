@@ -149,11 +149,19 @@ class SwingPlan:
         te: float | None = None,
     ) -> SwingPlan:
         """This plan replanned at time ``t`` [s] to ``target``, from its position and velocity at ``t``
-        (``state``, if already evaluated), reaching it at ``te`` [s] (default: when this plan does)."""
+        (``state``, if already evaluated), reaching it at ``te`` [s] (default: when this plan does).
+
+        Before ``t`` it is this plan: its cubic, or, replanned again at the time this plan was
+        (a touch-down brought forward, then the landing moved, in the same cycle), the plan
+        this one replaced. The references sample the foot 1 ms before the cycle's start (the
+        CoM's acceleration there, eqs. 9-11): a foot held still there would be a jump of
+        the foot's velocity, which the start state would read as a CoM acceleration of about
+        100 m/s²."""
         if state is None:
             state = self.state(t)
         plan = SwingPlan.replan(t, self.cubic.t1 if te is None else te, state[0], state[1], target)
-        return SwingPlan(plan.cubic, before=SwingPlan(self.cubic))
+        again = self.before is not None and t <= self.cubic.t0
+        return SwingPlan(plan.cubic, before=self.before if again else SwingPlan(self.cubic))
 
     @property
     def target(self) -> Array:
