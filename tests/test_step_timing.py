@@ -110,6 +110,27 @@ def test_the_foot_reaches_the_same_landing_sooner_within_the_limits() -> None:
     assert feet.pose[-1, 1, 2] == 0.0 and np.all(feet.pose[:-1, 1, 2] > 0.0)
 
 
+def test_a_landing_moved_when_its_touch_down_came_sooner_keeps_the_foot_s_motion_before() -> None:
+    """The step timing brings the touch-down forward at the cycle's start t, and the foot
+    placement adjustment moves the landing in that same cycle (both replan at t): the feet
+    sampled 1 ms before t (the start state's CoM acceleration, eqs. 9-11) are where the swing
+    was, not held at the foot's position at t (a jump of its velocity, read as 110 m/s² of CoM
+    acceleration after a bump)."""
+    step = _side_step()
+    t_now = 1.4
+    sooner = step.landing_sooner(t_now, 1.65, HEIGHT, 0.9, LIMITS)
+    assert sooner is not None
+    moved, _ = sooner.with_target(Pose2D(0.03, -0.15), t_now, LIMITS)
+    assert moved.target != sooner.target
+    around = np.array([t_now - 0.001, t_now, t_now + 0.001])
+    feet = feet_reference((moved,), {Side.LEFT: step.support, Side.RIGHT: step.swing_start}, around, HEIGHT)
+    swing = feet.pose[:, 1, [0, 1, 3]]  # x, y, yaw of the right sole
+    np.testing.assert_allclose(swing[0], step.plan.position(around[:1])[0], atol=1e-12)
+    # no jump of velocity at t: the second difference is of the size of the cubics' accelerations
+    second = (swing[2] - 2.0 * swing[1] + swing[0]) / 0.001**2
+    assert np.all(np.abs(second) <= LIMITS.acceleration * 1.01)
+
+
 @pytest.mark.parametrize("decided", [0.02, 0.05, 0.1, 0.2])
 def test_a_touch_down_brought_forward_on_the_way_up_still_clears_the_floor(decided) -> None:
     """Decided soon after lift-off, the foot still rises to the clearance (2 cm) before it
