@@ -4,11 +4,19 @@ differences, peaks against dense sampling."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, seed, settings
 from hypothesis import strategies as st
 
+from shortcycle.exceptions import InputError
 from shortcycle.swing.cubic import Cubic, cubic_peaks, evaluate_cubic, hermite_cubic
-from shortcycle.swing.limits import SwingLimits, component_peaks, peaks_in_support_frame, within_limits
+from shortcycle.swing.limits import (
+    SwingLimits,
+    component_peaks,
+    mean_velocity_bounds,
+    peaks_in_support_frame,
+    within_limits,
+)
 from shortcycle.swing.trajectory import SwingPlan, swing_height
 
 finite = st.floats(-2.0, 2.0)
@@ -107,3 +115,17 @@ def test_a_plan_replanned_twice_at_one_instant_moves_as_before_until_then() -> N
     second = (x[2] - 2.0 * x[1] + x[0]) / h**2
     bound = np.maximum(cubic_peaks(first.cubic)[1], cubic_peaks(twice.cubic)[1])
     assert np.all(np.abs(second) <= bound + 1e-6)
+
+
+def test_the_compiled_limit_checks_refuse_what_they_would_read_past() -> None:
+    """The compiled checks read three components without bounds checks: other shapes are refused
+    with the field named, before they are read."""
+    one = hermite_cubic(0.0, 1.0, np.array([0.0]), np.array([0.0]), np.array([1.0]))
+    with pytest.raises(InputError, match="cubic"):
+        within_limits(one, 0.0, SwingLimits.of((1.0, 1.0, 1.0), (1.0, 1.0, 1.0)))
+    single = SwingLimits(np.array([1.0]), np.array([1.0]))
+    with pytest.raises(InputError, match="v0"):
+        mean_velocity_bounds([0.0, 0.0, 0.0], 0.3, single)
+    three = hermite_cubic(0.0, 1.0, np.zeros(3), np.zeros(3), np.ones(3))
+    with pytest.raises(InputError, match="limits"):
+        within_limits(three, 0.0, single)

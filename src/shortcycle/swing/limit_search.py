@@ -12,7 +12,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from shortcycle.exceptions import InputError
-from shortcycle.swing.limits import SwingLimits, bisect_fraction, closed_form_fraction, within_limits
+from shortcycle.swing.limits import (
+    SwingLimits,
+    bisect_fraction,
+    check_pose_limits,
+    closed_form_fraction,
+    within_limits,
+)
 from shortcycle.swing.trajectory import SwingPlan, Vector3, as_floats
 
 Array = NDArray[np.float64]
@@ -88,6 +94,7 @@ def search_segment(
     if search == "closed-form":
         if cubic is None:
             raise InputError("search", "the closed form needs the cubic's start state and duration")
+        check_pose_limits(limits)
         s_star = closed_form_fraction(
             np.array(start),
             np.array(end),

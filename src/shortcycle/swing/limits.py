@@ -15,6 +15,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from shortcycle.exceptions import InputError
 from shortcycle.swing.cubic import Cubic, cubic_peaks
 
 Array = NDArray[np.float64]
@@ -55,8 +56,18 @@ def within_limits(cubic: Cubic, support_yaw: float, limits: SwingLimits, tol: fl
     The peaks of :func:`peaks_in_support_frame`, component by component, compiled
     (:func:`_within`): this check runs for every landing the generator considers.
     """
+    check_pose_limits(limits)
+    if cubic.c.shape != (4, 3):
+        raise InputError("cubic", f"must be of x, y, yaw (coefficients (4, 3)), got {cubic.c.shape}")
     duration = max(cubic.t1 - cubic.t0, 0.0)
     return bool(_within(cubic.c, duration, support_yaw, limits.velocity, limits.acceleration, 1.0 + tol))
+
+
+def check_pose_limits(limits: SwingLimits) -> None:
+    """Refuse limits that are not of (x, y, yaw), one value each, as the compiled checks read them."""
+    if limits.velocity.shape != (3,) or limits.acceleration.shape != (3,):
+        shapes = f"{limits.velocity.shape} and {limits.acceleration.shape}"
+        raise InputError("limits", f"must be of x, y, yaw, one value each; got shapes {shapes}")
 
 
 @njit(cache=True)
@@ -134,6 +145,9 @@ def mean_velocity_bounds(
         runs for every landing designed).
     """
     v = np.asarray(v0, dtype=float)
+    if v.shape != limits.velocity.shape or v.shape != limits.acceleration.shape:
+        wanted = limits.velocity.shape[0]
+        raise InputError("v0", f"must have one value per limit ({wanted}), got shape {v.shape}")
     lo, hi = _velocity_bounds(v, float(duration), limits.velocity, limits.acceleration, float(scale))
     return lo.tolist(), hi.tolist()
 
