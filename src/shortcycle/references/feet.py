@@ -123,10 +123,10 @@ def _add_swings(
 def _swing_parts(swings: list[_Swing], ordered: list[float]) -> Array:
     """One row per stretch of ``swings`` on one side of its swing's top, for
     :func:`_fill_swings`: the samples ``begin``, ``end`` (in time order), the foot, and
-    what depends on the swing alone (computed once a swing): its cubic's ``t0``, ``t1``,
-    span and coefficients ``c0``, ``c1``, ``2 c2``, ``c2``, ``c3`` (x, y, yaw each), the
-    half duration of the single support, and for the height the nearer end (lift-off going
-    up, touch-down coming down) and its sign."""
+    what depends on the swing alone (computed once a swing): its cubic's ``t0``, ``t1`` and
+    coefficients ``c0``, ``c1``, ``c2``, ``c3`` (x, y, yaw each), the half duration of the
+    single support, and for the height the nearer end (lift-off going up, touch-down coming
+    down) and its sign."""
     rows: list[list[float]] = []
     for swing in swings:
         cubic, step = swing.cubic, swing.step
@@ -135,17 +135,7 @@ def _swing_parts(swings: list[_Swing], ordered: list[float]) -> Array:
             ordered, step.t_lift + half, swing.start, swing.stop
         )  # first sample going down
         c0, c1, c2, c3 = cubic.c.tolist()
-        common = [
-            cubic.t0,
-            cubic.t1,
-            max(cubic.t1 - cubic.t0, 0.0),
-            half,
-            *c0,
-            *c1,
-            *(2.0 * c for c in c2),
-            *c2,
-            *c3,
-        ]
+        common = [cubic.t0, cubic.t1, half, *c0, *c1, *c2, *c3]
         for begin, end, rising in ((swing.start, top, True), (top, swing.stop, False)):
             if begin < end:
                 # height from the nearer end: t - t_lift going up, t_land - t = -(t - t_land) coming down
@@ -166,17 +156,17 @@ def _fill_swings(parts, times, height, both):
     for p in range(parts.shape[0]):
         row = parts[p]
         side = int(row[2])
-        t0, t1, span, half = row[3], row[4], row[5], row[6]
-        end, sign = row[22], row[23]
-        slope = sign * height * 6.0
+        t0, t1, half = row[3], row[4], row[5]
+        end, sign = row[18], row[19]
+        span, slope = max(t1 - t0, 0.0), sign * height * 6.0
         for i in range(int(row[0]), int(row[1])):
             t = times[i]
             tau = min(max(t - t0, 0.0), span)
             moving = t >= t0 and t <= t1
             for j, column in ((0, 0), (1, 1), (2, 3)):
-                c1, c3 = row[10 + j], row[19 + j]
-                both[i, side, column] = row[7 + j] + tau * (c1 + tau * (row[16 + j] + tau * c3))
-                both[i, side, 4 + column] = c1 + tau * (row[13 + j] + 3.0 * tau * c3) if moving else 0.0
+                c1, c2, c3 = row[9 + j], row[12 + j], row[15 + j]
+                both[i, side, column] = row[6 + j] + tau * (c1 + tau * (c2 + tau * c3))
+                both[i, side, 4 + column] = c1 + tau * (2.0 * c2 + 3.0 * tau * c3) if moving else 0.0
             s = min((t - end) * sign / half, 1.0)  # > 0 inside the swing: np.clip(s, 0, 1)
             both[i, side, 2] = height * s * s * (3.0 - 2.0 * s)
             both[i, side, 6] = slope * s * (1.0 - s) / half
