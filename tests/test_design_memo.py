@@ -96,6 +96,30 @@ def test_memoised_design_and_references_equal_fresh_ones_through_command_changes
         assert same_bits(feet.velocity, feet_fresh.velocity)
 
 
+def test_a_stop_again_with_another_closing_timing_designs_its_own_closing_step(table) -> None:
+    """Stop, walk on with another step timing, stop again, all within a step whose landing is
+    fixed: the steps ahead start from the same place and time both times, but the second
+    stop closes on the timing of the newest command (0.8 s), the first on the walk's 0.5 s."""
+    gen = PatternGenerator(table=table, whole_body=False)
+    setup = gen.setup
+    gen.submit(VelocityCommand(0.1, step_duration=0.5, double_support=0.1))
+    script = {103: StopCommand(), 104: VelocityCommand(0.0625), 105: StopCommand()}
+    closings = set()
+    for k in range(112):
+        if k in script:
+            gen.submit(script[k])
+        before, commands = gen.state, tuple(gen._queue)
+        gen.cycle()
+        fresh_setup = cold(setup)
+        started = take_commands(fresh_setup, retire(fresh_setup, before, before.t), commands, lambda *_: None)
+        fresh, warm = design(fresh_setup, started), design(setup, started)
+        assert [item_values(i) for i in warm.references.items] == [
+            item_values(i) for i in fresh.references.items
+        ], k
+        closings.add(started.upper.closing_timing)
+    assert len(closings - {None}) == 2  # the two stops closed with two timings (the premise)
+
+
 def test_an_adjustment_in_the_book_changes_the_steps_designed_ahead(table) -> None:
     gen = PatternGenerator(table=table, whole_body=False)
     gen.submit(VelocityCommand(0.2))

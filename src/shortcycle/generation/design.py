@@ -207,15 +207,16 @@ def first_step(setup: GeneratorSetup, state: GeneratorState) -> PlannedStep | No
 def _lookahead(setup: GeneratorSetup, state: GeneratorState, start: Resume) -> Lookahead:
     """The steps after ``start`` for the commands of ``state``, from the memo or new.
 
-    They depend on where they start, on the upper layer's velocity, footsteps, stop and gait
-    (by identity: these are values, kept alive in the entry), on the book's adjustments and
-    on the quick timing's end (:mod:`.step_timing`)."""
+    They depend on where they start, on the upper layer's velocity, footsteps, stop, closing
+    step's timing and gait (the velocity, footsteps and gait by identity: these are values,
+    kept alive in the entry), on the book's adjustments and on the quick timing's end
+    (:mod:`.step_timing`)."""
     upper = state.upper
     left, right = start.feet[Side.LEFT], start.feet[Side.RIGHT]
     key = (
         start.t, left.x, left.y, left.yaw, right.x, right.y, right.yaw, start.last_swing, start.walking,
-        id(upper.velocity), id(upper.pending), upper.stopping, id(upper.gait), state.book.offsets,
-        state.quick_until,
+        id(upper.velocity), id(upper.pending), upper.stopping, upper.closing_timing, id(upper.gait),
+        state.book.offsets, state.quick_until,
     )  # fmt: skip
     known = setup.rules.memo.lookahead.get(key)
     if known is not None:
