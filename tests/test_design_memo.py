@@ -4,19 +4,21 @@ gives, bit for bit, whatever they hold (commands changing, adjustments, replans)
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
 
-from shortcycle.footsteps.commands import FootstepCommand, StopCommand, VelocityCommand
+from shortcycle.footsteps.commands import Command, FootstepCommand, StopCommand, VelocityCommand
 from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.footsteps.landing_book import LandingBook
 from shortcycle.footsteps.landings import LandingRules
 from shortcycle.footsteps.memo import Memo
 from shortcycle.footsteps.step import Step
-from shortcycle.generation.design import body_references, design, retire, take_commands
+from shortcycle.generation.design import Design, body_references, design, retire, take_commands
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.setup import GeneratorSetup
+from shortcycle.generation.state import GeneratorState
 from shortcycle.references.feet import _feet_item_by_item, feet_reference
 from shortcycle.references.timeline import Item
 from shortcycle.references.zmp import zmp_breakpoints, zmp_reference
@@ -66,17 +68,40 @@ COMMANDS = {
 }
 
 
-def test_memoised_design_and_references_equal_fresh_ones_through_command_changes(table) -> None:
-    gen = PatternGenerator(table=table, whole_body=False)
+def designed_warm_and_cold(
+    gen: PatternGenerator, script: dict[int, Command], cycles: int
+) -> Iterator[Designed]:
+    """``cycles`` cycles of ``gen``, ``script[k]`` submitted before cycle k; after each, that
+    cycle's start (its commands taken) designed with ``gen``'s memos and with empty ones."""
     setup = gen.setup
-    for k in range(340):
-        if k in COMMANDS:
-            gen.submit(COMMANDS[k])
+    for k in range(cycles):
+        if k in script:
+            gen.submit(script[k])
         before, commands = gen.state, tuple(gen._queue)
         gen.cycle()
         fresh_setup = cold(setup)
         started = take_commands(fresh_setup, retire(fresh_setup, before, before.t), commands, lambda *_: None)
-        fresh, warm = design(fresh_setup, started), design(setup, started)
+        fresh = design(fresh_setup, started)
+        yield Designed(k, started, design(setup, started), fresh, fresh_setup)
+
+
+@dataclasses.dataclass(frozen=True)
+class Designed:
+    """A cycle's start designed twice: ``warm`` with the generator's memos, ``fresh`` with
+    empty ones (``fresh_setup``)."""
+
+    k: int
+    started: GeneratorState
+    warm: Design
+    fresh: Design
+    fresh_setup: GeneratorSetup
+
+
+def test_memoised_design_and_references_equal_fresh_ones_through_command_changes(table) -> None:
+    gen = PatternGenerator(table=table, whole_body=False)
+    setup = gen.setup
+    for one in designed_warm_and_cold(gen, COMMANDS, 340):
+        started, warm, fresh, fresh_setup = one.started, one.warm, one.fresh, one.fresh_setup
         references = gen.state.references
         assert references is not None
         for planned in (warm.references, references):
@@ -101,22 +126,18 @@ def test_a_stop_again_with_another_closing_timing_designs_its_own_closing_step(t
     fixed: the steps ahead start from the same place and time both times, but the second
     stop closes on the timing of the newest command (0.8 s), the first on the walk's 0.5 s."""
     gen = PatternGenerator(table=table, whole_body=False)
-    setup = gen.setup
-    gen.submit(VelocityCommand(0.1, step_duration=0.5, double_support=0.1))
-    script = {103: StopCommand(), 104: VelocityCommand(0.0625), 105: StopCommand()}
+    script: dict[int, Command] = {
+        0: VelocityCommand(0.1, step_duration=0.5, double_support=0.1),
+        103: StopCommand(),
+        104: VelocityCommand(0.0625),
+        105: StopCommand(),
+    }
     closings = set()
-    for k in range(112):
-        if k in script:
-            gen.submit(script[k])
-        before, commands = gen.state, tuple(gen._queue)
-        gen.cycle()
-        fresh_setup = cold(setup)
-        started = take_commands(fresh_setup, retire(fresh_setup, before, before.t), commands, lambda *_: None)
-        fresh, warm = design(fresh_setup, started), design(setup, started)
-        assert [item_values(i) for i in warm.references.items] == [
-            item_values(i) for i in fresh.references.items
-        ], k
-        closings.add(started.upper.closing_timing)
+    for one in designed_warm_and_cold(gen, script, 112):
+        assert [item_values(i) for i in one.warm.references.items] == [
+            item_values(i) for i in one.fresh.references.items
+        ], one.k
+        closings.add(one.started.upper.closing_timing)
     assert len(closings - {None}) == 2  # the two stops closed with two timings (the premise)
 
 
