@@ -250,3 +250,42 @@ def test_a_cycle_of_three_samples_plays_its_pattern(table, monkeypatch, realtime
     np.testing.assert_allclose(
         final_soles(backend), [LANDING[Side.LEFT], LANDING[Side.RIGHT]], atol=KINEMATIC
     )
+
+
+class SunkPelvis(KinematicBackend):
+    """The fake, its pelvis reported ``sink`` [m] lower than where its legs carry it."""
+
+    def __init__(self, sink: float) -> None:
+        super().__init__()
+        self.sink = np.array([0.0, 0.0, sink])
+
+    def step(self, command, push_force=None):
+        obs = super().step(command, push_force)
+        return obs._replace(base_position=obs.base_position - self.sink)
+
+
+def test_a_fall_is_the_pelvis_below_the_robot_s_own_fall_height(table) -> None:
+    """The fall height is 0.5 m for the built-in robots and a share of a smaller robot's
+    walking pelvis height. JVRC-1 told to walk with its pelvis at 0.7 m (0.455 m of fall
+    height): the loop goes on with the pelvis read 15 mm above that, below 0.5 m, and stops
+    with it read 15 mm below."""
+    import dataclasses
+    import tomllib
+    from importlib.resources import files
+
+    from shortcycle.closed_loop.controller import FALL_HEIGHT, FALL_SHARE, fall_height
+    from shortcycle.robot.robot_file import JVRC1
+
+    for name in ("jvrc1", "talos"):  # their walking pelvis heights, from the robot files
+        robot = tomllib.loads(files("shortcycle.robots").joinpath(f"{name}.toml").read_text())
+        assert fall_height(robot["pelvis_height"]) == FALL_HEIGHT
+    low = dataclasses.replace(JVRC1, pelvis_height=0.7)
+    height = fall_height(low.pelvis_height)
+    assert height == pytest.approx(FALL_SHARE * 0.7) and height < FALL_HEIGHT - 0.03
+    standing = Scenario("stand", "standing", (), 0.3)
+    fell = {}
+    for above in (0.015, -0.015):
+        sink = low.pelvis_height - (height + above)  # the fake's legs carry the pelvis at 0.7 m
+        gen = PatternGenerator(robot=low, table=table)
+        fell[above] = WalkingController(gen, SunkPelvis(sink)).run(standing).fell
+    assert fell == {0.015: False, -0.015: True}

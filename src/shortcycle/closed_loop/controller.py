@@ -51,8 +51,13 @@ Array = NDArray[np.float64]
 
 #: A push: force on the torso [N], world frame, as a function of time [s].
 PushProfile = Callable[[float], Array]
-#: The robot has fallen when its pelvis is below this height [m].
+#: The robot has fallen when its pelvis is below this height [m], or below
+#: :data:`FALL_SHARE` of its walking pelvis height if that is lower (:func:`fall_height`).
 FALL_HEIGHT = 0.5
+#: The share of the robot file's walking pelvis height below which a smaller robot has
+#: fallen: 0.65 keeps 0.5 m for JVRC-1 and TALOS (0.82 and 0.98 m of pelvis: 0.53 and
+#: 0.64), which were measured with it; a robot with a 0.4 m pelvis falls below 0.26 m.
+FALL_SHARE = 0.65
 #: Rows of the log allocated before the run, at most (4.4 simulated minutes at 1 ms; a longer
 #: run's log grows as it goes).
 LOG_ROWS_AT_FIRST = 1 << 18
@@ -148,6 +153,7 @@ class WalkingController:
         warm_up_playback()
         self.follow_floor = follow_floor
         self.sole_half = generator.robot.sole_half_size
+        self.fall_height = fall_height(generator.robot.pelvis_height)
 
     def run(
         self,
@@ -315,7 +321,7 @@ class WalkingController:
                 m[fp.IN_T] = obs.t
                 fp.period_feedback(p, m, s)
                 log.add(obs, s[fp.S_ZMP], s[fp.S_CORRECTION], force, zmp_reference[i])
-                if obs.base_position[2] < FALL_HEIGHT or (i == 0 and _other_contact(backend)):
+                if obs.base_position[2] < self.fall_height or (i == 0 and _other_contact(backend)):
                     run.fall_time = obs.t
                     return True
                 if after_period is not None:
@@ -324,6 +330,12 @@ class WalkingController:
         finally:
             self.feedback.correction = s[fp.S_CORRECTION].copy()
         return False
+
+
+def fall_height(pelvis_height: float) -> float:
+    """The pelvis height [m] below which a robot walking with its pelvis at ``pelvis_height``
+    [m] has fallen: :data:`FALL_HEIGHT`, or :data:`FALL_SHARE` of its pelvis height if lower."""
+    return min(FALL_HEIGHT, FALL_SHARE * pelvis_height)
 
 
 @dataclass
