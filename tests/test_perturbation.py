@@ -91,13 +91,20 @@ def test_noise_is_seeded_and_the_delay_is_in_periods(q0) -> None:
         np.testing.assert_array_equal(a.sole_force_local, b.sole_force_local)  # the same seed
         diffs.append(a.sole_force_local - c.sole_force_local)
     assert np.std(np.array(diffs)) == pytest.approx(5.0, rel=0.1)  # 1200 samples of 5 N
-    late = _backend(q0, Perturbation(sensor_delay=3))
-    seen, true = [], []
+    # 3 periods late: the sensors of the plain robot (the same physics) 3 periods before,
+    # until then those at rest, taken at the reset; the time and the truth as they are
+    late, plain = _backend(q0, Perturbation(sensor_delay=3)), _backend(q0, Perturbation())
+    plains = [plain.observe()] * 3
     for _ in range(10):
-        seen.append(late.step(hold).t)
-        true.append(late.data.time)
-    # 3 periods late; until then the measurement at rest, taken at the reset (t = 0)
-    np.testing.assert_allclose(seen, np.maximum(0.0, np.array(true) - 0.003), atol=1e-12)
+        seen, now = late.step(hold), plain.step(hold)
+        plains.append(now)
+        before = plains[-4]
+        assert seen.t == now.t == late.data.time
+        np.testing.assert_array_equal(seen.base_position, now.base_position)
+        np.testing.assert_array_equal(seen.sole_position, now.sole_position)
+        for name in ("joint_positions", "joint_velocities", "gyro", "accelerometer", "sole_force_local"):
+            np.testing.assert_array_equal(getattr(seen, name), getattr(before, name))
+    assert not np.array_equal(plains[-1].joint_velocities, plains[-4].joint_velocities)  # they moved
 
 
 @pytest.mark.slow

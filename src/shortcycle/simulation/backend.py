@@ -36,9 +36,9 @@ class Observation(NamedTuple):
         sole_torque_local: The same torque, about the sole frame origin [N m], shape (2, 3).
 
     The controller reads the joints, the sole sensors in their own frames, and the IMU
-    (``gyro``, ``accelerometer``, ``base_quaternion`` as an orientation estimate); the
-    world-frame ``base_position``, ``sole_force``, ``sole_torque`` and ``sole_position`` are
-    the simulator's truth, for the logs and for telling a fall.
+    (``gyro``, ``accelerometer``); ``t``, ``base_position``, ``base_quaternion`` and the
+    world-frame ``sole_force``, ``sole_torque`` and ``sole_position`` are the simulator's
+    truth, for the timing of pushes, the logs and telling a fall.
     """
 
     t: float

@@ -339,9 +339,17 @@ class MujocoBackend:
                 sole_torque_local=obs.sole_torque_local + rng.normal(0.0, p.torque_noise, (2, 3)),
                 gyro=obs.gyro + rng.normal(0.0, p.gyro_noise, 3),
             )
-        if p.sensor_delay:
+        if p.sensor_delay:  # the sensors late; the time and the simulator's truth as they are
             self._delayed.append(obs)
-            return self._delayed[0]
+            late = self._delayed[0]
+            return obs._replace(
+                joint_positions=late.joint_positions,
+                joint_velocities=late.joint_velocities,
+                gyro=late.gyro,
+                accelerometer=late.accelerometer,
+                sole_force_local=late.sole_force_local,
+                sole_torque_local=late.sole_torque_local,
+            )
         return obs
 
     def _measure(self) -> Observation:

@@ -15,7 +15,9 @@ Keys (SI units; each default leaves the world as the model has it):
   sent for the nominal gains, so it too is scaled).
 - ``ft_noise`` [N], ``torque_noise`` [N m], ``gyro_noise`` [rad/s]: Gaussian noise (standard
   deviation) on the sole sensors' forces and torques and on the gyro, every period.
-- ``sensor_delay`` [ms]: the measurements reach the controller this many periods late.
+- ``sensor_delay`` [ms]: the measurements (joint encoders, sole sensors, IMU) reach the
+  controller this many periods late; the time and the simulator's truth (for pushes,
+  falls and the logs) are not delayed.
 - ``seed``: the noise's seed (0 by default).
 """
 
