@@ -55,8 +55,8 @@ PushProfile = Callable[[float], Array]
 #: :data:`FALL_SHARE` of its walking pelvis height if that is lower (:func:`fall_height`).
 FALL_HEIGHT = 0.5
 #: The share of the robot file's walking pelvis height below which a smaller robot has
-#: fallen: 0.65 keeps 0.5 m for JVRC-1 and TALOS (0.82 and 0.98 m of pelvis: 0.53 and
-#: 0.64), which were measured with it; a robot with a 0.4 m pelvis falls below 0.26 m.
+#: fallen: 0.65 keeps the 0.5 m that every figure of JVRC-1 and TALOS was measured with
+#: (their pelvis at 0.82 and 0.98 m: 0.53 and 0.64 m); a 0.4 m pelvis falls below 0.26 m.
 FALL_SHARE = 0.65
 #: Rows of the log allocated before the run, at most (4.4 simulated minutes at 1 ms; a longer
 #: run's log grows as it goes).
