@@ -103,9 +103,13 @@ def component_peaks(c1: float, c2: float, c3: float, duration: float) -> tuple[f
 
 def support_frame(vector: Sequence[float], support_yaw: float) -> tuple[float, float, float]:
     """(x, y, yaw) of a world-frame vector (a difference or a derivative) in the frame of a support
-    foot turned by ``support_yaw`` [rad]."""
+    foot turned by ``support_yaw`` [rad]. Plain Python, the arithmetic of :func:`_turned`: the
+    step timing calls it on the generation path, where a compiled function's first call from Python
+    would load it from numba's cache (2 ms, measured, in a generator already set up)
+    at the first push."""
+    c, s = math.cos(support_yaw), math.sin(support_yaw)
     x, y, yaw = (float(v) for v in vector)
-    return _turned(math.cos(support_yaw), math.sin(support_yaw), x, y, yaw)
+    return c * x + s * y, -s * x + c * y, yaw
 
 
 @njit(cache=True)
