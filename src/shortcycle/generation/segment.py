@@ -3,17 +3,20 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from numpy.typing import NDArray
 
-from shortcycle.generation.values import Refrozen
+from shortcycle.generation.values import Refrozen, assembled
 
 Array = NDArray[np.float64]
 
 #: ``ndarray.sum`` without its Python wrapper (the same summation).
 _sum = np.add.reduce
+#: The columns of a pinocchio configuration (x, y, z, quaternion x, y, z, w, joints) that
+#: give a segment's base pose (x, y, z, quaternion w, x, y, z).
+_BASE_POSE = np.array([0, 1, 2, 6, 3, 4, 5])
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,12 +91,21 @@ class Segment(Refrozen):
 
     def is_finite(self) -> bool:
         """True if every number of the segment is finite (their sum is: a NaN or an infinity
-        anywhere makes it so, and finite numbers this large are not a walking pattern)."""
-        total = 0.0
-        for value in vars(self).values():
-            if isinstance(value, np.ndarray):
-                total += float(_sum(value, axis=None))
-        return math.isfinite(total)
+        anywhere makes it so, and finite numbers this large are not a walking pattern). The
+        arrays :func:`build_segment` makes are views of one buffer, summed at once."""
+        arrays = [value for value in vars(self).values() if isinstance(value, np.ndarray)]
+        buffer = arrays[0].base
+        if (
+            buffer is not None
+            and all(a.base is buffer for a in arrays)
+            and sum(a.size for a in arrays) == buffer.size
+        ):
+            return math.isfinite(float(_sum(buffer, axis=None)))
+        return math.isfinite(sum(float(_sum(a, axis=None)) for a in arrays))
+
+
+#: The fields of a segment, in their order.
+_SEGMENT_FIELDS = tuple(f.name for f in fields(Segment))
 
 
 def build_segment(
@@ -120,35 +132,33 @@ def build_segment(
     segment's base pose (quaternion w first) and joint angles; ``landings`` (2, 3), the
     commanded landings of the cycle, are repeated on every sample (default: the feet's poses)."""
     n = t.shape[0]
-
-    def first(a: Array | None) -> Array | None:
-        return None if a is None else np.array(a[:n], dtype=float)
-
-    base_pose = joints = None
+    parts: dict[str, Array] = {
+        "t": t,
+        "com": com[:n],
+        "com_velocity": com_velocity[:n],
+        "com_acceleration": com_acceleration[:n],
+        "zmp_ref": zmp_ref[:n],
+        "zmp_cart": zmp_cart[:n],
+        "feet": feet[:n],
+        "feet_velocity": feet_velocity[:n],
+        "torso_rpy": torso_rpy[:n],
+        "upper_joints": upper_joints[:n],
+        "jerk": jerk[:n],
+    }
     if q is not None:
-        base_pose = np.column_stack([q[:n, :3], q[:n, 6], q[:n, 3:6]])
-        joints = np.array(q[:n, 7:])
-    return Segment(
-        t=np.array(t, dtype=float),
-        com=np.array(com[:n], dtype=float),
-        com_velocity=np.array(com_velocity[:n], dtype=float),
-        com_acceleration=np.array(com_acceleration[:n], dtype=float),
-        zmp_ref=np.array(zmp_ref[:n], dtype=float),
-        zmp_cart=np.array(zmp_cart[:n], dtype=float),
-        feet=np.array(feet[:n], dtype=float),
-        feet_velocity=np.array(feet_velocity[:n], dtype=float),
-        phase=phase,
-        torso_rpy=np.array(torso_rpy[:n], dtype=float),
-        upper_joints=np.array(upper_joints[:n], dtype=float),
-        jerk=np.array(jerk[:n], dtype=float),
-        base_pose=base_pose,
-        joints=joints,
-        zmp_gen=first(zmp_gen),
-        zmp_main=first(zmp_main),
-        correction=first(correction),
-        landings=np.repeat(
-            (feet[:1, :, [0, 1, 3]] if landings is None else np.asarray(landings, dtype=float)[None]),
-            n,
-            axis=0,
-        ),
-    )
+        parts["base_pose"] = q[:n].take(_BASE_POSE, axis=1)
+        parts["joints"] = q[:n, 7:]
+    for name, value in (("zmp_gen", zmp_gen), ("zmp_main", zmp_main), ("correction", correction)):
+        if value is not None:
+            parts[name] = value[:n]
+    at_sample = feet[:1, :, [0, 1, 3]] if landings is None else np.asarray(landings, dtype=float)[None]
+    parts["landings"] = np.repeat(at_sample, n, axis=0)
+    buffer = np.concatenate([value.ravel() for value in parts.values()]).astype(float, copy=False)
+    buffer.setflags(write=False)  # and so its views
+    views: dict[str, object] = dict.fromkeys(_SEGMENT_FIELDS)  # in their order, the optional None
+    views["phase"] = phase
+    at = 0
+    for name, value in parts.items():
+        views[name] = buffer[at : at + value.size].reshape(value.shape)
+        at += value.size
+    return assembled(Segment, **views)

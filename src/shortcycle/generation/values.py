@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import fields
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
+R = TypeVar("R", bound="Refrozen")
 
 
 def frozen(a: Array) -> Array:
@@ -18,6 +20,18 @@ def frozen(a: Array) -> Array:
 
 #: The field names of each :class:`Refrozen` class.
 _FIELDS: dict[type, tuple[str, ...]] = {}
+#: The same, as sets.
+_FIELD_SETS: dict[type, frozenset[str]] = {}
+
+
+def _names(cls: type) -> tuple[str, ...]:
+    """The field names of the dataclass ``cls`` (looked up once per class: the cycle makes
+    many values)."""
+    names = _FIELDS.get(cls)
+    if names is None:
+        names = _FIELDS[cls] = tuple(f.name for f in fields(cls))
+        _FIELD_SETS[cls] = frozenset(names)
+    return names
 
 
 class Refrozen:
@@ -26,10 +40,7 @@ class Refrozen:
     ``__init__``)."""
 
     def __post_init__(self) -> None:
-        names = _FIELDS.get(type(self))
-        if names is None:  # once per class: the cycle makes many of these
-            names = _FIELDS[type(self)] = tuple(f.name for f in fields(self))  # type: ignore[arg-type]
-        for name in names:
+        for name in _names(type(self)):
             value = getattr(self, name)
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
@@ -37,3 +48,19 @@ class Refrozen:
     def __setstate__(self, state: dict[str, object]) -> None:
         self.__dict__.update(state)
         self.__post_init__()
+
+
+def assembled(cls: type[R], **values: object) -> R:
+    """The :class:`Refrozen` dataclass ``cls`` with the fields ``values`` (every one of them),
+    made without its generated ``__init__`` (a frozen dataclass sets each field through
+    ``object.__setattr__``: some µs for a value of many arrays, made every cycle): the arrays
+    handed over must be read-only already.
+
+    Raises:
+        TypeError: ``values`` are not the fields of ``cls``.
+    """
+    if len(values) != len(_names(cls)) or not values.keys() >= _FIELD_SETS[cls]:
+        raise TypeError(f"{cls.__name__} takes the fields {_names(cls)}, got {tuple(values)}")
+    made = object.__new__(cls)
+    made.__dict__.update(values)
+    return made
