@@ -111,6 +111,32 @@ def test_a_step_that_begins_in_a_continued_cycle_is_fixed_as_a_generated_cycle_f
     assert not any(e.kind == "adjusted" for e in continued.events[len(gen.events) :])
 
 
+def test_a_continued_cycle_reports_the_com_velocity_and_acceleration_of_its_plan(table) -> None:
+    """A continued segment's CoM velocity and acceleration are the plan's (the closed loop takes
+    the pattern's acceleration out of the accelerometer's reading to estimate the tilt): at
+    every cycle of a step in place, those of a cycle generated from the same state instead,
+    which plans the same motion again, to within what a central difference of 10 ms leaves
+    of a cubic (jerk ~10 m/s³: T²/6 · 10 = 0.2 mm/s; the acceleration's difference is exact
+    on a cubic) and what the new plan changes (the walk is steady: the model error and the
+    start state move little from one cycle to the next; measured 0.7 mm/s and 0.04 m/s² at
+    most): 5 mm/s, and 0.1 m/s², a tenth of the sway's 0.9 m/s² peak. The CoM sways at up
+    to 0.25 m/s there: zeros fail."""
+    scenario = builtin_scenarios()["in-place"]
+    gen, pending = PatternGenerator(table=table), list(scenario.commands)
+    velocity, acceleration = [], []
+    while gen.t < 2.5:
+        submit_due(gen, pending)
+        if gen.t > 1.5:
+            generated, continued = gen.fork().cycle(), gen.fork().continuation()
+            velocity.append((generated.com_velocity, continued.com_velocity))
+            acceleration.append((generated.com_acceleration, continued.com_acceleration))
+        gen.cycle()
+    for pairs, moving, bound in ((velocity, 0.1, 5e-3), (acceleration, 0.5, 0.1)):
+        planned, played = np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
+        assert np.abs(planned).max() > moving  # the bound below means something
+        np.testing.assert_allclose(played, planned, rtol=0, atol=bound)
+
+
 @pytest.mark.parametrize("depth", [1, 4, 40])
 def test_continued_cycles_move_the_plan_on_by_their_samples(stepping, depth) -> None:
     """After ``depth`` continued cycles the stage's plan, seen from the new start, is the

@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import json
 import zipfile
+from dataclasses import replace
 
 import numpy as np
 import pytest
 import scipy.linalg
 
 from shortcycle.cli import main
-from shortcycle.exceptions import GainTableRangeError
-from shortcycle.parameters import PreviewParameters
+from shortcycle.exceptions import GainTableRangeError, InputError
+from shortcycle.generation.generator import PatternGenerator
+from shortcycle.parameters import Parameters, PreviewParameters
 from shortcycle.preview.gains import riccati_solution, solve_preview_gains
 from shortcycle.preview.model import cart_table_matrices, error_system_matrices
 from shortcycle.preview.table import build_gain_table, load_gain_table
@@ -175,3 +177,21 @@ def test_cli_gains_out_of_range_is_an_error(capsys) -> None:
 def test_cli_gains_preview_takes_whole_samples(capsys) -> None:
     assert main(["gains", "--zh", "0.8", "--json", "--preview", "0.7"]) == 0
     assert len(json.loads(capsys.readouterr().out)["Gp"]) == 70
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("dt", 0.005), ("gravity", 1.62), ("r1", 1e5), ("r2", 1.0), ("zh_max", 1.2), ("zh_min", 0.002)],
+)
+def test_a_generator_refuses_the_gain_table_of_other_preview_parameters(field: str, value: float) -> None:
+    """A table serves only the parameters it was built for: with another period (or gravity,
+    or weights) the cart-table model and its gains would run at the table's own, and the
+    pattern, emitted at the parameters' period, would come out at the wrong speed."""
+    table = load_gain_table(PreviewParameters())
+    other = Parameters(preview=replace(PreviewParameters(), **{field: value}))
+    with pytest.raises(InputError, match=f"table.{field}"):
+        PatternGenerator(params=other, table=table, whole_body=False)
+    shorter = Parameters(preview=replace(PreviewParameters(), preview_main=0.8, preview_correction=0.35))
+    PatternGenerator(params=shorter, table=table, whole_body=False)  # fewer gains of the same table: served
+    with pytest.raises(ValueError, match="read-only"):
+        table.lookup(0.8).Gp[0] = 0.0  # the table is shared: its gains cannot be written through a lookup

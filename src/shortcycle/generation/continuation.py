@@ -57,6 +57,7 @@ def continuation(setup: GeneratorSetup, state: GeneratorState) -> tuple[Segment,
     n, t0 = setup.n_segment, state.t
     t: Array = np.asarray(t0 + p.dt * np.arange(n + 1), dtype=np.float64)
     body, feet = body_references(setup, state, t, references.items)
+    velocity, acceleration = state.stage.plan.com_rates(n, p.dt)  # before the plan moves on
     q, stage = setup.stage.continued(state.stage, body)
     assert stage.plan is not None  # continued from one
     zmp = zmp_reference(references.items, t)
@@ -70,8 +71,8 @@ def continuation(setup: GeneratorSetup, state: GeneratorState) -> tuple[Segment,
         torso_rpy=body.rpy,
         upper_joints=body.upper,
         com=setup.stage.body.coms(q[:n]),
-        com_velocity=zeros,
-        com_acceleration=zeros,
+        com_velocity=np.column_stack([velocity, zeros[:, 0]]),
+        com_acceleration=np.column_stack([acceleration, zeros[:, 0]]),
         zmp_ref=zmp,
         zmp_cart=zmp,
         jerk=zeros[:, :2],

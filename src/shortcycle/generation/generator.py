@@ -48,7 +48,9 @@ class PatternGenerator:
     Args:
         params: Generator parameters.
         robot: Robot description (names, geometry).
-        table: Preview gain table; loaded from the cache (built if missing) by default.
+        table: Preview gain table; loaded from the cache (built if missing) by default. It
+            must be the table of ``params.preview`` (its period, gravity, weights and grid of
+            CoM heights; :class:`~shortcycle.exceptions.InputError` otherwise).
         feet: Initial sole poses, world frame; default side by side around the origin.
         whole_body: Check and correct the pattern with the multibody model (Fig. 3 c-i).
         correction: Apply the correction (g)-(h); when False the multibody ZMP of

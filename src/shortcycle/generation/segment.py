@@ -130,7 +130,8 @@ def build_segment(
     """The segment of the first ``n = len(t)`` samples of each argument (every array is
     copied); ``q`` are pinocchio configurations (quaternion x, y, z, w), turned into the
     segment's base pose (quaternion w first) and joint angles; ``landings`` (2, 3), the
-    commanded landings of the cycle, are repeated on every sample (default: the feet's poses)."""
+    commanded landings of the cycle, are repeated on every sample (default: the feet's poses
+    at the first sample)."""
     n = t.shape[0]
     parts: dict[str, Array] = {
         "t": t,

@@ -75,8 +75,13 @@ def build_setup(
     correction: bool = True,
     start_method: str = "central",
 ) -> GeneratorSetup:
-    """The setup of a generator (see :class:`PatternGenerator` for the arguments)."""
+    """The setup of a generator (see :class:`PatternGenerator` for the arguments).
+
+    Raises:
+        InputError: ``table`` was built for other preview parameters than ``params.preview``.
+    """
     p, g = params.preview, params.gait
+    table.check_serves(p)
     n_segment = round(g.cycle / p.dt)
     n_generate = n_segment + p.n_correction
     main = PreviewController(table, n_generate, p.n_main)

@@ -54,6 +54,15 @@ class StagePlan(Refrozen):
         """The plan with its torso moved by ``delta`` [m] (x, y)."""
         return StagePlan(self.torso + delta, self.com, self.jerk)
 
+    def com_rates(self, n: int, T: float) -> tuple[Array, Array]:
+        """The velocity [m/s] and acceleration [m/s²] (x, y) of the plan's CoM at its samples
+        ``n .. 2n - 1`` (those a cycle continued from it emits, ``T`` [s] apart), by central
+        differences of :attr:`com` (held beyond its end), each shape (n, 2)."""
+        c = advanced(self.com, n - 1)[: n + 2]  # samples n - 1 .. 2n
+        velocity = (c[2:] - c[:-2]) / (2.0 * T)
+        acceleration = (c[2:] - 2.0 * c[1:-1] + c[:-2]) / (T * T)
+        return velocity, acceleration
+
     def advanced(self, n: int) -> StagePlan:
         """The plan seen from ``n`` samples later, as a continued cycle leaves it: beyond its
         end the torso and the CoM are held, as the continuation holds the torso, so the jerk
@@ -131,7 +140,9 @@ class WholeBodyResult:
         zmp_ahead: The same for the next few samples after the segment [m], shape (LOOK_AHEAD, 2).
         com: Multibody CoM of ``q`` [m], shape (n, 3).
         correction: Torso correction ΔQh of step (g) [m], shape (n, 2).
-        clamped: Whether a leg was out of reach at any sample of the cycle.
+        clamped: Whether a leg was out of reach at any sample of the cycle's motion: the main
+            pass's, whose multibody ZMP (f) computes, or the corrected one (h) (not the guesses
+            the torso is found from).
         model_error_now: Multibody minus cart-table ZMP of this cycle [m], shape (K, 2), or None.
         state: The stage's state for the next cycle.
     """

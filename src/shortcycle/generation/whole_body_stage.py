@@ -230,9 +230,7 @@ class WholeBodyStage:
             plan=plan,
         )
 
-    def _first_guess(
-        self, state: StageState, refs: BodyReferences, Qh: Array, rho: Array
-    ) -> tuple[Array, bool]:
+    def _first_guess(self, state: StageState, refs: BodyReferences, Qh: Array, rho: Array) -> Array:
         """Torso trajectory to start the Newton step from [m], shape (K + 1, 2).
 
         The previous cycle's torso shifted by one cycle and moved by the change of
@@ -241,12 +239,12 @@ class WholeBodyStage:
         K, n = Qh.shape[0] - 1, self.n_segment
         X0 = state.torso.position
         if state.plan is None:
-            q_held, clamped = self._configurations(np.tile(X0, (K + 1, 1)), refs, slice(0, K + 1))
+            q_held, _ = self._configurations(np.tile(X0, (K + 1, 1)), refs, slice(0, K + 1))
             com_held = self.body.coms(q_held)[:, :2]
-            return np.asarray((Qh - com_held) / rho + X0), clamped
+            return np.asarray((Qh - com_held) / rho + X0)
         torso_old, Qh_old = _shift(state.plan.torso, n), _shift(state.plan.com, n)
         guess = torso_old + (Qh - Qh_old) / rho
-        return np.asarray(guess - (guess[0] - X0)), False
+        return np.asarray(guess - (guess[0] - X0))
 
     def _com_around(
         self,
@@ -291,9 +289,9 @@ class WholeBodyStage:
         rho, zh = start.ratio, start.zh
         # eq. (12), generalised (module doc): first guess of the torso, then a Newton step
         Qh = main.q[:, 0, :]
-        torso, clamped = self._first_guess(state, refs, Qh, rho)
+        torso = self._first_guess(state, refs, Qh, rho)
         rows = slice(0, K + 1)
-        q_guess, c1 = self._configurations(torso, refs, rows)
+        q_guess, _ = self._configurations(torso, refs, rows)  # a guess: its clamps are not the cycle's
         locked = start.locked
         torso = torso + (Qh - self.body.coms(q_guess, locked)[:, :2]) / rho
         torso -= torso[0] - state.torso.position  # the connection stays where it is
@@ -356,7 +354,7 @@ class WholeBodyStage:
             zmp_ahead=zmp_main[n : n + LOOK_AHEAD].copy(),
             com=com,
             correction=delta[:n, 0, :].copy(),
-            clamped=clamped or c1 or c2 or c3,
+            clamped=c2 or c3,
             model_error_now=model_error_now,
             state=new_state,
         )

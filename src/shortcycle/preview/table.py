@@ -55,6 +55,10 @@ class GainTable:
     Gx: Array
     Gp: Array
 
+    def __post_init__(self) -> None:
+        for a in (self.zh, self.Gx, self.Gp):  # shared by every generator of a process
+            a.setflags(write=False)
+
     def contains(self, zh: float) -> bool:
         """Whether ``zh`` [m] is within the table's grid (half a step beyond its ends)."""
         p = self.params
@@ -74,6 +78,28 @@ class GainTable:
             )
         i = round((zh - p.zh_min) / p.zh_step)
         return min(max(i, 0), self.zh.shape[0] - 1)
+
+    def check_serves(self, params: PreviewParameters) -> None:
+        """Refuse to serve ``params`` unless the table was built for their sampling period,
+        gravity, weights and grid of CoM heights and holds their previews' gains (a table of
+        other parameters would run the cart-table model and its gains at its own period).
+
+        Raises:
+            InputError: The first field that differs, named ``table.<field>``.
+        """
+        own = self.params
+        for name in ("dt", "gravity", "r1", "r2", "zh_min", "zh_max", "zh_step"):
+            theirs, ours = getattr(own, name), getattr(params, name)
+            if theirs != ours:
+                raise InputError(
+                    f"table.{name}", f"the gain table was built with {theirs}, the parameters ask for {ours}"
+                )
+        needed = max(params.n_main, params.n_correction)
+        if self.Gp.shape[1] < needed:
+            raise InputError(
+                "table.preview",
+                f"the gain table holds {self.Gp.shape[1]} preview gains, the parameters need {needed}",
+            )
 
     def lookup(self, zh: float, n_preview: int | None = None) -> PreviewGains:
         """Gains of the grid entry nearest to ``zh`` [m], with ``n_preview`` preview samples."""

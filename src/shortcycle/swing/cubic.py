@@ -18,7 +18,8 @@ class Cubic:
     """``x(t) = c0 + c1 τ + c2 τ² + c3 τ³`` with ``τ = clip(t - t0, 0, t1 - t0)``.
 
     Coefficients may be vectors (one cubic per component). Outside [t0, t1]
-    the position holds its end value and the velocity is that of the end.
+    the position holds the nearer end's value, and the velocity and acceleration are zero
+    (:func:`evaluate_cubic`).
     """
 
     t0: float
