@@ -245,6 +245,51 @@ def test_stale_video_is_removed_when_this_run_writes_none(capsys, monkeypatch, t
     assert "walk.mp4" not in capsys.readouterr().out
 
 
+def test_a_file_is_finished_whole_or_not_at_all(tmp_path) -> None:
+    from shortcycle.output import finished
+
+    path = tmp_path / "zmp.png"
+    with finished(path) as part:
+        part.write_text("whole")
+    assert path.read_text() == "whole"
+    for stop in (KeyboardInterrupt, OSError):
+        with pytest.raises(stop), finished(path) as part:
+            part.write_text("half")
+            raise stop
+        assert path.read_text() == "whole"  # the last whole one stays
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["zmp.png"]  # no part left
+
+
+def test_a_ctrl_c_after_the_simulation_keeps_the_summary_and_no_half_figure(
+    capsys, tmp_path, monkeypatch
+) -> None:
+    """Interrupted while the figures were drawn, a finished walk lost its ``summary.json`` (written
+    last) and left a figure of 124 bytes."""
+    import shortcycle.plotting
+    from shortcycle.output import finished
+
+    monkeypatch.chdir(tmp_path)
+    stand = write_stand(tmp_path / "stand.toml", 0.2, "stand")
+    out = tmp_path / "out"
+    drawn: list[Path] = []
+    whole = shortcycle.plotting.save_figure
+
+    def interrupted(fig, path: Path) -> None:
+        drawn.append(path)
+        if len(drawn) < 2:
+            return whole(fig, path)
+        with finished(path) as part:  # the second figure, half written
+            part.write_bytes(b"\x89PNG half")
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(shortcycle.plotting, "save_figure", interrupted)
+    assert main(["walk", str(stand), "--no-video", "--out", str(out)]) == 130
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["fell"] is False and summary["scenario"]["name"] == "stand"
+    assert drawn[0].stat().st_size > 1000 and not drawn[1].exists()
+    assert not [p.name for p in out.iterdir() if ".part" in p.name]
+
+
 def test_stale_push_video_is_removed_without_video(capsys, monkeypatch, tmp_path) -> None:
     import shortcycle.experiments.push
 
@@ -451,6 +496,27 @@ def test_view_without_an_x_server_is_refused_before_simulating(capsys, no_runs, 
     line = refused(capsys, ["walk", "--view"], "DISPLAY")
     assert display in line
     assert not (no_runs / "MUJOCO_LOG.TXT").exists()
+
+
+def test_view_simulates_the_pushes_and_the_world_it_is_given(monkeypatch, tmp_path) -> None:
+    """``walk --view`` replays the run ``walk`` would make: its ``--push`` and ``--perturb``
+    were dropped without a word."""
+    import shortcycle.cli
+    import shortcycle.walk_command
+
+    asked: dict = {}
+
+    def simulate(scenario, **kwargs):
+        asked.update(kwargs)
+        raise KeyboardInterrupt  # stop before the viewer
+
+    monkeypatch.setattr(shortcycle.cli, "check_mujoco_environment", lambda **kwargs: None)
+    monkeypatch.setattr(shortcycle.walk_command, "simulate", simulate)
+    monkeypatch.chdir(tmp_path)
+    argv = ["walk", "--view", "--push", "2:10:90", "--perturb", "friction=0.5,seed=2"]
+    assert main(argv) == 130
+    assert asked["perturbation"].friction == 0.5 and asked["perturbation"].seed == 2
+    assert asked["push"](2.05) == pytest.approx([0.0, 100.0, 0.0])  # 10 N s over 0.1 s, along +y
 
 
 @needs_linux
@@ -760,6 +826,26 @@ def test_a_push_direction_beyond_a_turn_is_refused(capsys, no_runs, direction) -
     assert "direction" in line
 
 
+def test_a_perturbation_the_bisection_sets_is_refused_in_the_grid(capsys, no_runs) -> None:
+    """The grid's friction was overwritten by the bisection's in every run, without a word."""
+    body = (
+        'scenario = "in-place"\n[grid]\nperturb = ["seed=2", "friction=0.3,seed=1"]\n'
+        '[bisect]\nkey = "perturb.friction"\nlow = 0.1\nhigh = 0.2\ntolerance = 0.1\n'
+    )
+    (no_runs / "c.toml").write_text(body)
+    line = refused(capsys, ["campaign", "c.toml"], "grid.perturb")
+    assert "friction" in line
+    (no_runs / "c.toml").write_text(body.replace('"friction=0.3,seed=1"', '"mass_scale=1.1"'))
+    from shortcycle.campaign.spec import load_campaign
+
+    assert len(load_campaign(str(no_runs / "c.toml")).points) == 2  # another key is taken
+    for value in ("1", "0", '"yes"'):
+        (no_runs / "c.toml").write_text(
+            f'scenario = "in-place"\nrealtime = {value}\n[grid]\nadjust = [true]\n'
+        )
+        refused(capsys, ["campaign", "c.toml"], "realtime")
+
+
 def test_a_campaign_without_a_grid_or_a_bisection_is_refused(capsys, no_runs) -> None:
     for i, body in enumerate(['scenario = "in-place"\n', 'scenario = "in-place"\n[grid]\n']):
         path = no_runs / f"empty{i}.toml"
@@ -786,6 +872,77 @@ def test_a_robot_a_worker_would_refuse_is_refused_before_the_pool(
     assert path.read_text() != text
     line = refused(capsys, ["campaign", "side-push", "--robot", str(path)], field)
     assert problem in line
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["walk", "--no-video"],
+        ["plan"],
+        ["experiment", "stepping"],
+        ["experiment", "push"],
+        ["experiment", "sudden-change"],
+        ["drive", "--keys", "keys.toml"],
+    ],
+)
+@pytest.mark.parametrize(
+    ("robot_name", "field", "problem"),
+    [("tall.toml", "--robot", "outside the gain table"), ("nosuch", "robot", "neither a built-in robot")],
+)
+def test_a_robot_that_cannot_run_is_refused_before_the_out_folder_changes(
+    capsys, no_runs, command, robot_name, field, problem
+) -> None:
+    """A robot file standing with its CoM beyond the gain table was found by the generator of
+    the run, after the output folder was prepared, and so was a robot that does not exist in the
+    experiments: the last run's files there, which this run does not write, were gone. Now both
+    are refused, naming the field, and the folder is as it was."""
+    from shortcycle.output import MANIFEST, prepare_output
+
+    text = (SRC / "robots" / "jvrc1.toml").read_text()
+    robot = no_runs / "tall.toml"
+    robot.write_text(text.replace("pelvis_height = 0.82", "pelvis_height = 2.0"))
+    (no_runs / "keys.toml").write_text('[[press]]\nt = 0.5\nkey = "w"\n')
+    out = no_runs / "out"
+    earlier = ("walk.mp4", "zmp.png", "sim.csv", "pattern.csv", "summary.json")
+    prepare_output(out, earlier)  # as the last run there left it: its manifest lists them
+    for name in earlier:
+        (out / name).write_text("the last run's")
+    line = refused(capsys, [*command, "--robot", robot_name, "--out", str(out)], field)
+    assert problem in line
+    assert all((out / name).read_text() == "the last run's" for name in earlier)
+    assert (out / MANIFEST).read_text().split() == list(earlier)
+
+
+HUGE = "1" + "0" * 400  # a TOML integer beyond any float
+
+
+@pytest.mark.parametrize(
+    ("name", "text", "command", "field"),
+    [
+        ("s.toml", f'duration = 2.0\n[[command]]\nt = 0.0\ntype = "velocity"\nvx = {HUGE}\n',
+         ["plan", "s.toml"], "command[0].vx"),
+        ("c.toml", f'scenario = "in-place"\n[grid]\nptor = [{HUGE}]\n',
+         ["campaign", "c.toml"], "grid.ptor[0]"),
+        ("k.toml", f'[[press]]\nt = {HUGE}\nkey = "w"\n', ["drive", "--keys", "k.toml"], "keys.press[0].t"),
+        ("r.toml", None, ["robot", "check", "r.toml"], "robot.pelvis_height"),
+    ],
+)  # fmt: skip
+def test_an_integer_too_large_for_a_float_is_refused_with_its_key(
+    capsys, no_runs, name, text, command, field
+) -> None:
+    """TOML integers have any number of digits: float() of such a one raised OverflowError,
+    a traceback, in every file the tool reads."""
+    if text is None:  # the built-in robot file with one number too large
+        text = (SRC / "robots" / "jvrc1.toml").read_text()
+        text = text.replace("pelvis_height = 0.82", f"pelvis_height = {HUGE}")
+    (no_runs / name).write_text(text)
+    line = refused(capsys, command, field)
+    assert "too large" in line
+
+
+def test_a_command_of_an_integer_too_large_for_a_float_is_a_command_error() -> None:
+    with pytest.raises(CommandError, match="too large"):
+        validate_command(VelocityCommand(vx=int(HUGE)), {})
 
 
 def test_input_errors_cross_a_process_boundary() -> None:

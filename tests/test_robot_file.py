@@ -98,6 +98,41 @@ def test_a_name_the_urdf_has_not_is_refused(tmp_path, old, new, field) -> None:
     assert info.value.field == field
 
 
+LEFT_LEG = 'left = ["L_HIP_P", "L_HIP_R", "L_HIP_Y", "L_KNEE", "L_ANKLE_R", "L_ANKLE_P"]'
+RIGHT_LEG = 'right = ["R_HIP_P", "R_HIP_R", "R_HIP_Y", "R_KNEE", "R_ANKLE_R", "R_ANKLE_P"]'
+
+
+@pytest.mark.parametrize(
+    ("changes", "field", "problem"),
+    [
+        ([('left = "l_ankle"', 'left = "r_ankle"'), ('right = "r_ankle"', 'right = "l_ankle"')],
+         "robot.ankle_frames.left", "not on the leg's last joint 'L_ANKLE_P'"),
+        ([(LEFT_LEG, LEFT_LEG.replace("L_", "R_")), (RIGHT_LEG, RIGHT_LEG.replace("R_", "L_"))],
+         "robot.legs.left", "right leg's"),
+        ([(LEFT_LEG, LEFT_LEG.replace('"L_KNEE", "L_ANKLE_R"', '"L_ANKLE_R", "L_KNEE"'))],
+         "robot.legs.left[3]", "does not follow 'L_HIP_Y'"),
+        ([(LEFT_LEG, LEFT_LEG.replace('"L_HIP_P"', '"WAIST_Y"'))],
+         "robot.legs.left[1]", "does not follow 'WAIST_Y'"),
+    ],
+)  # fmt: skip
+def test_legs_and_ankles_of_the_other_side_or_out_of_chain_are_refused(
+    tmp_path, changes, field, problem
+) -> None:
+    """Ankle frames swapped between the legs, or the legs' joint lists, were taken: JVRC-1
+    stood with a ZMP error of 222 mm and clamped its landings 49 m away; only ``robot check``
+    failed, on other checks."""
+    text = JVRC1_FILE.read_text()
+    for old, new in changes:
+        assert old in text
+        text = text.replace(old, new, 1)
+    path = tmp_path / "robot.toml"
+    path.write_text(text)
+    with pytest.raises(InputError) as info:
+        RobotModel(load_robot(path))
+    assert info.value.field == field
+    assert problem in info.value.problem
+
+
 def _with_landing(text: str, lines: str) -> str:
     """A robot file's text with ``lines`` in its ``[landing]`` table (added if it has none),
     in place of the table's own lines for the keys they set."""

@@ -183,16 +183,16 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     check_mujoco_environment(view=args.view, video=not args.no_video)
     robot = robot_of(args.robot, meshes=args.view or not args.no_video)
     scenario = load_scenario(args.scenario, robot.parameters().gait, robot)
-    if args.view:
-        return _view(scenario, robot)
     realtime = realtime_of(args)
     perturbation = perturbation_of(args)
-    from shortcycle.simulation.pushes import after_the_end, parse_push
+    from shortcycle.simulation.pushes import after_the_end, parse_push, push_profile
 
     pushes = tuple(parse_push(text) for text in args.push or ())
     late = after_the_end(pushes, scenario.name, scenario.duration)
     if late is not None:
         raise InputError("--push", late)
+    if args.view:  # the run as walk would make it, with its pushes and its world
+        return _view(scenario, robot, perturbation, push_profile(pushes) if pushes else None)
     skipped = {"walk.mp4"} if args.no_video else set()
     if realtime is None:
         skipped.add("realtime.png")
@@ -274,14 +274,16 @@ def _realtime_line(figures: dict[str, Any]) -> str:
     )
 
 
-def _view(scenario: Any, robot: RobotDescription) -> int:
+def _view(scenario: Any, robot: RobotDescription, perturbation: Any = None, push: Any = None) -> int:
     import mujoco.viewer
 
     from shortcycle.simulation.environment import keep_log_off_disk
     from shortcycle.walk_command import simulate
 
     print("shortcycle: simulating, then replaying in the viewer", file=sys.stderr)
-    result, gen, backend = simulate(scenario, progress=True, robot=robot)
+    result, gen, backend = simulate(
+        scenario, progress=True, robot=robot, perturbation=perturbation, push=push
+    )
     keep_log_off_disk()
     with mujoco.viewer.launch_passive(backend.model, backend.data) as viewer:
         names = gen.robot.joint_names

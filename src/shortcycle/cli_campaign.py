@@ -11,6 +11,7 @@ from typing import Any
 
 from shortcycle.cli_checks import CAMPAIGN_OUTPUTS
 from shortcycle.cli_parser import ROBOT_HELP
+from shortcycle.cli_robot import check_starts
 from shortcycle.exceptions import InputError
 from shortcycle.output import counted, out_folder, prepare_output, print_wrote
 
@@ -39,23 +40,6 @@ def add_campaign(sub: Any, handler: object) -> None:
     campaign.add_argument("--robot", default=None, help=ROBOT_HELP + "; overrides the campaign's")
     campaign.add_argument("--list", action="store_true", help="list the built-in campaigns")
     campaign.set_defaults(func=handler)
-
-
-def _starts(robot_spec: str) -> None:
-    """Refuse now a robot the generator cannot start (standing beyond its gain table), which
-    the pool's first run would find.
-
-    Raises:
-        InputError: naming ``robot``.
-    """
-    from shortcycle.exceptions import GainTableRangeError
-    from shortcycle.generation.generator import PatternGenerator
-    from shortcycle.robot.robot_file import load_robot
-
-    try:
-        PatternGenerator(robot=load_robot(robot_spec))
-    except GainTableRangeError as exc:
-        raise InputError("robot", str(exc)) from None
 
 
 def campaign_command(args: argparse.Namespace) -> int:
@@ -98,7 +82,9 @@ def campaign_command(args: argparse.Namespace) -> int:
     from shortcycle.campaign.runner import refuse_other_runs
 
     refuse_other_runs(out, campaign)  # before the gain table, which _starts may compute
-    _starts(campaign.robot)
+    from shortcycle.robot.robot_file import load_robot
+
+    check_starts(load_robot(campaign.robot), "robot")  # before the pool's first run finds it
     writes = [n for n in CAMPAIGN_OUTPUTS if n != "map.png" or has_map(campaign)]
     prepare_output(out, writes)
     from shortcycle.campaign.runner import CampaignRunError

@@ -20,6 +20,7 @@ from shortcycle.cli_robot import robot_of
 from shortcycle.exceptions import InputError
 from shortcycle.output import counted, out_folder, prepare_output, print_wrote, video_written
 from shortcycle.parameters import MAX_IMPULSE, MAX_PTOR
+from shortcycle.robot.description import RobotDescription
 
 
 def experiment_out(args: argparse.Namespace) -> Path:
@@ -60,6 +61,7 @@ def experiment_command(args: argparse.Namespace) -> int:
         check_mujoco_environment(view=False, video=bool(getattr(args, "video", False)))
     outputs = EXPERIMENT_OUTPUTS[args.name]
     writes = tuple(name for name in outputs if name != "push.mp4" or args.video)
+    robot = robot_of(args.robot, meshes=args.name == "push" and bool(args.video))  # before --out changes
     if args.name == "push-sweep":
         _check_sweep_folder(args, experiment_out(args))
     out = prepare_output(experiment_out(args), writes)
@@ -69,13 +71,13 @@ def experiment_command(args: argparse.Namespace) -> int:
         "push": _push,
         "push-sweep": _push_sweep,
     }[args.name]
-    return run(args, out)
+    return run(args, out, robot)
 
 
-def _sudden_change(args: argparse.Namespace, out: Path) -> int:
+def _sudden_change(args: argparse.Namespace, out: Path, robot: RobotDescription) -> int:
     from shortcycle.experiments.sudden_change import write_sudden_change
 
-    summary = write_sudden_change(out, adjust=not args.no_adjust, robot=robot_of(args.robot))
+    summary = write_sudden_change(out, adjust=not args.no_adjust, robot=robot)
     err = summary["zmp_error_after_change_m"]
     print(
         f"sudden-change ({'without' if args.no_adjust else 'with'} adjustment): "
@@ -86,12 +88,10 @@ def _sudden_change(args: argparse.Namespace, out: Path) -> int:
     return EXIT_OK
 
 
-def _stepping(args: argparse.Namespace, out: Path) -> int:
+def _stepping(args: argparse.Namespace, out: Path, robot: RobotDescription) -> int:
     from shortcycle.experiments.stepping import run_stepping
 
-    summary = run_stepping(
-        out, robot_of(args.robot), realtime=realtime_of(args), perturbation=perturbation_of(args)
-    )
+    summary = run_stepping(out, robot, realtime=realtime_of(args), perturbation=perturbation_of(args))
     zmp = summary["zmp_tracking_m"]
     print(
         f"stepping: {'FELL' if summary['fell'] else 'no fall'}, ZMP tracking RMS "
@@ -101,10 +101,9 @@ def _stepping(args: argparse.Namespace, out: Path) -> int:
     return EXIT_FELL if summary["fell"] else EXIT_OK
 
 
-def _push(args: argparse.Namespace, out: Path) -> int:
+def _push(args: argparse.Namespace, out: Path, robot: RobotDescription) -> int:
     from shortcycle.experiments.push import run_push
 
-    robot = robot_of(args.robot, meshes=bool(args.video))
     impulse = robot.push_impulse if args.impulse is None else args.impulse + 0.0  # -0 is 0
     summary = run_push(
         out,
@@ -133,17 +132,15 @@ def _check_sweep_folder(args: argparse.Namespace, out: Path) -> None:
     from shortcycle.campaign.runner import refuse_other_runs
     from shortcycle.experiments.push import sweep_campaign
 
-    robot_of(args.robot)  # refused now if malformed or not installed
     campaign = sweep_campaign(
         args.robot or "jvrc1", args.ptor, not args.no_tilt, perturbation_of(args), realtime_of(args)
     )
     refuse_other_runs(out, campaign)
 
 
-def _push_sweep(args: argparse.Namespace, out: Path) -> int:
+def _push_sweep(args: argparse.Namespace, out: Path, robot: RobotDescription) -> int:
     from shortcycle.experiments.push import run_sweep
 
-    robot_of(args.robot)  # refused now if malformed or not installed
     realtime = realtime_of(args)
     run_sweep(
         out,

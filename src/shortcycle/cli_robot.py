@@ -13,9 +13,11 @@ from shortcycle.robot.robot_file import BUILTIN_ROBOTS, JVRC1, check_meshes, che
 EXIT_CHECK_FAILED = 1
 
 
-def robot_of(spec: str | None, meshes: bool = False) -> RobotDescription:
+def robot_of(spec: str | None, meshes: bool = False, starts: bool = True) -> RobotDescription:
     """The robot of ``--robot`` (JVRC-1 by default), its URDF found before any long run, and
-    its mesh folder if ``meshes`` (a video, the viewer, ``robot check``: only they draw it)."""
+    its mesh folder if ``meshes`` (a video, the viewer, ``robot check``: only they draw it);
+    with ``starts``, a robot file the generator cannot start from is refused too
+    (:func:`check_starts`; the built-in robots start)."""
     robot = JVRC1 if spec is None else load_robot(spec)
     if spec is not None:
         check_ready(robot)  # its URDF's package, and every servo and torque-limit pattern
@@ -23,7 +25,25 @@ def robot_of(spec: str | None, meshes: bool = False) -> RobotDescription:
         robot.urdf_path  # noqa: B018 -- a missing package is said now, not after a computation
     if meshes:
         check_meshes(robot)  # and a missing mesh folder, or meshes missing from it
+    if starts and spec is not None and str(spec) not in BUILTIN_ROBOTS:
+        check_starts(robot)
     return robot
+
+
+def check_starts(robot: RobotDescription, field: str = "--robot") -> None:
+    """Refuse now a robot the generator cannot start from (standing with its CoM beyond its
+    gain table), which its first cycle would find, after the output folder was prepared.
+
+    Raises:
+        InputError: naming ``field``.
+    """
+    from shortcycle.exceptions import GainTableRangeError
+    from shortcycle.generation.generator import PatternGenerator
+
+    try:
+        PatternGenerator(robot=robot)
+    except GainTableRangeError as exc:
+        raise InputError(field, str(exc)) from None
 
 
 def robot_command(args: argparse.Namespace) -> int:
@@ -48,7 +68,7 @@ def check_command(spec: str | None) -> int:
 
     if spec is None:
         raise InputError("robot check", "needs a robot: a built-in name (shortcycle robot list) or a file")
-    robot = robot_of(spec, meshes=True)  # checked ready there
+    robot = robot_of(spec, meshes=True, starts=False)  # checked ready there; starting is a check
     robot.parameters()  # a malformed field is refused before the first check line
 
     def report(check: Check) -> None:

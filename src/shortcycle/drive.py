@@ -89,7 +89,7 @@ def load_key_script(path: str | Path) -> tuple[Press, ...]:
     file = Path(path)
     if not file.exists():
         raise InputError("--keys", f"no file {file}")
-    data = read_toml(file, InputError, "--keys")  # a folder is said to be one there
+    data = read_toml(file, InputError, "--keys", "keys")  # a folder is said to be one there
     unknown = sorted(set(data) - {"press"})
     if unknown:
         raise InputError(f"keys.{unknown[0]}", "is not a field of a key script (only [[press]] tables)")

@@ -92,6 +92,20 @@ def prepare_output(folder: Path, writes: Collection[str], field: str = "--out") 
 
 
 @contextlib.contextmanager
+def finished(path: Path) -> Iterator[Path]:
+    """A file written whole or not at all: the block writes the path yielded (a hidden one
+    beside ``path``, with its suffix), which replaces ``path`` when the block ends; an error
+    or a Ctrl-C within it leaves no part of the file (and ``path`` as it was)."""
+    part = path.with_name(f".{path.stem}.part{path.suffix}")
+    try:
+        yield part
+        os.replace(part, path)
+    finally:
+        with contextlib.suppress(OSError):
+            part.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
 def streamed_run(folder: Path, writes: Collection[str], what: str = "run") -> Iterator[None]:
     """A run that streams its files ``writes`` into ``folder``: an earlier run's are removed
     first (not to be taken for this one's if it stops); if it is interrupted (Ctrl-C), the

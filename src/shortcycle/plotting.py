@@ -18,6 +18,15 @@ Array = NDArray[np.float64]
 Columns = Mapping[str, "Array | list[str]"]
 
 
+def save_figure(fig: Any, path: Path) -> None:
+    """Write ``fig`` to ``path`` (PNG, 110 dpi) whole or not at all, and close it."""
+    from shortcycle.output import finished
+
+    with finished(path) as part:
+        fig.savefig(part, dpi=110)
+    plt.close(fig)
+
+
 def _col(columns: Columns, name: str) -> Array:
     return np.asarray(columns[name], dtype=float)
 
@@ -67,8 +76,7 @@ def plot_pattern(columns: Columns, path: Path, title: str = "") -> None:
     ax.legend(loc="best", fontsize=8)
     if title:
         fig.suptitle(title)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def _phase_changes(columns: Columns) -> tuple[Array, Array]:
@@ -120,8 +128,7 @@ def plot_sudden_change(columns: Columns, path: Path, t_change: float, title: str
     ax_err.set_ylabel("ZMP error x [mm]")
     ax_err.set_xlabel("time [s]")
     fig.suptitle(title)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def plot_walk(pattern: Columns, sim: Columns, out: Path) -> None:
@@ -144,8 +151,7 @@ def plot_walk(pattern: Columns, sim: Columns, out: Path) -> None:
     axes[0].legend(loc="best", fontsize=8)
     axes[1].set_xlabel("time [s]")
     fig.suptitle("ZMP: reference and measured")
-    fig.savefig(out / "zmp.png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out / "zmp.png")
 
     fig, axes = plt.subplots(3, 1, figsize=(11, 8), sharex=True, constrained_layout=True)
     for ax, axis in zip(axes[:2], "xy", strict=True):
@@ -158,8 +164,7 @@ def plot_walk(pattern: Columns, sim: Columns, out: Path) -> None:
     axes[2].plot(ts, 1e3 * _col(sim, "corr_y"), lw=0.8, label="ΔXh y")
     _dress(axes[2], "feedback torso correction [mm]", "time [s]")
     fig.suptitle("Torso: generated and executed, and the feedback correction (eq. 13)")
-    fig.savefig(out / "torso.png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out / "torso.png")
 
     fig, (ax_t, ax_top) = plt.subplots(
         1, 2, figsize=(12, 5), constrained_layout=True, gridspec_kw={"width_ratios": (1.6, 1)}
@@ -174,8 +179,7 @@ def plot_walk(pattern: Columns, sim: Columns, out: Path) -> None:
     ax_top.set_aspect("equal", adjustable="datalim")
     _dress(ax_top, "y [m]", "x [m]")
     fig.suptitle("Feet (generated) and the simulated pelvis seen from above")
-    fig.savefig(out / "feet.png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out / "feet.png")
 
 
 def plot_stepping(pattern: Columns, sim: Columns, out: Path) -> None:
@@ -188,8 +192,7 @@ def plot_stepping(pattern: Columns, sim: Columns, out: Path) -> None:
     ax_t.plot(ts, _col(sim, "base_y"), color="tab:blue", lw=1.0, label="torso y (executed)")
     _dress(ax_t, "torso y [m]", "time [s]")
     fig.suptitle("Stepping in place with feedback (Fig. 5): reference and measured ZMP, lateral torso")
-    fig.savefig(out / "fig5_zmp_torso.png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out / "fig5_zmp_torso.png")
 
     window = (ts >= 4.0) & (ts <= 5.0)
     window_p = (tp >= 4.0) & (tp <= 5.0)
@@ -204,8 +207,7 @@ def plot_stepping(pattern: Columns, sim: Columns, out: Path) -> None:
         ax_c.axvline(t, color="0.85", lw=0.6)
     _dress(ax_c, "correction [mm]", "time [s] (grey: pattern connections every 20 ms)")
     fig.suptitle("Generated vs executed torso (Fig. 6): the correction returns near zero every 20 ms")
-    fig.savefig(out / "fig6_torso_correction.png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out / "fig6_torso_correction.png")
 
 
 def plot_push(pattern: Columns, sim: Columns, path: Path, t_push: float, title: str) -> None:
@@ -227,8 +229,7 @@ def plot_push(pattern: Columns, sim: Columns, path: Path, t_push: float, title: 
     ax_f.set_xlabel("time [s]")
     ax_f.grid(alpha=0.3)
     fig.suptitle(title)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def plot_sweep(rows: Mapping[str, Mapping[str, float]], path: Path) -> None:
@@ -244,8 +245,7 @@ def plot_sweep(rows: Mapping[str, Mapping[str, float]], path: Path) -> None:
     ax.set_ylabel("largest impulse survived [N s]")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, axis="y")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def plot_realtime(figures: dict[str, Any], path: Path) -> None:
@@ -285,5 +285,4 @@ def plot_realtime(figures: dict[str, Any], path: Path) -> None:
     axes[1].legend(loc="upper right", fontsize=8)
     axes[1].grid(alpha=0.3)
     fig.suptitle(f"Real time ({figures['worker']} worker)")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)

@@ -17,6 +17,7 @@ from shortcycle.closed_loop import PushProfile, WalkingController, WalkResult
 from shortcycle.closed_loop.realtime import RealtimeOptions
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import write_csv
+from shortcycle.output import finished
 from shortcycle.preview.table import GainTable, load_gain_table
 from shortcycle.robot.description import RobotDescription
 from shortcycle.robot.robot_file import JVRC1
@@ -212,17 +213,24 @@ def write_walk(
     from shortcycle.plotting import plot_walk
 
     pattern, sim_columns, summary = write_logs(result, gen, backend, scenario, out)
+    summary.update(extra or {})
+    summary["video"] = None
+    write_summary(summary, out)  # first: a Ctrl-C during the figures or the video keeps it
     plot_walk(pattern, sim_columns, out)
     if result.realtime is not None:
         from shortcycle.plotting import plot_realtime
 
         plot_realtime(result.realtime, out / "realtime.png")
-    summary.update(extra or {})
-    summary["video"] = None
     if video:
         summary["video"] = write_video(result, gen, out, sim=sim_columns, pattern=pattern)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        write_summary(summary, out)
     return summary
+
+
+def write_summary(summary: dict[str, Any], out: Path) -> None:
+    """``summary.json`` in ``out``, whole or not at all."""
+    with finished(out / "summary.json") as part:
+        part.write_text(json.dumps(summary, indent=2) + "\n")
 
 
 def write_video(
@@ -267,5 +275,6 @@ def write_video(
         def overlay(time_s: float) -> list[Any]:
             return overlay_markers(p_cols, s_cols, time_s, half)
 
-    frames = render_video(model, qpos, t, out / name, overlay=overlay)
+    with finished(out / name) as part:  # an interrupted video leaves no broken file
+        frames = render_video(model, qpos, t, part, overlay=overlay)
     return f"{name}, {frames} frames"

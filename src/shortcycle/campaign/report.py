@@ -209,6 +209,8 @@ def plot_maps(maps: dict[tuple[Any, ...], dict[str, Any]], campaign: Campaign, p
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from shortcycle.plotting import save_figure
+
     panels = list(maps)
     ncols = 2 if len(panels) > 1 else 1
     nrows = math.ceil(len(panels) / ncols)
@@ -244,5 +246,4 @@ def plot_maps(maps: dict[tuple[Any, ...], dict[str, Any]], campaign: Campaign, p
     if image is not None:
         fig.colorbar(image, ax=axes, label="largest impulse survived [N s] (≥: the search's top)", shrink=0.8)
     fig.suptitle(f"{campaign.name}: largest push survived ({campaign.robot})")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)

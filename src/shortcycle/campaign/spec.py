@@ -296,7 +296,7 @@ def parse_campaign(
             raise CampaignError("grid", f"has the point {dict(zip(order, identity, strict=True))} twice")
         seen.add(identity)
     realtime = data.get("realtime", False)
-    if realtime not in (False, True, "process", "thread"):
+    if not (isinstance(realtime, bool) or realtime in ("process", "thread")):  # 1 is not true here
         raise CampaignError("realtime", f'must be true, false, "process" or "thread", got {realtime!r}')
     return Campaign(
         name=name,
@@ -360,6 +360,11 @@ def _point(values: dict[str, Any], field: str, default_scenario: str, scenario_o
     ptor = values.get("ptor")  # checked with its list (_grid_lists)
     if bisect is not None and bisect.key == "push.impulse" and not pushes:
         raise CampaignError("bisect.key", "is push.impulse, but a grid point has no push")
+    if bisect is not None and bisect.key.startswith("perturb."):
+        name = bisect.key.removeprefix("perturb.")
+        given = {part.split("=")[0].strip() for part in str(values.get("perturb", "")).split(",")}
+        if name in given:  # the bisection would set it in every run, the grid's value unused
+            raise CampaignError(f"{field}.perturb", f"sets {name}, which the bisection ({bisect.key}) sets")
     return Point(
         values=tuple(values.items()),
         scenario=scenario,

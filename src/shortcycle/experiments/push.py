@@ -32,7 +32,7 @@ from shortcycle.robot.description import RobotDescription
 from shortcycle.robot.robot_file import JVRC1, load_robot
 from shortcycle.scenarios import Scenario
 from shortcycle.simulation.perturbation import Perturbation
-from shortcycle.walk_command import simulate, write_logs, write_video
+from shortcycle.walk_command import simulate, write_logs, write_summary, write_video
 
 Array = NDArray[np.float64]
 
@@ -133,8 +133,11 @@ def run_push(
         "ptor_m": gen.params.landing.zmp_tolerance,
     }
     summary["adjustments"] = sum(1 for e in gen.events if e.kind == "adjusted")
-    summary["video"] = write_video(result, gen, out, "push.mp4", sim=sim, pattern=pattern) if video else None
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    summary["video"] = None
+    write_summary(summary, out)  # first: a Ctrl-C during the video keeps it
+    if video:
+        summary["video"] = write_video(result, gen, out, "push.mp4", sim=sim, pattern=pattern)
+        write_summary(summary, out)
     plot_push(
         pattern,
         sim,

@@ -8,7 +8,6 @@ pattern, generated from the corrected state, connects.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +18,7 @@ from shortcycle.robot.description import RobotDescription
 from shortcycle.robot.robot_file import JVRC1
 from shortcycle.scenario_library import builtin_scenarios
 from shortcycle.simulation.perturbation import Perturbation
-from shortcycle.walk_command import simulate, write_logs
+from shortcycle.walk_command import simulate, write_logs, write_summary
 
 
 def run_stepping(
@@ -43,6 +42,6 @@ def run_stepping(
     summary["correction_by_ms_into_cycle_m"] = [
         float(np.abs(corr[phase == k]).mean()) if np.any(phase == k) else None for k in range(20)
     ]
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_summary(summary, out)
     plot_stepping(pattern, sim, out)
     return summary

@@ -96,7 +96,10 @@ def check_finite(name: str, value: object) -> float:
     """``value`` as a float, or CommandError if it is not a finite number."""
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise CommandError(name, f"must be a number, got {value!r}")
-    number = float(value)
+    try:
+        number = float(value)
+    except OverflowError:  # an int beyond any float
+        raise CommandError(name, f"is a number too large ({len(str(abs(int(value))))} digits)") from None
     if not math.isfinite(number):
         raise CommandError(name, f"must be finite, got {number}")
     return number

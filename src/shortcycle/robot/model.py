@@ -68,6 +68,7 @@ def _check_names(model: pin.Model, description: RobotDescription) -> None:
         frame = description.ankle_frames[side]
         if not model.existFrame(frame):
             raise InputError(f"robot.ankle_frames.{side.value}", f"no frame {frame!r} in the URDF")
+        _check_leg(model, description, side)
     base = description.base_frame
     if not model.existBodyName(base):
         raise InputError("robot.base_frame", f"no link {base!r} in the URDF")
@@ -80,6 +81,33 @@ def _check_names(model: pin.Model, description: RobotDescription) -> None:
         if not low <= angle <= high:
             limits = f"[{low:g}, {high:g}]"
             raise InputError(f"robot.nominal_joints.{name}", f"{angle:g} rad is outside its limits {limits}")
+
+
+def _check_leg(model: pin.Model, description: RobotDescription, side: Side) -> None:
+    """Refuse a leg whose joints are not one chain from the base, hip first, whose ankle frame
+    hangs on another joint than its last, or whose hip is on the other side of the pelvis
+    (y > 0 is the left, z up and x forward): the IK would solve the other leg, or none."""
+    names = description.leg_joints[side]
+    ids = [model.getJointId(name) for name in names]
+    where = f"robot.legs.{side.value}"
+    if model.parents[ids[0]] != 1:  # joint 1 is the free flyer of the base
+        raise InputError(f"{where}[0]", f"{names[0]!r} must hang from the base link (the hip's first joint)")
+    for i in range(1, len(ids)):
+        if model.parents[ids[i]] != ids[i - 1]:
+            raise InputError(
+                f"{where}[{i}]", f"{names[i]!r} does not follow {names[i - 1]!r} in the URDF's chain"
+            )
+    y = float(model.jointPlacements[ids[0]].translation[1])
+    if (y > 0.0) != (side is Side.LEFT):
+        found = "left" if y > 0.0 else "right"
+        raise InputError(
+            where, f"these joints are the {found} leg's: their hip is at y = {y:.3f} m of the base"
+        )
+    frame = description.ankle_frames[side]
+    if model.frames[model.getFrameId(frame)].parentJoint != ids[-1]:
+        raise InputError(
+            f"robot.ankle_frames.{side.value}", f"{frame!r} is not on the leg's last joint {names[-1]!r}"
+        )
 
 
 def _check_base(urdf: Path | str, base: str) -> None:

@@ -118,7 +118,7 @@ def load_robot(spec: str | Path) -> RobotDescription:
     if not path.is_file():
         names = ", ".join(BUILTIN_ROBOTS)
         raise InputError("robot", f"{spec!r} is neither a built-in robot ({names}) nor a file")
-    return robot_from_data(read_toml(path, InputError, "robot file"), path.parent)
+    return robot_from_data(read_toml(path, InputError, "robot file", "robot"), path.parent)
 
 
 def robot_from_data(data: Mapping[str, Any], folder: Path) -> RobotDescription:
