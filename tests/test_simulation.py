@@ -238,6 +238,10 @@ def test_default_push_is_survived_with_adjustment_and_not_without(tmp_path, monk
     assert main(["experiment", "push", "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert not summary["fell"] and summary["push"]["impulse_Ns"] > 0 and summary["adjustments"] > 0
+    # a landing the limits held is not told as moved by (0.0, 0.0) mm (measured: one at 5.98 s)
+    said = [e["message"] for e in summary["events"] if e["kind"] == "adjusted"]
+    assert not any("moved by (0.0, 0.0) mm" in m or "moved by (-0.0, " in m for m in said), said
+    assert any("no landing could move, generated again on this cycle's model error" in m for m in said)
     sim = read_csv(out / "sim.csv")
     assert sim["push_fx"].min() < -100.0  # the push was applied, backwards
     pattern = read_csv(out / "pattern.csv")

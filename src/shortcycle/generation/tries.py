@@ -253,9 +253,9 @@ def _landing(setup: GeneratorSetup, attempt: Attempt, key: int) -> Step | None:
 def adjusted_message(
     setup: GeneratorSetup, first: Attempt, last: Attempt, shifts: list[LandingShift], generated: int
 ) -> str:
-    """What the adjustment of one cycle took: for each step moved, its landing before and
-    after (the landing region and the free-leg limits may take less than was asked), the
-    landings tried and the generations again."""
+    """What the adjustment of one cycle took: for each step moved (by 0.05 mm or more), its
+    landing before and after (the landing region and the free-leg limits may take less than
+    was asked), the landings tried and the generations again."""
     size = shifts[0].error  # the error of the cycle as first generated
     parts = []
     for key in dict.fromkeys(setup.key(s.t_begin) for s in shifts):
@@ -263,10 +263,13 @@ def adjusted_message(
         if before is None or after is None:
             continue
         dx, dy = after.target.x - before.target.x, after.target.y - before.target.y
+        if math.hypot(dx, dy) < 5e-5:  # held where it was (by the limits): not a move
+            continue
         parts.append(
             f"{after.swing_side.value} landing moved by ({1e3 * dx:.1f}, {1e3 * dy:.1f}) mm "
             f"to ({after.target.x:.3f}, {after.target.y:.3f})"
         )
-    taken = "; ".join(parts) if parts else "no landing could move"
+    held = "no landing could move" + (", generated again on this cycle's model error" if generated else "")
+    taken = "; ".join(parts) if parts else held  # (retry_state gives a try the attempt's own)
     tries = f"{len(shifts)} {'try' if len(shifts) == 1 else 'tries'}, {generated} generated"
     return f"ZMP error {1e3 * size:.1f} mm: {taken} ({tries})"
