@@ -91,6 +91,11 @@ def test_noise_is_seeded_and_the_delay_is_in_periods(q0) -> None:
         np.testing.assert_array_equal(a.sole_force_local, b.sole_force_local)  # the same seed
         diffs.append(a.sole_force_local - c.sole_force_local)
     assert np.std(np.array(diffs)) == pytest.approx(5.0, rel=0.1)  # 1200 samples of 5 N
+    # reset, a backend runs again as a new one: the same noise (it went on from where it was)
+    noisy[0].reset(q0[:3], np.array([q0[6], q0[3], q0[4], q0[5]]), q0[7:])
+    fresh = _backend(q0, Perturbation(ft_noise=5.0, gyro_noise=0.01, seed=3))
+    for _ in range(5):
+        np.testing.assert_array_equal(noisy[0].step(hold).sole_force_local, fresh.step(hold).sole_force_local)
     # 3 periods late: the sensors of the plain robot (the same physics) 3 periods before,
     # until then those at rest, taken at the reset; the time and the truth as they are
     late, plain = _backend(q0, Perturbation(sensor_delay=3)), _backend(q0, Perturbation())

@@ -31,6 +31,31 @@ def test_pushes_add_up_while_they_last() -> None:
     assert not profile(1.25).any()
 
 
+def test_a_push_acts_in_as_many_periods_as_its_duration_has_whatever_the_clock_holds() -> None:
+    """The closed loop asks the profile at the end of each 1 ms period, on the simulator's
+    clock, which adds 1 ms at each step in floating point (MuJoCo: ``time += timestep``). At
+    1.0, 4.9 and 9.8 s the push acted in 101, 99 and 101 periods (10.1, 9.9, 10.1 N s of 10);
+    at every start now in 100 periods, and the first ends at its start."""
+    dt, ends = 0.001, []
+    clock = 0.0
+    for _ in range(11_500):
+        clock += dt  # the simulator's time at the end of a period
+        ends.append(clock)
+    for tenth in range(1, 110):
+        start = tenth / 10
+        profile = push_profile((Push(start, 10.0, 0.0),))
+        acting = [t for t in ends if profile(t).any()]
+        assert len(acting) == 100, (start, len(acting))
+        assert abs(acting[0] - start) < 1e-9
+        assert sum(profile(t)[0] for t in ends) * dt == pytest.approx(10.0)
+
+
+def test_a_push_duration_must_be_whole_periods() -> None:
+    with pytest.raises(InputError, match="whole number of ms"):
+        parse_push("1:10:0:0.0015")  # acted for 2 periods: 13.3 N s of 10
+    assert parse_push("1:10:0:0.002").duration == 0.002
+
+
 @pytest.mark.slow
 def test_a_walk_is_pushed_when_and_where_the_flag_says(tmp_path) -> None:
     import json

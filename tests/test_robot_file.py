@@ -344,6 +344,38 @@ def test_robot_check_refuses_a_five_joint_leg(tmp_path, capsys) -> None:
     assert "robot.legs.left: must name 6 different joints" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(
+    ("old", "new", "problem"),
+    [
+        ('<child link="PELVIS_S"/>\n    <origin rpy="0 0 0" xyz="0 0 0"/>',
+         '<child link="PELVIS_S"/>\n    <origin rpy="0 0 0" xyz="0 0 -0.1"/>', "has an offset"),
+        ('<link name="base_link"/>',
+         '<link name="base_link"><inertial><mass value="2.0"/>'
+         '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>',
+         "has a mass of 2 kg"),
+    ],
+)  # fmt: skip
+def test_a_root_link_the_simulator_would_drop_with_its_offset_or_mass_is_refused(
+    tmp_path, old, new, problem
+) -> None:
+    """The simulator's free joint goes on the base link, the empty root link above it removed:
+    with an offset on their joint, or a mass in the root link, the simulated robot was not the
+    controller's (its soles 0.1 m apart in height, 2 kg lighter), without a word."""
+    urdf = Path(JVRC1.urdf_path).read_text()
+    assert old in urdf
+    (tmp_path / "robot.urdf").write_text(urdf.replace(old, new, 1))
+    text = JVRC1_FILE.read_text()
+    start, end = text.index("[urdf]"), text.index("[meshes]")
+    path = tmp_path / "robot.toml"
+    path.write_text(
+        (text[:start] + text[end:]).replace('name = "JVRC-1"', 'name = "JVRC-1"\nurdf = "robot.urdf"')
+    )
+    with pytest.raises(InputError) as info:
+        RobotModel(load_robot(path))
+    assert info.value.field == "robot.base_frame"
+    assert problem in info.value.problem
+
+
 def test_a_urdf_path_that_is_missing_or_not_a_urdf_is_refused(tmp_path) -> None:
     text = JVRC1_FILE.read_text()
     start, end = text.index("[urdf]"), text.index("[meshes]")

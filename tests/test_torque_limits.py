@@ -110,3 +110,28 @@ def test_the_actuators_exert_servo_plus_feedforward_clamped_to_the_limit(table) 
     assert report["seconds_at_limit"]["L_KNEE"] == pytest.approx(saturated * backend.dt)
     assert report["peak_nm"]["L_KNEE"] == pytest.approx(100.0)
     assert report["peak_fraction"] == pytest.approx(1.0)
+
+
+def test_a_limit_above_the_urdf_effort_is_the_torque_the_joint_gets(tmp_path, table) -> None:
+    """A robot file's limit above the URDF's effort (the knees at 300 N m, effort 100): MuJoCo's
+    importer capped the joint's actuation at the effort after the actuator, so the knee got
+    100 N m while the actuator, and the torque report, said 300. The joint's generalized
+    actuator force (``qfrc_actuator``, what the dynamics integrate) is the actuator's now."""
+    path = tmp_path / "robot.toml"
+    path.write_text(JVRC1_FILE.read_text() + '\n[[torque_limit]]\nmatch = "*KNEE"\nlimit = 300.0\n')
+    robot = load_robot(path)
+    assert _urdf_efforts(robot.urdf_path)["L_KNEE"] == 100.0
+    gen = PatternGenerator(table=table)
+    q0 = gen.last_configuration
+    backend = MujocoBackend(robot, joint_names=gen.robot.joint_names)
+    names = backend.joint_names
+    backend.reset(q0[:3], np.array([q0[6], q0[3], q0[4], q0[5]]), q0[7:])
+    knee = names.index("L_KNEE")
+    dof = backend.model.joint("L_KNEE").dofadr[0]
+    targets = q0[7:].copy()
+    targets[knee] += 0.3  # 18000 N m/rad x 0.3 rad: at the limit
+    for _ in range(5):
+        backend.step(JointCommand(targets, np.zeros(len(names)), np.zeros(len(names))))
+        exerted = backend.data.actuator_force[backend.model.actuator("L_KNEE").id]
+        assert abs(exerted) == pytest.approx(300.0)
+        assert backend.data.qfrc_actuator[dof] == pytest.approx(exerted)

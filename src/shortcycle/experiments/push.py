@@ -32,6 +32,7 @@ from shortcycle.robot.description import RobotDescription
 from shortcycle.robot.robot_file import JVRC1, load_robot
 from shortcycle.scenarios import Scenario
 from shortcycle.simulation.perturbation import Perturbation
+from shortcycle.simulation.pushes import acting
 from shortcycle.walk_command import simulate, write_logs, write_summary, write_video
 
 Array = NDArray[np.float64]
@@ -63,7 +64,7 @@ def push_profile(impulse: float, direction: Array):
     force = impulse / PUSH_DURATION * direction
 
     def profile(t: float) -> Array:
-        return force if PUSH_TIME <= t < PUSH_TIME + PUSH_DURATION else np.zeros(3)
+        return force if acting(t, PUSH_TIME, PUSH_DURATION) else np.zeros(3)
 
     return profile
 

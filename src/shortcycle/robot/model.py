@@ -112,22 +112,57 @@ def _check_leg(model: pin.Model, description: RobotDescription, side: Side) -> N
 
 def _check_base(urdf: Path | str, base: str) -> None:
     """Refuse a base link that is neither the URDF's root link nor the one link fixed to it:
-    the simulator's free joint goes there, with the root link (if not the base) removed."""
+    the simulator's free joint goes there, with the root link (if not the base) removed; so
+    that root link must be massless and its joint to the base without an offset (pinocchio's
+    free flyer is on the root link: a mass or an offset there would be in the controller's
+    model and not in the simulated robot)."""
     root = ET.parse(urdf).getroot()
     joints = []
     for joint in root.findall("joint"):
         parent, child = joint.find("parent"), joint.find("child")
         if parent is not None and child is not None:
-            joints.append((parent.get("link"), child.get("link"), joint.get("type")))
-    children = {child for _, child, _ in joints}
-    roots = {link.get("name") for link in root.findall("link")} - children
+            joints.append((parent.get("link"), child.get("link"), joint.get("type"), joint))
+    children = {child for _, child, _, _ in joints}
+    links = {link.get("name"): link for link in root.findall("link")}
+    roots = set(links) - children
     if base in roots:
         return
-    into = [(parent, kind) for parent, child, kind in joints if child == base]
+    into = [(up, kind, joint) for up, child, kind, joint in joints if child == base]
     if into and into[0][1] == "fixed" and into[0][0] in roots:
-        if sum(1 for parent, _, _ in joints if parent == into[0][0]) == 1:
+        top, _, fixed = into[0]
+        if sum(1 for up, _, _, _ in joints if up == top) == 1:
+            offset = _origin(fixed)
+            if any(abs(v) > 1e-12 for v in offset):
+                raise InputError(
+                    "robot.base_frame",
+                    f"the joint from the root link {top!r} to {base!r} has an offset {offset}, which "
+                    "the simulator would drop: make the root link the base, or the joint's origin zero",
+                )
+            mass = _mass(links[top])
+            if mass > 0.0:
+                raise InputError(
+                    "robot.base_frame",
+                    f"the root link {top!r} above {base!r} has a mass of {mass:g} kg, which the "
+                    "simulator would drop: make the root link the base",
+                )
             return
     raise InputError("robot.base_frame", f"{base!r} must be the URDF's root link or the one link fixed to it")
+
+
+def _origin(joint: ET.Element) -> tuple[float, ...]:
+    """A URDF joint's origin, (x, y, z, roll, pitch, yaw) [m, rad]."""
+    origin = joint.find("origin")
+    if origin is None:
+        return (0.0,) * 6
+    xyz = [float(v) for v in origin.get("xyz", "0 0 0").split()]
+    rpy = [float(v) for v in origin.get("rpy", "0 0 0").split()]
+    return (*xyz, *rpy)
+
+
+def _mass(link: ET.Element) -> float:
+    """A URDF link's mass [kg] (0 without an inertial)."""
+    mass = link.find("inertial/mass")
+    return 0.0 if mass is None else float(mass.get("value", "0"))
 
 
 @contextlib.contextmanager

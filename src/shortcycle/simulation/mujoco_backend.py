@@ -274,9 +274,11 @@ class MujocoBackend:
         return 1e6 * best
 
     def reset(self, base_position: Array, base_quaternion_wxyz: Array, joint_positions: Array) -> Observation:
-        """Place the robot, at rest, and settle the sensors."""
+        """Place the robot, at rest, and settle the sensors (their noise starts again from the
+        perturbation's seed: a run after a reset is the run of a new backend)."""
         mujoco.mj_resetData(self.model, self.data)
         self._delayed.clear()
+        self._rng = np.random.default_rng(int(self.perturbation.seed))
         self.data.qpos[:3] = base_position
         self.data.qpos[3:7] = base_quaternion_wxyz
         self.data.qpos[self._qpos] = joint_positions

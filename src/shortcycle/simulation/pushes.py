@@ -65,6 +65,8 @@ def parse_push(text: str) -> Push:
         )
     if not 0.001 <= push.duration <= 10.0:
         raise InputError("--push", f"its duration must be in [0.001, 10] s, got {shown(push.duration)}")
+    if abs(push.duration * 1e3 - round(push.duration * 1e3)) > 1e-6:  # the loop's periods
+        raise InputError("--push", f"its duration must be a whole number of ms, got {shown(push.duration)} s")
     if not -360.0 <= push.direction <= 360.0:
         raise InputError(
             "--push", f"its direction must be in [-360, 360] degrees, got {shown(push.direction)}"
@@ -87,14 +89,28 @@ def after_the_end(pushes: tuple[Push, ...], name: str, duration: float) -> str |
     return None
 
 
+#: How far apart two times are the same instant [s] (a simulator's clock adds its period
+#: up in floating point: 1 ms a thousand times is not 1 s exactly).
+SAME_INSTANT = 1e-9
+
+
+def acting(t: float, start: float, duration: float) -> bool:
+    """Whether a push from ``start`` over ``duration`` [s] acts at ``t`` [s]: ``start <= t <
+    start + duration`` to :data:`SAME_INSTANT`. The closed loop asks at the end of each 1 ms
+    period, so a push acts in the periods ending from ``start`` on, ``duration`` / 1 ms of
+    them whatever the sum of periods the simulator's clock holds (by floating point, 99 or 101
+    of them at some times before)."""
+    return start - SAME_INSTANT <= t < start + duration - SAME_INSTANT
+
+
 def push_profile(pushes: tuple[Push, ...]):
     """The force on the torso [N], world frame, as a function of time [s]: the sum of the
-    pushes acting then."""
+    pushes acting then (:func:`acting`)."""
 
     def profile(t: float) -> Array:
         total = np.zeros(3)
         for p in pushes:
-            if p.t <= t < p.t + p.duration:
+            if acting(t, p.t, p.duration):
                 total = total + p.force
         return total
 

@@ -173,6 +173,10 @@ def build_scene(
         actuator.set_to_position(kp=kp, kv=kv)
         actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
         actuator.forcerange = [-limit, limit]
+        # the importer caps the joint's actuation at the URDF's effort too, after the actuator:
+        # the torque limit is the one cap (a limit above the effort was held at the effort)
+        joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        joint.actfrcrange = [-limit, limit]
     return spec.compile()
 
 
