@@ -13,6 +13,9 @@ One test runs the real process worker, paced by the wall clock.
 
 from __future__ import annotations
 
+import logging
+import os
+
 import numpy as np
 import pytest
 
@@ -310,12 +313,36 @@ def test_large_requests_piling_up_neither_block_the_loop_nor_get_served_stale(ki
     assert served[-1] == 9 and len(served) < 10 and served == sorted(served)
 
 
+def test_a_ctrl_c_while_the_loop_prepares_closes_the_worker_and_gives_the_niceness_back(
+    monkeypatch, table, open_loop
+) -> None:
+    """A Ctrl-C in the collection before the clock starts (about 30 ms) left the worker
+    running, the loop pinned to one core and its niceness raised: all were undone only
+    from the clock's start on."""
+    closed = []
+
+    class Closing(SyncWorker):
+        def close(self) -> None:
+            closed.append(True)
+            super().close()
+
+    def interrupted() -> None:
+        raise KeyboardInterrupt
+
+    before = os.getpriority(os.PRIO_PROCESS, 0)
+    monkeypatch.setattr(rt.gc, "freeze", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_sync(monkeypatch, table, perfect_robot(open_loop), scenario(), worker=Closing)
+    assert closed == [True]
+    assert os.getpriority(os.PRIO_PROCESS, 0) == before
+
+
 class _PlaybackError(Exception):
     """Raised by a playback in the test."""
 
 
 def test_a_playback_that_raises_in_the_worker_is_a_failure_and_the_walk_goes_on(
-    monkeypatch, table, open_loop
+    monkeypatch, table, open_loop, caplog
 ) -> None:
     """Not only the cycle: whatever the worker does for a request may raise; the request
     then gets a "failed" arrival, the loop plays the fallback and reports why."""
@@ -330,8 +357,13 @@ def test_a_playback_that_raises_in_the_worker_is_a_failure_and_the_walk_goes_on(
 
     monkeypatch.setattr(wk.Planner, "prepare", sometimes)
     backend = perfect_robot(open_loop)
-    _, result = run_sync(monkeypatch, table, backend, scenario())
+    with caplog.at_level(logging.ERROR, logger="shortcycle"):
+        gen, result = run_sync(monkeypatch, table, backend, scenario())
     assert len(result.failures) == 1 and "_PlaybackError: the playback broke" in result.failures[0]
+    # recorded as the lock-step loop records it: a failure, then the continuation, and its traceback
+    kinds = [e.kind for e in gen.events]
+    assert kinds.count("failed") == 1 and kinds.index("failed") < kinds.index("continued")
+    assert any("Traceback" in r.getMessage() and "in sometimes" in r.getMessage() for r in caplog.records)
     assert result.realtime is not None and result.realtime["late_generations"] == 0
     assert result.stop_reason is None and not result.fell
     soles = backend.sole_positions()[:, :2]  # the plan went on: the feet landed as commanded

@@ -157,3 +157,19 @@ def test_durations_in_bounded_memory_give_the_quantiles_of_all_the_values() -> N
     points = durations.points()
     assert len(points) <= Durations.POINTS and max(points) == 250.0
     assert durations.span * (len(points) - 1) < values.size <= durations.span * len(points)
+
+
+@pytest.mark.parametrize("slow", [41, 500])
+def test_durations_beyond_100_ms_give_their_quantiles_to_1_ms(slow) -> None:
+    """Generations late by many cycles: above 100 ms every value fell in one bin, and a p99
+    of 215 ms read 100.005 ms."""
+    rng = np.random.default_rng(slow)
+    values = np.concatenate([rng.uniform(1.0, 2.0, 10_000 - slow), rng.uniform(150.0, 9_000.0, slow)])
+    durations = Durations()
+    for v in values.tolist():
+        durations.add(v)
+    figures = durations.figures()
+    assert figures["p99"] == pytest.approx(np.percentile(values, 99), abs=Durations.COARSE)
+    assert figures["median"] == pytest.approx(np.median(values), abs=Durations.BIN)
+    durations.add(50_000.0)  # beyond the last bin: still counted, the largest exact
+    assert durations.figures()["max"] == 50_000.0 and durations.count == values.size + 1

@@ -19,14 +19,22 @@ SPIN = 3e-4
 
 class Durations:
     """Durations [ms] in bounded memory, for runs of any length: a histogram of 0.01 ms bins
-    up to 100 ms (the last bin holds everything above) gives the median and the p99 to
-    0.01 ms, the largest is kept exactly, and the largest of every ``span`` values makes a
-    series for the plot (the span doubles whenever the series reaches :attr:`POINTS`)."""
+    up to 100 ms, then of 1 ms bins up to 10 s (the last holds everything above), gives the
+    median and the p99 to 0.01 ms below 100 ms and to 1 ms above (a generation late by
+    many cycles; they were all one bin, and a p99 of 215 ms read 100.005), the largest is
+    kept exactly, and the largest of every ``span`` values makes a series for the plot (the
+    span doubles whenever the series reaches :attr:`POINTS`)."""
 
     BIN, TOP, POINTS = 0.01, 100.0, 10_000
+    COARSE, CEILING = 1.0, 10_000.0
 
     def __init__(self) -> None:
-        self.counts = np.zeros(round(self.TOP / self.BIN) + 1, dtype=np.int64)
+        fine, coarse = round(self.TOP / self.BIN), round((self.CEILING - self.TOP) / self.COARSE) + 1
+        #: the bins' upper edges [ms], and how many values each holds
+        self.edges = np.concatenate(
+            [self.BIN * np.arange(1, fine + 1), self.TOP + self.COARSE * np.arange(1, coarse + 1)]
+        )
+        self.counts = np.zeros(self.edges.shape[0], dtype=np.int64)
         self.count = 0
         self.largest = 0.0
         self.span = 1
@@ -36,7 +44,11 @@ class Durations:
 
     def add(self, value: float) -> None:
         """One duration [ms]."""
-        self.counts[min(int(value / self.BIN), self.counts.shape[0] - 1)] += 1
+        if value < self.TOP:
+            self.counts[int(value / self.BIN)] += 1
+        else:
+            fine = round(self.TOP / self.BIN)
+            self.counts[min(fine + int((value - self.TOP) / self.COARSE), self.counts.shape[0] - 1)] += 1
         self.count += 1
         self.largest = max(self.largest, value)
         self._pending = max(self._pending, value)
@@ -58,7 +70,8 @@ class Durations:
         if not self.count:
             return None
         index = int(np.searchsorted(np.cumsum(self.counts), q * self.count))
-        return min((index + 0.5) * self.BIN, self.largest)
+        width = self.BIN if index < round(self.TOP / self.BIN) else self.COARSE
+        return min(float(self.edges[index]) - 0.5 * width, self.largest)
 
     def figures(self) -> dict[str, float | None]:
         """Median, p99 and max [ms]."""

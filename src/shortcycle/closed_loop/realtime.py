@@ -179,7 +179,11 @@ def run_realtime(
     planner.continued(continued.shift_torso(gen.setup, gen.state, np.zeros(2)), run.previous_q)
     niceness = raised_priority()  # before the fork: the worker inherits it
     running_niceness = None if niceness is None else os.getpriority(os.PRIO_PROCESS, 0)
-    worker = start_worker(options.worker, planner)
+    try:
+        worker = start_worker(options.worker, planner)
+    except BaseException:  # a Ctrl-C in the fork too: the process's niceness given back
+        restore_priority(niceness)
+        raise
     clock = WallClock(run.period, options.pace)
     playing = Planned(current, gen.state, playback, None, run.previous_q)  # the cycle playing
     base: str | Planned = playing  # the same, or the name the worker keeps it by
@@ -223,7 +227,7 @@ def run_realtime(
         try:
             while lost is None and (arrival := worker.poll()) is not None:
                 if arrival.kind in ("result", "failed"):  # late ones too: from ts to the arrival
-                    latency_ms.add(1e3 * (arrival.done - submitted.pop(arrival.ticket)))
+                    latency_ms.add(1e3 * (now - submitted.pop(arrival.ticket)))  # when the loop has it
                     if arrival.planned is not None and arrival.planned.result is not None:
                         guard.generation_ms.append(sum(arrival.planned.result.tries_ms))  # its cycle alone
                     for skipped in [k for k in submitted if k < arrival.ticket]:
@@ -239,13 +243,14 @@ def run_realtime(
             joined_in_tail += 1
         return joined
 
-    # what exists now (models, tables, the first cycle) lives as long as the run: out of the
-    # collector's sight, so that its full collections are short (28 ms over everything)
-    gc.collect()
-    gc.freeze()
-    prepared_s = time.perf_counter() - run.wall  # the first cycle, warm-ups, the worker's start
-    clock.start()
-    try:
+    prepared_s = 0.0
+    try:  # from here, whatever stops the run (a Ctrl-C in the collection too) closes the worker
+        # what exists now (models, tables, the first cycle) lives as long as the run: out of the
+        # collector's sight, so that its full collections are short (28 ms over everything)
+        gc.collect()
+        gc.freeze()
+        prepared_s = time.perf_counter() - run.wall  # the first cycle, warm-ups, the worker's start
+        clock.start()
         for _ in range(run.cycles):
             if cycles and options.until is not None and options.until():  # after one at least
                 break
@@ -289,9 +294,11 @@ def run_realtime(
             else:
                 if lost is None:  # a lost worker is reported when it starts again, at the next request
                     if "failed" in arrived:
-                        reason = f"t = {gen.t:.2f} s: {arrived['failed'].error}"
-                        log.error("generation failed, the previous plan goes on: %s", reason)
+                        failed = arrived["failed"]
+                        reason = f"t = {gen.t:.2f} s: {failed.error}"
+                        log.error("generation failed, the plan goes on: %s\n%s", reason, failed.trace)
                         guard.failures.append(reason)
+                        gen.report_failure(failed.error or "the generation failed")  # as lock-step
                     else:
                         late += 1
                 if fallback is None or fallback.planned is None:  # not even that came: continue here

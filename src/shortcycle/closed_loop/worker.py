@@ -4,9 +4,10 @@ beside the 1 ms loop.
 A worker (:class:`ProcessWorker`, :class:`ThreadWorker`) runs
 :func:`shortcycle.generation.cycle.cycle` on ``(state, inputs)`` (:class:`Planner`) and hands
 back the result with the monotonic time it was done. The process worker is forked once with
-the generator's setup (gain table, models) and receives only the state and the inputs each
-cycle (about 14 kB pickled, 0.2 ms there and back); the thread worker shares the
-interpreter, and so the GIL, with the loop.
+the generator's setup (gain table, models) and receives only the inputs each cycle, with the
+state it starts from named when the worker keeps it (about 1 kB pickled) or sent whole
+(about 50 kB, as is each arrival); the thread worker shares the interpreter, and so the
+GIL, with the loop.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import queue
 import signal
 import threading
 import time
+import traceback
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from typing import Any, Protocol
@@ -116,6 +118,8 @@ class Arrival:
         joined: With kind "joined", sent as soon as the cycle is generated: the playback of
             the cycle playing now joined to the new cycle's first sample, as the lock-step
             loop plays it; the loop takes it for the periods still to come.
+        trace: With kind "failed", the exception's traceback as text (the loop logs it, as
+            the lock-step loop logs the exception).
     """
 
     ticket: int
@@ -124,6 +128,7 @@ class Arrival:
     error: str | None
     done: float
     joined: Playback | None = None
+    trace: str | None = None
 
 
 class Planner:
@@ -224,7 +229,8 @@ class Planner:
 
 
 def _failed(ticket: int, exc: Exception) -> Arrival:
-    return Arrival(ticket, "failed", None, f"{type(exc).__name__}: {exc}", time.monotonic())
+    trace = "".join(traceback.format_exception(exc))
+    return Arrival(ticket, "failed", None, f"{type(exc).__name__}: {exc}", time.monotonic(), trace=trace)
 
 
 class WorkerLostError(GenerationError):

@@ -282,9 +282,10 @@ class PatternGenerator:
         self.tries_ms = result.tries_ms
         return result.segment
 
-    def report_failure(self, exc: BaseException) -> None:
-        """Report a generation that raised ``exc`` in :attr:`events`."""
-        self._report(EventKind.FAILED, f"{type(exc).__name__}: {exc}")
+    def report_failure(self, exc: BaseException | str) -> None:
+        """Report a generation that raised ``exc`` in :attr:`events` (or, from a worker that
+        generated beside, ``exc`` as "ExceptionType: message")."""
+        self._report(EventKind.FAILED, exc if isinstance(exc, str) else f"{type(exc).__name__}: {exc}")
 
     def continuation(self) -> Segment:
         """The next cycle from the previous cycle's plan, for when a generation fails or is
