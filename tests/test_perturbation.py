@@ -169,3 +169,16 @@ def test_the_floor_bumps_are_where_the_height_field_says() -> None:
         model, data, np.array([0.1, 0.05, 1.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, geomid
     )
     assert start == pytest.approx(1.0, abs=1e-9)  # flat where the robot starts
+
+
+def test_the_scenes_own_friction_stands_unless_the_perturbation_sets_one() -> None:
+    """A scene of friction 0.4 got 1.0, the perturbation's default, written over it."""
+    from shortcycle.simulation.scene import SceneParameters
+
+    floor = [
+        MujocoBackend(JVRC1, params=SceneParameters(friction=0.4), perturbation=p)
+        .model.geom("floor")
+        .friction[0]
+        for p in (Perturbation(), Perturbation(friction=0.3))
+    ]
+    assert floor == pytest.approx([0.4, 0.3])

@@ -135,3 +135,17 @@ def test_a_limit_above_the_urdf_effort_is_the_torque_the_joint_gets(tmp_path, ta
         exerted = backend.data.actuator_force[backend.model.actuator("L_KNEE").id]
         assert abs(exerted) == pytest.approx(300.0)
         assert backend.data.qfrc_actuator[dof] == pytest.approx(exerted)
+
+
+@pytest.mark.parametrize("field", ["positions", "velocities", "torques"])
+def test_a_non_finite_command_never_reaches_the_servos(field) -> None:
+    """NaN in the feed-forward torques went to the servos' targets (only the positions and
+    the velocities were checked)."""
+    backend = MujocoBackend(JVRC1, joint_names=JVRC1.joint_names)
+    n = len(backend.joint_names)
+    parts = {"positions": np.zeros(n), "velocities": np.zeros(n), "torques": np.zeros(n)}
+    parts[field][3] = np.nan
+    before = backend.data.ctrl.copy()
+    with pytest.raises(InputError, match="non-finite"):
+        backend.step(JointCommand(parts["positions"], parts["velocities"], parts["torques"]))
+    np.testing.assert_array_equal(backend.data.ctrl, before)

@@ -44,11 +44,13 @@ def _targets(
 ) -> bool:
     """The servos' targets ``ctrl[act] = positions + lead velocities (+ compliance
     torques)`` [rad] (``torques`` empty: none); False, and nothing set, if the command is
-    not finite."""
+    not finite (its feed-forward torques too)."""
     n = positions.shape[0]
     total = 0.0
     for k in range(n):
         total += positions[k] + velocities[k]
+    for k in range(torques.shape[0]):
+        total += torques[k]
     if not math.isfinite(total):
         return False
     for k in range(n):
@@ -157,8 +159,9 @@ class MujocoBackend:
     ``kp (q_des - q) + kv (q̇_des - q̇) + τ_ff``: the servo and the feed-forward torque in one
     force, which MuJoCo clamps to the joint's torque limit (the damping stays implicit in
     the integrator). The periods an actuator spent at its limit are counted
-    (:meth:`torque_limit_report`). Sensor readings are those MuJoCo computed during the last
-    step (at the state before it): a 1 ms delay, as on a real robot.
+    (:meth:`torque_limit_report`). The encoders and the pelvis pose are read after the step;
+    the sole force/torque sensors, the IMU and the soles' positions are those MuJoCo computed
+    during it, at the state before it: 1 ms older, as a real robot's sensors may be.
 
     Args:
         description: The robot.
@@ -297,7 +300,7 @@ class MujocoBackend:
             shapes = f"{positions.shape}, {velocities.shape}, {torques.shape}"
             raise InputError("command", f"must have {n} joints (positions, velocities, torques): {shapes}")
         if not _targets(self._ctrl, self._act, positions, velocities, torques, self._lead, self._compliance):
-            raise InputError("command", "non-finite joint positions or velocities refused")
+            raise InputError("command", "non-finite joint positions, velocities or torques refused")
         xfrc = self._xfrc_applied
         xfrc[self._base] = 0.0
         if push_force is not None and (push_force[0] or push_force[1] or push_force[2]):

@@ -139,8 +139,9 @@ def apply_to_model(model: object, perturbation: Perturbation, base_body: str, so
     floors = ["floor"] + (
         ["bumps"] if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "bumps") >= 0 else []
     )
-    for name in [*sole_geoms, *floors]:
-        model.geom(name).friction[0] = p.friction
+    if p.friction != Perturbation.friction:  # else the scene's own (SceneParameters.friction)
+        for name in [*sole_geoms, *floors]:
+            model.geom(name).friction[0] = p.friction
     if p.mass_scale != 1.0:
         model.body_mass[1:] *= p.mass_scale
         model.body_inertia[1:] *= p.mass_scale
