@@ -243,3 +243,27 @@ def test_free_foot_respects_velocity_and_acceleration_limits(sudden, run) -> Non
         v, a = _support_frame_derivatives(columns, swing, support)
         assert np.all(v.max(axis=0) <= LIMITS.velocity + 1e-6)
         assert np.all(a.max(axis=0) <= LIMITS.acceleration + 1e-6)
+
+
+@pytest.mark.parametrize("offset", [0.005, 0.03])
+def test_a_new_command_inside_the_region_lands_where_it_asks_after_one_beyond_it(offset) -> None:
+    """The anti-windup keeps ``landing - commanded`` as a step's adjustment when the region
+    clamps it: for a command beyond the region that includes the command's own overshoot,
+    which a later command inside the region then took as an adjustment. Commanded 0.35 m
+    ahead (the region reaches 0.25 m), then 0.10 m: the foot went to 0.0 m. The adjustment
+    could not act beyond the edge (it was held there), so the new command lands as asked."""
+    from shortcycle.footsteps.landing_book import LandingBook
+    from shortcycle.footsteps.landings import LandingRules, retarget
+    from shortcycle.parameters import Parameters
+
+    rules = LandingRules.of(Parameters())
+    support, start = Pose2D(0.0, 0.0, 0.0), Pose2D(0.0, -0.19, 0.0)
+    step = Step.design(Side.RIGHT, 0.0, 0.05, 0.7, 0.05, support, start, start, 0.1, 0.9)
+    key = rules.key(step.t_begin)
+    book = LandingBook().with_commanded(key, Pose2D(0.2, -0.19, 0.0)).with_offset(key, (offset, 0.0))
+    said: list[str] = []
+    edge = clamp_landing(Pose2D(1.0, -0.19, 0.0), support, Side.RIGHT, LandingParameters(), 0.19).pose.x
+    for t, asked, expected in ((0.10, 0.35, edge), (0.12, 0.10, 0.10)):
+        step, book = retarget(rules, book, step, Pose2D(asked, -0.19, 0.0), t, lambda k, m: said.append(m))
+        assert step.target.x == pytest.approx(expected, abs=1e-12), (asked, step.target)
+    assert edge == pytest.approx(0.25, abs=1e-3) and said  # the region's edge, the clamp reported

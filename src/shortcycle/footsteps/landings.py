@@ -60,6 +60,23 @@ class LandingRules:
         clamp = clamp_landing(pose, support, side, self.params.landing, self.params.gait.foot_spacing)
         return clamp.pose, clamp.message if clamp.clamped else None
 
+    def rebased(
+        self, offset: tuple[float, float], old: Pose2D, new: Pose2D, support: Pose2D, side: Side
+    ) -> tuple[float, float]:
+        """The adjustment ``offset`` [m] of a step whose commanded landing changes from ``old``
+        to ``new`` (beside ``support``): the share of it that drew ``old`` back onto the
+        region's edge (:func:`held_offset` keeps ``landing - commanded``) replaced by the
+        share that draws ``new`` there, the rest (what the adjustment added) kept. Without it, a
+        command beyond the region then one inside landed short by the first one's overshoot
+        (0.35 m asked, region to 0.25 m, then 0.10 m asked: landed at 0.0 m)."""
+        placed_old, moved_old = self.clamp(old, support, side)
+        placed_new, moved_new = self.clamp(new, support, side)
+        if moved_old is None and moved_new is None:  # both inside: nothing to re-base
+            return offset
+        dx = (placed_new.x - new.x) - (placed_old.x - old.x)
+        dy = (placed_new.y - new.y) - (placed_old.y - old.y)
+        return (offset[0] + dx, offset[1] + dy)
+
 
 def shifted(pose: Pose2D, offset: tuple[float, float] | None) -> Pose2D:
     """``pose`` moved by a world-frame offset (x, y) [m]."""
@@ -198,7 +215,12 @@ def retarget(
     adjustment, clamped to the landing region and held back by the free-leg limits (Sec. 6)."""
     key = rules.key(step.t_begin)
     if requested is not None:
+        before, offset = book.commanded_landing(key), book.offset(key)
         book = book.with_commanded(key, requested)
+        if before is not None and offset is not None and before != requested:
+            book = book.with_offset(
+                key, rules.rebased(offset, before, requested, step.support, step.swing_side)
+            )
     commanded = book.commanded_landing(key) or step.target
     if requested is None and book.offset(key) is None:
         return step, book

@@ -209,14 +209,16 @@ def _lookahead(setup: GeneratorSetup, state: GeneratorState, start: Resume) -> L
 
     They depend on where they start, on the upper layer's velocity, footsteps, stop, closing
     step's timing and gait (the velocity, footsteps and gait by identity: these are values,
-    kept alive in the entry), on the book's adjustments and on the quick timing's end
-    (:mod:`.step_timing`)."""
+    kept alive in the entry), on the book's adjustments and the commanded landings they were
+    held for (re-based on a new command: :meth:`LandingRules.rebased`) and on the quick
+    timing's end (:mod:`.step_timing`)."""
     upper = state.upper
     left, right = start.feet[Side.LEFT], start.feet[Side.RIGHT]
     key = (
         start.t, left.x, left.y, left.yaw, right.x, right.y, right.yaw, start.last_swing, start.walking,
         id(upper.velocity), id(upper.pending), upper.stopping, upper.closing_timing, id(upper.gait),
         state.book.offsets, state.quick_until,
+        tuple(state.book.commanded_landing(k) for k, _ in state.book.offsets),  # their commands: rebased
     )  # fmt: skip
     known = setup.rules.memo.lookahead.get(key)
     if known is not None:
@@ -235,7 +237,12 @@ def _extend(setup: GeneratorSetup, state: GeneratorState, ahead: Lookahead) -> N
         return
     if ahead.t < state.quick_until - 1e-9:
         footstep = quick_footstep(footstep, setup.params.landing)
-    offset = state.book.offset(setup.key(ahead.t))
+    key = setup.key(ahead.t)
+    offset, before = state.book.offset(key), state.book.commanded_landing(key)
+    if offset is not None and before is not None and before != footstep.pose:  # a new command
+        offset = setup.rules.rebased(
+            offset, before, footstep.pose, ahead.feet[footstep.side.other], footstep.side
+        )
     planned = plan_footstep(setup.rules, footstep, ahead.t, ahead.feet, ahead.walking, offset, g)
     ahead.steps.append(planned)
     ahead.clamped.append(was_clamped)
