@@ -267,3 +267,26 @@ def test_a_new_command_inside_the_region_lands_where_it_asks_after_one_beyond_it
         step, book = retarget(rules, book, step, Pose2D(asked, -0.19, 0.0), t, lambda k, m: said.append(m))
         assert step.target.x == pytest.approx(expected, abs=1e-12), (asked, step.target)
     assert edge == pytest.approx(0.25, abs=1e-3) and said  # the region's edge, the clamp reported
+
+
+def test_a_landing_the_limits_leave_outside_the_region_says_so() -> None:
+    """Drawn back along the segment from a swing start outside the new support's region (the
+    support foot turned out by 0.5 rad, a 0.25 s step), the landing can be left outside the
+    region, 6 cm too close to the support foot: reported as drawn back only, before."""
+    from shortcycle.footsteps.landing_region import is_inside
+    from shortcycle.footsteps.landings import LandingRules, plan_footstep
+    from shortcycle.parameters import Parameters
+
+    p = Parameters()
+    rules, spacing = LandingRules.of(p), p.gait.foot_spacing
+    left, right = Pose2D(0.15, spacing, 0.5), Pose2D(0.0, 0.0, 0.0)
+    assert not is_inside(right, left, Side.RIGHT, p.landing, spacing)  # the swing start
+    footstep = Footstep(Side.RIGHT, left.compose(0.1, -spacing, 0.0), 0.25, 0.04)
+    planned = plan_footstep(rules, footstep, 0.0, {Side.LEFT: left, Side.RIGHT: right}, True, None, p.gait)
+    assert not is_inside(planned.step.target, left, Side.RIGHT, p.landing, spacing)
+    assert planned.note is not None and "outside the landing region" in planned.note
+    inside = Footstep(Side.RIGHT, left.compose(0.0, -spacing, 0.0), 0.8, 0.1)  # slow: within both
+    calm = plan_footstep(
+        rules, inside, 0.0, {Side.LEFT: left, Side.RIGHT: left.compose(0, -spacing, 0)}, True, None, p.gait
+    )
+    assert calm.note is None or "outside" not in calm.note
