@@ -513,7 +513,34 @@ def test_a_worker_process_that_dies_stops_the_campaign_on_one_line(tmp_path) -> 
     with pytest.raises(CampaignRunError, match="BrokenProcessPool") as info:
         run_campaign(campaign, tmp_path, PoolExecutor(dying_fake_run, 2), progress=False)
     assert "\n" not in str(info.value)
+    # which run died is not known (every run under way fails with the pool): not blamed on one
+    assert "took the runs under way with it (which run it was is not known)" in str(info.value)
     assert [r["push"] for r in rows_of(tmp_path / RUNS)] == ["5.9:8:0"]  # finished before it died
+
+
+def test_a_second_campaign_into_the_folder_of_a_running_one_is_refused(tmp_path) -> None:
+    """Two campaigns started into one folder both ran every point, each row written twice."""
+    import threading
+
+    text = 'scenario = "in-place"\n[grid]\npush = ["5.9:8:0", "5.9:8:90", "5.9:8:180"]\n'
+    campaign = load_campaign(str(write(tmp_path, text)))
+    first = threading.Thread(
+        target=run_campaign, args=(campaign, tmp_path, SerialExecutor(slow_fake_run), False)
+    )
+    first.start()
+    try:
+        while not (tmp_path / RUNS).exists():
+            time.sleep(0.01)
+        with pytest.raises(OutputError, match="being written by another campaign"):
+            run_campaign(campaign, tmp_path, SerialExecutor(fake_run), progress=False)
+    finally:
+        first.join()
+    assert len(rows_of(tmp_path / RUNS)) == 3  # once each
+    run_campaign(campaign, tmp_path, SerialExecutor(fake_run), progress=False)  # done: free again
+    # one left by a process that died is taken over
+    (tmp_path / ".campaign.lock").write_text("999999999 gone")
+    run_campaign(campaign, tmp_path, SerialExecutor(fake_run), progress=False)
+    assert not (tmp_path / ".campaign.lock").exists()
 
 
 def test_a_run_that_stopped_without_falling_is_reported_as_stopped(tmp_path) -> None:
@@ -675,6 +702,48 @@ def test_the_survival_map_puts_each_answer_at_its_direction_and_time(tmp_path) -
         assert ratio == pytest.approx((bare + 5.0) / bare, abs=0.06)
     assert (tmp_path / "map.png").stat().st_size > 10_000
     assert (tmp_path / "table.md").read_text().count("\n") == 2 + len(states)
+
+
+def test_pushes_that_differ_beyond_their_time_and_direction_are_other_maps(tmp_path) -> None:
+    """A longer push and one followed by another, at the same time and direction as a
+    third, were drawn into one cell of one map (the last one's answer shown)."""
+
+    def by_shape(task) -> dict:  # each survives up to its own impulse
+        pushes = task.point.pushes
+        limit = 20.0 if len(pushes) > 1 else 10.0 if pushes[0].duration > 0.1 else 5.0
+        impulse = task.point.with_value(task.key, task.value).pushes[0].impulse
+        return {**fake_run(task), "fell": impulse > limit, "fall_time_s": 6.5 if impulse > limit else None}
+
+    text = (
+        'scenario = "in-place"\n[grid]\npush = ["5.9:0:90", "5.9:0:90:0.3", "5.9:0:90;6.6:1:0"]\n'
+        '[bisect]\nkey = "push.impulse"\nlow = 0.0\nhigh = 40.0\ntolerance = 0.5\n'
+    )
+    campaign = load_campaign(str(write(tmp_path, text)))
+    states = run_campaign(campaign, tmp_path, SerialExecutor(by_shape), progress=False)
+    maps = survival_maps(campaign, [point_result(campaign, s) for s in states])
+    assert len(maps) == 3
+    largest = sorted(float(m["largest"][0, 0]) for m in maps.values())
+    assert largest == pytest.approx([5.0, 10.0, 20.0], abs=0.5)
+
+
+def test_the_table_marks_a_top_survived_and_a_point_where_every_value_fell(tmp_path) -> None:
+    """``table.md`` printed 40 where the map printed ≥40, and 0 for a point where every value
+    tried fell (``low`` is taken as survived, not simulated), as for a real answer."""
+
+    def strong_or_weak(task) -> dict:  # towards 0 degrees survives everything, towards 90 nothing
+        impulse = task.point.with_value(task.key, task.value).pushes[0].impulse
+        falls = task.point.pushes[0].direction == 90.0 or impulse > 1e9
+        return {**fake_run(task), "fell": falls, "fall_time_s": 6.5 if falls else None}
+
+    text = (
+        'scenario = "in-place"\n[grid]\npush = ["5.9:0:0", "5.9:0:90"]\n'
+        '[bisect]\nkey = "push.impulse"\nlow = 0.0\nhigh = 40.0\ntolerance = 0.5\n'
+    )
+    campaign = load_campaign(str(write(tmp_path, text)))
+    states = run_campaign(campaign, tmp_path, SerialExecutor(strong_or_weak), progress=False)
+    summarise(campaign, states, tmp_path, "this process", 1, 1.0)
+    rows = (tmp_path / "table.md").read_text().splitlines()[2:]
+    assert "| ≥40 |" in rows[0] and "| 0 (all fell) |" in rows[1]
 
 
 def test_the_push_phase_counts_from_the_lift_off() -> None:

@@ -103,7 +103,8 @@ class PoolExecutor:
         tag = self._pending.pop(future)
         exc = future.exception()
         if exc is not None:  # the pool's, not the run's (guarded): a worker process died
-            return tag, {ERROR: f"{type(exc).__name__}: {exc or 'its worker process died'}"}
+            lost = "a worker process of the pool died and took the runs under way with it"
+            return tag, {ERROR: f"{type(exc).__name__}: {lost} (which run it was is not known)"}
         return tag, future.result()
 
     def close(self) -> None:

@@ -32,6 +32,11 @@ def point_result(campaign: Campaign, state: PointState) -> dict[str, Any]:
         angle = first.direction % 360.0
         result["push_time_s"] = first.t
         result["push_direction_deg"] = angle - 360.0 if angle > 180.0 else angle
+        # what else the pushes are: the first one's duration, and the pushes after it
+        others = "; ".join(
+            f"{p.t:g}:{p.impulse:g}:{p.direction:g}:{p.duration:g}" for p in state.point.pushes[1:]
+        )
+        result["push_shape"] = f"{first.duration:g} s" + (f", then {others}" if others else "")
     if campaign.bisect is not None:
         outcomes = state.outcomes
         done = campaign.bisect.next_value(outcomes) is None
@@ -105,8 +110,8 @@ def table(campaign: Campaign, results: list[dict[str, Any]]) -> str:
     for values, members in groups.items():
         cells = [_label(v) for v in values]
         if campaign.bisect is not None:
-            found = [m["largest_survived"] for m in members if m["largest_survived"] is not None]
-            cells.append(" / ".join(f"{v:g}" for v in found) if found else "(not done)")
+            found = [_answer(m, campaign.bisect.high) for m in members if m["largest_survived"] is not None]
+            cells.append(" / ".join(found) if found else "(not done)")
             cells.append(str(sum(m["runs"] for m in members)))
         else:
             done = [m for m in members if m["fell"] is not None]
@@ -120,6 +125,16 @@ def table(campaign: Campaign, results: list[dict[str, Any]]) -> str:
             cells.append(_mean(done, "adjustments", 1.0, "{:.0f}"))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _answer(member: dict[str, Any], high: float) -> str:
+    """A bisection's answer as the table shows it: ``≥`` where the search's top was survived
+    (as the map shows it), "(all fell)" where every value tried fell (``low`` is taken as
+    survived, not simulated)."""
+    value = member["largest_survived"]
+    if value >= high:
+        return f"≥{value:g}"
+    return f"{value:g} (all fell)" if member.get("survived_any") is False else f"{value:g}"
 
 
 def _fall_time(member: dict[str, Any]) -> str:
@@ -146,10 +161,16 @@ def has_map(campaign: Campaign) -> bool:
 
 def survival_maps(campaign: Campaign, results: list[dict[str, Any]]) -> dict[tuple[Any, ...], dict[str, Any]]:
     """For a campaign bisecting ``push.impulse``: one map per combination of the other grid
-    values (but ``push``), {directions [deg], times [s], phases, largest [direction x time]}."""
+    values (but ``push``) and of what the pushes are beyond the first one's time and
+    direction (``push_shape``, where they differ), {directions [deg], times [s], phases,
+    largest [direction x time]}."""
     if not has_map(campaign):
         return {}
     others = [k for k in campaign.grid_keys if k != "push"]
+    # pushes that differ in more than their first one's time and direction (its duration, a
+    # second push) are other maps: one cell holds one point (they were drawn into one)
+    if len({r.get("push_shape") for r in results}) > 1:
+        others.append("push_shape")
     panels: dict[tuple[Any, ...], list[dict[str, Any]]] = defaultdict(list)
     for r in results:
         panels[tuple((k, r.get(k)) for k in others)].append(r)

@@ -20,12 +20,14 @@ the run's error on one line (it is run again on resuming).
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import io
 import json
 import os
 import sys
+import uuid
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -259,14 +261,77 @@ def run_campaign(
             (:func:`check_setup`).
         CampaignRunError: a run raised (the others finished and were written first).
     """
-    from tqdm import tqdm
-
-    from shortcycle import __version__
-
     columns, measured = header(campaign), metrics(campaign)
     path = out / RUNS
     setup = setup_of(campaign)
     check_setup(out, setup)
+    with _held(out):
+        return _run_held(campaign, out, executor, progress, columns, measured, path, setup)
+
+
+@contextlib.contextmanager
+def _held(out: Path) -> Iterator[None]:
+    """``out`` held by this campaign while it runs: a second one started into the same
+    folder is refused (both ran every point, each row written twice). The folder's
+    :data:`LOCK` file names the process holding it; one left by a process that died is
+    taken over. (Not a lock on a file: the pool's worker processes, forked while it is held,
+    would hold it after a campaign ends.)"""
+    lock = out / LOCK
+    token = f"{os.getpid()} {uuid.uuid4().hex}"
+    try:
+        fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        holder = lock.read_text().split()[:1]
+        if holder and holder[0].isdigit() and _alive(int(holder[0])):
+            busy = (
+                f"{out} is being written by another campaign now (process {holder[0]}); give another folder"
+            )
+            raise OutputError("--out", f"{busy}, or remove {lock} if none is") from None
+        lock.unlink(missing_ok=True)  # left by a campaign whose process died
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:  # another one took it meanwhile
+            raise OutputError("--out", f"{out} is being written by another campaign now") from None
+    with os.fdopen(fd, "w") as handle:
+        handle.write(token)
+    try:
+        yield
+    finally:
+        with contextlib.suppress(OSError):
+            if lock.read_text() == token:
+                lock.unlink()
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (this one does)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's
+        return True
+    return True
+
+
+#: The file naming the process of the campaign running into a folder.
+LOCK = ".campaign.lock"
+
+
+def _run_held(
+    campaign: Campaign,
+    out: Path,
+    executor: Executor,
+    progress: bool,
+    columns: list[str],
+    measured: list[str],
+    path: Path,
+    setup: dict[str, Any],
+) -> list[PointState]:
+    """:func:`run_campaign` once ``out`` is held."""
+    from tqdm import tqdm
+
+    from shortcycle import __version__
+
     states = [PointState(p) for p in campaign.points]
     by_key = {grid_cells(state.point): i for i, state in enumerate(states)}
     for row in read_done(path, columns):
