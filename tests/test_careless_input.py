@@ -940,6 +940,24 @@ def test_an_integer_too_large_for_a_float_is_refused_with_its_key(
     assert "too large" in line
 
 
+def test_numpy_numbers_are_numbers_and_a_pose_that_is_not_one_is_named() -> None:
+    """``np.float32(0.1)`` and ``np.int64(0)`` were refused as "must be a number"; a footstep
+    whose pose was a tuple raised AttributeError."""
+    import numpy as np
+
+    from shortcycle.footsteps.commands import check_finite
+
+    assert check_finite("vx", np.float32(0.25)) == pytest.approx(0.25)
+    assert check_finite("vx", np.int64(2)) == 2.0
+    for bad in (True, np.bool_(False), "0.1", None):
+        with pytest.raises(CommandError, match="must be a number"):
+            check_finite("vx", bad)
+    validate_command(VelocityCommand(vx=np.float64(0.2), vy=np.float32(0.0)), {})
+    step = Footstep(Side.LEFT, (0.1, 0.1, 0.0), 0.8, 0.1)  # type: ignore[arg-type]
+    with pytest.raises(CommandError, match=re.escape("footsteps[0].pose: must be a Pose2D")):
+        validate_command(FootstepCommand((step,)), {})
+
+
 def test_a_command_of_an_integer_too_large_for_a_float_is_a_command_error() -> None:
     with pytest.raises(CommandError, match="too large"):
         validate_command(VelocityCommand(vx=int(HUGE)), {})

@@ -18,6 +18,7 @@ import numpy as np
 
 from shortcycle.campaign.runner import PointState
 from shortcycle.campaign.spec import Campaign
+from shortcycle.output import finished
 
 
 def point_result(campaign: Campaign, state: PointState) -> dict[str, Any]:
@@ -81,8 +82,12 @@ def summarise(
     maps = survival_maps(campaign, results)
     if maps:
         summary["adjustment_ratio"] = adjustment_ratios(maps)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    (out / "table.md").write_text(table(campaign, results))
+    for name, text in (
+        ("summary.json", json.dumps(summary, indent=2) + "\n"),
+        ("table.md", table(campaign, results)),
+    ):
+        with finished(out / name) as part:  # whole or not at all
+            part.write_text(text)
     if maps:
         plot_maps(maps, campaign, out / "map.png")
     return summary

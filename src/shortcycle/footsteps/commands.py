@@ -20,11 +20,14 @@ field; the generator then keeps the last good command.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from shortcycle.exceptions import CommandError
-from shortcycle.footsteps.footstep import Footstep, Side
+from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.parameters import MIN_SINGLE_SUPPORT, GaitParameters
 
 
@@ -93,13 +96,14 @@ MAX_TORSO_ANGLE = 0.6
 
 
 def check_finite(name: str, value: object) -> float:
-    """``value`` as a float, or CommandError if it is not a finite number."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
+    """``value`` as a float, or CommandError if it is not a finite number (numpy's scalars are
+    numbers too; ``True`` is not)."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
         raise CommandError(name, f"must be a number, got {value!r}")
     try:
         number = float(value)
     except OverflowError:  # an int beyond any float
-        raise CommandError(name, f"is a number too large ({len(str(abs(int(value))))} digits)") from None
+        raise CommandError(name, f"is a number too large ({len(str(abs(value)))} digits)") from None
     if not math.isfinite(number):
         raise CommandError(name, f"must be finite, got {number}")
     return number
@@ -143,6 +147,8 @@ def check_double_support(name: str, value: float, duration: float) -> float:
 
 def validate_footstep(prefix: str, step: Footstep) -> None:
     """Check one footstep; raises CommandError naming the field."""
+    if not isinstance(step.pose, Pose2D):
+        raise CommandError(f"{prefix}.pose", f"must be a Pose2D(x, y, yaw), got {step.pose!r}")
     for name in ("x", "y", "yaw"):
         value = check_finite(f"{prefix}.{name}", getattr(step.pose, name))
         if abs(value) > MAX_COORDINATE:

@@ -8,7 +8,7 @@ remember the steps they designed: exact memos, results never depend on them, see
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -101,21 +101,6 @@ def report_once(book: LandingBook, key: int, kind: EventKind, message: str, repo
     return book.with_reported(key, kind)
 
 
-def prepare_footstep(
-    rules: LandingRules, book: LandingBook, footstep: Footstep, t_begin: float, feet: dict[Side, Pose2D]
-) -> tuple[Footstep, LandingBook, str | None]:
-    """A footstep of a step not yet begun: commanded landing plus adjustment, clamped to the
-    region. Returns it, the book, and the clamp's message (reported when the step begins)."""
-    key = rules.key(t_begin)
-    book = book.with_commanded(key, footstep.pose)
-    pose, message = rules.clamp(
-        shifted(footstep.pose, book.offset(key)), feet[footstep.side.other], footstep.side
-    )
-    if message is not None:
-        book = held_offset(book, key, footstep.pose, pose)
-    return replace(footstep, pose=pose), book, message
-
-
 def plan_footstep(
     rules: LandingRules,
     footstep: Footstep,
@@ -126,7 +111,9 @@ def plan_footstep(
     gait: GaitParameters,
 ) -> PlannedStep:
     """The step a footstep of the timeline becomes when it starts at ``t_begin`` [s] from
-    ``feet``: :func:`prepare_footstep` with the book's adjustment ``offset`` [m] of that step,
+    ``feet``: its commanded landing plus the book's adjustment ``offset`` [m] of that step,
+    clamped to the region (:meth:`LandingRules.clamp`, the held part recorded as
+    :func:`held_offset` does),
     :func:`~shortcycle.references.timeline.step_from_footstep`, :func:`limit_designed_step`.
 
     The result depends on its arguments alone (and is memoised on them): what the book

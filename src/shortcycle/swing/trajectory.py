@@ -123,7 +123,9 @@ class SwingPlan:
     with zero end velocity. Before the swing it starts at rest at ``ts``; a
     replan during the swing starts from the current position and velocity,
     and keeps the plan it replaced for the times before it (``before``), so
-    that the trajectory can still be evaluated just before the replan.
+    that the trajectory can still be evaluated just before the replan. That plan keeps only
+    its own cubic (one level): before an earlier replan, the values are not the swing's,
+    which no cycle samples (a cycle samples from 1 ms before its start on).
     """
 
     cubic: Cubic
