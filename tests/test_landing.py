@@ -290,3 +290,42 @@ def test_a_landing_the_limits_leave_outside_the_region_says_so() -> None:
         rules, inside, 0.0, {Side.LEFT: left, Side.RIGHT: left.compose(0, -spacing, 0)}, True, None, p.gait
     )
     assert calm.note is None or "outside" not in calm.note
+
+
+def test_a_step_designed_ahead_keeps_landing_where_a_new_command_inside_the_region_asks() -> None:
+    """The same for a step not yet begun: its adjustment re-based for the new command was
+    used in that cycle's design only, the book kept the old one, and from the next cycle on
+    the step went back to the new command less the first one's overshoot (0.20 m for 0.30)."""
+    from dataclasses import replace
+
+    from shortcycle.generation.design import design
+    from shortcycle.parameters import GaitParameters
+
+    g = GaitParameters()
+
+    def command(x: float) -> FootstepCommand:  # a left step of 0.2 m, then the right one to x
+        return FootstepCommand(
+            (
+                Footstep(Side.LEFT, Pose2D(0.2, 0.095), g.step_duration, g.double_support_duration),
+                Footstep(Side.RIGHT, Pose2D(x, -0.095), g.step_duration, g.double_support_duration),
+            )
+        )
+
+    def right_ahead(gen: PatternGenerator) -> Step | None:
+        items = design(gen.setup, gen.state).references.items
+        return next((i for i in items if isinstance(i, Step) and i.swing_side is Side.RIGHT), None)
+
+    gen = PatternGenerator(whole_body=False)
+    gen.submit(command(0.55))  # beyond the region, which reaches 0.45 m there
+    gen.cycle()
+    while (step := right_ahead(gen)) is None:  # designed once within the preview
+        gen.cycle()
+    key = gen.setup.key(step.t_begin)
+    assert step.target.x == pytest.approx(0.45, abs=1e-9)
+    gen.state = replace(gen.state, book=gen.state.book.with_offset(key, (0.0, 0.0)))  # as a try leaves it
+    gen.cycle()
+    gen.submit(command(0.30))
+    for _ in range(3):
+        gen.cycle()
+        ahead = right_ahead(gen)
+        assert ahead is not None and ahead.target.x == pytest.approx(0.30, abs=1e-9)

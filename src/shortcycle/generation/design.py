@@ -240,10 +240,13 @@ def _extend(setup: GeneratorSetup, state: GeneratorState, ahead: Lookahead) -> N
     key = setup.key(ahead.t)
     offset, before = state.book.offset(key), state.book.commanded_landing(key)
     if offset is not None and before is not None and before != footstep.pose:  # a new command
-        offset = setup.rules.rebased(
-            offset, before, footstep.pose, ahead.feet[footstep.side.other], footstep.side
-        )
-    planned = plan_footstep(setup.rules, footstep, ahead.t, ahead.feet, ahead.walking, offset, g)
+        support = ahead.feet[footstep.side.other]
+        offset = setup.rules.rebased(offset, before, footstep.pose, support, footstep.side)
+        planned = plan_footstep(setup.rules, footstep, ahead.t, ahead.feet, ahead.walking, offset, g)
+        if planned.held is None:  # kept with the new command (the design records both)
+            planned = replace(planned, held=offset)
+    else:
+        planned = plan_footstep(setup.rules, footstep, ahead.t, ahead.feet, ahead.walking, offset, g)
     ahead.steps.append(planned)
     ahead.clamped.append(was_clamped)
     step = planned.step
