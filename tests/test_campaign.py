@@ -518,29 +518,38 @@ def test_a_worker_process_that_dies_stops_the_campaign_on_one_line(tmp_path) -> 
     assert [r["push"] for r in rows_of(tmp_path / RUNS)] == ["5.9:8:0"]  # finished before it died
 
 
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX record locks")
 def test_a_second_campaign_into_the_folder_of_a_running_one_is_refused(tmp_path) -> None:
-    """Two campaigns started into one folder both ran every point, each row written twice."""
-    import threading
+    """Two campaigns started into one folder both ran every point, each row written twice.
+    Another process holding the folder (as a running campaign does) refuses this one; once
+    that process is gone (killed: nothing of it is left to clean up), the folder is free."""
+    import subprocess
 
-    text = 'scenario = "in-place"\n[grid]\npush = ["5.9:8:0", "5.9:8:90", "5.9:8:180"]\n'
+    from shortcycle.campaign.runner import LOCK
+
+    text = 'scenario = "in-place"\n[grid]\npush = ["5.9:8:0", "5.9:8:90"]\n'
     campaign = load_campaign(str(write(tmp_path, text)))
-    first = threading.Thread(
-        target=run_campaign, args=(campaign, tmp_path, SerialExecutor(slow_fake_run), False)
+    holder = (
+        "import fcntl, sys, time\n"
+        "f = open(sys.argv[1], 'a')\n"
+        "fcntl.lockf(f.fileno(), fcntl.LOCK_EX)\n"
+        "print('held', flush=True)\n"
+        "time.sleep(60)\n"
     )
-    first.start()
+    other = subprocess.Popen(
+        [sys.executable, "-c", holder, str(tmp_path / LOCK)], stdout=subprocess.PIPE, text=True
+    )
     try:
-        while not (tmp_path / RUNS).exists():
-            time.sleep(0.01)
+        assert other.stdout is not None and other.stdout.readline().strip() == "held"
         with pytest.raises(OutputError, match="being written by another campaign"):
             run_campaign(campaign, tmp_path, SerialExecutor(fake_run), progress=False)
+        assert not (tmp_path / RUNS).exists() or not rows_of(tmp_path / RUNS)
     finally:
-        first.join()
-    assert len(rows_of(tmp_path / RUNS)) == 3  # once each
-    run_campaign(campaign, tmp_path, SerialExecutor(fake_run), progress=False)  # done: free again
-    # one left by a process that died is taken over
-    (tmp_path / ".campaign.lock").write_text("999999999 gone")
-    run_campaign(campaign, tmp_path, SerialExecutor(fake_run), progress=False)
-    assert not (tmp_path / ".campaign.lock").exists()
+        other.kill()
+        other.wait()
+    run_campaign(campaign, tmp_path, PoolExecutor(fake_run, 2), progress=False)
+    assert len(rows_of(tmp_path / RUNS)) == 2  # once each
+    run_campaign(campaign, tmp_path, SerialExecutor(fake_run), progress=False)  # the pool's done: free
 
 
 def test_a_run_that_stopped_without_falling_is_reported_as_stopped(tmp_path) -> None:

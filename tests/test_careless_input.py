@@ -939,6 +939,11 @@ def test_an_integer_too_large_for_a_float_is_refused_with_its_key(
     line = refused(capsys, command, field)
     assert "too large" in line
 
+    if name == "s.toml":  # beyond the 4300 digits Python reads: the file named
+        (no_runs / name).write_text(text.replace(HUGE, "1" + "0" * 5000))
+        line = refused(capsys, command, "scenario s.toml")
+        assert "more than 4300 digits" in line
+
 
 def test_numpy_numbers_are_numbers_and_a_pose_that_is_not_one_is_named() -> None:
     """``np.float32(0.1)`` and ``np.int64(0)`` were refused as "must be a number"; a footstep
@@ -959,8 +964,9 @@ def test_numpy_numbers_are_numbers_and_a_pose_that_is_not_one_is_named() -> None
 
 
 def test_a_command_of_an_integer_too_large_for_a_float_is_a_command_error() -> None:
-    with pytest.raises(CommandError, match="too large"):
-        validate_command(VelocityCommand(vx=int(HUGE)), {})
+    for huge in (int(HUGE), 10**5000):  # beyond 4300 digits str() refuses: not asked
+        with pytest.raises(CommandError, match="too large"):
+            validate_command(VelocityCommand(vx=huge), {})
 
 
 def test_input_errors_cross_a_process_boundary() -> None:

@@ -375,6 +375,12 @@ def test_a_root_link_the_simulator_would_drop_with_its_offset_or_mass_is_refused
     assert info.value.field == "robot.base_frame"
     assert problem in info.value.problem
 
+    # a dummy root link of a few grams, as exported URDFs have, is let pass
+    light = '<link name="base_link"><inertial><mass value="0.001"/>'
+    light += '<inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial></link>'
+    (tmp_path / "robot.urdf").write_text(urdf.replace('<link name="base_link"/>', light, 1))
+    RobotModel(load_robot(path))
+
 
 def test_a_urdf_path_that_is_missing_or_not_a_urdf_is_refused(tmp_path) -> None:
     text = JVRC1_FILE.read_text()

@@ -81,7 +81,7 @@ def campaign_command(args: argparse.Namespace) -> int:
     from shortcycle.campaign.report import has_map
     from shortcycle.campaign.runner import refuse_other_runs
 
-    refuse_other_runs(out, campaign)  # before the gain table, which _starts may compute
+    refuse_other_runs(out, campaign)  # before the gain table, which check_starts may compute
     from shortcycle.robot.robot_file import load_robot
 
     check_starts(load_robot(campaign.robot), "robot")  # before the pool's first run finds it

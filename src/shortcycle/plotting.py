@@ -22,9 +22,11 @@ def save_figure(fig: Any, path: Path) -> None:
     """Write ``fig`` to ``path`` (PNG, 110 dpi) whole or not at all, and close it."""
     from shortcycle.output import finished
 
-    with finished(path) as part:
-        fig.savefig(part, dpi=110)
-    plt.close(fig)
+    try:
+        with finished(path) as part:
+            fig.savefig(part, dpi=110)
+    finally:
+        plt.close(fig)
 
 
 def _col(columns: Columns, name: str) -> Array:

@@ -30,12 +30,19 @@ def read_toml(
         raise error(field, f"is not valid TOML: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise error(field, f"cannot be read: {exc}") from None
+    except ValueError:  # not a TOMLDecodeError: an integer of more digits than Python converts
+        raise error(field, f"holds an integer of more than {sys.get_int_max_str_digits()} digits") from None
     _check_integers(data, keys, error)
     return data
 
 
 #: The largest integer a float holds (every larger one overflows ``float()``).
 _LARGEST = int(sys.float_info.max)
+
+
+def digits(value: int) -> int:
+    """About how many decimal digits ``value`` has (``str`` refuses beyond 4300 of them)."""
+    return int(abs(value).bit_length() * 0.30103) + 1
 
 
 def _check_integers(value: object, key: str, error: type[InputError]) -> None:
@@ -47,4 +54,4 @@ def _check_integers(value: object, key: str, error: type[InputError]) -> None:
         for j, item in enumerate(value):
             _check_integers(item, f"{key}[{j}]", error)
     elif isinstance(value, int) and not isinstance(value, bool) and abs(value) > _LARGEST:
-        raise error(key, f"is a number too large ({len(str(abs(value)))} digits)")
+        raise error(key, f"is a number too large (about {digits(value)} digits)")

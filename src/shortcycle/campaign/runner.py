@@ -27,7 +27,6 @@ import io
 import json
 import os
 import sys
-import uuid
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -272,48 +271,25 @@ def run_campaign(
 @contextlib.contextmanager
 def _held(out: Path) -> Iterator[None]:
     """``out`` held by this campaign while it runs: a second one started into the same
-    folder is refused (both ran every point, each row written twice). The folder's
-    :data:`LOCK` file names the process holding it; one left by a process that died is
-    taken over. (Not a lock on a file: the pool's worker processes, forked while it is held,
-    would hold it after a campaign ends.)"""
-    lock = out / LOCK
-    token = f"{os.getpid()} {uuid.uuid4().hex}"
+    folder is refused (both ran every point, each row written twice). A POSIX record lock
+    on the folder's :data:`LOCK` file: the system releases it when the process ends,
+    however it ends, and the pool's worker processes, forked while it is held, do not hold
+    it. Where the system has no such locks (Windows), nothing is held."""
     try:
-        fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-    except FileExistsError:
-        holder = lock.read_text().split()[:1]
-        if holder and holder[0].isdigit() and _alive(int(holder[0])):
-            busy = (
-                f"{out} is being written by another campaign now (process {holder[0]}); give another folder"
-            )
-            raise OutputError("--out", f"{busy}, or remove {lock} if none is") from None
-        lock.unlink(missing_ok=True)  # left by a campaign whose process died
-        try:
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-        except FileExistsError:  # another one took it meanwhile
-            raise OutputError("--out", f"{out} is being written by another campaign now") from None
-    with os.fdopen(fd, "w") as handle:
-        handle.write(token)
-    try:
+        import fcntl
+    except ImportError:  # not a POSIX system
         yield
-    finally:
-        with contextlib.suppress(OSError):
-            if lock.read_text() == token:
-                lock.unlink()
+        return
+    with (out / LOCK).open("a") as handle:
+        try:
+            fcntl.lockf(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:  # held by another process
+            busy = f"{out} is being written by another campaign now; give another folder"
+            raise OutputError("--out", busy) from None
+        yield
 
 
-def _alive(pid: int) -> bool:
-    """Whether process ``pid`` runs (this one does)."""
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # another user's
-        return True
-    return True
-
-
-#: The file naming the process of the campaign running into a folder.
+#: The file a running campaign holds locked in its folder.
 LOCK = ".campaign.lock"
 
 

@@ -29,6 +29,7 @@ import numpy as np
 from shortcycle.exceptions import CommandError
 from shortcycle.footsteps.footstep import Footstep, Pose2D, Side
 from shortcycle.parameters import MIN_SINGLE_SUPPORT, GaitParameters
+from shortcycle.tomlfile import digits
 
 
 @dataclass(frozen=True)
@@ -103,7 +104,8 @@ def check_finite(name: str, value: object) -> float:
     try:
         number = float(value)
     except OverflowError:  # an int beyond any float
-        raise CommandError(name, f"is a number too large ({len(str(abs(value)))} digits)") from None
+        size = digits(value) if isinstance(value, int) else "many"
+        raise CommandError(name, f"is a number too large (about {size} digits)") from None
     if not math.isfinite(number):
         raise CommandError(name, f"must be finite, got {number}")
     return number

@@ -59,6 +59,11 @@ class GainTable:
         for a in (self.zh, self.Gx, self.Gp):  # shared by every generator of a process
             a.setflags(write=False)
 
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Unpickled (sent to a worker process): read-only again, as made."""
+        self.__dict__.update(state)
+        self.__post_init__()
+
     def contains(self, zh: float) -> bool:
         """Whether ``zh`` [m] is within the table's grid (half a step beyond its ends)."""
         p = self.params

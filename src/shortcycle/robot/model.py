@@ -115,7 +115,8 @@ def _check_base(urdf: Path | str, base: str) -> None:
     the simulator's free joint goes there, with the root link (if not the base) removed; so
     that root link must be massless and its joint to the base without an offset (pinocchio's
     free flyer is on the root link: a mass or an offset there would be in the controller's
-    model and not in the simulated robot)."""
+    model and not in the simulated robot; a mass of at most 0.1 % of the robot's is let
+    pass, as the dummy root links of exported URDFs have)."""
     root = ET.parse(urdf).getroot()
     joints = []
     for joint in root.findall("joint"):
@@ -138,8 +139,8 @@ def _check_base(urdf: Path | str, base: str) -> None:
                     f"the joint from the root link {top!r} to {base!r} has an offset {offset}, which "
                     "the simulator would drop: make the root link the base, or the joint's origin zero",
                 )
-            mass = _mass(links[top])
-            if mass > 0.0:
+            mass, total = _mass(links[top]), sum(_mass(link) for link in links.values())
+            if mass > 1e-3 * total:  # a dummy's gram or so (exported URDFs have them): left out
                 raise InputError(
                     "robot.base_frame",
                     f"the root link {top!r} above {base!r} has a mass of {mass:g} kg, which the "
