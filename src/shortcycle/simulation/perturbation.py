@@ -8,7 +8,8 @@ Keys (SI units; each default leaves the world as the model has it):
   pitch is uphill along +x (gravity pulls towards -x), positive roll uphill along +y.
 - ``floor_bumps`` [m]: a floor of smooth random bumps up to this high (seeded), flat at the
   start.
-- ``friction``: the sliding friction of the soles and the floor (1.0 in the model).
+- ``friction``: the sliding friction of the soles and the floor (1.0 in the model; 1.0, the
+  default, leaves a scene's own ``SceneParameters.friction`` as it is).
 - ``mass_scale``: every body's mass and inertia times this.
 - ``torso_com_x``, ``torso_com_y`` [m]: the pelvis body's centre of mass moved by this.
 - ``servo_scale``: the servos' stiffness and damping times this (the feed-forward is still
