@@ -440,6 +440,34 @@ def test_a_worker_process_that_died_is_reported_not_raised(table) -> None:
     worker.close()
 
 
+def _unreadable() -> None:
+    raise RuntimeError("cannot be read back")
+
+
+class _Unreadable:
+    """Pickles, but cannot be unpickled."""
+
+    def __reduce__(self):
+        return (_unreadable, ())
+
+
+def test_a_request_the_worker_process_cannot_read_ends_it_and_the_loop_is_told(capfd) -> None:
+    """The worker's receiving thread ended on any error but a closed pipe, leaving the
+    process alive and deaf: every cycle late, the worker never started again. It ends the
+    process now, which the loop sees as a lost worker (and starts another)."""
+    import time
+
+    worker = rt.start_worker("process", SlowPlanner())  # type: ignore[arg-type]
+    assert isinstance(worker, wk.ProcessWorker)
+    worker.submit(_Unreadable())  # type: ignore[arg-type]
+    with pytest.raises(wk.WorkerLostError, match="exit code 0"):
+        for _ in range(500):
+            worker.poll()
+            time.sleep(0.01)
+    worker.close()
+    assert "could not read a request" in capfd.readouterr().err
+
+
 def test_until_ends_the_run_at_a_cycle_as_at_the_scenarios_end(monkeypatch, table, open_loop) -> None:
     """A viewer closed, Ctrl-C in a live drive: the run ends before the next cycle and its
     result is whole (what was played, no failure)."""

@@ -16,6 +16,7 @@ import multiprocessing
 import os
 import queue
 import signal
+import sys
 import threading
 import time
 import traceback
@@ -317,6 +318,11 @@ def _serve_process(planner: Planner, connection: Any, cpus: set[int] | None) -> 
                 request = connection.recv()
             except (EOFError, OSError):
                 request = None
+            except Exception as exc:  # a request it cannot read: the process ends, and the
+                # loop, finding it gone, starts another (a thread that ended here left the
+                # process alive and deaf: every cycle late, none started again)
+                print(f"shortcycle: the generation worker could not read a request: {exc!r}", file=sys.stderr)
+                request = None
             requests.put(request)
             if request is None:
                 return
@@ -370,6 +376,9 @@ class ProcessWorker:
             self._process.join(timeout=1.0)
             code = self._process.exitcode
             raise WorkerLostError(f"the generation process ended (exit code {code})") from None
+        except Exception as exc:  # an arrival that cannot be read: the worker is started again
+            self._process.kill()
+            raise WorkerLostError(f"the generation process sent what cannot be read: {exc!r}") from None
         return arrival
 
     def close(self) -> None:
