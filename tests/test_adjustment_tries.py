@@ -161,7 +161,7 @@ def test_a_generation_again_whose_legs_leave_their_reach_is_not_taken(table, mon
                 assert out.attempts == free.attempts
                 np.testing.assert_array_equal(out.segment.zmp_gen, free.segment.zmp_gen)
             else:
-                assert out.attempts == 1 and len(calls) == 2  # one generated again, dropped
+                assert out.attempts == len(calls) == 2  # one generated again, dropped (it ran: counted)
                 np.testing.assert_array_equal(out.segment.zmp_gen, calls[0].segment.zmp_gen)
                 assert not any(e.kind == "adjusted" for e in out.state.events)
     assert checked == 2
@@ -286,3 +286,18 @@ def test_the_next_landing_moves_for_its_own_touch_down(table) -> None:
     wanted = zmp_change(worst_error(attempt.zmp_errors), p.landing.zmp_tolerance)
     np.testing.assert_allclose(c @ q[1], wanted, rtol=1e-9, atol=1e-12)
     assert float(np.linalg.norm(shift.shift)) < 0.1  # a move the landing region can make
+
+
+def test_every_generation_that_ran_is_counted_one_dropped_as_unreliable_too(table, monkeypatch) -> None:
+    """A generation again dropped as unreliable had run (its time is in the cycle's
+    ``tries_ms``) but was not counted in ``attempts``, which ``bench`` reports as the
+    generations of a cycle. Every generation again dropped here: counted still."""
+    monkeypatch.setattr(core, "_unreliable", lambda kept, retry: True)
+    gen, pending = PatternGenerator(table=table), list(load_scenario("quick-side").commands)
+    dropped = 0
+    while gen.t < 3.0:
+        submit_due(gen, pending)
+        gen.cycle()
+        assert gen.attempts == len(gen.tries_ms)  # one time span per generation run
+        dropped += gen.attempts - 1
+    assert dropped > 0  # the side steps' adjustment generated again (and dropped it)

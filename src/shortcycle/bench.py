@@ -54,7 +54,11 @@ def run_bench(
 
     Every generation of a cycle is counted: the sections are summed over the foot placement
     adjustment's tries and generations again, and ``attempts`` says how many generations
-    there were.
+    there were (one dropped as unreliable too).
+
+    On a fresh install the first run's ``max_ms`` holds numba's first compile of a kernel
+    that the warm-up cycles did not reach (about 0.3 s; cached for every run after); the
+    median and the p99 do not.
 
     Returns:
         ``{"scenario", "cycles", "cpu", "cycle_s", "pattern_s" (s and s + tp2 [s]),

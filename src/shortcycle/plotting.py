@@ -109,7 +109,8 @@ def plot_sudden_change(columns: Columns, path: Path, t_change: float, title: str
             axis.axvline(
                 x, color="0.3", ls="--", lw=0.8, label="touch-down" if k == 0 and axis is ax else None
             )
-        axis.axvline(t_change, color="tab:purple", lw=1.5, label="command changes" if axis is ax else None)
+        said = f"command changes (taken at {t_change:.2f} s)"
+        axis.axvline(t_change, color="tab:purple", lw=1.5, label=said if axis is ax else None)
         axis.grid(alpha=0.3)
     ax.plot(t, _col(columns, "lfoot_x"), color="tab:blue", lw=1.2, label="left foot")
     ax.plot(t, _col(columns, "rfoot_x"), color="tab:red", lw=1.2, label="right foot")

@@ -38,7 +38,8 @@ def run_stepping(
     pattern, sim, summary = write_logs(result, gen, backend, scenario, out)
     corr = np.array(result.log.correction)
     t = np.array(result.log.t)
-    phase = np.round(np.mod(t, 0.02) / 0.001).astype(int)  # ms into the cycle (1..20, 0 = 20)
+    # ms into the cycle, 0 for 20 (a time on a cycle's boundary rounds to 0 or to 20 by floating point)
+    phase = np.round(np.mod(t, 0.02) / 0.001).astype(int) % 20
     summary["correction_by_ms_into_cycle_m"] = [
         float(np.abs(corr[phase == k]).mean()) if np.any(phase == k) else None for k in range(20)
     ]

@@ -30,7 +30,8 @@ from shortcycle.robot.robot_file import JVRC1
 
 Array = NDArray[np.float64]
 
-#: When the command changes [s].
+#: When the command changes [s]; the first cycle that starts from then on takes it (4.06 s:
+#: cycles start every 20 ms), and the figure marks that cycle's start.
 CHANGE_TIME = 4.05
 #: Length of the experiment [s].
 DURATION = 9.0
@@ -47,11 +48,11 @@ def run_sudden_change(
     gen.submit(VelocityCommand(vx=-0.05 / T))
     pattern = Pattern(gen.robot.joint_names)
     commanded, target = [], []
-    changed = False
+    taken = None  # the start of the cycle that took the change [s]
     while gen.t < DURATION - 1e-9:
-        if not changed and gen.t >= CHANGE_TIME - 1e-9:
+        if taken is None and gen.t >= CHANGE_TIME - 1e-9:
             gen.submit(VelocityCommand(vx=0.2 / T))
-            changed = True
+            taken = gen.t
         segment = gen.cycle()
         pattern.append(segment)
         swing = _swinging(gen)
@@ -74,6 +75,7 @@ def run_sudden_change(
         "experiment": "sudden-change",
         "adjust": adjust,
         "change_time_s": CHANGE_TIME,
+        "change_taken_s": taken,
         "zmp_error_after_change_m": error_figures(zmp_gen[after], zmp_ref[after]),
         "zmp_error_before_change_m": error_figures(zmp_gen[~after], zmp_ref[~after]),
         "adjustments": sum(1 for e in gen.events if e.kind == "adjusted"),
@@ -98,5 +100,7 @@ def write_sudden_change(out: Path, adjust: bool = True, robot: RobotDescription 
     title = "Sudden change of command, " + (
         "with foot placement adjustment (Fig. 10)" if adjust else "without adjustment (Fig. 9)"
     )
-    plot_sudden_change(result["columns"], out / "sudden_change.png", CHANGE_TIME, title)
+    plot_sudden_change(
+        result["columns"], out / "sudden_change.png", result["summary"]["change_taken_s"], title
+    )
     return dict(result["summary"])

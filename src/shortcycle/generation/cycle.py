@@ -71,7 +71,8 @@ class CycleResult:
     Attributes:
         segment: The next 20 ms of pattern.
         state: The state after it.
-        attempts: Generations run and kept (1 + the generations again of the adjustment).
+        attempts: Generations run (1 + the generations again of the adjustment, one it
+            dropped as unreliable too: it ran).
         laps: Wall time of each section summed over the attempts and the tries [ms].
         tries_ms: The cycle's wall time split at the start of each generation [ms], in
             order: the first from taking the commands, each generation again from the start
@@ -100,7 +101,7 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
     """
     starts = [time.perf_counter()]  # of each generation and the tries before it
     attempt = generate(setup, state, inputs)
-    adjusted = Adjusted([attempt], [], {}, False)
+    adjusted = Adjusted([attempt], [], {}, False, 0)
     if setup.stage is not None and setup.params.landing.adjust:
         adjusted = adjust(setup, state, inputs, attempt, starts)
     attempts, shifts = adjusted.attempts, adjusted.shifts
@@ -125,7 +126,7 @@ def cycle(setup: GeneratorSetup, state: GeneratorState, inputs: CycleInputs) -> 
     laps = _added(adjusted.spent, *(a.laps for a in attempts))
     bounds = [*starts, time.perf_counter()]
     tries_ms = tuple(1e3 * (end - begin) for begin, end in itertools.pairwise(bounds))
-    return CycleResult(attempt.segment, new, len(attempts), laps, tries_ms)
+    return CycleResult(attempt.segment, new, len(attempts) + adjusted.dropped, laps, tries_ms)
 
 
 @dataclass(frozen=True)
@@ -137,12 +138,14 @@ class Adjusted:
         shifts: The landing shifts that the last of them took, in order.
         spent: Wall time of the tries' steps (a) and (b) not in an attempt's laps [ms].
         stopped: Whether the deadline left no time to generate again.
+        dropped: Generations again that ran and were dropped (:func:`_unreliable`).
     """
 
     attempts: list[Attempt]
     shifts: list[LandingShift]
     spent: dict[str, float]
     stopped: bool
+    dropped: int = 0
 
 
 def adjust(
@@ -172,9 +175,9 @@ def adjust(
     attempts, shifts, spent = [first], list[LandingShift](), dict[str, float]()
     attempt, origin, kept = first, state, 0  # the last generation, its start, its shifts
 
-    def done(laps: dict[str, float], stopped: bool = False) -> Adjusted:
+    def done(laps: dict[str, float], stopped: bool = False, dropped: int = 0) -> Adjusted:
         """What was done: the generations kept, the shifts the last one took."""
-        return Adjusted(attempts, shifts[:kept], laps, stopped)
+        return Adjusted(attempts, shifts[:kept], laps, stopped, dropped)
 
     pending: Found | None = None  # the last landing tried on predicted errors, not generated
     predicted, began = first.zmp_errors, 0.0
@@ -215,7 +218,7 @@ def adjust(
         retry = generate(setup, candidate, inputs, planned or plan(setup, taken))
         starts.append(began)
         if _unreliable(attempt, retry):
-            return done(_added(spent, retry.laps))
+            return done(_added(spent, retry.laps), dropped=1)
         attempts.append(retry)
         attempt, origin, kept, predicted = retry, candidate, len(shifts), retry.zmp_errors
     if pending is not None:
@@ -227,7 +230,7 @@ def adjust(
         retry = generate(setup, pending.start, inputs, planned)
         starts.append(began)
         if _unreliable(attempt, retry):
-            return done(_added(spent, retry.laps))
+            return done(_added(spent, retry.laps), dropped=1)
         attempts.append(retry)
         kept = len(shifts)
     return done(spent)
