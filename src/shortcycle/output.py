@@ -12,6 +12,7 @@ command, which refuses their folder.
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import sys
 import tempfile
@@ -103,6 +104,12 @@ def finished(path: Path) -> Iterator[Path]:
     finally:
         with contextlib.suppress(OSError):
             part.unlink(missing_ok=True)
+
+
+def write_summary(summary: dict[str, Any], out: Path) -> None:
+    """``summary.json`` in ``out``, whole or not at all (:func:`finished`)."""
+    with finished(out / "summary.json") as part:
+        part.write_text(json.dumps(summary, indent=2) + "\n")
 
 
 @contextlib.contextmanager

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import itertools
-import json
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -17,6 +16,7 @@ from shortcycle.events import GeneratorEvent
 from shortcycle.exceptions import CommandError
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import Pattern, write_csv
+from shortcycle.output import write_summary
 from shortcycle.parameters import Parameters
 from shortcycle.robot.description import RobotDescription
 from shortcycle.robot.robot_file import JVRC1
@@ -146,7 +146,7 @@ def write_plan(run: PlanRun, out: Path, uncorrected: PlanRun | None = None) -> d
     out.mkdir(parents=True, exist_ok=True)
     write_csv(out / "pattern.csv", run.pattern.columns())
     summary = plan_summary(run, uncorrected)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_summary(summary, out)
     plot_pattern(
         run.pattern.columns(), out / "pattern.png", title=f"{run.scenario.name}: {run.scenario.description}"
     )

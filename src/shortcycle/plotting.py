@@ -14,14 +14,14 @@ import matplotlib.pyplot as plt
 import numpy as np
 from numpy.typing import NDArray
 
+from shortcycle.output import finished
+
 Array = NDArray[np.float64]
 Columns = Mapping[str, "Array | list[str]"]
 
 
 def save_figure(fig: Any, path: Path) -> None:
     """Write ``fig`` to ``path`` (PNG, 110 dpi) whole or not at all, and close it."""
-    from shortcycle.output import finished
-
     try:
         with finished(path) as part:
             fig.savefig(part, dpi=110)

@@ -3,7 +3,6 @@ with logs, plots and video."""
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from dataclasses import asdict
@@ -17,7 +16,7 @@ from shortcycle.closed_loop import PushProfile, WalkingController, WalkResult
 from shortcycle.closed_loop.realtime import RealtimeOptions
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import write_csv
-from shortcycle.output import finished
+from shortcycle.output import finished, write_summary
 from shortcycle.preview.table import GainTable, load_gain_table
 from shortcycle.robot.description import RobotDescription
 from shortcycle.robot.robot_file import JVRC1
@@ -225,12 +224,6 @@ def write_walk(
         summary["video"] = write_video(result, gen, out, sim=sim_columns, pattern=pattern)
         write_summary(summary, out)
     return summary
-
-
-def write_summary(summary: dict[str, Any], out: Path) -> None:
-    """``summary.json`` in ``out``, whole or not at all."""
-    with finished(out / "summary.json") as part:
-        part.write_text(json.dumps(summary, indent=2) + "\n")
 
 
 def write_video(

@@ -8,7 +8,6 @@ fell, and the means of the others' figures.
 
 from __future__ import annotations
 
-import json
 import math
 from collections import defaultdict
 from pathlib import Path
@@ -18,7 +17,7 @@ import numpy as np
 
 from shortcycle.campaign.runner import PointState
 from shortcycle.campaign.spec import Campaign
-from shortcycle.output import finished
+from shortcycle.output import finished, write_summary
 
 
 def point_result(campaign: Campaign, state: PointState) -> dict[str, Any]:
@@ -82,12 +81,9 @@ def summarise(
     maps = survival_maps(campaign, results)
     if maps:
         summary["adjustment_ratio"] = adjustment_ratios(maps)
-    for name, text in (
-        ("summary.json", json.dumps(summary, indent=2) + "\n"),
-        ("table.md", table(campaign, results)),
-    ):
-        with finished(out / name) as part:  # whole or not at all
-            part.write_text(text)
+    write_summary(summary, out)
+    with finished(out / "table.md") as part:  # whole or not at all
+        part.write_text(table(campaign, results))
     if maps:
         plot_maps(maps, campaign, out / "map.png")
     return summary

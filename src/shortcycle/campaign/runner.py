@@ -260,12 +260,10 @@ def run_campaign(
             (:func:`check_setup`).
         CampaignRunError: a run raised (the others finished and were written first).
     """
-    columns, measured = header(campaign), metrics(campaign)
-    path = out / RUNS
     setup = setup_of(campaign)
     check_setup(out, setup)
     with _held(out):
-        return _run_held(campaign, out, executor, progress, columns, measured, path, setup)
+        return _run_held(campaign, out, executor, progress, setup)
 
 
 @contextlib.contextmanager
@@ -294,20 +292,15 @@ LOCK = ".campaign.lock"
 
 
 def _run_held(
-    campaign: Campaign,
-    out: Path,
-    executor: Executor,
-    progress: bool,
-    columns: list[str],
-    measured: list[str],
-    path: Path,
-    setup: dict[str, Any],
+    campaign: Campaign, out: Path, executor: Executor, progress: bool, setup: dict[str, Any]
 ) -> list[PointState]:
-    """:func:`run_campaign` once ``out`` is held."""
+    """:func:`run_campaign` once ``out`` is held (``setup``: :func:`setup_of` the campaign)."""
     from tqdm import tqdm
 
     from shortcycle import __version__
 
+    columns, measured = header(campaign), metrics(campaign)
+    path = out / RUNS
     states = [PointState(p) for p in campaign.points]
     by_key = {grid_cells(state.point): i for i, state in enumerate(states)}
     for row in read_done(path, columns):

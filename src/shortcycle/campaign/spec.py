@@ -55,7 +55,7 @@ import numpy as np
 from shortcycle.exceptions import InputError
 from shortcycle.parameters import MAX_IMPULSE, MAX_PTOR
 from shortcycle.scenarios import Scenario
-from shortcycle.simulation.perturbation import LIMITS, Perturbation, parse_perturbation
+from shortcycle.simulation.perturbation import LIMITS, Perturbation, parse_perturbation, perturbation_values
 from shortcycle.simulation.pushes import Push, after_the_end, parse_push
 from shortcycle.tomlfile import read_toml
 
@@ -362,8 +362,9 @@ def _point(values: dict[str, Any], field: str, default_scenario: str, scenario_o
         raise CampaignError("bisect.key", "is push.impulse, but a grid point has no push")
     if bisect is not None and bisect.key.startswith("perturb."):
         name = bisect.key.removeprefix("perturb.")
-        given = {part.split("=")[0].strip() for part in str(values.get("perturb", "")).split(",")}
-        if name in given:  # the bisection would set it in every run, the grid's value unused
+        # the bisection would set it in every run, the grid's value unused (the text is valid:
+        # the point's perturbation was read from it above)
+        if name in perturbation_values(values.get("perturb")):
             raise CampaignError(f"{field}.perturb", f"sets {name}, which the bisection ({bisect.key}) sets")
     return Point(
         values=tuple(values.items()),

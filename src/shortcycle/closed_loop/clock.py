@@ -27,14 +27,11 @@ class Durations:
 
     BIN, TOP, POINTS = 0.01, 100.0, 10_000
     COARSE, CEILING = 1.0, 10_000.0
+    #: The fine bins, below TOP; the coarse ones follow, the last holding all above CEILING.
+    FINE = round(TOP / BIN)
 
     def __init__(self) -> None:
-        fine, coarse = round(self.TOP / self.BIN), round((self.CEILING - self.TOP) / self.COARSE) + 1
-        #: the bins' upper edges [ms], and how many values each holds
-        self.edges = np.concatenate(
-            [self.BIN * np.arange(1, fine + 1), self.TOP + self.COARSE * np.arange(1, coarse + 1)]
-        )
-        self.counts = np.zeros(self.edges.shape[0], dtype=np.int64)
+        self.counts = np.zeros(self.FINE + round((self.CEILING - self.TOP) / self.COARSE) + 1, dtype=np.int64)
         self.count = 0
         self.largest = 0.0
         self.span = 1
@@ -47,8 +44,7 @@ class Durations:
         if value < self.TOP:
             self.counts[int(value / self.BIN)] += 1
         else:
-            fine = round(self.TOP / self.BIN)
-            self.counts[min(fine + int((value - self.TOP) / self.COARSE), self.counts.shape[0] - 1)] += 1
+            self.counts[min(self.FINE + int((value - self.TOP) / self.COARSE), self.counts.shape[0] - 1)] += 1
         self.count += 1
         self.largest = max(self.largest, value)
         self._pending = max(self._pending, value)
@@ -70,8 +66,9 @@ class Durations:
         if not self.count:
             return None
         index = int(np.searchsorted(np.cumsum(self.counts), q * self.count))
-        width = self.BIN if index < round(self.TOP / self.BIN) else self.COARSE
-        return min(float(self.edges[index]) - 0.5 * width, self.largest)
+        if index < self.FINE:  # the middle of its bin
+            return min((index + 0.5) * self.BIN, self.largest)
+        return min(self.TOP + (index - self.FINE + 0.5) * self.COARSE, self.largest)
 
     def figures(self) -> dict[str, float | None]:
         """Median, p99 and max [ms]."""

@@ -243,7 +243,6 @@ def run_realtime(
             joined_in_tail += 1
         return joined
 
-    prepared_s = 0.0
     try:  # from here, whatever stops the run (a Ctrl-C in the collection too) closes the worker
         # what exists now (models, tables, the first cycle) lives as long as the run: out of the
         # collector's sight, so that its full collections are short (28 ms over everything)

@@ -18,7 +18,6 @@ move by 8 cm; the one-step capture limit is then near 28 N s.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -27,13 +26,14 @@ from numpy.typing import NDArray
 
 from shortcycle import scenario_library
 from shortcycle.closed_loop.realtime import RealtimeOptions
+from shortcycle.output import write_summary
 from shortcycle.preview.table import GainTable
 from shortcycle.robot.description import RobotDescription
 from shortcycle.robot.robot_file import JVRC1, load_robot
 from shortcycle.scenarios import Scenario
 from shortcycle.simulation.perturbation import Perturbation
 from shortcycle.simulation.pushes import acting
-from shortcycle.walk_command import simulate, write_logs, write_summary, write_video
+from shortcycle.walk_command import simulate, write_logs, write_video
 
 Array = NDArray[np.float64]
 
@@ -232,7 +232,7 @@ def run_sweep(
         "wall_s": done.wall_s,
         "machine_hours": sum(float(r["wall_s"]) for s in done.states for r in s.rows) / 3600.0,
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_summary(summary, out)
     lines = ["| direction | with adjustment [N s] | without [N s] | ratio |", "| --- | --- | --- | --- |"]
     lines += [
         f"| {k} | {v['with_adjustment_Ns']:.1f} | {v['without_adjustment_Ns']:.1f} | {v['ratio']:.2f} |"

@@ -14,11 +14,12 @@ from typing import Any
 import numpy as np
 
 from shortcycle.closed_loop.realtime import RealtimeOptions
+from shortcycle.output import write_summary
 from shortcycle.robot.description import RobotDescription
 from shortcycle.robot.robot_file import JVRC1
 from shortcycle.scenario_library import builtin_scenarios
 from shortcycle.simulation.perturbation import Perturbation
-from shortcycle.walk_command import simulate, write_logs, write_summary
+from shortcycle.walk_command import simulate, write_logs
 
 
 def run_stepping(

@@ -11,7 +11,6 @@ and the ZMP error stays within ptor = 0.02 m.
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
@@ -23,6 +22,7 @@ from shortcycle.footsteps.commands import VelocityCommand
 from shortcycle.footsteps.step import Step
 from shortcycle.generation.generator import PatternGenerator
 from shortcycle.generation.pattern import Pattern, write_csv
+from shortcycle.output import write_summary
 from shortcycle.planning import error_figures
 from shortcycle.preview.table import GainTable, load_gain_table
 from shortcycle.robot.description import RobotDescription
@@ -96,7 +96,7 @@ def write_sudden_change(out: Path, adjust: bool = True, robot: RobotDescription 
     result = run_sudden_change(adjust, robot=robot)
     out.mkdir(parents=True, exist_ok=True)
     write_csv(out / "pattern.csv", result["columns"])
-    (out / "summary.json").write_text(json.dumps(result["summary"], indent=2) + "\n")
+    write_summary(result["summary"], out)
     title = "Sudden change of command, " + (
         "with foot placement adjustment (Fig. 10)" if adjust else "without adjustment (Fig. 9)"
     )

@@ -60,15 +60,20 @@ class LandingRules:
         clamp = clamp_landing(pose, support, side, self.params.landing, self.params.gait.foot_spacing)
         return clamp.pose, clamp.message if clamp.clamped else None
 
-    def rebased(
-        self, offset: tuple[float, float], old: Pose2D, new: Pose2D, support: Pose2D, side: Side
-    ) -> tuple[float, float]:
-        """The adjustment ``offset`` [m] of a step whose commanded landing changes from ``old``
-        to ``new`` (beside ``support``): the share of it that drew ``old`` back onto the
-        region's edge (:func:`held_offset` keeps ``landing - commanded``) replaced by the
-        share that draws ``new`` there, the rest (what the adjustment added) kept. Without it, a
+    def offset_for(
+        self, book: LandingBook, key: int, commanded: Pose2D, support: Pose2D, side: Side
+    ) -> tuple[float, float] | None:
+        """The adjustment [m] of step ``key`` for the commanded landing ``commanded`` (beside
+        ``support``): the book's, re-based where the book holds it for another command. The
+        share of it that drew the old command back onto the region's edge
+        (:func:`held_offset` keeps ``landing - commanded``) is replaced by the share that
+        draws the new one there, the rest (what the adjustment added) kept. Without it, a
         command beyond the region then one inside landed short by the first one's overshoot
         (0.35 m asked, region to 0.25 m, then 0.10 m asked: landed at 0.0 m)."""
+        offset, old = book.offset(key), book.commanded_landing(key)
+        if offset is None or old is None or old == commanded:
+            return offset
+        new = commanded
         placed_old, moved_old = self.clamp(old, support, side)
         placed_new, moved_new = self.clamp(new, support, side)
         if moved_old is None and moved_new is None:  # both inside: nothing to re-base
@@ -212,12 +217,10 @@ def retarget(
     adjustment, clamped to the landing region and held back by the free-leg limits (Sec. 6)."""
     key = rules.key(step.t_begin)
     if requested is not None:
-        before, offset = book.commanded_landing(key), book.offset(key)
+        offset = rules.offset_for(book, key, requested, step.support, step.swing_side)
         book = book.with_commanded(key, requested)
-        if before is not None and offset is not None and before != requested:
-            book = book.with_offset(
-                key, rules.rebased(offset, before, requested, step.support, step.swing_side)
-            )
+        if offset is not None and offset != book.offset(key):
+            book = book.with_offset(key, offset)
     commanded = book.commanded_landing(key) or step.target
     if requested is None and book.offset(key) is None:
         return step, book

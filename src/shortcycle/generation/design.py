@@ -210,7 +210,7 @@ def _lookahead(setup: GeneratorSetup, state: GeneratorState, start: Resume) -> L
     They depend on where they start, on the upper layer's velocity, footsteps, stop, closing
     step's timing and gait (the velocity, footsteps and gait by identity: these are values,
     kept alive in the entry), on the book's adjustments and the commanded landings they were
-    held for (re-based on a new command: :meth:`LandingRules.rebased`) and on the quick
+    held for (re-based on a new command: :meth:`LandingRules.offset_for`) and on the quick
     timing's end (:mod:`.step_timing`)."""
     upper = state.upper
     left, right = start.feet[Side.LEFT], start.feet[Side.RIGHT]
@@ -238,15 +238,11 @@ def _extend(setup: GeneratorSetup, state: GeneratorState, ahead: Lookahead) -> N
     if ahead.t < state.quick_until - 1e-9:
         footstep = quick_footstep(footstep, setup.params.landing)
     key = setup.key(ahead.t)
-    offset, before = state.book.offset(key), state.book.commanded_landing(key)
-    if offset is not None and before is not None and before != footstep.pose:  # a new command
-        support = ahead.feet[footstep.side.other]
-        offset = setup.rules.rebased(offset, before, footstep.pose, support, footstep.side)
-        planned = plan_footstep(setup.rules, footstep, ahead.t, ahead.feet, ahead.walking, offset, g)
-        if planned.held is None:  # kept with the new command (the design records both)
-            planned = replace(planned, held=offset)
-    else:
-        planned = plan_footstep(setup.rules, footstep, ahead.t, ahead.feet, ahead.walking, offset, g)
+    support = ahead.feet[footstep.side.other]
+    offset = setup.rules.offset_for(state.book, key, footstep.pose, support, footstep.side)
+    planned = plan_footstep(setup.rules, footstep, ahead.t, ahead.feet, ahead.walking, offset, g)
+    if planned.held is None and offset != state.book.offset(key):  # re-based for a new command:
+        planned = replace(planned, held=offset)  # kept with it (the design records both)
     ahead.steps.append(planned)
     ahead.clamped.append(was_clamped)
     step = planned.step

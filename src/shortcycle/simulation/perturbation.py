@@ -109,8 +109,14 @@ def parse_perturbation(text: str | None) -> Perturbation:
     Raises:
         InputError: An unknown key, a repeated key or a bad value, naming it.
     """
+    return Perturbation(**perturbation_values(text))
+
+
+def perturbation_values(text: str | None) -> dict[str, float]:
+    """The keys ``KEY=VALUE[,KEY=VALUE...]`` gives, with their values (see
+    :func:`parse_perturbation`, which raises the same errors)."""
     if not text:
-        return Perturbation()
+        return {}
     known = [f.name for f in fields(Perturbation)]
     values: dict[str, float] = {}
     for item in text.split(","):
@@ -126,7 +132,7 @@ def parse_perturbation(text: str | None) -> Perturbation:
             values[key] = float(value)
         except ValueError:
             raise InputError(f"--perturb {key}", f"must be a number, got {value.strip()!r}") from None
-    return Perturbation(**values)
+    return values
 
 
 def apply_to_model(model: object, perturbation: Perturbation, base_body: str, sole_geoms: list[str]) -> None:
